@@ -1,0 +1,168 @@
+"""The error hierarchy of footplan.
+
+Every error a user can cause derives from :class:`FootplanError`. Two families map to the
+CLI exit codes:
+
+* :class:`ScenarioError` — the input is invalid (a file that cannot be read, a field with a
+  wrong value). Exit code 2.
+* :class:`InfeasiblePlanError` — the input is valid but no motion satisfies it (the phase
+  curves of two steps do not cross, the pendulum height is not positive, a foot would have to
+  go outside its step-width bounds...). Exit code 1.
+
+Each error carries the step it concerns (when there is one) and a ``remedy``: what would fix
+it, computed from the dynamics where possible (for example the apex-velocity interval for
+which the transition exists).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class FootplanError(Exception):
+    """Root of all footplan errors."""
+
+    exit_code: int = 1
+
+    def __init__(self, message: str, *, remedy: str | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.remedy = remedy
+
+    def __str__(self) -> str:
+        if self.remedy:
+            return f"{self.message}\n  fix: {self.remedy}"
+        return self.message
+
+
+class ScenarioError(FootplanError):
+    """The scenario (file or dictionary) is invalid. ``location`` names the file and field."""
+
+    exit_code = 2
+
+    def __init__(
+        self, message: str, *, location: str | None = None, remedy: str | None = None
+    ) -> None:
+        full = f"{location}: {message}" if location else message
+        super().__init__(full, remedy=remedy)
+        self.location = location
+
+
+class MissingDependencyError(FootplanError):
+    """An optional package needed for this feature is not installed."""
+
+    exit_code = 2
+
+    def __init__(self, package: str, extra: str, feature: str) -> None:
+        super().__init__(
+            f"{feature} needs the optional package '{package}', which is not installed",
+            remedy=f"pip install 'footplan[{extra}]'",
+        )
+        self.package = package
+        self.extra = extra
+
+
+class InfeasiblePlanError(FootplanError):
+    """The scenario is valid but no motion satisfies it."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, *, step: int | None = None, remedy: str | None = None) -> None:
+        super().__init__(message, remedy=remedy)
+        self.step = step
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A closed interval [low, high] used to report remedies (``low`` may equal ``high``)."""
+
+    low: float
+    high: float
+
+    @property
+    def midpoint(self) -> float:
+        return 0.5 * (self.low + self.high)
+
+    def __contains__(self, value: object) -> bool:
+        return isinstance(value, int | float) and self.low <= value <= self.high
+
+    def __str__(self) -> str:
+        return f"[{self.low:.4f}, {self.high:.4f}]"
+
+
+class SurfaceCoverageError(InfeasiblePlanError):
+    """The CoM surface does not cover the x range the plan needs."""
+
+
+class PendulumHeightError(InfeasiblePlanError):
+    """The surface line over a stance foot is not above it: ω² = g / (a x_f + b − z_f) ≤ 0."""
+
+    def __init__(
+        self, message: str, *, step: int, segment: int, height: float, remedy: str | None = None
+    ) -> None:
+        super().__init__(message, step=step, remedy=remedy)
+        self.segment = segment
+        self.height = height
+
+
+class TransitionError(InfeasiblePlanError):
+    """The forward phase curve of step k and the backward curve of step k+1 do not cross.
+
+    ``reason`` is ``"too_slow"`` (the CoM cannot reach apex k+1 with the requested speed: it
+    would stop and fall back) or ``"too_fast"`` (it passes apex k+1 faster than requested
+    wherever it switches). ``next_apex_velocity_range`` is the interval of v_{k+1} that makes
+    the transition exist with v_k unchanged; ``apex_velocity_range`` the interval of v_k that
+    makes it exist with v_{k+1} unchanged (``None`` when empty).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        step: int,
+        reason: str,
+        next_apex_velocity_range: Interval | None,
+        apex_velocity_range: Interval | None,
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, step=step, remedy=remedy)
+        self.reason = reason
+        self.next_apex_velocity_range = next_apex_velocity_range
+        self.apex_velocity_range = apex_velocity_range
+
+
+class LateralPlacementError(InfeasiblePlanError):
+    """The lateral rule puts a foot outside its step-width bounds.
+
+    ``required_y`` is where the rule wants the foot; ``allowed_y`` the interval the bounds allow.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        step: int,
+        required_y: float,
+        allowed_y: Interval,
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, step=step, remedy=remedy)
+        self.required_y = required_y
+        self.allowed_y = allowed_y
+
+
+class LateralSpeedError(InfeasiblePlanError):
+    """The lateral CoM speed exceeds ``lateral.max_com_speed_y`` during a step."""
+
+    def __init__(
+        self, message: str, *, step: int, speed: float, time_s: float, remedy: str | None = None
+    ) -> None:
+        super().__init__(message, step=step, remedy=remedy)
+        self.speed = speed
+        self.time_s = time_s
+
+
+class OutputError(FootplanError):
+    """An output file or directory cannot be written."""
+
+    exit_code = 2

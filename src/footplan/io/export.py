@@ -1,0 +1,71 @@
+"""Write a plan to disk: ``plan.json`` and ``trajectory.csv``, atomically (never half a file)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from footplan.errors import OutputError
+from footplan.result import Plan
+from footplan.trajectory import CSV_COLUMNS, Trajectory
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path`` and rename it into place."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as err:
+        raise OutputError(f"cannot write into {path.parent}: {err.strerror or err}") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as err:
+        Path(tmp).unlink(missing_ok=True)
+        raise OutputError(f"cannot write {path}: {err.strerror or err}") from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def plan_json(plan: Plan) -> str:
+    return json.dumps(_finite(plan.to_dict()), indent=2) + "\n"
+
+
+def _finite(obj: Any) -> Any:
+    """JSON has no NaN/inf: replace them by null."""
+    if isinstance(obj, float):
+        return obj if np.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def trajectory_csv(trajectory: Trajectory) -> str:
+    buf = io.StringIO()
+    table = trajectory.as_table()
+    fmt = ["%.6f"] + ["%.9g"] * (len(CSV_COLUMNS) - 2) + ["%d"]
+    np.savetxt(buf, table, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt=fmt)
+    return buf.getvalue()
+
+
+def write_plan(plan: Plan, out_dir: Path, *, rate_hz: float = 1000.0) -> dict[str, Path]:
+    """Write ``plan.json`` and ``trajectory.csv`` (sampled at ``rate_hz``) into ``out_dir``."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"--out {out_dir} exists and is not a directory")
+    paths = {"plan": out_dir / "plan.json", "trajectory": out_dir / "trajectory.csv"}
+    csv_text = trajectory_csv(plan.sample(rate_hz))
+    atomic_write_text(paths["plan"], plan_json(plan))
+    atomic_write_text(paths["trajectory"], csv_text)
+    return paths

@@ -1,0 +1,197 @@
+"""Lateral foot placement (SPEC §7, paper Eq. 13).
+
+The lateral motion follows the sagittal time profile: on stance foot j, ÿ = ω(t)² (y − y_j)
+with the ω of the segment the CoM is on. Over a stance interval the state e = y − y_j, ė = ẏ
+is mapped by a 2×2 transfer matrix Φ (a product of cosh/sinh blocks for the exact method, of the
+scheme's one-step matrices for the paper method).
+
+Rule (the authors'): choose y_{k+1} so that ẏ = 0 at the sagittal apex of step k+1. With
+(y_sw, ẏ_sw) the state at the switch and Φ = Φ_{k+1}(switch → apex k+1),
+
+    ẏ_apex = Φ21 (y_sw − y_{k+1}) + Φ22 ẏ_sw = 0   ⇒   y_{k+1} = y_sw + Φ22 ẏ_sw / Φ21,
+
+exact (no tolerance). A fixed y_{k+1} is used as given and the resulting ẏ_apex reported. The
+signed step width y_left − y_right must lie in [min_step_width, max_step_width]; a rule that
+would leave it is an error, never a clamp.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from footplan.errors import Interval, LateralPlacementError, LateralSpeedError
+from footplan.scenario import LateralSettings, Side, StepSpec
+from footplan.stance import Matrix2, StanceMotion
+
+
+@dataclass(frozen=True)
+class LateralStep:
+    """Lateral result of one step: foot y, the CoM lateral state at its apex and at its switch."""
+
+    foot_y: float
+    solved: bool
+    apex_com_y: float
+    apex_com_vy: float
+    step_width: float | None
+    peak_com_speed_y: float
+    peak_time_s: float
+
+
+@dataclass(frozen=True)
+class LateralSolution:
+    steps: tuple[LateralStep, ...]
+    switch_com_y: tuple[float, ...]
+    switch_com_vy: tuple[float, ...]
+
+
+def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
+    return phi[0] * e + phi[1] * ve, phi[2] * e + phi[3] * ve
+
+
+def sides(steps: Sequence[StepSpec], settings: LateralSettings) -> tuple[Side, ...]:
+    """Alternating sides, step 0 from ``first_side`` or from y_0 relative to the CoM."""
+    first: Side
+    if settings.first_side is not None:
+        first = settings.first_side
+    else:
+        y0 = steps[0].y if steps[0].y is not None else 0.0
+        first = "left" if y0 > settings.com_y else "right"
+    other: Side = "right" if first == "left" else "left"
+    return tuple(first if k % 2 == 0 else other for k in range(len(steps)))
+
+
+def signed_width(side_next: Side, y_prev: float, y_next: float) -> float:
+    """y_left − y_right for the pair (step k, step k+1) with step k+1 on ``side_next``."""
+    return y_next - y_prev if side_next == "left" else y_prev - y_next
+
+
+def allowed_y(side_next: Side, y_prev: float, settings: LateralSettings) -> Interval:
+    if side_next == "left":
+        return Interval(y_prev + settings.min_step_width, y_prev + settings.max_step_width)
+    return Interval(y_prev - settings.max_step_width, y_prev - settings.min_step_width)
+
+
+def solve_lateral(
+    steps: Sequence[StepSpec],
+    stances: Sequence[StanceMotion],
+    switch_times: Sequence[tuple[float, float]],
+    settings: LateralSettings,
+    step_sides: Sequence[Side],
+    apex_times: Sequence[float],
+) -> LateralSolution:
+    """Solve y_1 … y_{N−1} step by step (SPEC §7).
+
+    ``switch_times[k]`` is (switch time relative to apex k, relative to apex k+1 — negative).
+    """
+    y0 = steps[0].y
+    assert y0 is not None, "step 0 needs y (validated by the schema)"
+    n = len(steps)
+    foot_y = [y0]
+    apex_y, apex_vy = [settings.com_y], [settings.com_vy]
+    peaks = [(abs(settings.com_vy), apex_times[0])] * n
+    sw_y: list[float] = []
+    sw_vy: list[float] = []
+    for k in range(n - 1):
+        tau_out, tau_in = switch_times[k]
+        e, vy = apex_y[k] - foot_y[k], apex_vy[k]
+        e_sw, vy_sw = _apply(stances[k].lateral_transfer(0.0, tau_out), e, vy)
+        y_sw = foot_y[k] + e_sw
+        phi = stances[k + 1].lateral_transfer(tau_in, 0.0)
+        given = steps[k + 1].y
+        y_next = y_sw + phi[3] * vy_sw / phi[2] if given is None else given
+        width = signed_width(step_sides[k + 1], foot_y[k], y_next)
+        if not settings.min_step_width <= width <= settings.max_step_width:
+            raise _width_error(
+                k + 1,
+                step_sides[k + 1],
+                foot_y[k],
+                y_next,
+                width,
+                given is None,
+                settings,
+                phi,
+                y_sw,
+                vy_sw,
+            )
+        e_apex, vy_apex = _apply(phi, y_sw - y_next, vy_sw)
+        out_peak, out_t = stances[k].lateral_speed_peak(e, vy, 0.0, tau_out)
+        in_peak, in_t = stances[k + 1].lateral_speed_peak(y_sw - y_next, vy_sw, tau_in, 0.0)
+        for speed, t in ((out_peak, apex_times[k] + out_t), (in_peak, apex_times[k + 1] + in_t)):
+            _check_speed(k, speed, t, settings)
+        peaks[k] = max(peaks[k], (out_peak, apex_times[k] + out_t))
+        peaks[k + 1] = (in_peak, apex_times[k + 1] + in_t)
+        foot_y.append(y_next)
+        sw_y.append(y_sw)
+        sw_vy.append(vy_sw)
+        apex_y.append(y_next + e_apex)
+        apex_vy.append(vy_apex)
+    out = tuple(
+        LateralStep(
+            foot_y=foot_y[k],
+            solved=k > 0 and steps[k].y is None,
+            apex_com_y=apex_y[k],
+            apex_com_vy=apex_vy[k],
+            step_width=signed_width(step_sides[k], foot_y[k - 1], foot_y[k]) if k else None,
+            peak_com_speed_y=peaks[k][0],
+            peak_time_s=peaks[k][1],
+        )
+        for k in range(n)
+    )
+    return LateralSolution(out, tuple(sw_y), tuple(sw_vy))
+
+
+def _check_speed(k: int, speed: float, t: float, settings: LateralSettings) -> None:
+    if speed > settings.max_com_speed_y:
+        raise LateralSpeedError(
+            f"transition {k} → {k + 1}: the lateral CoM speed reaches {speed:.4f} m/s at "
+            f"t = {t:.4f} s, above lateral.max_com_speed_y = {settings.max_com_speed_y:.4f} m/s",
+            step=k,
+            speed=speed,
+            time_s=t,
+            remedy=(
+                f"raise lateral.max_com_speed_y to at least {speed:.4f} m/s, or reduce the "
+                "initial lateral offset/speed (lateral.com_y, lateral.com_vy, steps[0].y)"
+            ),
+        )
+
+
+def _width_error(
+    step: int,
+    side: Side,
+    y_prev: float,
+    y_next: float,
+    width: float,
+    solved: bool,
+    settings: LateralSettings,
+    phi: Matrix2,
+    y_sw: float,
+    vy_sw: float,
+) -> LateralPlacementError:
+    allowed = allowed_y(side, y_prev, settings)
+    bound = "min_step_width" if width < settings.min_step_width else "max_step_width"
+    limit = getattr(settings, bound)
+    by = abs(width - limit)
+    if solved:
+        nearest = min(max(y_next, allowed.low), allowed.high)
+        vy_at = phi[2] * (y_sw - nearest) + phi[3] * vy_sw
+        what = (
+            f"step {step} ({side}): zero lateral speed at its apex needs the foot at "
+            f"y = {y_next:.4f} m, a step width of {width:.4f} m, {by:.4f} m "
+            f"{'below' if width < limit else 'above'} lateral.{bound} = {limit:.4f} m"
+        )
+        remedy = (
+            f"set lateral.{bound} to {width:.4f} m or {'less' if width < limit else 'more'}, "
+            f"or fix steps[{step}].y = {nearest:.4f} (the nearest allowed) and accept a lateral "
+            f"apex speed of {vy_at:.4f} m/s"
+        )
+    else:
+        what = (
+            f"step {step} ({side}): the given y = {y_next:.4f} m makes a step width of "
+            f"{width:.4f} m, outside [{settings.min_step_width:.4f}, "
+            f"{settings.max_step_width:.4f}] m"
+        )
+        remedy = f"choose steps[{step}].y in {allowed} m or change the width bounds"
+    return LateralPlacementError(
+        what, step=step, required_y=y_next, allowed_y=allowed, remedy=remedy
+    )
