@@ -17,6 +17,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -117,15 +118,29 @@ class ExactCurve:
     def time_high(self) -> float:
         return self.pieces[-1].time_end
 
+    @cached_property
+    def _x_starts(self) -> list[float]:
+        return [p.x_start for p in self.pieces]
+
     def _piece_at_x(self, x: float) -> CurvePiece:
-        starts = [p.x_start for p in self.pieces]
-        i = bisect.bisect_right(starts, x) - 1
+        i = bisect.bisect_right(self._x_starts, x) - 1
         return self.pieces[min(max(i, 0), len(self.pieces) - 1)]
 
-    def _piece_at_time(self, t: float) -> CurvePiece:
-        starts = [p.time_start for p in self.pieces]
-        i = bisect.bisect_right(starts, t) - 1
-        return self.pieces[min(max(i, 0), len(self.pieces) - 1)]
+    def restricted(self, x_low: float, x_high: float) -> ExactCurve:
+        """The same motion over [x_low, x_high] ⊂ [self.x_low, self.x_high] (pieces cut)."""
+        pieces = []
+        for p in self.pieces:
+            lo, hi = max(p.x_start, x_low), min(p.x_end, x_high)
+            if hi <= lo and not (lo == hi == x_low == x_high):
+                continue
+            v0 = p.velocity_start if lo == p.x_start else self.velocity_at(lo)
+            v1 = p.velocity_end if hi == p.x_end else self.velocity_at(hi)
+            t0 = p.time_start if lo == p.x_start else self.time_at(lo)
+            t1 = p.time_end if hi == p.x_end else self.time_at(hi)
+            pieces.append(CurvePiece(p.segment, lo, hi, v0, v1, t0, t1, p.omega, p.orbital_energy))
+        return ExactCurve(
+            self.step, self.foot_x, self.foot_z, self.anchor_x, self.anchor_velocity, tuple(pieces)
+        )
 
     def velocity_at(self, x: float) -> float:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on the piece containing x."""
@@ -270,10 +285,9 @@ def build_exact_curve(
             w = math.sqrt(w2)
             d0, d1 = seg.x_start - foot_x, seg.x_end - foot_x
             sigma = v * v - w2 * d0 * d0
-            v1_sq = sigma + w2 * d1 * d1
-            if v1_sq <= 0.0:
+            if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
                 raise _stop_error(step, foot_x, seg.x_start, v, w2, sigma, forward=True)
-            v1 = math.sqrt(v1_sq)
+            v1 = math.sqrt(sigma + w2 * d1 * d1)
             dt = hyperbolic_time(w, d0, v, d1, v1)
             right.append(CurvePiece(seg.index, seg.x_start, seg.x_end, v, v1, t, t + dt, w, sigma))
             v, t = v1, t + dt
@@ -284,10 +298,9 @@ def build_exact_curve(
             w = math.sqrt(w2)
             d0, d1 = seg.x_start - foot_x, seg.x_end - foot_x
             sigma = v * v - w2 * d1 * d1
-            v0_sq = sigma + w2 * d0 * d0
-            if v0_sq <= 0.0:
+            if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
                 raise _stop_error(step, foot_x, seg.x_end, v, w2, sigma, forward=False)
-            v0 = math.sqrt(v0_sq)
+            v0 = math.sqrt(sigma + w2 * d0 * d0)
             dt = hyperbolic_time(w, d0, v0, d1, v)
             left.append(CurvePiece(seg.index, seg.x_start, seg.x_end, v0, v, t - dt, t, w, sigma))
             v, t = v0, t - dt
@@ -295,6 +308,23 @@ def build_exact_curve(
     if not pieces:
         raise ValueError("a curve needs a non-empty x range")
     return ExactCurve(step, foot_x, foot_z, anchor_x, anchor_velocity, pieces)
+
+
+def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
+    """Concatenate the curve of a foot up to its apex with the one after it (same anchor)."""
+    return ExactCurve(
+        left.step,
+        left.foot_x,
+        left.foot_z,
+        left.anchor_x,
+        left.anchor_velocity,
+        left.pieces + right.pieces,
+    )
+
+
+def _closest_sq(d0: float, d1: float) -> float:
+    """min (x − x_f)² over a piece from d0 to d1: where ẋ² = σ + ω² d² is smallest."""
+    return 0.0 if d0 * d1 <= 0.0 else min(d0 * d0, d1 * d1)
 
 
 def _stop_error(

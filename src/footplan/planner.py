@@ -17,7 +17,7 @@ import time
 from typing import Literal
 
 from footplan.errors import FootplanError, InfeasiblePlanError, ScenarioError, SurfaceCoverageError
-from footplan.exact_curve import build_exact_curve
+from footplan.exact_curve import ExactCurve, build_exact_curve, join_exact_curves
 from footplan.lateral import sides, solve_lateral
 from footplan.paper_curve import PaperCurve, integrate_paper_curve, join_paper_curves
 from footplan.result import (
@@ -30,7 +30,7 @@ from footplan.result import (
 from footplan.scenario import Scenario
 from footplan.stance import StanceMotion
 from footplan.surface import PiecewiseLinearSurface, build_surface
-from footplan.transition import Switch, find_switch_exact, find_switch_paper, transition_error
+from footplan.transition import Switch, find_switch_exact, find_switch_paper
 
 Method = Literal["exact", "paper"]
 METHODS = ("exact", "paper")
@@ -70,56 +70,24 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
     # stages 2–3: phase curves and switches
     tic = time.perf_counter()
     switches: list[Switch] = []
+    exact_parts: list[tuple[ExactCurve, ExactCurve]] = []
     paper_parts: list[tuple[PaperCurve, PaperCurve]] = []
     for k in range(len(steps) - 1):
         a, b = steps[k], steps[k + 1]
         if method == "exact":
-            fwd = build_exact_curve(
-                surface,
-                step=k,
-                foot_x=a.x,
-                foot_z=a.z,
-                gravity=g,
-                anchor_x=a.x,
-                anchor_velocity=a.apex_velocity,
-                x_low=a.x,
-                x_high=b.x,
-            )
-            bwd = build_exact_curve(
-                surface,
-                step=k + 1,
-                foot_x=b.x,
-                foot_z=b.z,
-                gravity=g,
-                anchor_x=b.x,
-                anchor_velocity=b.apex_velocity,
-                x_low=a.x,
-                x_high=b.x,
-            )
+            fwd, bwd = _exact_pair(surface, scenario, k)
             switches.append(find_switch_exact(fwd, bwd, step=k, next_apex_velocity=b.apex_velocity))
+            exact_parts.append((fwd, bwd))
         else:
+            common = {"gravity": g, "time_step": time_step}
             pf = integrate_paper_curve(
-                surface,
-                step=k,
-                foot_x=a.x,
-                foot_z=a.z,
-                gravity=g,
-                anchor_x=a.x,
-                anchor_velocity=a.apex_velocity,
-                x_limit=b.x,
-                time_step=time_step,
-            )
+                surface, step=k, foot_x=a.x, foot_z=a.z, anchor_x=a.x,
+                anchor_velocity=a.apex_velocity, x_limit=b.x, **common,
+            )  # fmt: skip
             pb = integrate_paper_curve(
-                surface,
-                step=k + 1,
-                foot_x=b.x,
-                foot_z=b.z,
-                gravity=g,
-                anchor_x=b.x,
-                anchor_velocity=b.apex_velocity,
-                x_limit=a.x,
-                time_step=time_step,
-            )
+                surface, step=k + 1, foot_x=b.x, foot_z=b.z, anchor_x=b.x,
+                anchor_velocity=b.apex_velocity, x_limit=a.x, **common,
+            )  # fmt: skip
             sw = find_switch_paper(pf, pb, a.x, b.x)
             if sw is None:
                 raise _paper_no_crossing(surface, scenario, k, time_step)
@@ -138,19 +106,7 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
         sw_in = switches[k - 1] if k > 0 else None
         sw_out = switches[k] if k < len(switches) else None
         if method == "exact":
-            stances.append(
-                build_exact_curve(
-                    surface,
-                    step=k,
-                    foot_x=st.x,
-                    foot_z=st.z,
-                    gravity=g,
-                    anchor_x=st.x,
-                    anchor_velocity=st.apex_velocity,
-                    x_low=sw_in.x if sw_in else st.x,
-                    x_high=sw_out.x if sw_out else st.x,
-                )
-            )
+            stances.append(_exact_stance(k, exact_parts, sw_in, sw_out))
         else:
             stances.append(_paper_stance(k, paper_parts, sw_in, sw_out, st.x, st.apex_velocity))
     timings["stances"] = time.perf_counter() - tic
@@ -234,6 +190,39 @@ def _check_coverage(surface: PiecewiseLinearSurface, scenario: Scenario) -> None
             )
 
 
+def _exact_pair(
+    surface: PiecewiseLinearSurface, scenario: Scenario, k: int
+) -> tuple[ExactCurve, ExactCurve]:
+    """Forward curve of foot k from apex k and backward curve of foot k+1 from apex k+1."""
+    a, b = scenario.steps[k], scenario.steps[k + 1]
+    g = scenario.gravity
+    fwd = build_exact_curve(
+        surface, step=k, foot_x=a.x, foot_z=a.z, gravity=g, anchor_x=a.x,
+        anchor_velocity=a.apex_velocity, x_low=a.x, x_high=b.x,
+    )  # fmt: skip
+    bwd = build_exact_curve(
+        surface, step=k + 1, foot_x=b.x, foot_z=b.z, gravity=g, anchor_x=b.x,
+        anchor_velocity=b.apex_velocity, x_low=a.x, x_high=b.x,
+    )  # fmt: skip
+    return fwd, bwd
+
+
+def _exact_stance(
+    k: int,
+    parts: list[tuple[ExactCurve, ExactCurve]],
+    sw_in: Switch | None,
+    sw_out: Switch | None,
+) -> ExactCurve:
+    """Foot k's motion from switch k−1 to switch k, cut from the curves the switches used."""
+    left = parts[k - 1][1].restricted(sw_in.x, parts[k - 1][1].foot_x) if sw_in else None
+    right = parts[k][0].restricted(parts[k][0].foot_x, sw_out.x) if sw_out else None
+    if left is not None and right is not None:
+        return join_exact_curves(left, right)
+    out = left if left is not None else right
+    assert out is not None
+    return out
+
+
 def _paper_stance(
     k: int,
     parts: list[tuple[PaperCurve, PaperCurve]],
@@ -259,34 +248,13 @@ def _paper_stance(
 def _paper_no_crossing(
     surface: PiecewiseLinearSurface, scenario: Scenario, k: int, time_step: float
 ) -> InfeasiblePlanError:
-    a, b = scenario.steps[k], scenario.steps[k + 1]
-    g = scenario.gravity
-    fwd = build_exact_curve(
-        surface,
-        step=k,
-        foot_x=a.x,
-        foot_z=a.z,
-        gravity=g,
-        anchor_x=a.x,
-        anchor_velocity=a.apex_velocity,
-        x_low=a.x,
-        x_high=b.x,
-    )
-    bwd = build_exact_curve(
-        surface,
-        step=k + 1,
-        foot_x=b.x,
-        foot_z=b.z,
-        gravity=g,
-        anchor_x=b.x,
-        anchor_velocity=b.apex_velocity,
-        x_low=a.x,
-        x_high=b.x,
-    )
+    """Explain a paper-method failure with the exact curves (and their computed remedy)."""
+    fwd, bwd = _exact_pair(surface, scenario, k)
+    v_next = scenario.steps[k + 1].apex_velocity
     try:
-        find_switch_exact(fwd, bwd, step=k, next_apex_velocity=b.apex_velocity)
-    except InfeasiblePlanError:
-        return transition_error(fwd, bwd, step=k, next_apex_velocity=b.apex_velocity)
+        find_switch_exact(fwd, bwd, step=k, next_apex_velocity=v_next)
+    except InfeasiblePlanError as err:
+        return err
     return InfeasiblePlanError(
         f"transition {k} → {k + 1}: with the paper method at ε = {time_step:g} s the sampled "
         "phase curves do not cross, although the exact curves do (a marginal transition)",
@@ -300,16 +268,20 @@ def _velocity_jumps(
     stances: list[StanceMotion],
     steps: tuple[StepResult, ...],
 ) -> tuple[VelocityJump, ...]:
-    """ż jump (a_right − a_left)·ẋ at every surface kink the CoM crosses (SPEC §3)."""
+    """ż jump (a_right − a_left)·ẋ at every surface kink the CoM crosses (SPEC §3).
+
+    Stances are ordered in x and so are kinks: one merged sweep, linear in their number.
+    """
     jumps = []
+    k = 0
+    last = len(stances) - 1
     for xb in surface.breakpoints_x[1:-1]:
-        for k, stance in enumerate(stances):
-            if stance.x_low <= xb < stance.x_high or (
-                k == len(stances) - 1 and stance.x_low <= xb <= stance.x_high
-            ):
-                v = stance.velocity_at(xb)
-                jump = (surface.slope(xb, side="right") - surface.slope(xb, side="left")) * v
-                t = steps[k].apex_time_s + stance.time_at(xb)
-                jumps.append(VelocityJump(k, t, xb, jump))
-                break
+        while k < last and xb >= stances[k].x_high:
+            k += 1
+        stance = stances[k]
+        if not stance.x_low <= xb <= stance.x_high:
+            continue
+        v = stance.velocity_at(xb)
+        jump = (surface.slope(xb, side="right") - surface.slope(xb, side="left")) * v
+        jumps.append(VelocityJump(k, steps[k].apex_time_s + stance.time_at(xb), xb, jump))
     return tuple(jumps)

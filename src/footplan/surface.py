@@ -11,6 +11,7 @@ from __future__ import annotations
 import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -60,11 +61,18 @@ class PiecewiseLinearSurface:
     def segment_count(self) -> int:
         return len(self.breakpoints_x) - 1
 
+    @cached_property
+    def _segments(self) -> tuple[Segment, ...]:
+        out = []
+        for i in range(len(self.breakpoints_x) - 1):
+            x0, x1 = self.breakpoints_x[i], self.breakpoints_x[i + 1]
+            z0, z1 = self.breakpoints_z[i], self.breakpoints_z[i + 1]
+            slope = (z1 - z0) / (x1 - x0)
+            out.append(Segment(i, x0, x1, slope, z0 - slope * x0))
+        return tuple(out)
+
     def segment(self, index: int) -> Segment:
-        x0, x1 = self.breakpoints_x[index], self.breakpoints_x[index + 1]
-        z0, z1 = self.breakpoints_z[index], self.breakpoints_z[index + 1]
-        slope = (z1 - z0) / (x1 - x0)
-        return Segment(index, x0, x1, slope, z0 - slope * x0)
+        return self._segments[index]
 
     def segment_index_at(self, x: float, *, side: str = "right") -> int:
         """Index of the segment containing x.

@@ -6,13 +6,15 @@ x_k < x_sw < x_{k+1}:
 
     D(x) = ẋ_k(x)² − ẋ_{k+1}(x)² = σ_k + ω_k²(x − x_k)² − σ_{k+1} − ω_{k+1}²(x − x_{k+1})² = 0,
 
-a quadratic on every interval where neither curve crosses a surface breakpoint. footplan
-takes the first crossing (smallest x) where D changes sign.
+a quadratic on every interval where neither curve crosses a surface breakpoint. D is strictly
+increasing in x (see :func:`d_range`), so the crossing is unique when it exists.
 
 Remedies. Along each curve ẋ² = v² + (a function of the geometry only), because σ shifts by
 (ω_i² − ω_{i+1}²) d_b² at each breakpoint independently of v. So D(x) = v_k² − v_{k+1}² + H(x)
 with H fixed by footholds and surface, and a crossing exists iff v_{k+1}² − v_k² lies inside
-(min H, max H). This gives the exact apex-velocity intervals reported when it does not.
+(H(x_k), H(x_{k+1})). This gives the exact apex-velocity intervals reported when it does not:
+
+    v_k² − (ẋ_{k+1}(x_k)² − v_{k+1}²)  <  v_{k+1}²  <  ẋ_k(x_{k+1})².
 """
 
 from __future__ import annotations
@@ -72,61 +74,66 @@ def _d_slope(x: float, pf: CurvePiece, xf: float, pb: CurvePiece, xb: float) -> 
     return 2.0 * pf.omega**2 * (x - xf) - 2.0 * pb.omega**2 * (x - xb)
 
 
-def _first_root(gamma: float, beta: float, alpha: float, width: float) -> float | None:
-    """Smallest root u in (0, width] of α u² + β u + γ where the sign changes."""
-    roots: list[float] = []
-    if abs(alpha) * width * width <= 1e-14 * (abs(beta) * width + abs(gamma) + 1e-300):
-        if beta != 0.0:
-            roots.append(-gamma / beta)
+def _bracketed_root(gamma: float, beta: float, alpha: float, width: float) -> float:
+    """The root u in [0, width] of α u² + β u + γ, given a sign change γ ≤ 0 ≤ D(width)."""
+    if abs(alpha) * width <= 1e-12 * abs(beta):
+        u = -gamma / beta if beta != 0.0 else 0.0
     else:
-        disc = beta * beta - 4.0 * alpha * gamma
-        if disc > 0.0:
-            q = -0.5 * (beta + math.copysign(math.sqrt(disc), beta))
-            roots.extend([q / alpha] + ([gamma / q] if q != 0.0 else []))
-    inside = sorted(u for u in roots if 0.0 < u <= width)
-    return inside[0] if inside else None
+        disc = max(beta * beta - 4.0 * alpha * gamma, 0.0)
+        q = -0.5 * (beta + math.copysign(math.sqrt(disc), beta))
+        candidates = [q / alpha] + ([gamma / q] if q != 0.0 else [])
+        u = min(candidates, key=lambda c: abs(c - min(max(c, 0.0), width)))
+    return min(max(u, 0.0), width)
 
 
-def d_range(
-    forward: ExactCurve, backward: ExactCurve, x_low: float, x_high: float
-) -> tuple[float, float]:
-    """(min, max) of D(x) over [x_low, x_high], exactly (ends and interior vertices)."""
+def d_range(forward: ExactCurve, backward: ExactCurve) -> tuple[float, float]:
+    """(min, max) of D over [x_k, x_{k+1}]: D(x_k) and D(x_{k+1}).
+
+    D is strictly increasing: ẋ_k² grows with x − x_k > 0 and ẋ_{k+1}² shrinks as x approaches
+    x_{k+1} (dẋ²/dx = 2ω²(x − x_f) on every piece, ω² > 0). So the crossing, when it exists,
+    is unique, and the extremes of D are at the two apexes.
+    """
     xf, xb = forward.foot_x, backward.foot_x
-    values = []
-    for lo, hi, pf, pb in _crossing_intervals(forward, backward, x_low, x_high):
-        values += [_d(lo, pf, xf, pb, xb), _d(hi, pf, xf, pb, xb)]
-        alpha = pf.omega**2 - pb.omega**2
-        if alpha != 0.0:
-            xv = (pf.omega**2 * xf - pb.omega**2 * xb) / alpha
-            if lo < xv < hi:
-                values.append(_d(xv, pf, xf, pb, xb))
-    return min(values), max(values)
+    return (
+        forward.anchor_velocity**2 - backward.velocity_at(xf) ** 2,
+        forward.velocity_at(xb) ** 2 - backward.anchor_velocity**2,
+    )
 
 
 def find_switch_exact(
     forward: ExactCurve, backward: ExactCurve, *, step: int, next_apex_velocity: float
 ) -> Switch:
-    """The first sign change of D(x) in (x_k, x_{k+1}), solved in closed form (SPEC §5.2)."""
-    x_low, x_high = forward.foot_x, backward.foot_x
+    """The crossing of D(x) = 0 in (x_k, x_{k+1}), solved in closed form (SPEC §5.2).
+
+    D is evaluated at every breakpoint of either curve to find the interval holding the sign
+    change, where D is one quadratic; its root is polished by a bracketed Newton step.
+    """
+    d_low, d_high = d_range(forward, backward)
+    if not d_low < 0.0 < d_high:
+        raise transition_error(forward, backward, step=step, next_apex_velocity=next_apex_velocity)
     xf, xb = forward.foot_x, backward.foot_x
-    for lo, hi, pf, pb in _crossing_intervals(forward, backward, x_low, x_high):
-        gamma = _d(lo, pf, xf, pb, xb)
-        beta = _d_slope(lo, pf, xf, pb, xb)
-        alpha = pf.omega**2 - pb.omega**2
-        u = _first_root(gamma, beta, alpha, hi - lo)
-        if u is None:
+    intervals = _crossing_intervals(forward, backward, xf, xb)
+    d_prev = d_low
+    for i, (lo, hi, pf, pb) in enumerate(intervals):
+        d_next = d_high if i == len(intervals) - 1 else _d2(forward, backward, hi)
+        if d_next < 0.0:
+            d_prev = d_next
             continue
+        u = _bracketed_root(
+            d_prev, _d_slope(lo, pf, xf, pb, xb), pf.omega**2 - pb.omega**2, hi - lo
+        )
         x = lo + u
-        for _ in range(2):  # Newton polish on the exact D
+        for _ in range(2):  # Newton polish on the exact D, kept inside the bracket
             slope = _d_slope(x, pf, xf, pb, xb)
-            if slope == 0.0:
+            if slope <= 0.0:
                 break
             x = min(max(x - _d(x, pf, xf, pb, xb) / slope, lo), hi)
-        if x >= x_high:
-            break
-        v = forward.velocity_at(x)
-        return Switch(x, v, forward.time_at(x), -backward.time_at(x))
-    raise transition_error(forward, backward, step=step, next_apex_velocity=next_apex_velocity)
+        return Switch(x, forward.velocity_at(x), forward.time_at(x), -backward.time_at(x))
+    raise AssertionError("unreachable: D(x_k) < 0 < D(x_{k+1}) brackets a root")
+
+
+def _d2(forward: ExactCurve, backward: ExactCurve, x: float) -> float:
+    return forward.velocity_at(x) ** 2 - backward.velocity_at(x) ** 2
 
 
 def find_switch_paper(
@@ -163,7 +170,7 @@ def transition_error(
     """Explain why curves k and k+1 do not cross, with the apex-velocity intervals that work."""
     x_low, x_high = forward.foot_x, backward.foot_x
     v_k, v_n = forward.anchor_velocity, next_apex_velocity
-    d_min, d_max = d_range(forward, backward, x_low, x_high)
+    d_min, d_max = d_range(forward, backward)
     c = v_k * v_k - v_n * v_n
     h_min, h_max = d_min - c, d_max - c
     # crossing iff v_{k+1}² − v_k² ∈ (h_min, h_max), and v > 0

@@ -1,0 +1,62 @@
+"""An independent reference: integrate the PIPM ODE with scipy (DOP853, tight tolerances),
+restarting at every surface breakpoint. Shares no code with footplan's solvers."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+def omega2(
+    points: list[tuple[float, float]],
+    x: float,
+    foot_x: float,
+    foot_z: float,
+    g: float,
+    direction: int,
+) -> float:
+    xs = np.array([p[0] for p in points])
+    zs = np.array([p[1] for p in points])
+    # segment the motion is about to use
+    i = np.searchsorted(xs, x, side="right" if direction > 0 else "left") - 1
+    i = int(np.clip(i, 0, len(xs) - 2))
+    a = (zs[i + 1] - zs[i]) / (xs[i + 1] - xs[i])
+    b = zs[i] - a * xs[i]
+    return g / (a * foot_x + b - foot_z)
+
+
+def integrate(points, foot, state0, duration, g=9.81, rtol=1e-13, atol=1e-14):
+    """Integrate (x, ẋ, y, ẏ) over stance foot (x_f, y_f, z_f) for ``duration`` (may be < 0).
+
+    Returns the final state. ω² is recomputed after every breakpoint crossing.
+    """
+    fx, fy, fz = foot
+    bx = np.array([p[0] for p in points])
+    direction = 1 if duration > 0 else -1
+    s = np.array(state0, dtype=float)
+    t, t_end = 0.0, float(duration)
+    while direction * (t_end - t) > 1e-15:
+        w2 = omega2(points, s[0], fx, fz, g, direction)
+
+        def rhs(_t, u, w2=w2):
+            return [u[1], w2 * (u[0] - fx), u[3], w2 * (u[2] - fy)]
+
+        # stop at the next breakpoint in the direction of motion (in x)
+        ahead = bx[bx > s[0] + 1e-13] if direction > 0 else bx[bx < s[0] - 1e-13]
+        events = []
+        if ahead.size:
+            xb = ahead[0] if direction > 0 else ahead[-1]
+
+            def hit(_t, u, xb=xb):
+                return u[0] - xb
+
+            hit.terminal = True
+            events.append(hit)
+        sol = solve_ivp(
+            rhs, (t, t_end), s, method="DOP853", rtol=rtol, atol=atol, events=events or None
+        )
+        s = sol.y[:, -1]
+        t = float(sol.t[-1])
+        if sol.status == 1:  # event: nudge past the breakpoint
+            s[0] = xb
+    return s

@@ -1,0 +1,70 @@
+"""Random scenarios for the tests: uneven steps, heights, apex speeds, several surface
+breakpoints per step. ``feasible_scenario`` repairs infeasible transitions with the remedy the
+planner reports (so it also exercises that remedy)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+import footplan
+from footplan.errors import InfeasiblePlanError, TransitionError
+
+
+def random_scenario_dict(
+    rng: np.random.Generator, steps: int, breakpoints: int = 3
+) -> dict[str, Any]:
+    x = -0.11 + np.concatenate(([0.0], np.cumsum(rng.uniform(0.3, 0.8, steps - 1))))
+    z = np.concatenate(([0.0], np.cumsum(rng.uniform(-0.25, 0.25, steps - 1))))
+    heights = rng.uniform(0.85, 1.2, steps)
+    points = []
+    for k in range(steps):
+        points.append((float(x[k]), float(z[k] + heights[k])))
+        if k + 1 < steps:
+            inner = (np.arange(1, breakpoints + 1) + rng.uniform(-0.3, 0.3, breakpoints)) / (
+                breakpoints + 1
+            )
+            for u in inner:
+                xi = x[k] + u * (x[k + 1] - x[k])
+                base = (1 - u) * (z[k] + heights[k]) + u * (z[k + 1] + heights[k + 1])
+                points.append((float(xi), float(base + rng.uniform(-0.04, 0.02))))
+    return {
+        "name": "random",
+        "steps": [
+            {"x": float(x[k]), "z": float(z[k]), "apex_velocity": float(rng.uniform(0.3, 1.1))}
+            | ({"y": -0.05} if k == 0 else {})
+            for k in range(steps)
+        ],
+        "com_surface": {"points": points},
+        "lateral": {
+            "com_y": 0.0,
+            "com_vy": float(rng.uniform(-0.1, 0.1)),
+            "min_step_width": -1.0,
+            "max_step_width": 5.0,
+            "max_com_speed_y": 100.0,
+        },
+    }
+
+
+def feasible_scenario(seed: int, steps: int = 5, breakpoints: int = 3) -> footplan.Scenario:
+    """A random scenario whose transitions all exist (apex speeds repaired with the remedy) and
+    whose lateral sway stays within 1 m steps (otherwise the draw is repeated)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        data = random_scenario_dict(rng, steps, breakpoints)
+        data["lateral"]["max_step_width"] = 1.0
+        for _ in range(4 * steps):
+            sc = footplan.scenario_from_dict(data)
+            try:
+                footplan.plan(sc)
+                data["lateral"]["max_step_width"] = 5.0
+                return footplan.scenario_from_dict(data)
+            except TransitionError as err:
+                rng_v = err.next_apex_velocity_range
+                assert rng_v is not None
+                lo, hi = rng_v.low**2, rng_v.high**2
+                data["steps"][err.step + 1]["apex_velocity"] = float(np.sqrt(lo + 0.5 * (hi - lo)))
+            except InfeasiblePlanError:
+                break
+    raise AssertionError(f"could not draw a feasible scenario from seed {seed}")
