@@ -18,6 +18,7 @@ import bisect
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,8 +30,7 @@ from footplan.surface import PiecewiseLinearSurface
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class CurvePiece:
+class CurvePiece(NamedTuple):
     """The curve over one surface segment: x in [x_start, x_end], times relative to the anchor."""
 
     segment: int
@@ -124,7 +124,7 @@ class ExactCurve:
 
     def _piece_at_x(self, x: float) -> CurvePiece:
         i = bisect.bisect_right(self._x_starts, x) - 1
-        return self.pieces[min(max(i, 0), len(self.pieces) - 1)]
+        return self.pieces[i if i > 0 else 0]
 
     def restricted(self, x_low: float, x_high: float) -> ExactCurve:
         """The same motion over [x_low, x_high] ⊂ [self.x_low, self.x_high] (pieces cut)."""
@@ -146,7 +146,8 @@ class ExactCurve:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on the piece containing x."""
         p = self._piece_at_x(x)
         d = x - self.foot_x
-        return math.sqrt(max(p.orbital_energy + p.omega * p.omega * d * d, 0.0))
+        v_sq = p.orbital_energy + p.omega * p.omega * d * d
+        return math.sqrt(v_sq) if v_sq > 0.0 else 0.0
 
     def time_at(self, x: float) -> float:
         """Time (relative to the anchor) at which the CoM is at x."""
@@ -280,29 +281,29 @@ def build_exact_curve(
     left: list[CurvePiece] = []
     if x_high > anchor_x:
         v, t = anchor_velocity, 0.0
-        for seg in surface.segments_between(anchor_x, x_high):
+        for seg, x0, x1 in surface.spans(anchor_x, x_high):
             w2 = omega_squared(seg, foot_x, foot_z, gravity, step=step)
             w = math.sqrt(w2)
-            d0, d1 = seg.x_start - foot_x, seg.x_end - foot_x
+            d0, d1 = x0 - foot_x, x1 - foot_x
             sigma = v * v - w2 * d0 * d0
             if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
-                raise _stop_error(step, foot_x, seg.x_start, v, w2, sigma, forward=True)
+                raise _stop_error(step, foot_x, x0, v, w2, sigma, forward=True)
             v1 = math.sqrt(sigma + w2 * d1 * d1)
             dt = hyperbolic_time(w, d0, v, d1, v1)
-            right.append(CurvePiece(seg.index, seg.x_start, seg.x_end, v, v1, t, t + dt, w, sigma))
+            right.append(CurvePiece(seg.number, x0, x1, v, v1, t, t + dt, w, sigma))
             v, t = v1, t + dt
     if x_low < anchor_x:
         v, t = anchor_velocity, 0.0
-        for seg in reversed(surface.segments_between(x_low, anchor_x)):
+        for seg, x0, x1 in reversed(surface.spans(x_low, anchor_x)):
             w2 = omega_squared(seg, foot_x, foot_z, gravity, step=step)
             w = math.sqrt(w2)
-            d0, d1 = seg.x_start - foot_x, seg.x_end - foot_x
+            d0, d1 = x0 - foot_x, x1 - foot_x
             sigma = v * v - w2 * d1 * d1
             if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
-                raise _stop_error(step, foot_x, seg.x_end, v, w2, sigma, forward=False)
+                raise _stop_error(step, foot_x, x1, v, w2, sigma, forward=False)
             v0 = math.sqrt(sigma + w2 * d0 * d0)
             dt = hyperbolic_time(w, d0, v0, d1, v)
-            left.append(CurvePiece(seg.index, seg.x_start, seg.x_end, v0, v, t - dt, t, w, sigma))
+            left.append(CurvePiece(seg.number, x0, x1, v0, v, t - dt, t, w, sigma))
             v, t = v0, t - dt
     pieces = tuple(reversed(left)) + tuple(right)
     if not pieces:

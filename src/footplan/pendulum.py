@@ -32,11 +32,11 @@ def omega_squared(
     height = pendulum_height(segment, foot_x, foot_z)
     if height <= 0.0:
         raise PendulumHeightError(
-            f"step {step}: the CoM surface segment {segment.index} "
+            f"step {step}: the CoM surface segment {segment.number} "
             f"(x in [{segment.x_start:.4f}, {segment.x_end:.4f}] m), extended over the foot at "
             f"x = {foot_x:.4f} m, is {height:.4f} m above it; the pendulum height must be positive",
             step=step,
-            segment=segment.index,
+            segment=segment.number,
             height=height,
             remedy=(
                 f"raise that part of the CoM surface by at least {-height + 0.05:.4f} m "

@@ -275,13 +275,15 @@ def _velocity_jumps(
     jumps = []
     k = 0
     last = len(stances) - 1
-    for xb in surface.breakpoints_x[1:-1]:
+    xs = surface.breakpoints_x
+    for i in range(1, len(xs) - 1):
+        xb = xs[i]
         while k < last and xb >= stances[k].x_high:
             k += 1
         stance = stances[k]
         if not stance.x_low <= xb <= stance.x_high:
             continue
         v = stance.velocity_at(xb)
-        jump = (surface.slope(xb, side="right") - surface.slope(xb, side="left")) * v
+        jump = (surface.segment(i).slope - surface.segment(i - 1).slope) * v
         jumps.append(VelocityJump(k, steps[k].apex_time_s + stance.time_at(xb), xb, jump))
     return tuple(jumps)

@@ -7,7 +7,7 @@ problem as ``field: what is wrong``.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -26,11 +26,15 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
+# Coordinates beyond ±10 km are a unit mistake, not a walk; bounding them keeps cosh/sinh finite.
+Coordinate = Annotated[float, Field(ge=-1e4, le=1e4)]
+
+
 class StepModel(_Model):
-    x: float
-    z: float
+    x: Coordinate
+    z: Coordinate
     apex_velocity: float = Field(gt=0.0, le=20.0)
-    y: float | None = None
+    y: Coordinate | None = None
 
 
 class AutoSurfaceModel(_Model):
@@ -39,7 +43,7 @@ class AutoSurfaceModel(_Model):
 
 
 class ComSurfaceModel(_Model):
-    points: list[tuple[float, float]] | None = None
+    points: list[tuple[Coordinate, Coordinate]] | None = None
     auto: AutoSurfaceModel | None = None
 
     @field_validator("points")
@@ -64,8 +68,8 @@ class ComSurfaceModel(_Model):
 
 
 class LateralModel(_Model):
-    com_y: float = 0.0
-    com_vy: float = 0.0
+    com_y: Coordinate = 0.0
+    com_vy: float = Field(default=0.0, ge=-10.0, le=10.0)
     min_step_width: float = Field(default=0.0, ge=-1.0, le=5.0)
     max_step_width: float = Field(default=0.6, gt=0.0, le=5.0)
     max_com_speed_y: float = Field(default=1.0, gt=0.0)

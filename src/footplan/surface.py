@@ -12,17 +12,17 @@ import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
 from footplan.scenario import AutoSurface, StepSpec, SurfacePoints, SurfaceSpec
 
 
-@dataclass(frozen=True)
-class Segment:
+class Segment(NamedTuple):
     """Surface segment ``index``: z = slope·x + intercept for x in [x_start, x_end]."""
 
-    index: int
+    number: int
     x_start: float
     x_end: float
     slope: float
@@ -84,6 +84,18 @@ class PiecewiseLinearSurface:
         xs = self.breakpoints_x
         i = bisect.bisect_right(xs, x) - 1 if side == "right" else bisect.bisect_left(xs, x) - 1
         return min(max(i, 0), len(xs) - 2)
+
+    def spans(self, x_low: float, x_high: float) -> list[tuple[Segment, float, float]]:
+        """(segment, start, end) of each segment over [x_low, x_high], clipped, in x order."""
+        first = self.segment_index_at(x_low, side="right")
+        last = self.segment_index_at(x_high, side="left")
+        segs = self._segments
+        if first == last:
+            return [(segs[first], x_low, x_high)]
+        out = [(segs[first], x_low, segs[first].x_end)]
+        out.extend((segs[i], segs[i].x_start, segs[i].x_end) for i in range(first + 1, last))
+        out.append((segs[last], segs[last].x_start, x_high))
+        return out
 
     def segments_between(self, x_low: float, x_high: float) -> list[Segment]:
         """The segments covering [x_low, x_high], clipped to that interval, in order of x."""

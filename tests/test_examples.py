@@ -1,0 +1,55 @@
+"""Every shipped example plans (both methods) and its outputs are consistent."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import footplan
+from footplan.io.export import write_plan
+
+EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.*"))
+
+
+def test_examples_exist():
+    names = {p.stem for p in EXAMPLES}
+    assert any(n.startswith("flat") for n in names)
+    assert any(n.startswith("rough") for n in names)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_example_plans(path, tmp_path):
+    sc = footplan.load_scenario(path)
+    result = footplan.plan(sc)
+    assert len(result.steps) == len(sc.steps)
+    assert all(abs(s.apex_com_velocity_y) < 1e-12 for s in result.steps if s.y_solved)
+    paper = footplan.plan(sc, method="paper", time_step=1e-3)
+    assert abs(paper.duration_s - result.duration_s) < 0.02 * result.duration_s
+    paths = write_plan(result, tmp_path, rate_hz=200.0)
+    table = np.loadtxt(paths["trajectory"], delimiter=",", skiprows=1)
+    assert table[0, 0] == 0.0 and table[-1, 0] == pytest.approx(result.duration_s, abs=1e-6)
+    # the CoM stays on its surface: z = h(x) at every sample
+    z = np.interp(table[:, 1], result.surface.breakpoints_x, result.surface.breakpoints_z)
+    np.testing.assert_allclose(table[:, 3], z, atol=1e-8)
+
+
+def test_default_scenario_is_the_rough_example():
+    default = footplan.default_scenario()
+    rough = footplan.load_scenario(Path(__file__).parent.parent / "examples/rough_blocks.toml")
+    assert default.steps == rough.steps and default.com_surface == rough.com_surface
+
+
+def test_flat_example_is_symmetric_lipm():
+    sc = footplan.load_scenario(Path(__file__).parent.parent / "examples/flat_walk.toml")
+    result = footplan.plan(sc)
+    steady = [t for t in result.transitions if 1 <= t.from_step <= 4]
+    # equal apex speeds on flat ground: the switch is half-way and durations are equal
+    for t in steady[:-1]:
+        mid = 0.5 * (sc.steps[t.from_step].x + sc.steps[t.to_step].x)
+        assert t.switch_x == pytest.approx(mid, abs=1e-12)
+    durations = [t.duration_s for t in steady[:-1]]
+    assert np.ptp(durations) < 1e-12
+    widths = [s.step_width for s in result.steps[2:6]]
+    assert np.ptp(widths) < 1e-9  # a periodic lateral sway
