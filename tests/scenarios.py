@@ -13,7 +13,7 @@ from footplan.errors import InfeasiblePlanError, TransitionError
 
 
 def random_scenario_dict(
-    rng: np.random.Generator, steps: int, breakpoints: int = 3
+    rng: np.random.Generator, steps: int, breakpoints: int = 3, dual: bool = False
 ) -> dict[str, Any]:
     x = -0.11 + np.concatenate(([0.0], np.cumsum(rng.uniform(0.3, 0.8, steps - 1))))
     z = np.concatenate(([0.0], np.cumsum(rng.uniform(-0.25, 0.25, steps - 1))))
@@ -44,15 +44,19 @@ def random_scenario_dict(
             "max_step_width": 5.0,
             "max_com_speed_y": 100.0,
         },
+        "dual_support": {"enabled": dual},
+        "friction": 2.0,
     }
 
 
-def feasible_scenario(seed: int, steps: int = 5, breakpoints: int = 3) -> footplan.Scenario:
+def feasible_scenario(
+    seed: int, steps: int = 5, breakpoints: int = 3, dual: bool = False
+) -> footplan.Scenario:
     """A random scenario whose transitions all exist (apex speeds repaired with the remedy) and
     whose lateral sway stays within 1 m steps (otherwise the draw is repeated)."""
     rng = np.random.default_rng(seed)
     for _ in range(50):
-        data = random_scenario_dict(rng, steps, breakpoints)
+        data = random_scenario_dict(rng, steps, breakpoints, dual)
         data["lateral"]["max_step_width"] = 1.0
         for _ in range(4 * steps):
             sc = footplan.scenario_from_dict(data)

@@ -28,7 +28,7 @@ def test_example_plans(path, tmp_path):
     paper = footplan.plan(sc, method="paper", time_step=1e-3)
     assert abs(paper.duration_s - result.duration_s) < 0.02 * result.duration_s
     paths = write_plan(result, tmp_path, rate_hz=200.0)
-    table = np.loadtxt(paths["trajectory"], delimiter=",", skiprows=1)
+    table = np.loadtxt(paths["trajectory"], delimiter=",", skiprows=1, usecols=range(11))
     assert table[0, 0] == 0.0 and table[-1, 0] == pytest.approx(result.duration_s, abs=1e-6)
     # the CoM stays on its surface: z = h(x) at every sample
     z = np.interp(table[:, 1], result.surface.breakpoints_x, result.surface.breakpoints_z)

@@ -29,7 +29,11 @@ def flat(vs, xs=None, height=1.0, **extra):
     xs = xs or [0.5 * k for k in range(len(vs))]
     steps = [{"x": x, "z": 0.0, "apex_velocity": v} for x, v in zip(xs, vs, strict=True)]
     steps[0]["y"] = -0.05
-    data = {"steps": steps, "com_surface": {"points": [[-1.0, height], [xs[-1] + 1, height]]}}
+    data = {
+        "steps": steps,
+        "com_surface": {"points": [[-1.0, height], [xs[-1] + 1, height]]},
+        "dual_support": {"enabled": False},
+    }
     data.update(extra)
     return data
 
@@ -89,6 +93,8 @@ def test_remedy_interval_is_exact(seed, factor):
         "steps": [{"x": s.x, "z": s.z, "apex_velocity": s.apex_velocity} for s in sc.steps],
         "com_surface": {"points": [list(p) for p in sc.com_surface.points]},
         "lateral": {"min_step_width": -1, "max_step_width": 5, "max_com_speed_y": 100},
+        "dual_support": {"enabled": False},
+        "friction": 2.0,
     }
     data["steps"][0]["y"] = 0.0
     data["steps"][1]["apex_velocity"] *= factor

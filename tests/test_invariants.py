@@ -26,24 +26,28 @@ def mirrored(sc: footplan.Scenario) -> footplan.Scenario:
             "steps": steps,
             "com_surface": {"points": points},
             "lateral": {"min_step_width": -1, "max_step_width": 5, "max_com_speed_y": 100},
+            "friction": sc.friction,
+            "dual_support": {"enabled": sc.dual_support.enabled},
         }
     )
 
 
 @PROPS
-@given(seed=SEEDS, n=st.integers(min_value=2, max_value=6))
-def test_time_reversal(seed, n):
+@given(seed=SEEDS, n=st.integers(min_value=2, max_value=6), dual=st.booleans())
+def test_time_reversal(seed, n, dual):
     """Walking the mirrored scenario retraces the motion backwards in time (the PIPM is
-    time-reversible): same step durations in reverse order, mirrored switch positions."""
-    sc = feasible_scenario(seed, steps=n, breakpoints=2)
+    time-reversible, and so is the dual phase: s(u) ↦ 1 − s(1 − u) swaps the feet): same step
+    durations in reverse order, mirrored switch positions."""
+    sc = feasible_scenario(seed, steps=n, breakpoints=2, dual=dual)
+    tol = 1e-9 if dual else 1e-12  # dual phases: collocation (1e-13) and shooting (1e-13 s)
     fwd = footplan.plan(sc)
     bwd = footplan.plan(mirrored(sc))
     for a, b in zip(fwd.transitions, reversed(bwd.transitions), strict=True):
-        assert a.duration_s == pytest.approx(b.duration_s, abs=1e-12)
-        assert a.switch_x == pytest.approx(-b.switch_x, abs=1e-12)
-        assert a.switch_velocity == pytest.approx(b.switch_velocity, abs=1e-12)
+        assert a.duration_s == pytest.approx(b.duration_s, abs=tol)
+        assert a.switch_x == pytest.approx(-b.switch_x, abs=tol)
+        assert a.switch_velocity == pytest.approx(b.switch_velocity, abs=tol)
         assert a.switch_time_s - fwd.steps[a.from_step].apex_time_s == pytest.approx(
-            bwd.steps[b.to_step].apex_time_s - b.switch_time_s, abs=1e-12
+            bwd.steps[b.to_step].apex_time_s - b.switch_time_s, abs=tol
         )
 
 
@@ -90,6 +94,7 @@ def test_fixed_lateral_foot_is_honoured_and_reported():
     sc = feasible_scenario(2, steps=4)
     free = footplan.plan(sc)
     data = {
+        "dual_support": {"enabled": False},
         "steps": [
             {"x": s.x, "z": s.z, "apex_velocity": s.apex_velocity}
             | ({"y": s.y} if s.y is not None else {})

@@ -166,3 +166,35 @@ class OutputError(FootplanError):
     """An output file or directory cannot be written."""
 
     exit_code = 2
+
+
+class DualSupportTooLongError(InfeasiblePlanError):
+    """No dual-support phase of the requested length joins the two phase curves.
+
+    ``longest_duration_s`` is the longest phase that fits this transition (0 when none does).
+    """
+
+    def __init__(
+        self, message: str, *, step: int, duration_s: float, longest_duration_s: float,
+        remedy: str | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__(message, step=step, remedy=remedy)
+        self.duration_s = duration_s
+        self.longest_duration_s = longest_duration_s
+
+
+class FrictionError(InfeasiblePlanError):
+    """A contact force must leave its friction cone.
+
+    ``margin_n`` is the best achievable worst margin μ f_n − ‖f_t‖ (N, negative), at
+    ``time_s``; ``required_friction`` the μ that would make it zero.
+    """
+
+    def __init__(
+        self, message: str, *, step: int, time_s: float, margin_n: float,
+        required_friction: float, remedy: str | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__(message, step=step, remedy=remedy)
+        self.time_s = time_s
+        self.margin_n = margin_n
+        self.required_friction = required_friction

@@ -149,12 +149,28 @@ class ExactCurve:
         v_sq = p.orbital_energy + p.omega * p.omega * d * d
         return math.sqrt(v_sq) if v_sq > 0.0 else 0.0
 
+    def acceleration_at(self, x: float) -> float:
+        """ẍ at position x: ω² (x − x_f) on the piece containing x."""
+        p = self._piece_at_x(x)
+        return p.omega * p.omega * (x - self.foot_x)
+
     def time_at(self, x: float) -> float:
         """Time (relative to the anchor) at which the CoM is at x."""
         p = self._piece_at_x(x)
         return p.time_start + hyperbolic_time(
             p.omega, p.x_start - self.foot_x, p.velocity_start, x - self.foot_x, self.velocity_at(x)
         )
+
+    @cached_property
+    def _time_starts(self) -> list[float]:
+        return [p.time_start for p in self.pieces]
+
+    def state_at_time(self, t: float) -> tuple[float, float]:
+        """(x, ẋ) at one time (relative to the anchor), in plain floats."""
+        i = bisect.bisect_right(self._time_starts, t) - 1
+        p = self.pieces[i if i > 0 else 0]
+        d, v = propagate(p.omega, p.x_start - self.foot_x, p.velocity_start, t - p.time_start)
+        return self.foot_x + d, v
 
     def state_at(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(x, ẋ, ẍ) at the given times (relative to the anchor), vectorised per piece."""

@@ -10,17 +10,22 @@ Rule (the authors'): choose y_{k+1} so that ẏ = 0 at the sagittal apex of step
 
     ẏ_apex = Φ21 (y_sw − y_{k+1}) + Φ22 ẏ_sw = 0   ⇒   y_{k+1} = y_sw + Φ22 ẏ_sw / Φ21,
 
-exact (no tolerance). A fixed y_{k+1} is used as given and the resulting ẏ_apex reported. The
+exact (no tolerance); through a dual-support phase see :func:`solve_lateral`. A fixed y_{k+1}
+is used as given and the resulting ẏ_apex reported. The
 signed step width y_left − y_right must lie in [min_step_width, max_step_width]; a rule that
 would leave it is an error, never a clamp.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
+from footplan.chebyshev import chebyshev_grid
 from footplan.errors import Interval, LateralPlacementError, LateralSpeedError
+from footplan.moving_pivot import CHEBYSHEV_ORDER, DualPhaseMotion
 from footplan.scenario import LateralSettings, Side, StepSpec
 from footplan.stance import Matrix2, StanceMotion
 
@@ -36,13 +41,6 @@ class LateralStep:
     step_width: float | None
     peak_com_speed_y: float
     peak_time_s: float
-
-
-@dataclass(frozen=True)
-class LateralSolution:
-    steps: tuple[LateralStep, ...]
-    switch_com_y: tuple[float, ...]
-    switch_com_vy: tuple[float, ...]
 
 
 def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
@@ -72,17 +70,41 @@ def allowed_y(side_next: Side, y_prev: float, settings: LateralSettings) -> Inte
     return Interval(y_prev - settings.max_step_width, y_prev - settings.min_step_width)
 
 
+@dataclass(frozen=True)
+class Handover:
+    """How support passes from foot k to foot k+1, as the lateral solve needs it.
+
+    ``time_out`` is when foot k's single support ends (relative to apex k), ``time_in`` when
+    foot k+1's begins (relative to apex k+1, ≤ 0); ``dual`` the dual-support motion between
+    them, ``None`` for an instant switch (then both are the switch time).
+    """
+
+    time_out: float
+    time_in: float
+    dual: DualPhaseMotion | None = None
+
+
+@dataclass(frozen=True)
+class LateralSolution:
+    steps: tuple[LateralStep, ...]
+    out_state: tuple[tuple[float, float], ...]  # (y, ẏ) when foot k's single support ends
+    in_state: tuple[tuple[float, float], ...]  # (y, ẏ) when foot k+1's single support begins
+
+
 def solve_lateral(
     steps: Sequence[StepSpec],
     stances: Sequence[StanceMotion],
-    switch_times: Sequence[tuple[float, float]],
+    handovers: Sequence[Handover],
     settings: LateralSettings,
     step_sides: Sequence[Side],
     apex_times: Sequence[float],
 ) -> LateralSolution:
-    """Solve y_1 … y_{N−1} step by step (SPEC §7).
+    """Solve y_1 … y_{N−1} step by step (SPEC §7), through dual phases where there are any.
 
-    ``switch_times[k]`` is (switch time relative to apex k, relative to apex k+1 — negative).
+    Across a handover the state where foot k+1's single support begins is affine in y_{k+1}:
+    (y_in, ẏ_in) = (A + B y_{k+1}, C + D y_{k+1}) — B = D = 0 for an instant switch; for a dual
+    phase, y_{k+1} enters through the moving CoP. Then ẏ_apex = Φ21 (y_in − y_{k+1}) + Φ22 ẏ_in
+    = 0 gives y_{k+1} = −(Φ21 A + Φ22 C) / (Φ21 (B − 1) + Φ22 D).
     """
     y0 = steps[0].y
     assert y0 is not None, "step 0 needs y (validated by the schema)"
@@ -90,16 +112,31 @@ def solve_lateral(
     foot_y = [y0]
     apex_y, apex_vy = [settings.com_y], [settings.com_vy]
     peaks = [(abs(settings.com_vy), apex_times[0])] * n
-    sw_y: list[float] = []
-    sw_vy: list[float] = []
+    out_states: list[tuple[float, float]] = []
+    in_states: list[tuple[float, float]] = []
     for k in range(n - 1):
-        tau_out, tau_in = switch_times[k]
+        h = handovers[k]
         e, vy = apex_y[k] - foot_y[k], apex_vy[k]
-        e_sw, vy_sw = _apply(stances[k].lateral_transfer(0.0, tau_out), e, vy)
-        y_sw = foot_y[k] + e_sw
-        phi = stances[k + 1].lateral_transfer(tau_in, 0.0)
+        e_out, vy_out = _apply(stances[k].lateral_transfer(0.0, h.time_out), e, vy)
+        y_out = foot_y[k] + e_out
+        if h.dual is None:
+            a, b, c, d = y_out, 0.0, vy_out, 0.0
+        else:
+            a, c = h.dual.lateral_end(y_out, vy_out, foot_y[k], 0.0)  # affine in y_{k+1}:
+            a1, c1 = h.dual.lateral_end(y_out, vy_out, foot_y[k], 1.0)
+            b, d = a1 - a, c1 - c
+        phi = stances[k + 1].lateral_transfer(h.time_in, 0.0)
         given = steps[k + 1].y
-        y_next = y_sw + phi[3] * vy_sw / phi[2] if given is None else given
+        if given is None:
+            y_next = -(phi[2] * a + phi[3] * c) / (phi[2] * (b - 1.0) + phi[3] * d)
+        else:
+            y_next = given
+
+        def apex_speed(
+            y: float, a: float = a, b: float = b, c: float = c, d: float = d, phi: Matrix2 = phi
+        ) -> float:
+            return float(phi[2] * (a + b * y - y) + phi[3] * (c + d * y))
+
         width = signed_width(step_sides[k + 1], foot_y[k], y_next)
         if not settings.min_step_width <= width <= settings.max_step_width:
             raise _width_error(
@@ -110,20 +147,31 @@ def solve_lateral(
                 width,
                 given is None,
                 settings,
-                phi,
-                y_sw,
-                vy_sw,
+                apex_speed,
             )
-        e_apex, vy_apex = _apply(phi, y_sw - y_next, vy_sw)
-        out_peak, out_t = stances[k].lateral_speed_peak(e, vy, 0.0, tau_out)
-        in_peak, in_t = stances[k + 1].lateral_speed_peak(y_sw - y_next, vy_sw, tau_in, 0.0)
-        for speed, t in ((out_peak, apex_times[k] + out_t), (in_peak, apex_times[k + 1] + in_t)):
-            _check_speed(k, speed, t, settings)
-        peaks[k] = max(peaks[k], (out_peak, apex_times[k] + out_t))
-        peaks[k + 1] = (in_peak, apex_times[k + 1] + in_t)
+        y_in, vy_in = a + b * y_next, c + d * y_next
+        e_apex, vy_apex = _apply(phi, y_in - y_next, vy_in)
+        parts = [
+            _shift(stances[k].lateral_speed_peak(e, vy, 0.0, h.time_out), apex_times[k]),
+            _shift(
+                stances[k + 1].lateral_speed_peak(y_in - y_next, vy_in, h.time_in, 0.0),
+                apex_times[k + 1],
+            ),
+        ]
+        if h.dual is not None:  # |ẏ| at the collocation nodes of the phase
+            vy_dual = h.dual.node_velocities(
+                h.dual.lateral_coefficients(y_out, vy_out, foot_y[k], y_next)
+            )
+            i = int(np.argmax(np.abs(vy_dual)))
+            t_node = h.dual.duration * float(chebyshev_grid(CHEBYSHEV_ORDER).nodes[i])
+            parts.append((float(abs(vy_dual[i])), apex_times[k] + h.time_out + t_node))
+        for speed, t_peak in parts:
+            _check_speed(k, speed, t_peak, settings)
+        peaks[k] = max(peaks[k], parts[0], *parts[2:])
+        peaks[k + 1] = parts[1]
         foot_y.append(y_next)
-        sw_y.append(y_sw)
-        sw_vy.append(vy_sw)
+        out_states.append((y_out, vy_out))
+        in_states.append((y_in, vy_in))
         apex_y.append(y_next + e_apex)
         apex_vy.append(vy_apex)
     out = tuple(
@@ -138,7 +186,11 @@ def solve_lateral(
         )
         for k in range(n)
     )
-    return LateralSolution(out, tuple(sw_y), tuple(sw_vy))
+    return LateralSolution(out, tuple(out_states), tuple(in_states))
+
+
+def _shift(peak: tuple[float, float], t0: float) -> tuple[float, float]:
+    return peak[0], peak[1] + t0
 
 
 def _check_speed(k: int, speed: float, t: float, settings: LateralSettings) -> None:
@@ -164,9 +216,7 @@ def _width_error(
     width: float,
     solved: bool,
     settings: LateralSettings,
-    phi: Matrix2,
-    y_sw: float,
-    vy_sw: float,
+    apex_speed: Callable[[float], float],
 ) -> LateralPlacementError:
     allowed = allowed_y(side, y_prev, settings)
     bound = "min_step_width" if width < settings.min_step_width else "max_step_width"
@@ -174,7 +224,6 @@ def _width_error(
     by = abs(width - limit)
     if solved:
         nearest = min(max(y_next, allowed.low), allowed.high)
-        vy_at = phi[2] * (y_sw - nearest) + phi[3] * vy_sw
         what = (
             f"step {step} ({side}): zero lateral speed at its apex needs the foot at "
             f"y = {y_next:.4f} m, a step width of {width:.4f} m, {by:.4f} m "
@@ -183,7 +232,7 @@ def _width_error(
         remedy = (
             f"set lateral.{bound} to {width:.4f} m or {'less' if width < limit else 'more'}, "
             f"or fix steps[{step}].y = {nearest:.4f} (the nearest allowed) and accept a lateral "
-            f"apex speed of {vy_at:.4f} m/s"
+            f"apex speed of {apex_speed(nearest):.4f} m/s"
         )
     else:
         what = (

@@ -65,12 +65,26 @@ class PaperCurve:
         """ẋ at x, linear interpolation between nodes (as the demo's crossing search does)."""
         return float(np.interp(x, self.x, self.velocity))
 
+    def acceleration_at(self, x: float) -> float:
+        """ẍ of the scheme's interval containing x."""
+        i = int(
+            np.clip(
+                np.searchsorted(self.x, x, side="right") - 1, 0, len(self.interval_acceleration) - 1
+            )
+        )
+        return float(self.interval_acceleration[i])
+
     def time_at(self, x: float) -> float:
         return float(np.interp(x, self.x, self.times))
 
     def _interval(self, times: FloatArray) -> NDArray[np.intp]:
         n = len(self.interval_acceleration)
         return np.clip(np.searchsorted(self.times, times, side="right") - 1, 0, n - 1)
+
+    def state_at_time(self, t: float) -> tuple[float, float]:
+        """(x, ẋ) at one time, on the scheme's parabola."""
+        x, v, _ = self.state_at(np.array([t]))
+        return float(x[0]), float(v[0])
 
     def state_at(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(x, ẋ, ẍ) at ``times``: the scheme's parabola on each interval."""

@@ -1,121 +1,122 @@
-"""The planner: scenario → surface → phase curves → switches → lateral solve → :class:`Plan`.
+"""The planner: scenario → surface → phase curves → hand-overs → lateral solve → :class:`Plan`.
 
-Stages (SPEC §3–5, §7):
+Stages (SPEC §3–7):
 
 1. Build the CoM surface and check it covers every foothold.
 2. For each pair of steps, the forward phase curve of foot k from apex k and the backward curve
    of foot k+1 from apex k+1, exactly (``method="exact"``) or with the paper's
-   constant-acceleration scheme (``method="paper"``, Eqs. 15–16, step ``time_step``).
-3. The switch where they cross; apex times t_{k+1} = t_k + τ_out,k + τ_in,k.
-4. The stance motion of every foot between its two switches.
-5. The lateral foot placements and checks of SPEC §7.
+   constant-acceleration scheme (``method="paper"``, Eqs. 15–16, step ``time_step``), and the
+   instant switch where they cross (:mod:`footplan.transition`).
+3. Where dual support is enabled, the dual phase that joins the two curves
+   (:mod:`footplan.dual_transition`); apex times follow.
+4. The single-support motion of every foot between its hand-overs.
+5. The lateral foot placements and checks (:mod:`footplan.lateral`).
+6. The contact schedule (phases), the quintic comparison blend if asked for, and the friction
+   check of every contact force (:mod:`footplan.friction_check`).
 """
 
 from __future__ import annotations
 
 import time
-from typing import Literal
+from dataclasses import dataclass
 
-from footplan.errors import FootplanError, InfeasiblePlanError, ScenarioError, SurfaceCoverageError
+import numpy as np
+
+from footplan.dual_transition import DualSwitch, solve_dual_transition
+from footplan.errors import InfeasiblePlanError, ScenarioError, SurfaceCoverageError
 from footplan.exact_curve import ExactCurve, build_exact_curve, join_exact_curves
-from footplan.lateral import sides, solve_lateral
+from footplan.friction_check import check_friction
+from footplan.lateral import Handover, LateralSolution, sides, solve_lateral
+from footplan.moving_pivot import CHEBYSHEV_ORDER
 from footplan.paper_curve import PaperCurve, integrate_paper_curve, join_paper_curves
+from footplan.phases import DualPhase, Phase, SinglePhase
+from footplan.quintic_blend import blend_transitions
 from footplan.result import (
+    DualSupportResult,
     Plan,
     PlanDiagnostics,
     StepResult,
     TransitionResult,
     VelocityJump,
 )
+from footplan.sampling import kinematics_at
 from footplan.scenario import Scenario
 from footplan.stance import StanceMotion
 from footplan.surface import PiecewiseLinearSurface, build_surface
 from footplan.transition import Switch, find_switch_exact, find_switch_paper
 
-Method = Literal["exact", "paper"]
 METHODS = ("exact", "paper")
 DEFAULT_TIME_STEP = 1e-4
+
+
+@dataclass(frozen=True)
+class _Handover:
+    """Where foot k's single support ends (τ after apex k, x, ẋ) and foot k+1's begins
+    (τ before apex k+1, x, ẋ); ``dual`` is the phase between them (``None``: instant)."""
+
+    out_time: float
+    out_x: float
+    out_velocity: float
+    in_time: float
+    in_x: float
+    in_velocity: float
+    dual: DualSwitch | None
 
 
 def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_TIME_STEP) -> Plan:
     """Plan the walk of ``scenario``.
 
     ``method="exact"`` (default) uses the closed forms of SPEC §3 on every surface segment;
-    ``method="paper"`` the paper's time stepping with ε = ``time_step`` seconds.
+    ``method="paper"`` the paper's time stepping with ε = ``time_step`` seconds. Dual-support
+    phases, when enabled, are integrated by Chebyshev collocation in both cases.
     Raises :class:`InfeasiblePlanError` (a subclass naming the step, with a remedy) when no
     motion satisfies the scenario.
     """
     if method not in METHODS:
-        raise ScenarioError(
-            f"unknown method {method!r}", location="method", remedy="use 'exact' or 'paper'"
-        )
+        raise ScenarioError(f"unknown method {method!r}", location="method",
+                            remedy="use 'exact' or 'paper'")  # fmt: skip
     if method == "paper" and not 1e-7 <= time_step <= 0.05:
-        raise ScenarioError(
-            f"time step {time_step!r} s is outside [1e-7, 0.05] s",
-            location="time_step",
-            remedy="the paper used 1e-4 s",
-        )
-    if scenario.dual_support.enabled:
-        raise FootplanError(
-            "dual support is not available yet in this version of footplan",
-            remedy="set [dual_support] enabled = false",
-        )
+        raise ScenarioError(f"time step {time_step!r} s is outside [1e-7, 0.05] s",
+                            location="time_step", remedy="the paper used 1e-4 s")  # fmt: skip
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     steps = scenario.steps
-    g = scenario.gravity
+    n = len(steps)
     surface = build_surface(scenario.com_surface, steps)
     _check_coverage(surface, scenario)
 
-    # stages 2–3: phase curves and switches
+    # stage 2: phase curves and instant switches
     tic = time.perf_counter()
+    curves: list[tuple[StanceMotion, StanceMotion]] = []
     switches: list[Switch] = []
-    exact_parts: list[tuple[ExactCurve, ExactCurve]] = []
-    paper_parts: list[tuple[PaperCurve, PaperCurve]] = []
-    for k in range(len(steps) - 1):
-        a, b = steps[k], steps[k + 1]
-        if method == "exact":
-            fwd, bwd = _exact_pair(surface, scenario, k)
-            switches.append(find_switch_exact(fwd, bwd, step=k, next_apex_velocity=b.apex_velocity))
-            exact_parts.append((fwd, bwd))
-        else:
-            common = {"gravity": g, "time_step": time_step}
-            pf = integrate_paper_curve(
-                surface, step=k, foot_x=a.x, foot_z=a.z, anchor_x=a.x,
-                anchor_velocity=a.apex_velocity, x_limit=b.x, **common,
-            )  # fmt: skip
-            pb = integrate_paper_curve(
-                surface, step=k + 1, foot_x=b.x, foot_z=b.z, anchor_x=b.x,
-                anchor_velocity=b.apex_velocity, x_limit=a.x, **common,
-            )  # fmt: skip
-            sw = find_switch_paper(pf, pb, a.x, b.x)
-            if sw is None:
-                raise _paper_no_crossing(surface, scenario, k, time_step)
-            switches.append(sw)
-            paper_parts.append((pf, pb))
+    for k in range(n - 1):
+        fwd, bwd, sw = _curves_and_switch(surface, scenario, k, method, time_step)
+        curves.append((fwd, bwd))
+        switches.append(sw)
     timings["transitions"] = time.perf_counter() - tic
 
-    apex_times = [0.0]
-    for sw in switches:
-        apex_times.append(apex_times[-1] + sw.time_after_apex + sw.time_before_apex)
-
-    # stage 4: the stance motion of every foot between its switches
+    # stage 3: dual-support phases where enabled (the dynamic model)
     tic = time.perf_counter()
-    stances: list[StanceMotion] = []
-    for k, st in enumerate(steps):
-        sw_in = switches[k - 1] if k > 0 else None
-        sw_out = switches[k] if k < len(switches) else None
-        if method == "exact":
-            stances.append(_exact_stance(k, exact_parts, sw_in, sw_out))
-        else:
-            stances.append(_paper_stance(k, paper_parts, sw_in, sw_out, st.x, st.apex_velocity))
+    handovers = [_handover(surface, scenario, k, curves[k], switches[k]) for k in range(n - 1)]
+    timings["dual_support"] = time.perf_counter() - tic
+    apex_times = [0.0]
+    for h in handovers:
+        dual = h.dual.duration if h.dual else 0.0
+        apex_times.append(apex_times[-1] + h.out_time + dual + h.in_time)
+
+    # stage 4: the single-support motion of every foot between its hand-overs
+    tic = time.perf_counter()
+    stances = [_stance(k, method, curves, handovers) for k in range(n)]
     timings["stances"] = time.perf_counter() - tic
 
     # stage 5: lateral placement
     tic = time.perf_counter()
     step_sides = sides(steps, scenario.lateral)
-    switch_times = [(sw.time_after_apex, -sw.time_before_apex) for sw in switches]
-    lateral = solve_lateral(steps, stances, switch_times, scenario.lateral, step_sides, apex_times)
+    lateral = solve_lateral(
+        steps, stances,
+        [Handover(h.out_time, -h.in_time, h.dual.motion if h.dual else None) for h in handovers],
+        scenario.lateral, step_sides, apex_times,
+    )  # fmt: skip
     timings["lateral"] = time.perf_counter() - tic
 
     step_results = tuple(
@@ -129,49 +130,213 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
             apex_com_position=(st.x, lateral.steps[k].apex_com_y, surface.height(st.x)),
             apex_com_velocity_y=lateral.steps[k].apex_com_vy,
             step_width=lateral.steps[k].step_width,
-            stance_start_time_s=apex_times[k] - switches[k - 1].time_before_apex if k else 0.0,
-            stance_end_time_s=(
-                apex_times[k] + switches[k].time_after_apex if k < len(switches) else apex_times[k]
-            ),
+            stance_start_time_s=apex_times[k] - handovers[k - 1].in_time if k else 0.0,
+            stance_end_time_s=apex_times[k] + handovers[k].out_time if k < n - 1 else apex_times[k],
             peak_com_speed_y=lateral.steps[k].peak_com_speed_y,
         )
         for k, st in enumerate(steps)
     )
+
+    # stage 6: phases, comparison blend, friction
+    tic = time.perf_counter()
+    phases = _phases(step_results, stances, handovers, lateral)
+    draft = Plan(scenario, surface, step_results, (), _diagnostics(method, time_step, 0.0, timings,
+                 (), lateral, 0.0), tuple(stances), tuple(phases))  # fmt: skip
+    phases, quintic = blend_transitions(draft, switches)
+    draft = Plan(scenario, surface, step_results, (), draft.diagnostics, tuple(stances),
+                 tuple(phases))  # fmt: skip
+    friction = check_friction(draft)
+    timings["contact_forces"] = time.perf_counter() - tic
     transitions = tuple(
-        TransitionResult(
-            from_step=k,
-            to_step=k + 1,
-            switch_x=sw.x,
-            switch_time_s=apex_times[k] + sw.time_after_apex,
-            switch_velocity=sw.velocity,
-            switch_com_position=(sw.x, lateral.switch_com_y[k], surface.height(sw.x)),
-            switch_com_velocity_y=lateral.switch_com_vy[k],
-            duration_s=sw.time_after_apex + sw.time_before_apex,
-        )
-        for k, sw in enumerate(switches)
-    )
-    lateral_start = tuple(
-        (lateral.steps[0].apex_com_y - lateral.steps[0].foot_y, lateral.steps[0].apex_com_vy, 0.0)
-        if k == 0
-        else (
-            lateral.switch_com_y[k - 1] - lateral.steps[k].foot_y,
-            lateral.switch_com_vy[k - 1],
-            -switches[k - 1].time_before_apex,
-        )
-        for k in range(len(steps))
+        _transition_result(draft, k, switches[k], handovers[k], lateral, friction, quintic.get(k))
+        for k in range(n - 1)
     )
     jumps = _velocity_jumps(surface, stances, step_results)
-    compute = time.perf_counter() - t_start
-    diagnostics = PlanDiagnostics(
+    diagnostics = _diagnostics(method, time_step, time.perf_counter() - t_start, timings, jumps,
+                               lateral, friction.min_margin)  # fmt: skip
+    return Plan(scenario, surface, step_results, transitions, diagnostics, tuple(stances),
+                tuple(phases))  # fmt: skip
+
+
+def _diagnostics(
+    method: str, time_step: float, compute: float, timings: dict[str, float],
+    jumps: tuple[VelocityJump, ...], lateral: LateralSolution, min_margin: float,
+) -> PlanDiagnostics:  # fmt: skip
+    return PlanDiagnostics(
         method=method,
         time_step_s=time_step if method == "paper" else None,
         compute_time_s=compute,
-        timings_s=timings,
+        timings_s=dict(timings),
         vertical_velocity_jumps=jumps,
         max_lateral_apex_speed=max(abs(s.apex_com_vy) for s in lateral.steps[1:]),
+        min_friction_margin=min_margin,
     )
-    return Plan(
-        scenario, surface, step_results, transitions, diagnostics, tuple(stances), lateral_start
+
+
+def _curves_and_switch(
+    surface: PiecewiseLinearSurface, scenario: Scenario, k: int, method: str, time_step: float
+) -> tuple[StanceMotion, StanceMotion, Switch]:
+    a, b = scenario.steps[k], scenario.steps[k + 1]
+    if method == "exact":
+        fwd, bwd = _exact_pair(surface, scenario, k)
+        return fwd, bwd, find_switch_exact(fwd, bwd, step=k, next_apex_velocity=b.apex_velocity)
+    common = {"gravity": scenario.gravity, "time_step": time_step}
+    pf = integrate_paper_curve(
+        surface, step=k, foot_x=a.x, foot_z=a.z, anchor_x=a.x,
+        anchor_velocity=a.apex_velocity, x_limit=b.x, **common,
+    )  # fmt: skip
+    pb = integrate_paper_curve(
+        surface, step=k + 1, foot_x=b.x, foot_z=b.z, anchor_x=b.x,
+        anchor_velocity=b.apex_velocity, x_limit=a.x, **common,
+    )  # fmt: skip
+    sw = find_switch_paper(pf, pb, a.x, b.x)
+    if sw is None:
+        raise _paper_no_crossing(surface, scenario, k, time_step)
+    return pf, pb, sw
+
+
+def _handover(
+    surface: PiecewiseLinearSurface,
+    scenario: Scenario,
+    k: int,
+    curves: tuple[StanceMotion, StanceMotion],
+    sw: Switch,
+) -> _Handover:
+    settings = scenario.dual_support_of(k)
+    if not settings.enabled or settings.model != "dynamic":
+        return _Handover(sw.time_after_apex, sw.x, sw.velocity, sw.time_before_apex, sw.x,
+                         sw.velocity, None)  # fmt: skip
+    duration = settings.duration_s
+    if duration is None:
+        duration = settings.fraction * (sw.time_after_apex + sw.time_before_apex)
+    a, b = scenario.steps[k], scenario.steps[k + 1]
+    fwd, bwd = curves
+    ds = solve_dual_transition(
+        surface, fwd, bwd, sw, step=k, duration=duration, gravity=scenario.gravity,
+        trailing=(a.x, 0.0, a.z), leading=(b.x, 0.0, b.z),
+    )  # fmt: skip
+    return _Handover(ds.start_after_apex, ds.start_x, ds.start_velocity, ds.end_before_apex,
+                     ds.end_x, bwd.velocity_at(ds.end_x), ds)  # fmt: skip
+
+
+def _stance(
+    k: int, method: str, curves: list[tuple[StanceMotion, StanceMotion]],
+    handovers: list[_Handover],
+) -> StanceMotion:  # fmt: skip
+    """Foot k's single support: from hand-over k−1 (on the curve through apex k from behind)
+    to hand-over k (on the curve leaving apex k)."""
+    h_in = handovers[k - 1] if k > 0 else None
+    h_out = handovers[k] if k < len(handovers) else None
+    if method == "exact":
+        left_e = right_e = None
+        if h_in is not None:
+            c = curves[k - 1][1]
+            assert isinstance(c, ExactCurve)
+            left_e = c.restricted(h_in.in_x, c.foot_x)
+        if h_out is not None:
+            c = curves[k][0]
+            assert isinstance(c, ExactCurve)
+            right_e = c.restricted(c.foot_x, h_out.out_x)
+        if left_e is not None and right_e is not None:
+            return join_exact_curves(left_e, right_e)
+        out_e = left_e if left_e is not None else right_e
+        assert out_e is not None
+        return out_e
+    left_p = right_p = None
+    if h_in is not None:
+        c = curves[k - 1][1]
+        assert isinstance(c, PaperCurve)
+        apex_v = float(c.velocity[-1])
+        left_p = c.cut(-h_in.in_time, 0.0, h_in.in_x, c.x_high, h_in.in_velocity, apex_v)
+    if h_out is not None:
+        c = curves[k][0]
+        assert isinstance(c, PaperCurve)
+        apex_v = float(c.velocity[0])
+        right_p = c.cut(0.0, h_out.out_time, c.x_low, h_out.out_x, apex_v, h_out.out_velocity)
+    if left_p is not None and right_p is not None:
+        return join_paper_curves(left_p, right_p)
+    out_p = left_p if left_p is not None else right_p
+    assert out_p is not None
+    return out_p
+
+
+def _phases(
+    steps: tuple[StepResult, ...], stances: list[StanceMotion], handovers: list[_Handover],
+    lateral: LateralSolution,
+) -> list[Phase]:  # fmt: skip
+    phases: list[Phase] = []
+    for k, st in enumerate(steps):
+        foot_y = st.foot_position_world[1]
+        if k == 0:
+            lat = (lateral.steps[0].apex_com_y - foot_y, lateral.steps[0].apex_com_vy, 0.0)
+        else:
+            y_in, vy_in = lateral.in_state[k - 1]
+            lat = (y_in - foot_y, vy_in, -handovers[k - 1].in_time)
+        phases.append(SinglePhase(k, st.stance_start_time_s, st.stance_end_time_s,
+                                  st.apex_time_s, stances[k], foot_y, lat))  # fmt: skip
+        if k < len(handovers) and handovers[k].dual is not None:
+            ds = handovers[k].dual
+            assert ds is not None
+            start = st.stance_end_time_s
+            phases.append(DualPhase(k, start, start + ds.duration, ds.motion, foot_y,
+                                    steps[k + 1].foot_position_world[1],
+                                    lateral.out_state[k]))  # fmt: skip
+    return phases
+
+
+def _transition_result(
+    plan_: Plan, k: int, sw: Switch, h: _Handover, lateral: LateralSolution,
+    friction: object, quintic: object,
+) -> TransitionResult:  # fmt: skip
+    from footplan.friction_check import FrictionSummary
+    from footplan.result import QuinticResult
+
+    assert isinstance(friction, FrictionSummary)
+    assert quintic is None or isinstance(quintic, QuinticResult)
+    a, b = plan_.steps[k], plan_.steps[k + 1]
+    dual = None
+    peak = max(h.out_velocity, h.in_velocity)
+    if h.dual is None:
+        t_sw = a.apex_time_s + sw.time_after_apex
+        y_sw, vy_sw = lateral.out_state[k]
+        state = (sw.x, sw.velocity, y_sw, vy_sw)
+    else:
+        t0 = a.stance_end_time_s
+        t_sw = t0 + 0.5 * h.dual.duration
+        y0, vy0 = lateral.out_state[k]
+        _, (x, vx, _, y, vy, _) = h.dual.motion.node_kinematics(
+            y0, vy0, a.foot_position_world[1], b.foot_position_world[1]
+        )
+        mid = CHEBYSHEV_ORDER // 2  # u = 1/2 is a node for an even order
+        state = (float(x[mid]), float(vx[mid]), float(y[mid]), float(vy[mid]))
+        peak = max(peak, float(np.max(vx)))
+        dual = DualSupportResult(
+            start_time_s=t0,
+            end_time_s=t0 + h.dual.duration,
+            start_x=h.dual.start_x,
+            end_x=h.dual.end_x,
+            min_friction_margin=friction.dual_min_margin.get(k, float("nan")),
+            max_internal_force=friction.dual_max_internal.get(k, 0.0),
+        )
+    if quintic is not None:
+        _, q_vel, _ = kinematics_at(
+            plan_, np.linspace(quintic.window_start_s, quintic.window_end_s, 65)
+        )
+        peak = max(peak, float(np.max(q_vel[:, 0])))
+    z_sw = plan_.surface.height(state[0])
+    return TransitionResult(
+        from_step=k,
+        to_step=k + 1,
+        switch_x=state[0],
+        switch_time_s=t_sw,
+        switch_velocity=state[1],
+        switch_com_position=(state[0], state[2], z_sw),
+        switch_com_velocity_y=state[3],
+        duration_s=b.apex_time_s - a.apex_time_s,
+        peak_velocity=peak,
+        instant_switch_velocity=sw.velocity,
+        dual_support=dual,
+        quintic=quintic,
     )
 
 
@@ -205,44 +370,6 @@ def _exact_pair(
         anchor_velocity=b.apex_velocity, x_low=a.x, x_high=b.x,
     )  # fmt: skip
     return fwd, bwd
-
-
-def _exact_stance(
-    k: int,
-    parts: list[tuple[ExactCurve, ExactCurve]],
-    sw_in: Switch | None,
-    sw_out: Switch | None,
-) -> ExactCurve:
-    """Foot k's motion from switch k−1 to switch k, cut from the curves the switches used."""
-    left = parts[k - 1][1].restricted(sw_in.x, parts[k - 1][1].foot_x) if sw_in else None
-    right = parts[k][0].restricted(parts[k][0].foot_x, sw_out.x) if sw_out else None
-    if left is not None and right is not None:
-        return join_exact_curves(left, right)
-    out = left if left is not None else right
-    assert out is not None
-    return out
-
-
-def _paper_stance(
-    k: int,
-    parts: list[tuple[PaperCurve, PaperCurve]],
-    sw_in: Switch | None,
-    sw_out: Switch | None,
-    x_apex: float,
-    v_apex: float,
-) -> PaperCurve:
-    left = right = None
-    if sw_in is not None:  # backward curve of foot k, from the switch k−1 up to apex k
-        bwd = parts[k - 1][1]
-        left = bwd.cut(-sw_in.time_before_apex, 0.0, sw_in.x, x_apex, sw_in.velocity, v_apex)
-    if sw_out is not None:  # forward curve of foot k, from apex k to the switch k
-        fwd = parts[k][0]
-        right = fwd.cut(0.0, sw_out.time_after_apex, x_apex, sw_out.x, v_apex, sw_out.velocity)
-    if left is not None and right is not None:
-        return join_paper_curves(left, right)
-    out = left if left is not None else right
-    assert out is not None
-    return out
 
 
 def _paper_no_crossing(

@@ -9,9 +9,11 @@ from typing import Any
 import numpy as np
 
 from footplan._version import __version__
+from footplan.phases import Phase
+from footplan.sampling import sample_at
 from footplan.scenario import Scenario, Side
 from footplan.stance import StanceMotion
-from footplan.surface import PiecewiseLinearSurface, surface_arrays
+from footplan.surface import PiecewiseLinearSurface
 from footplan.trajectory import Trajectory
 
 
@@ -34,8 +36,44 @@ class StepResult:
 
 
 @dataclass(frozen=True)
+class DualSupportResult:
+    """The dual-support phase of a transition (times absolute, x of the CoM)."""
+
+    start_time_s: float
+    end_time_s: float
+    start_x: float
+    end_x: float
+    min_friction_margin: float
+    max_internal_force: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_time_s - self.start_time_s
+
+
+@dataclass(frozen=True)
+class QuinticResult:
+    """The demo code's quintic blend over [window_start, window_end] (comparison model).
+
+    ``max_moment_residual`` (N·m) is the largest moment about the CoM that no pair of point
+    forces at the two footholds can produce; ``realisable`` is whether it stays below 1e-6 N·m.
+    """
+
+    window_start_s: float
+    window_end_s: float
+    max_moment_residual: float
+    realisable: bool
+
+
+@dataclass(frozen=True)
 class TransitionResult:
-    """The switch from step k to step k+1 (instant switch: single support on both sides)."""
+    """The hand-over from step k to step k+1.
+
+    For an instant switch, ``switch_*`` is where the two phase curves cross; with dual support
+    it is the middle of the dual phase (load ratio s = 0.5). ``peak_velocity`` is the largest
+    forward CoM speed between the two apexes; ``instant_switch_velocity`` the speed at the
+    crossing of the two curves, the peak an instant switch would have.
+    """
 
     from_step: int
     to_step: int
@@ -45,6 +83,10 @@ class TransitionResult:
     switch_com_position: tuple[float, float, float]
     switch_com_velocity_y: float
     duration_s: float
+    peak_velocity: float
+    instant_switch_velocity: float
+    dual_support: DualSupportResult | None = None
+    quintic: QuinticResult | None = None
 
 
 @dataclass(frozen=True)
@@ -65,11 +107,16 @@ class PlanDiagnostics:
     timings_s: dict[str, float]
     vertical_velocity_jumps: tuple[VelocityJump, ...]
     max_lateral_apex_speed: float
+    min_friction_margin: float
 
 
 @dataclass(frozen=True)
 class Plan:
-    """A solved plan. ``stances[k]`` is the motion over foot k (time relative to apex k)."""
+    """A solved plan.
+
+    ``stances[k]`` is the single-support motion over foot k (time relative to apex k);
+    ``phases`` the contact schedule in time order, which :meth:`sample` evaluates.
+    """
 
     scenario: Scenario
     surface: PiecewiseLinearSurface
@@ -77,7 +124,7 @@ class Plan:
     transitions: tuple[TransitionResult, ...]
     diagnostics: PlanDiagnostics
     stances: tuple[StanceMotion, ...] = field(repr=False)
-    lateral_start: tuple[tuple[float, float, float], ...] = field(repr=False)
+    phases: tuple[Phase, ...] = field(repr=False)
 
     @property
     def duration_s(self) -> float:
@@ -96,6 +143,10 @@ class Plan:
         if times[-1] < self.duration_s - 1e-12:
             times = np.append(times, self.duration_s)
         return sample_at(self, times, rate_hz)
+
+    def sample_times(self, times: Sequence[float] | np.ndarray) -> Trajectory:
+        """Evaluate the plan at arbitrary times in [0, duration]."""
+        return sample_at(self, times, 0.0)
 
     def to_dict(self) -> dict[str, Any]:
         """The content of ``plan.json``."""
@@ -137,7 +188,27 @@ class Plan:
                     "switch_com": list(t.switch_com_position),
                     "switch_com_vy": t.switch_com_velocity_y,
                     "duration": t.duration_s,
-                    "dual_support": None,
+                    "peak_velocity": t.peak_velocity,
+                    "instant_switch_velocity": t.instant_switch_velocity,
+                    "dual_support": None
+                    if t.dual_support is None
+                    else {
+                        "start_time": t.dual_support.start_time_s,
+                        "end_time": t.dual_support.end_time_s,
+                        "start_x": t.dual_support.start_x,
+                        "end_x": t.dual_support.end_x,
+                        "duration": t.dual_support.duration_s,
+                        "min_friction_margin": t.dual_support.min_friction_margin,
+                        "max_internal_force": t.dual_support.max_internal_force,
+                    },
+                    "quintic": None
+                    if t.quintic is None
+                    else {
+                        "window_start": t.quintic.window_start_s,
+                        "window_end": t.quintic.window_end_s,
+                        "max_moment_residual": t.quintic.max_moment_residual,
+                        "realisable": t.quintic.realisable,
+                    },
                 }
                 for t in self.transitions
             ],
@@ -149,32 +220,9 @@ class Plan:
                     )
                 ]
             },
+            "min_friction_margin": d.min_friction_margin,
             "vertical_velocity_jumps": [
                 {"step": j.step, "time": j.time_s, "x": j.x, "jump_vz": j.jump_vz}
                 for j in d.vertical_velocity_jumps
             ],
         }
-
-
-def sample_at(plan: Plan, times: Sequence[float] | np.ndarray, rate_hz: float) -> Trajectory:
-    """Evaluate the plan at arbitrary times in [0, duration]."""
-    t = np.asarray(times, dtype=float)
-    ends = np.array([s.stance_end_time_s for s in plan.steps[:-1]])
-    which = np.searchsorted(ends, t, side="right")
-    pos = np.empty((t.size, 3))
-    vel = np.empty((t.size, 3))
-    acc = np.empty((t.size, 3))
-    for k, stance in enumerate(plan.stances):
-        mask = which == k
-        if not mask.any():
-            continue
-        step = plan.steps[k]
-        tau = t[mask] - step.apex_time_s
-        x, vx, ax = stance.state_at(tau)
-        e0, ve0, t0 = plan.lateral_start[k]
-        e, ve, ae = stance.lateral_state_at(e0, ve0, t0, tau)
-        z, slope = surface_arrays(plan.surface, x)
-        pos[mask] = np.column_stack((x, step.foot_position_world[1] + e, z))
-        vel[mask] = np.column_stack((vx, ve, slope * vx))
-        acc[mask] = np.column_stack((ax, ae, slope * ax))
-    return Trajectory(rate_hz, t, pos, vel, acc, which.astype(np.int64))

@@ -19,12 +19,17 @@ class StepSpec:
     ``x`` and ``z`` are the sagittal position and height of the foothold (its CoP) in the world
     frame; ``y`` its lateral position, ``None`` when the planner solves it (SPEC §7);
     ``apex_velocity`` the forward CoM speed v_k > 0 when the CoM passes over the foot (x = x_k).
+    ``friction`` (μ) and ``normal`` (unit contact normal) default to the scenario's;
+    ``dual_support`` overrides the dual-support phase of the transition *into* this step.
     """
 
     x: float
     z: float
     apex_velocity: float
     y: float | None = None
+    friction: float | None = None
+    normal: tuple[float, float, float] | None = None
+    dual_support: DualSupportOverride | None = None
 
 
 @dataclass(frozen=True)
@@ -67,12 +72,30 @@ class LateralSettings:
 
 
 @dataclass(frozen=True)
-class DualSupportSettings:
-    """Dual-support (multi-contact) transitions, SPEC §6. The core planner honours ``enabled``."""
+class DualSupportOverride:
+    """Per-transition dual-support settings; ``None`` fields keep the scenario's."""
 
-    enabled: bool = False
+    enabled: bool | None = None
+    fraction: float | None = None
+    duration_s: float | None = None
+
+
+@dataclass(frozen=True)
+class DualSupportSettings:
+    """Dual-support (multi-contact) transitions, SPEC §6.
+
+    The phase lasts ``duration_s`` when given, else ``fraction`` of the step's duration with an
+    instant switch (apex to apex). ``model`` is ``"dynamic"`` (the moving-pivot pendulum, forces
+    realisable by the two feet) or ``"quintic"`` (the demo code's kinematic blend, for
+    comparison). ``quintic_window`` is the blend window on each side of the switch, as a
+    fraction of the single-support time on that side (the demo: 0.4).
+    """
+
+    enabled: bool = True
     fraction: float = 0.2
     duration_s: float | None = None
+    model: Literal["dynamic", "quintic"] = "dynamic"
+    quintic_window: float = 0.4
 
 
 @dataclass(frozen=True)
@@ -83,6 +106,8 @@ class Scenario:
     name: str = "scenario"
     gravity: float = 9.81
     mass: float = 60.0
+    friction: float = 0.6
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     com_surface: SurfaceSpec = field(default_factory=AutoSurface)
     lateral: LateralSettings = field(default_factory=LateralSettings)
     dual_support: DualSupportSettings = field(default_factory=DualSupportSettings)
@@ -90,3 +115,33 @@ class Scenario:
     @property
     def step_count(self) -> int:
         return len(self.steps)
+
+    def friction_of(self, k: int) -> float:
+        """μ of step k (its own, else the scenario's)."""
+        mu = self.steps[k].friction
+        return self.friction if mu is None else mu
+
+    def normal_of(self, k: int) -> tuple[float, float, float]:
+        """Unit contact normal of step k (its own, else the scenario's)."""
+        n = self.steps[k].normal or self.normal
+        norm = (n[0] ** 2 + n[1] ** 2 + n[2] ** 2) ** 0.5
+        return (n[0] / norm, n[1] / norm, n[2] / norm)
+
+    def dual_support_of(self, k: int) -> DualSupportSettings:
+        """Settings of the transition k → k+1 (the override on step k+1 applied)."""
+        base = self.dual_support
+        o = self.steps[k + 1].dual_support
+        if o is None:
+            return base
+        duration = (
+            o.duration_s
+            if o.duration_s is not None
+            else (None if o.fraction is not None else base.duration_s)
+        )
+        return DualSupportSettings(
+            enabled=base.enabled if o.enabled is None else o.enabled,
+            fraction=base.fraction if o.fraction is None else o.fraction,
+            duration_s=duration,
+            model=base.model,
+            quintic_window=base.quintic_window,
+        )

@@ -7,6 +7,7 @@ problem as ``field: what is wrong``.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -14,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from footplan.errors import ScenarioError
 from footplan.scenario import (
     AutoSurface,
+    DualSupportOverride,
     DualSupportSettings,
     LateralSettings,
     Scenario,
@@ -30,11 +32,42 @@ class _Model(BaseModel):
 Coordinate = Annotated[float, Field(ge=-1e4, le=1e4)]
 
 
+Friction = Annotated[float, Field(gt=0.0, le=10.0)]
+
+
+class DualOverrideModel(_Model):
+    enabled: bool | None = None
+    fraction: float | None = Field(default=None, gt=0.0, lt=1.0)
+    duration: float | None = Field(default=None, gt=0.0, le=10.0)
+
+    @model_validator(mode="after")
+    def _one_length(self) -> DualOverrideModel:
+        if self.fraction is not None and self.duration is not None:
+            raise ValueError("give 'fraction' or 'duration', not both")
+        return self
+
+
+def _unit_normal(v: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
+    if v is None:
+        return v
+    norm = math.sqrt(sum(c * c for c in v))
+    if norm < 1e-9:
+        raise ValueError("the contact normal must be a non-zero vector")
+    if v[2] / norm <= 0.0:
+        raise ValueError("the contact normal must point up (positive z component)")
+    return (v[0] / norm, v[1] / norm, v[2] / norm)
+
+
 class StepModel(_Model):
     x: Coordinate
     z: Coordinate
     apex_velocity: float = Field(gt=0.0, le=20.0)
     y: Coordinate | None = None
+    friction: Friction | None = None
+    normal: tuple[float, float, float] | None = None
+    dual_support: DualOverrideModel | None = None
+
+    _normal = field_validator("normal")(_unit_normal)
 
 
 class AutoSurfaceModel(_Model):
@@ -86,19 +119,25 @@ class LateralModel(_Model):
 
 
 class DualSupportModel(_Model):
-    enabled: bool = False
+    enabled: bool = True
     fraction: float = Field(default=0.2, gt=0.0, lt=1.0)
-    duration: float | None = Field(default=None, gt=0.0)
+    duration: float | None = Field(default=None, gt=0.0, le=10.0)
+    model: Literal["dynamic", "quintic"] = "dynamic"
+    quintic_window: float = Field(default=0.4, gt=0.0, lt=1.0)
 
 
 class ScenarioModel(_Model):
     name: str = "scenario"
     gravity: float = Field(default=9.81, gt=0.0, le=100.0)
-    mass: float = Field(default=60.0, gt=0.0)
+    mass: float = Field(default=60.0, gt=0.0, le=1e5)
+    friction: Friction = 0.6
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     steps: list[StepModel] = Field(min_length=2)
     com_surface: ComSurfaceModel | None = None
     lateral: LateralModel = LateralModel()
     dual_support: DualSupportModel = DualSupportModel()
+
+    _normal = field_validator("normal")(_unit_normal)
 
     @model_validator(mode="after")
     def _steps(self) -> ScenarioModel:
@@ -124,10 +163,27 @@ class ScenarioModel(_Model):
         lat = self.lateral
         ds = self.dual_support
         return Scenario(
-            steps=tuple(StepSpec(s.x, s.z, s.apex_velocity, s.y) for s in self.steps),
+            steps=tuple(
+                StepSpec(
+                    s.x,
+                    s.z,
+                    s.apex_velocity,
+                    s.y,
+                    s.friction,
+                    s.normal,
+                    None
+                    if s.dual_support is None
+                    else DualSupportOverride(
+                        s.dual_support.enabled, s.dual_support.fraction, s.dual_support.duration
+                    ),
+                )
+                for s in self.steps
+            ),
             name=self.name,
             gravity=self.gravity,
             mass=self.mass,
+            friction=self.friction,
+            normal=self.normal,
             com_surface=surface,
             lateral=LateralSettings(
                 lat.com_y,
@@ -137,7 +193,9 @@ class ScenarioModel(_Model):
                 lat.max_com_speed_y,
                 lat.first_side,
             ),
-            dual_support=DualSupportSettings(ds.enabled, ds.fraction, ds.duration),
+            dual_support=DualSupportSettings(
+                ds.enabled, ds.fraction, ds.duration, ds.model, ds.quintic_window
+            ),
         )
 
 

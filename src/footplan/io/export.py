@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import tempfile
@@ -53,11 +52,21 @@ def _finite(obj: Any) -> Any:
 
 
 def trajectory_csv(trajectory: Trajectory) -> str:
-    buf = io.StringIO()
-    table = trajectory.as_table()
-    fmt = ["%.6f"] + ["%.9g"] * (len(CSV_COLUMNS) - 2) + ["%d"]
-    np.savetxt(buf, table, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt=fmt)
-    return buf.getvalue()
+    """CSV text of every column of :data:`CSV_COLUMNS` (``phase`` as single/dual/blend)."""
+    cols = trajectory.columns()
+    text_cols = []
+    for name in CSV_COLUMNS:
+        col = cols[name]
+        if name == "t":
+            text_cols.append(np.char.mod("%.6f", col))
+        elif name == "stance":
+            text_cols.append(np.char.mod("%d", col))
+        elif name == "phase":
+            text_cols.append(np.asarray(col, dtype=str))
+        else:
+            text_cols.append(np.char.mod("%.9g", col))
+    rows = [",".join(row) for row in zip(*text_cols, strict=True)]
+    return ",".join(CSV_COLUMNS) + "\n" + "\n".join(rows) + "\n"
 
 
 def write_plan(plan: Plan, out_dir: Path, *, rate_hz: float = 1000.0) -> dict[str, Path]:

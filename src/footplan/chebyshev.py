@@ -1,0 +1,93 @@
+"""Chebyshev collocation on [0, 1] for short linear initial-value problems.
+
+Used by the dual-support model, whose moving-pivot pendulum is a linear ODE with smooth
+time-varying coefficients on each surface segment. Nodes u_j = (1 − cos(πj/M))/2, j = 0…M
+(u_0 = 0, u_M = 1); D is the differentiation matrix in u (Trefethen, *Spectral Methods in
+MATLAB*, ch. 6, mapped from [−1, 1]). Interpolation is barycentric with weights
+(−1)^j, halved at both ends. For analytic coefficients the error falls geometrically with M.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ChebyshevGrid:
+    nodes: FloatArray  # u_j in [0, 1], increasing
+    diff: FloatArray  # d/du
+    diff2: FloatArray  # d²/du²
+    weights: FloatArray  # barycentric weights
+
+
+@lru_cache(maxsize=8)
+def chebyshev_grid(order: int) -> ChebyshevGrid:
+    """Grid of ``order + 1`` Chebyshev–Lobatto points on [0, 1]."""
+    m = order
+    j = np.arange(m + 1)
+    xi = np.cos(np.pi * j / m)  # 1 … −1
+    c = np.where((j == 0) | (j == m), 2.0, 1.0) * (-1.0) ** j
+    dxi = xi[:, None] - xi[None, :]
+    d = np.outer(c, 1.0 / c) / (dxi + np.eye(m + 1))
+    d -= np.diag(d.sum(axis=1))
+    u = (1.0 - xi) / 2.0  # 0 … 1
+    d_u = -2.0 * d
+    w = np.asarray((-1.0) ** j * np.where((j == 0) | (j == m), 0.5, 1.0), dtype=np.float64)
+    for arr in (u, d_u, w):
+        arr.setflags(write=False)
+    d2 = d_u @ d_u
+    d2.setflags(write=False)
+    return ChebyshevGrid(u, d_u, d2, w)
+
+
+def interpolate(grid: ChebyshevGrid, u: float, values: FloatArray) -> FloatArray:
+    """Rows of ``values`` (k, M+1), given at the nodes, interpolated at one point u."""
+    diff = u - grid.nodes
+    hit = np.flatnonzero(diff == 0.0)
+    if hit.size:
+        return np.asarray(values[:, int(hit[0])], dtype=np.float64)
+    w = grid.weights / diff
+    return np.asarray(values @ w / w.sum(), dtype=np.float64)
+
+
+def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
+    """Rows L(u_i) with f(u_i) = L(u_i) · f(nodes), barycentric formula."""
+    u = np.atleast_1d(np.asarray(u, dtype=float))
+    diff = u[:, None] - grid.nodes[None, :]
+    exact = diff == 0.0
+    diff[exact] = 1.0
+    terms = grid.weights[None, :] / diff
+    mat = terms / terms.sum(axis=1, keepdims=True)
+    rows = exact.any(axis=1)
+    if rows.any():
+        mat[rows] = exact[rows].astype(float)
+    return np.asarray(mat, dtype=np.float64)
+
+
+def solve_linear_ivp(
+    grid: ChebyshevGrid, duration: float, coefficient: FloatArray, forcings: FloatArray
+) -> FloatArray:
+    """Fundamental and particular solutions of ÿ = c(t) y + f(t) on t ∈ [0, duration].
+
+    ``coefficient`` holds c at the nodes; ``forcings`` is (n_f, M+1). Returns values at the
+    nodes, shape (2 + n_f, M+1): h₁ (y(0)=1, ẏ(0)=0), h₂ (y(0)=0, ẏ(0)=1), then one particular
+    solution per forcing with zero initial state. The ODE is collocated at the interior nodes
+    and the two initial conditions replace the end rows (a square, well-posed system).
+    """
+    m = grid.nodes.size - 1
+    t2 = duration * duration
+    a = grid.diff2 - t2 * np.diag(coefficient)
+    a[0, :] = 0.0
+    a[0, 0] = 1.0  # y(0)
+    a[m, :] = grid.diff[0, :]  # dy/du(0) = T ẏ(0)
+    rhs = np.zeros((m + 1, 2 + forcings.shape[0]))
+    rhs[0, 0] = 1.0
+    rhs[m, 1] = duration
+    rhs[1:m, 2:] = t2 * forcings[:, 1:m].T
+    return np.asarray(np.linalg.solve(a, rhs).T, dtype=float)

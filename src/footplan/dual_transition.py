@@ -1,0 +1,238 @@
+"""Shooting solve of a dual-support transition (SPEC §6).
+
+The phase of length T starts on the forward phase curve of foot k at τ_s after apex k and must
+end on the backward curve of foot k+1 (the one through apex k+1), so every apex velocity is
+still met. With T fixed, τ_s is the one unknown:
+
+    r(τ_s) = ẋ_end(τ_s) − ẋ_{k+1}(x_end(τ_s)) = 0,      0 ≤ τ_s,  x_end < x_{k+1}.
+
+Starting later means starting faster, so r increases with τ_s; the root is bracketed by
+Newton's method from the guess τ_sw − T/2 (the instant switch, centred), with the exact
+derivative of the phase map (:func:`footplan.moving_pivot.dual_end_state`), converges in about
+three evaluations; should it fail, the root is bracketed by stepping out from the guess and
+found by Brent's method to 1e-14 s. When no start works, the longest T that fits is found by
+bisection and reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from scipy.optimize import brentq
+
+from footplan.errors import DualSupportTooLongError
+from footplan.moving_pivot import BasisCache, DualPhaseMotion, dual_end_state, propagate_dual
+from footplan.stance import StanceMotion
+from footplan.surface import PiecewiseLinearSurface
+from footplan.transition import Switch
+
+
+@dataclass(frozen=True)
+class DualSwitch:
+    """A solved dual-support transition k → k+1.
+
+    ``start_after_apex`` is τ_s (from apex k to the phase start); ``end_before_apex`` the time
+    from the phase end to apex k+1; ``motion`` the CoM during the phase.
+    """
+
+    start_after_apex: float
+    duration: float
+    end_before_apex: float
+    start_x: float
+    start_velocity: float
+    end_x: float
+    end_velocity: float
+    motion: DualPhaseMotion
+
+
+def _residual_and_slope(
+    tau: float, forward: StanceMotion, backward: StanceMotion, cache: BasisCache
+) -> tuple[float, float] | None:
+    """(r(τ), dr/dτ); ``None`` when the phase would end at or past apex k+1.
+
+    dr/dτ = (∂ẋ_e − (dẋ_{k+1}/dx) ∂x_e) · (ẋ₀, ẍ₀), with ∂(x_e, ẋ_e)/∂(x₀, ẋ₀) the phase's
+    Jacobian and dẋ/dx = ẍ/ẋ along the backward curve.
+    """
+    x0, v0 = forward.state_at_time(tau)
+    a0 = forward.acceleration_at(x0)
+    x_end, v_end, jac = dual_end_state(cache, x0, v0)
+    if x_end >= backward.foot_x:
+        return None
+    v_b = backward.velocity_at(x_end)
+    dx = jac[0] * v0 + jac[1] * a0
+    dv = jac[2] * v0 + jac[3] * a0
+    return v_end - v_b, dv - backward.acceleration_at(x_end) / v_b * dx
+
+
+def _residual(
+    tau: float, forward: StanceMotion, backward: StanceMotion, cache: BasisCache
+) -> float | None:
+    """r(τ); ``None`` when the phase would end at or past apex k+1."""
+    out = _residual_and_slope(tau, forward, backward, cache)
+    return None if out is None else out[0]
+
+
+def _bracket(
+    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, guess: float
+) -> tuple[float, float] | None:
+    """(τ_lo, τ_hi) with r(τ_lo) < 0 < r(τ_hi), or ``None`` if no start fits."""
+    tau_max = forward.time_high
+    step = max(cache.duration / 4.0, 1e-4)
+    lo = min(max(guess, 0.0), tau_max)
+    r_lo = _residual(lo, forward, backward, cache)
+    if r_lo is None or r_lo > 0.0:
+        # too late: step back towards apex k
+        hi, r_hi = lo, r_lo
+        while True:
+            lo = max(hi - step, 0.0)
+            r_lo = _residual(lo, forward, backward, cache)
+            if r_lo is not None and r_lo <= 0.0:
+                break
+            if lo == 0.0:
+                return None
+            hi, r_hi, step = lo, r_lo, 2.0 * step
+        if r_hi is None:  # the boundary of validity, not a sign change: search inside
+            return _bracket_below_limit(forward, backward, cache, lo, hi)
+        return lo, hi
+    while True:
+        hi = min(lo + step, tau_max)
+        r_hi = _residual(hi, forward, backward, cache)
+        if r_hi is None:
+            return _bracket_below_limit(forward, backward, cache, lo, hi)
+        if r_hi >= 0.0:
+            return lo, hi
+        if hi == tau_max:
+            return None
+        lo, step = hi, 2.0 * step
+
+
+def _bracket_below_limit(
+    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, lo: float, hi: float
+) -> tuple[float, float] | None:
+    """r(lo) < 0 and the phase from ``hi`` overshoots apex k+1: look for r ≥ 0 in between."""
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        r = _residual(mid, forward, backward, cache)
+        if r is None:
+            hi = mid
+        elif r >= 0.0:
+            return lo, mid
+        else:
+            lo = mid
+        if hi - lo < 1e-12:
+            break
+    return None
+
+
+def solve_dual_transition(
+    surface: PiecewiseLinearSurface,
+    forward: StanceMotion,
+    backward: StanceMotion,
+    instant: Switch,
+    *,
+    step: int,
+    duration: float,
+    gravity: float,
+    trailing: tuple[float, float, float],
+    leading: tuple[float, float, float],
+) -> DualSwitch:
+    """Solve transition ``step`` → ``step + 1`` with a dual phase of ``duration`` seconds."""
+    cache = BasisCache(surface, duration, trailing, leading, gravity, step)
+    guess = instant.time_after_apex - 0.5 * duration
+    tau = _newton(forward, backward, cache, guess)
+    if tau is not None:
+        return _solution(forward, backward, cache, tau)
+    bracket = _bracket(forward, backward, cache, guess)
+    if bracket is None:
+        longest = longest_dual_phase(
+            surface,
+            forward,
+            backward,
+            instant,
+            step=step,
+            duration=duration,
+            gravity=gravity,
+            trailing=trailing,
+            leading=leading,
+        )
+        raise DualSupportTooLongError(
+            f"transition {step} → {step + 1}: a dual-support phase of {duration:.4f} s does not "
+            f"fit: no start on the curve of foot {step} ends on the curve through apex "
+            f"{step + 1}; the longest phase that fits is {longest:.4f} s",
+            step=step, duration_s=duration, longest_duration_s=longest,
+            remedy=(f"set steps[{step + 1}].dual_support.duration (or [dual_support].duration) "
+                    f"to at most {longest:.4f} s, or a smaller fraction"),
+        )  # fmt: skip
+    lo, hi = bracket
+
+    def r(t: float) -> float:
+        value = _residual(t, forward, backward, cache)
+        return 1.0 if value is None else value
+
+    tau = float(brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200))
+    return _solution(forward, backward, cache, tau)
+
+
+def _newton(
+    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, guess: float
+) -> float | None:
+    """Newton iterations on r(τ) from the centred guess (quadratic: ~3 evaluations); ``None``
+    if they leave the valid range or do not converge (the caller then brackets and uses
+    Brent's method)."""
+    tau = min(max(guess, 0.0), forward.time_high)
+    for _ in range(10):
+        out = _residual_and_slope(tau, forward, backward, cache)
+        if out is None or out[1] <= 0.0:
+            return None
+        r, slope = out
+        step = r / slope
+        tau -= step
+        if not 0.0 <= tau <= forward.time_high:
+            return None
+        if abs(step) < 1e-13:
+            return tau
+    return None
+
+
+def _solution(
+    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, tau: float
+) -> DualSwitch:
+    duration = cache.duration
+    x0, v0 = forward.state_at_time(tau)
+    motion = propagate_dual(cache, x0, v0)
+    x_end, v_end = motion.end_state
+    return DualSwitch(
+        start_after_apex=tau,
+        duration=duration,
+        end_before_apex=-backward.time_at(x_end),
+        start_x=x0,
+        start_velocity=v0,
+        end_x=x_end,
+        end_velocity=v_end,
+        motion=motion,
+    )
+
+
+def longest_dual_phase(
+    surface: PiecewiseLinearSurface,
+    forward: StanceMotion,
+    backward: StanceMotion,
+    instant: Switch,
+    *,
+    step: int,
+    duration: float,
+    gravity: float,
+    trailing: tuple[float, float, float],
+    leading: tuple[float, float, float],
+) -> float:
+    """The longest phase (s, to 0.1 ms) for which the shooting has a solution."""
+    lo, hi = 0.0, duration
+    while hi - lo > 1e-4:
+        mid = 0.5 * (lo + hi)
+        cache = BasisCache(surface, mid, trailing, leading, gravity, step)
+        guess = instant.time_after_apex - 0.5 * mid
+        if _bracket(forward, backward, cache, guess) is None:
+            hi = mid
+        else:
+            lo = mid
+    return lo

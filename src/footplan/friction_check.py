@@ -1,0 +1,117 @@
+"""One physical rule: every contact force stays inside its friction cone (SPEC §6).
+
+The plan's contact forces are evaluated on a check grid — 5 points per single-support phase and
+the 21 collocation nodes of each dual phase (the margins vary smoothly within a phase) — with
+the internal force chosen to maximise the worst margin. The plan fails with
+:class:`FrictionError` at the first sample where the best worst margin is below −1e-6·M·g,
+naming the step or transition, the time, the missing margin (N) and the friction coefficient
+that would be enough. Quintic blend phases (the comparison model) are measured, not enforced:
+their forces are not realisable anyway.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from footplan.contact_forces import friction_ratio, required_friction_dual
+from footplan.errors import FrictionError
+from footplan.phases import DualPhase, SinglePhase
+from footplan.sampling import _phase_kinematics, with_contacts
+from footplan.surface import surface_arrays
+from footplan.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from footplan.result import Plan
+
+SINGLE_POINTS = 5
+
+
+@dataclass(frozen=True)
+class FrictionSummary:
+    min_margin: float
+    dual_min_margin: dict[int, float] = field(default_factory=dict)
+    dual_max_internal: dict[int, float] = field(default_factory=dict)
+
+
+def check_samples(plan: Plan) -> Trajectory:
+    """The plan's contact forces on the check grid: 5 points per single-support phase (its
+    ends included) and the collocation nodes of every dual phase (21 points)."""
+    chunks = []
+    for ph in plan.phases:
+        if isinstance(ph, DualPhase):
+            tau, (x, vx, ax, y, vy, ay) = ph.motion.node_kinematics(
+                ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading
+            )
+            z, slope = surface_arrays(plan.surface, x)
+            t = ph.start_time_s + tau
+            pos = np.column_stack((x, y, z))
+            vel = np.column_stack((vx, vy, slope * vx))
+            acc = np.column_stack((ax, ay, slope * ax))
+            load = ph.motion.load_ratio(tau)
+        else:
+            count = SINGLE_POINTS if isinstance(ph, SinglePhase) else 33
+            t = np.linspace(ph.start_time_s, ph.end_time_s, count)
+            pos, vel, acc = _phase_kinematics(plan, ph, t)
+            load = np.full(t.size, np.nan) if isinstance(ph, SinglePhase) else ph.load_ratio(t)
+        chunks.append((t, pos, vel, acc, np.full(t.size, ph.step), np.full(t.size, ph.kind),
+                       load))  # fmt: skip
+    cols = [np.concatenate([c[i] for c in chunks]) for i in range(7)]
+    return with_contacts(plan, 0.0, cols[0], cols[1], cols[2], cols[3],
+                         cols[4].astype(np.int64), cols[5], cols[6], iterations=36)  # fmt: skip
+
+
+def check_friction(plan: Plan) -> FrictionSummary:
+    traj = check_samples(plan)
+    sc = plan.scenario
+    tol = -1e-6 * sc.mass * sc.gravity
+    margin = traj.friction_margin_min
+    summary = FrictionSummary(float(np.nanmin(margin)))
+    enforced = (traj.phase != "blend") & (margin < tol)
+    if enforced.any():
+        i = int(np.flatnonzero(enforced)[0])
+        raise _friction_error(plan, traj, i)
+    two = traj.phase != "single"
+    for k in np.unique(traj.stance_step[two]):
+        mask = two & (traj.stance_step == k)
+        summary.dual_min_margin[int(k)] = float(np.nanmin(margin[mask]))
+        summary.dual_max_internal[int(k)] = float(np.max(np.abs(traj.internal_force[mask])))
+    return summary
+
+
+def _friction_error(plan: Plan, traj: Trajectory, i: int) -> FrictionError:
+    sc = plan.scenario
+    t = float(traj.time_s[i])
+    k = int(traj.stance_step[i])
+    force = np.vstack((traj.force_left[i], traj.force_right[i]))
+    margin = float(traj.friction_margin_min[i])
+    if traj.phase[i] == "single":
+        side = plan.steps[k].side
+        f = force[0] if side == "left" else force[1]
+        need = float(friction_ratio(f[None, :], np.asarray(sc.normal_of(k)))[0])
+        where = f"step {k} (single support on the {side} foot)"
+        weak = [k]
+    else:
+        net = force.sum(axis=0)
+        feet = [np.asarray(plan.steps[j].foot_position_world) for j in (k, k + 1)]
+        need = required_friction_dual(
+            net,
+            float(traj.load_ratio[i]),
+            feet[0],
+            feet[1],
+            np.asarray(sc.normal_of(k)),
+            np.asarray(sc.normal_of(k + 1)),
+        )
+        where = f"transition {k} → {k + 1} (dual support, load ratio {traj.load_ratio[i]:.3f})"
+        weak = [k, k + 1]
+    mus = ", ".join(f"steps[{j}] μ = {sc.friction_of(j):.3f}" for j in weak)
+    return FrictionError(
+        f"{where} at t = {t:.4f} s: the contact force leaves its friction cone by "
+        f"{-margin:.2f} N even with the best internal force ({mus}); it needs μ ≥ {need:.3f}",
+        step=k, time_s=t, margin_n=margin, required_friction=need,
+        remedy=(f"raise the friction coefficient of steps {weak} to at least {need:.3f}, or "
+                "soften the motion there (lower apex speeds, a flatter CoM surface, a longer "
+                "dual-support phase)"),
+    )  # fmt: skip

@@ -1,0 +1,483 @@
+"""Dual-support dynamics: the prismatic pendulum with a moving pivot (SPEC §6).
+
+During dual support both feet touch. With zero moment about the point mass, the total force
+F = M(p̈ + g e_z) passes through the CoM and through the virtual CoP
+
+    q(s) = (1 − s) q_k + s q_{k+1},     s(u) = 3u² − 2u³,  u = (t − t_start)/T,
+
+so F = M λ (p − q(s)) and, on a surface segment z = a x + b,
+
+    ẍ = λ (x − x_q(s)),    ÿ = λ (y − y_q(s)),    λ = g / (a·x_q(s) + b − z_q(s)).
+
+On one segment λ depends on time only (the denominator is h_k + s (h_{k+1} − h_k), with h_j the
+height of the segment's line over foot j), so both axes obey the *linear* ODE
+ÿ = λ(t) y − λ(t)(1 − s) c_k − λ(t) s c_{k+1}. Its fundamental solutions h₁, h₂ and the two
+particular solutions p₁ (forcing −λ(1 − s)), p₂ (forcing −λ s) are computed once per segment by
+Chebyshev collocation (:mod:`footplan.chebyshev`, error ~1e-13); then
+
+    x(t) = h₁(t) x₀ + h₂(t) ẋ₀ + p₁(t) x_k + p₂(t) x_{k+1}     (the same for y)
+
+for any start state, which makes the shooting of :mod:`footplan.dual_transition` cheap. When the
+CoM crosses a surface breakpoint during the phase, the crossing time is found on the
+interpolant and the motion continues with the next segment's solutions, matched in position and
+velocity (ẋ continuous, ż jumps by Δa·ẋ as in single support).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplan.chebyshev import chebyshev_grid, interpolate, interpolation_matrix, solve_linear_ivp
+from footplan.errors import InfeasiblePlanError, PendulumHeightError
+from footplan.pendulum import pendulum_height
+from footplan.surface import PiecewiseLinearSurface, Segment
+
+FloatArray = NDArray[np.float64]
+CHEBYSHEV_ORDER = 20  # 1e-13 on the phase (measured against DOP853); 16 gives 1e-11
+
+
+def load_ratio_scalar(u: float) -> float:
+    """s(u) for one u in [0, 1]."""
+    return u * u * (3.0 - 2.0 * u)
+
+
+def load_ratio(u: FloatArray) -> FloatArray:
+    """s(u) = 3u² − 2u³: 0 → 1 with zero slope at both ends (SPEC §6)."""
+    u = np.clip(u, 0.0, 1.0)
+    return np.asarray(u * u * (3.0 - 2.0 * u), dtype=float)
+
+
+@dataclass(frozen=True)
+class PivotBasis:
+    """h₁, h₂, p₁, p₂ and their time derivatives at the Chebyshev nodes, on one segment."""
+
+    segment: Segment
+    duration: float
+    height_trailing: float
+    height_leading: float
+    gravity: float
+    values: FloatArray  # (4, M+1)
+    rates: FloatArray  # (4, M+1), d/dt
+
+    @property
+    def end(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(values, rates) at t = T (the last node), as plain floats for fast shooting."""
+        return tuple(self.values[:, -1].tolist()), tuple(self.rates[:, -1].tolist())
+
+    def lam(self, t: FloatArray) -> FloatArray:
+        """λ(t) = g / (h_k + s (h_{k+1} − h_k))."""
+        s = load_ratio(np.asarray(t, dtype=float) / self.duration)
+        h = self.height_trailing + s * (self.height_leading - self.height_trailing)
+        return np.asarray(self.gravity / h, dtype=np.float64)
+
+    def lam_scalar(self, t: float) -> float:
+        s = load_ratio_scalar(t / self.duration)
+        return self.gravity / (
+            self.height_trailing + s * (self.height_leading - self.height_trailing)
+        )
+
+    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(values, rates) of the four solutions at times t: arrays (n, 4)."""
+        mat = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), np.asarray(t) / self.duration)
+        return mat @ self.values.T, mat @ self.rates.T
+
+    def at_time(self, t: float) -> tuple[FloatArray, FloatArray]:
+        """(values, rates) of the four solutions at one time: two arrays of 4."""
+        both = interpolate(chebyshev_grid(CHEBYSHEV_ORDER), t / self.duration, self.stacked)
+        return both[:4], both[4:]
+
+    @cached_property
+    def node_times(self) -> FloatArray:
+        return np.asarray(chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration)
+
+    @cached_property
+    def stacked(self) -> FloatArray:
+        return np.asarray(np.vstack((self.values, self.rates)), dtype=np.float64)
+
+
+def pivot_basis(
+    segment: Segment,
+    duration: float,
+    trailing: tuple[float, float, float],
+    leading: tuple[float, float, float],
+    gravity: float,
+    *,
+    step: int,
+) -> PivotBasis:
+    """Solve the four reference motions on ``segment`` for a phase of ``duration`` seconds."""
+    heights = []
+    for j, foot in ((step, trailing), (step + 1, leading)):
+        h = pendulum_height(segment, foot[0], foot[2])
+        if h <= 0.0:
+            raise PendulumHeightError(
+                f"transition {step} → {step + 1}: during dual support the CoM surface segment "
+                f"{segment.number} is {h:.4f} m above foot {j}; the pendulum height must be "
+                "positive",
+                step=step, segment=segment.number, height=h,
+                remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
+            )  # fmt: skip
+        heights.append(h)
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    s = load_ratio(grid.nodes)
+    lam = gravity / (heights[0] + s * (heights[1] - heights[0]))
+    forcings = np.vstack((-lam * (1.0 - s), -lam * s))
+    values = solve_linear_ivp(grid, duration, lam, forcings)
+    rates = values @ grid.diff.T / duration
+    values.setflags(write=False)
+    rates.setflags(write=False)
+    return PivotBasis(segment, duration, heights[0], heights[1], gravity, values, rates)
+
+
+@dataclass(frozen=True)
+class PivotPiece:
+    """The phase on one segment, t in [time_start, time_end] (relative to the phase start).
+
+    The motion on it is basis(t) · (c₁, c₂, c_k, c_{k+1}); ``sagittal`` holds those four
+    coefficients for x.
+    """
+
+    time_start: float
+    time_end: float
+    basis: PivotBasis
+    sagittal: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class DualPhaseMotion:
+    """The CoM during one dual-support phase; times relative to its start."""
+
+    step: int
+    duration: float
+    trailing: tuple[float, float, float]
+    leading: tuple[float, float, float]
+    pieces: tuple[PivotPiece, ...]
+
+    @cached_property
+    def _boundaries(self) -> list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]]:
+        """At each breakpoint crossing: (values, rates) of the solutions of the piece before
+        and of the piece after."""
+        out = []
+        for prev, nxt in itertools.pairwise(self.pieces):
+            vp, rp = prev.basis.at_time(nxt.time_start)
+            vn, rn = nxt.basis.at_time(nxt.time_start)
+            out.append((vp, rp, vn, rn))
+        return out
+
+    @property
+    def start_x(self) -> float:
+        return float(self.sagittal(np.array([0.0]))[0][0])
+
+    @property
+    def end_state(self) -> tuple[float, float]:
+        x, v, _ = self.sagittal(np.array([self.duration]))
+        return float(x[0]), float(v[0])
+
+    def _piece_index(self, t: FloatArray) -> NDArray[np.intp]:
+        starts = np.array([p.time_start for p in self.pieces])
+        return np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.pieces) - 1)
+
+    def load_ratio(self, t: FloatArray) -> FloatArray:
+        return load_ratio(np.asarray(t, dtype=float) / self.duration)
+
+    def _evaluate(
+        self, t: FloatArray, coefficients: list[tuple[float, float, float, float]], axis: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        t = np.asarray(t, dtype=float)
+        pos = np.empty_like(t)
+        vel = np.empty_like(t)
+        acc = np.empty_like(t)
+        idx = self._piece_index(t)
+        for i, piece in enumerate(self.pieces):
+            mask = idx == i
+            if not mask.any():
+                continue
+            val, rate = piece.basis.at(t[mask])
+            c = np.asarray(coefficients[i])
+            pos[mask] = val @ c
+            vel[mask] = rate @ c
+            s = self.load_ratio(t[mask])
+            pivot = (1.0 - s) * self.trailing[axis] + s * self.leading[axis]
+            acc[mask] = piece.basis.lam(t[mask]) * (pos[mask] - pivot)
+        return pos, vel, acc
+
+    def sagittal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(x, ẋ, ẍ) at times t."""
+        return self._evaluate(t, [p.sagittal for p in self.pieces], 0)
+
+    def lambda_at(self, t: FloatArray) -> FloatArray:
+        t = np.asarray(t, dtype=float)
+        out = np.empty_like(t)
+        idx = self._piece_index(t)
+        for i, piece in enumerate(self.pieces):
+            mask = idx == i
+            out[mask] = piece.basis.lam(t[mask])
+        return out
+
+    def lateral_coefficients(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float
+    ) -> list[tuple[float, float, float, float]]:
+        """Coefficients of y on every piece, matched in (y, ẏ) at each breakpoint crossing."""
+        coefs = [(y0, vy0, y_trailing, y_leading)]
+        for vp, rp, vn, rn in self._boundaries:
+            c = np.asarray(coefs[-1])
+            state = (float(vp @ c), float(rp @ c))
+            coefs.append(_match(vn, rn, state, y_trailing, y_leading))
+        return coefs
+
+    def node_velocities(self, coefficients: list[tuple[float, float, float, float]]) -> FloatArray:
+        """Velocities at the Chebyshev nodes (each node on the piece holding it)."""
+        return self.node_states(coefficients)[1]
+
+    def node_states(
+        self, coefficients: list[tuple[float, float, float, float]]
+    ) -> tuple[FloatArray, FloatArray]:
+        """(position, velocity) at the Chebyshev nodes — no interpolation needed there."""
+        times = chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration
+        pos = np.empty_like(times)
+        vel = np.empty_like(times)
+        idx = self._piece_index(times)
+        for i, p in enumerate(self.pieces):
+            mask = idx == i
+            c = np.asarray(coefficients[i])
+            pos[mask] = (c @ p.basis.values)[mask]
+            vel[mask] = (c @ p.basis.rates)[mask]
+        return pos, vel
+
+    def node_kinematics(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float
+    ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+        """Times (relative) and (x, ẋ, ẍ, y, ẏ, ÿ) at the Chebyshev nodes."""
+        times = chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration
+        x, vx = self.node_states([p.sagittal for p in self.pieces])
+        y, vy = self.node_states(self.lateral_coefficients(y0, vy0, y_trailing, y_leading))
+        s = self.load_ratio(times)
+        lam = self.lambda_at(times)
+        ax = lam * (x - ((1.0 - s) * self.trailing[0] + s * self.leading[0]))
+        ay = lam * (y - ((1.0 - s) * y_trailing + s * y_leading))
+        return times, (x, vx, ax, y, vy, ay)
+
+    def lateral(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float, t: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(y, ẏ, ÿ) at times t from (y0, ẏ0) at the phase start."""
+        return self._evaluate(t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading), 1)
+
+    def lateral_end(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float
+    ) -> tuple[float, float]:
+        """(y, ẏ) at the end of the phase."""
+        c = np.asarray(self.lateral_coefficients(y0, vy0, y_trailing, y_leading)[-1])
+        (values, rates) = self.pieces[-1].basis.end
+        return float(np.dot(values, c)), float(np.dot(rates, c))
+
+
+def _rematch(
+    basis: PivotBasis, t: float, state: tuple[float, float], c_k: float, c_k1: float
+) -> tuple[float, float, float, float]:
+    """Homogeneous coefficients (c₁, c₂) on ``basis`` so that the motion has ``state`` at t."""
+    v, r = basis.at_time(t)
+    return _match(v, r, state, c_k, c_k1)
+
+
+def _match(
+    v: FloatArray, r: FloatArray, state: tuple[float, float], c_k: float, c_k1: float
+) -> tuple[float, float, float, float]:
+    """Solve [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts, at one time."""
+    rhs_p = state[0] - v[2] * c_k - v[3] * c_k1
+    rhs_v = state[1] - r[2] * c_k - r[3] * c_k1
+    det = v[0] * r[1] - v[1] * r[0]
+    c1 = (rhs_p * r[1] - v[1] * rhs_v) / det
+    c2 = (v[0] * rhs_v - r[0] * rhs_p) / det
+    return (float(c1), float(c2), c_k, c_k1)
+
+
+class BasisCache:
+    """Pivot bases of one transition, computed once per surface segment."""
+
+    def __init__(
+        self,
+        surface: PiecewiseLinearSurface,
+        duration: float,
+        trailing: tuple[float, float, float],
+        leading: tuple[float, float, float],
+        gravity: float,
+        step: int,
+    ) -> None:
+        self.surface = surface
+        self.duration = duration
+        self.trailing = trailing
+        self.leading = leading
+        self.gravity = gravity
+        self.step = step
+        self._bases: dict[int, PivotBasis] = {}
+        self._ends: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+
+    def end(self, index: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        if index not in self._ends:
+            self._ends[index] = self.get(index).end
+        return self._ends[index]
+
+    def get(self, index: int) -> PivotBasis:
+        if index not in self._bases:
+            self._bases[index] = pivot_basis(
+                self.surface.segment(index), self.duration, self.trailing, self.leading,
+                self.gravity, step=self.step,
+            )  # fmt: skip
+        return self._bases[index]
+
+
+Piece = tuple[float, float, int, tuple[float, float, float, float]]
+
+
+def _pieces(
+    cache: BasisCache, x0: float, v0: float, *, jacobian: bool = False
+) -> tuple[list[Piece], float, float, tuple[float, float, float, float] | None]:
+    """The phase from (x0, ẋ0) cut at surface breakpoints: (pieces, x_end, ẋ_end, J).
+
+    Each piece is (t_from, t_to, segment, coefficients). x is monotone within a piece (ẋ > 0 is
+    checked afterwards), so a crossing exists iff x(T) on the current segment's solutions lies
+    past the segment's end. With ``jacobian``, J = ∂(x_end, ẋ_end)/∂(x0, ẋ0) (row-major),
+    including the saltation matrix [[1, 0], [(a⁺ − a⁻)/ẋ, 1]] at every crossing, where the
+    vector field jumps while the state is continuous.
+    """
+    surface, duration = cache.surface, cache.duration
+    xk, xk1 = cache.trailing[0], cache.leading[0]
+    last = surface.segment_count - 1
+    seg_index = surface.segment_index_at(x0, side="right")
+    coef = (x0, v0, xk, xk1)
+    t_from = 0.0
+    pieces: list[Piece] = []
+    jac = (1.0, 0.0, 0.0, 1.0)  # ∂(c₁, c₂)/∂(x0, ẋ0) of the current piece
+    while True:
+        basis = cache.get(seg_index)
+        (h1, h2, p1, p2), (r1, r2, q1, q2) = cache.end(seg_index)
+        c0, c1, c2, c3 = coef
+        x_end = h1 * c0 + h2 * c1 + p1 * c2 + p2 * c3
+        x_b = basis.segment.x_end
+        if x_end <= x_b or seg_index == last:
+            pieces.append((t_from, duration, seg_index, coef))
+            v_end = r1 * c0 + r2 * c1 + q1 * c2 + q2 * c3
+            if not jacobian:
+                return pieces, x_end, v_end, None
+            return pieces, x_end, v_end, _mul((h1, h2, r1, r2), jac)
+        t_c, v_c, old = _crossing(basis, np.asarray(coef), x_b, t_from)
+        pieces.append((t_from, t_c, seg_index, coef))
+        nxt = cache.get(seg_index + 1)
+        v_new, r_new = nxt.at_time(t_c)
+        if jacobian:
+            pivot = xk + load_ratio_scalar(t_c / duration) * (xk1 - xk)
+            jump = nxt.lam_scalar(t_c) - basis.lam_scalar(t_c)
+            saltation = (1.0, 0.0, jump * (x_b - pivot) / v_c, 1.0)
+            h_old = (float(old[0]), float(old[1]), float(old[4]), float(old[5]))
+            m = (float(v_new[0]), float(v_new[1]), float(r_new[0]), float(r_new[1]))
+            jac = _mul(_inverse(m), _mul(saltation, _mul(h_old, jac)))
+        seg_index += 1
+        coef = _match(v_new, r_new, (x_b, v_c), xk, xk1)
+        t_from = t_c
+
+
+def _mul(
+    a: tuple[float, float, float, float], b: tuple[float, float, float, float]
+) -> tuple[float, float, float, float]:
+    return (a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3],
+            a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3])  # fmt: skip
+
+
+def _inverse(a: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    det = a[0] * a[3] - a[1] * a[2]
+    return (a[3] / det, -a[1] / det, -a[2] / det, a[0] / det)
+
+
+def _crossing(
+    basis: PivotBasis, coef: FloatArray, x_b: float, t_from: float
+) -> tuple[float, float, FloatArray]:
+    """(t, ẋ, solutions at t) where x(t) = x_b after t_from, x(T) > x_b being known.
+
+    The crossing is bracketed between two Chebyshev nodes and estimated on the cubic Hermite
+    interpolant of that interval (error ~1e-9 s); one Newton step on the Chebyshev interpolant,
+    with ẋ corrected by ẍ Δt from the ODE, brings it to rounding.
+    """
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    times = basis.node_times
+    x_nodes = coef @ basis.values
+    v_nodes = coef @ basis.rates
+    j = int(np.searchsorted(x_nodes, x_b))
+    while times[j] <= t_from:
+        j += 1
+    t0 = max(float(times[j - 1]), t_from)
+    t1 = float(times[j])
+    x0_ = float(x_nodes[j - 1])
+    x1_ = float(x_nodes[j])
+    if t0 == float(times[j - 1]):  # cubic Hermite on [t0, t1] from the node values
+        h = t1 - t0
+        v0_, v1_ = float(v_nodes[j - 1]) * h, float(v_nodes[j]) * h
+        u = (x_b - x0_) / (x1_ - x0_)
+        for _ in range(5):  # Newton on the Hermite cubic in u ∈ [0, 1]
+            u2, u3 = u * u, u * u * u
+            f = ((2 * u3 - 3 * u2 + 1) * x0_ + (u3 - 2 * u2 + u) * v0_
+                 + (-2 * u3 + 3 * u2) * x1_ + (u3 - u2) * v1_ - x_b)  # fmt: skip
+            df = ((6 * u2 - 6 * u) * x0_ + (3 * u2 - 4 * u + 1) * v0_
+                  + (-6 * u2 + 6 * u) * x1_ + (3 * u2 - 2 * u) * v1_)  # fmt: skip
+            if df <= 0.0:
+                break
+            u = min(max(u - f / df, 0.0), 1.0)
+        t = t0 + u * h
+    else:
+        t = t0 + (t1 - t0) * 0.5
+    for _ in range(6):
+        sol = interpolate(grid, t / basis.duration, basis.stacked)
+        x_t, v = float(sol[:4] @ coef), float(sol[4:] @ coef)
+        f = x_t - x_b
+        if abs(f) <= 1e-14 * max(1.0, abs(x_b)) or v <= 0.0:
+            return t, v, sol
+        dt = -f / v
+        if abs(dt) < 1e-9 * basis.duration:  # last step: correct t and ẋ, keep the solutions
+            pivot = float(coef[2] + load_ratio_scalar(t / basis.duration) * (coef[3] - coef[2]))
+            acc = basis.lam_scalar(t) * (x_t - pivot)
+            return t + dt, v + acc * dt, sol
+        t = min(max(t + dt, t0), t1)
+    return t, v, sol
+
+
+def dual_end_state(
+    cache: BasisCache, x0: float, v0: float
+) -> tuple[float, float, tuple[float, float, float, float]]:
+    """(x, ẋ) at the end of the phase from (x0, ẋ0) and its Jacobian: the shooting residual."""
+    _, x_end, v_end, jac = _pieces(cache, x0, v0, jacobian=True)
+    assert jac is not None
+    return x_end, v_end, jac
+
+
+def propagate_dual(
+    cache: BasisCache, x0: float, v0: float, *, check: bool = True
+) -> DualPhaseMotion:
+    """The dual phase from (x0, ẋ0), crossing surface breakpoints as the CoM reaches them."""
+    raw, _, _, _ = _pieces(cache, x0, v0)
+    pieces = tuple(PivotPiece(a, b, cache.get(i), coef) for a, b, i, coef in raw)
+    motion = DualPhaseMotion(cache.step, cache.duration, cache.trailing, cache.leading, pieces)
+    if check:
+        _check_moving_forward(motion)
+    return motion
+
+
+def _check_moving_forward(motion: DualPhaseMotion) -> None:
+    """ẋ > 0 throughout: checked at the Chebyshev nodes of every piece and at its ends."""
+    nodes = chebyshev_grid(CHEBYSHEV_ORDER).nodes * motion.duration
+    worst, worst_t = np.inf, 0.0
+    for p in motion.pieces:
+        inside = (nodes >= p.time_start) & (nodes <= p.time_end)
+        v = (p.basis.rates.T @ np.asarray(p.sagittal))[inside]
+        if v.size and v.min() < worst:
+            worst, worst_t = float(v.min()), float(nodes[inside][int(np.argmin(v))])
+    if worst <= 0.0:
+        raise InfeasiblePlanError(
+            f"transition {motion.step} → {motion.step + 1}: during dual support the CoM stops "
+            f"(ẋ = {worst:.4f} m/s at {worst_t:.4f} s into the phase) and falls back",
+            step=motion.step,
+            remedy="shorten the dual-support phase or raise the apex velocities around it",
+        )
