@@ -60,3 +60,44 @@ def integrate(points, foot, state0, duration, g=9.81, rtol=1e-13, atol=1e-14):
         if sol.status == 1:  # event: nudge past the breakpoint
             s[0] = xb
     return s
+
+
+def integrate_dual(points, q_trailing, q_leading, state0, duration, g=9.81, rtol=1e-13,
+                   atol=1e-14):
+    """Integrate the moving-pivot pendulum (x, ẋ, y, ẏ) over a dual phase of ``duration``:
+    q(s) = (1 − s) q_k + s q_{k+1}, s = 3u² − 2u³, λ = g / (a x_q + b − z_q) with (a, b) the
+    segment under the CoM. Restarts at every breakpoint."""
+    xs = np.array([p[0] for p in points])
+    zs = np.array([p[1] for p in points])
+    qt, ql = np.asarray(q_trailing, float), np.asarray(q_leading, float)
+    s_state = np.array(state0, dtype=float)
+    t = 0.0
+    while duration - t > 1e-15:
+        i = int(np.clip(np.searchsorted(xs, s_state[0], side="right") - 1, 0, len(xs) - 2))
+        a = (zs[i + 1] - zs[i]) / (xs[i + 1] - xs[i])
+        b = zs[i] - a * xs[i]
+
+        def rhs(tt, u, a=a, b=b):
+            w = tt / duration
+            s = w * w * (3 - 2 * w)
+            q = (1 - s) * qt + s * ql
+            lam = g / (a * q[0] + b - q[2])
+            return [u[1], lam * (u[0] - q[0]), u[3], lam * (u[2] - q[1])]
+
+        events = None
+        if i + 1 < len(xs) - 1:
+            xb = xs[i + 1]
+
+            def hit(_t, u, xb=xb):
+                return u[0] - xb
+
+            hit.terminal = True
+            hit.direction = 1
+            events = [hit]
+        sol = solve_ivp(rhs, (t, duration), s_state, method="DOP853", rtol=rtol, atol=atol,
+                        events=events)
+        s_state = sol.y[:, -1]
+        t = float(sol.t[-1])
+        if sol.status == 1:
+            s_state[0] = xb + 1e-15
+    return s_state

@@ -106,15 +106,24 @@ def split_dual(
 
 
 def required_friction_dual(
-    net: FloatArray, s: float, q_trailing: FloatArray, q_leading: FloatArray,
+    net: FloatArray, s: FloatArray, q_trailing: FloatArray, q_leading: FloatArray,
     normal_trailing: FloatArray, normal_leading: FloatArray,
-) -> float:  # fmt: skip
-    """The smallest common μ for which some τ puts both forces in their cones (one sample)."""
-    e = np.asarray(q_leading, dtype=float) - np.asarray(q_trailing, dtype=float)
-    e = e / np.linalg.norm(e)
-    bound = 2.0 * float(np.linalg.norm(net)) + 1e-9
-    taus = np.linspace(-bound, bound, 4001)
-    f_t = (1.0 - s) * net[None, :] + taus[:, None] * e
-    f_l = s * net[None, :] - taus[:, None] * e
-    need = np.maximum(friction_ratio(f_t, normal_trailing), friction_ratio(f_l, normal_leading))
-    return float(np.min(need))
+) -> FloatArray:  # fmt: skip
+    """The smallest common μ for which some τ puts both forces in their cones, per sample.
+
+    Bisection on μ (to 1e-6): the best worst margin max_τ min(m_k, m_{k+1}) is increasing in μ,
+    so μ is enough iff it is ≥ 0 — up to 1e-7 ‖F‖, since at s = 0 or 1 the unloaded foot's
+    margin is exactly zero at best and the search must not chase rounding.
+    """
+    net = np.atleast_2d(net)
+    tol = -1e-7 * np.linalg.norm(net, axis=1)
+    lo = np.zeros(net.shape[0])
+    hi = np.full(net.shape[0], 20.0)
+    while np.max(hi - lo) > 1e-6:
+        mid = 0.5 * (lo + hi)
+        *_, m_t, m_l = split_dual(net, np.atleast_1d(s), q_trailing, q_leading, normal_trailing,
+                                  mid, normal_leading, mid)  # fmt: skip
+        ok = np.minimum(m_t, m_l) >= tol
+        hi = np.where(ok, mid, hi)
+        lo = np.where(ok, lo, mid)
+    return hi

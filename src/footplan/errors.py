@@ -187,7 +187,7 @@ class FrictionError(InfeasiblePlanError):
     """A contact force must leave its friction cone.
 
     ``margin_n`` is the best achievable worst margin μ f_n − ‖f_t‖ (N, negative), at
-    ``time_s``; ``required_friction`` the μ that would make it zero.
+    ``time_s``; ``required_friction`` the μ that every checked contact force of the plan needs.
     """
 
     def __init__(

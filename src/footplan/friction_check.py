@@ -71,8 +71,13 @@ def check_friction(plan: Plan) -> FrictionSummary:
     summary = FrictionSummary(float(np.nanmin(margin)))
     enforced = (traj.phase != "blend") & (margin < tol)
     if enforced.any():
-        i = int(np.flatnonzero(enforced)[0])
-        raise _friction_error(plan, traj, i)
+        bad = np.flatnonzero(enforced)
+        needs = _required(plan, traj, bad)
+        first = traj.stance_step[bad[0]], traj.phase[bad[0]]
+        same = [j for j in range(bad.size)
+                if (traj.stance_step[bad[j]], traj.phase[bad[j]]) == first]  # fmt: skip
+        worst = same[int(np.argmin(margin[bad[same]]))]
+        raise _friction_error(plan, traj, int(bad[worst]), needs[worst], max(needs))
     two = traj.phase != "single"
     for k in np.unique(traj.stance_step[two]):
         mask = two & (traj.stance_step == k)
@@ -81,37 +86,48 @@ def check_friction(plan: Plan) -> FrictionSummary:
     return summary
 
 
-def _friction_error(plan: Plan, traj: Trajectory, i: int) -> FrictionError:
+def _required(plan: Plan, traj: Trajectory, rows: np.ndarray) -> list[float]:
+    """The friction coefficient each sample in ``rows`` needs (both feet, in dual support)."""
+    sc = plan.scenario
+    normals = np.array([sc.normal_of(j) for j in range(len(plan.steps))])
+    feet = np.array([st.foot_position_world for st in plan.steps])
+    left = np.array([st.side == "left" for st in plan.steps])
+    k = traj.stance_step[rows]
+    single = traj.phase[rows] == "single"
+    need = np.empty(rows.size)
+    f_own = np.where(left[k][:, None], traj.force_left[rows], traj.force_right[rows])
+    for j in np.flatnonzero(single):
+        need[j] = friction_ratio(f_own[j][None, :], normals[k[j]])[0]
+    two = np.flatnonzero(~single)
+    if two.size:
+        kk = k[two]
+        net = traj.force_left[rows[two]] + traj.force_right[rows[two]]
+        need[two] = required_friction_dual(net, traj.load_ratio[rows[two]], feet[kk],
+                                           feet[kk + 1], normals[kk], normals[kk + 1])
+    return [float(v) for v in need]
+
+
+def _friction_error(
+    plan: Plan, traj: Trajectory, i: int, need: float, need_all: float
+) -> FrictionError:
+    """The error for the worst sample ``i`` of the first phase that fails."""
     sc = plan.scenario
     t = float(traj.time_s[i])
     k = int(traj.stance_step[i])
-    force = np.vstack((traj.force_left[i], traj.force_right[i]))
     margin = float(traj.friction_margin_min[i])
     if traj.phase[i] == "single":
-        side = plan.steps[k].side
-        f = force[0] if side == "left" else force[1]
-        need = float(friction_ratio(f[None, :], np.asarray(sc.normal_of(k)))[0])
-        where = f"step {k} (single support on the {side} foot)"
+        where = f"step {k} (single support on the {plan.steps[k].side} foot)"
         weak = [k]
     else:
-        net = force.sum(axis=0)
-        feet = [np.asarray(plan.steps[j].foot_position_world) for j in (k, k + 1)]
-        need = required_friction_dual(
-            net,
-            float(traj.load_ratio[i]),
-            feet[0],
-            feet[1],
-            np.asarray(sc.normal_of(k)),
-            np.asarray(sc.normal_of(k + 1)),
-        )
         where = f"transition {k} → {k + 1} (dual support, load ratio {traj.load_ratio[i]:.3f})"
         weak = [k, k + 1]
     mus = ", ".join(f"steps[{j}] μ = {sc.friction_of(j):.3f}" for j in weak)
     return FrictionError(
         f"{where} at t = {t:.4f} s: the contact force leaves its friction cone by "
-        f"{-margin:.2f} N even with the best internal force ({mus}); it needs μ ≥ {need:.3f}",
-        step=k, time_s=t, margin_n=margin, required_friction=need,
-        remedy=(f"raise the friction coefficient of steps {weak} to at least {need:.3f}, or "
-                "soften the motion there (lower apex speeds, a flatter CoM surface, a longer "
-                "dual-support phase)"),
+        f"{-margin:.2f} N even with the best internal force ({mus}); it needs μ ≥ {need:.3f} "
+        f"there, and the whole plan needs μ ≥ {need_all:.3f}",
+        step=k, time_s=t, margin_n=margin, required_friction=need_all,
+        remedy=(f"set friction (or steps[].friction where it fails) to at least "
+                f"{need_all:.3f}, or soften the motion there (lower apex speeds, a flatter CoM "
+                "surface, a longer dual-support phase)"),
     )  # fmt: skip

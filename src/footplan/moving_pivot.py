@@ -149,7 +149,11 @@ class PivotPiece:
 
 @dataclass(frozen=True)
 class DualPhaseMotion:
-    """The CoM during one dual-support phase; times relative to its start."""
+    """The CoM during one dual-support phase; times relative to its start.
+
+    ``trailing`` and ``leading`` are the feet (x, ·, z): the sagittal motion does not depend on
+    their y, which the lateral methods take as arguments (the lateral solve chooses y_{k+1}).
+    """
 
     step: int
     duration: float
@@ -185,8 +189,13 @@ class DualPhaseMotion:
         return load_ratio(np.asarray(t, dtype=float) / self.duration)
 
     def _evaluate(
-        self, t: FloatArray, coefficients: list[tuple[float, float, float, float]], axis: int
+        self,
+        t: FloatArray,
+        coefficients: list[tuple[float, float, float, float]],
+        pivot_ends: tuple[float, float],
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(position, velocity, acceleration) of one axis; ``pivot_ends`` are that axis's
+        coordinates of the trailing and leading feet (ẍ = λ (x − x_q(s)))."""
         t = np.asarray(t, dtype=float)
         pos = np.empty_like(t)
         vel = np.empty_like(t)
@@ -201,13 +210,14 @@ class DualPhaseMotion:
             pos[mask] = val @ c
             vel[mask] = rate @ c
             s = self.load_ratio(t[mask])
-            pivot = (1.0 - s) * self.trailing[axis] + s * self.leading[axis]
+            pivot = (1.0 - s) * pivot_ends[0] + s * pivot_ends[1]
             acc[mask] = piece.basis.lam(t[mask]) * (pos[mask] - pivot)
         return pos, vel, acc
 
     def sagittal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(x, ẋ, ẍ) at times t."""
-        return self._evaluate(t, [p.sagittal for p in self.pieces], 0)
+        return self._evaluate(t, [p.sagittal for p in self.pieces],
+                              (self.trailing[0], self.leading[0]))
 
     def lambda_at(self, t: FloatArray) -> FloatArray:
         t = np.asarray(t, dtype=float)
@@ -265,7 +275,8 @@ class DualPhaseMotion:
         self, y0: float, vy0: float, y_trailing: float, y_leading: float, t: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(y, ẏ, ÿ) at times t from (y0, ẏ0) at the phase start."""
-        return self._evaluate(t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading), 1)
+        return self._evaluate(t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading),
+                              (y_trailing, y_leading))
 
     def lateral_end(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float

@@ -1,0 +1,279 @@
+"""Dual-support transitions (SPEC §6): dynamics, forces, friction, shooting, reporting."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import footplan
+from footplan.errors import DualSupportTooLongError, FrictionError
+from footplan.sampling import sample_at
+
+from .reference import integrate, integrate_dual
+from .scenarios import feasible_scenario
+
+G = 9.81
+PROPS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def flat(vs, step=0.6, height=1.0, **extra):
+    steps = [{"x": step * k, "z": 0.0, "apex_velocity": v} for k, v in enumerate(vs)]
+    steps[0]["y"] = -0.05
+    data = {"steps": steps, "com_surface": {"points": [[-1.0, height], [step * len(vs), height]]}}
+    data.update(extra)
+    return data
+
+
+def plan_dict(data, method="exact"):
+    return footplan.plan(footplan.scenario_from_dict(data), method=method)
+
+
+def dual_mask(traj):
+    return traj.phase == "dual"
+
+
+def check_force_identities(result, traj):
+    sc = result.scenario
+    feet = np.array([s.foot_position_world for s in result.steps])
+    net = traj.force_left + traj.force_right
+    expected = sc.mass * (traj.com_acceleration + np.array([0.0, 0.0, sc.gravity]))
+    np.testing.assert_allclose(net, expected, atol=1e-8 * sc.mass * sc.gravity)
+    # zero moment about the CoM: Σ (q_i − p) × f_i = 0 with each force at its own foot
+    left = np.array([s.side == "left" for s in result.steps])
+    k = traj.stance_step
+    dual = dual_mask(traj)
+    # the trailing foot k is on side(k), the leading foot k+1 on the other side; in single
+    # support the other side carries no force, so its position does not matter
+    nxt = feet[np.minimum(k + 1, len(feet) - 1)]
+    q_left = np.where(left[k][:, None], feet[k], nxt)
+    q_right = np.where(left[k][:, None], nxt, feet[k])
+    moment = np.cross(q_left - traj.com_position, traj.force_left) + np.cross(
+        q_right - traj.com_position, traj.force_right
+    )
+    scale = sc.mass * sc.gravity
+    assert np.max(np.linalg.norm(moment, axis=1)) < 1e-7 * scale
+    # the line of action passes through the virtual CoP, on the segment between the feet
+    s = traj.load_ratio[dual]
+    assert np.all((s >= -1e-12) & (s <= 1 + 1e-12))
+
+
+def test_default_scenario_has_dual_phases_with_consistent_forces():
+    result = footplan.plan(footplan.default_scenario())
+    assert all(t.dual_support is not None for t in result.transitions)
+    traj = result.sample(1000.0)
+    assert dual_mask(traj).sum() > 100
+    check_force_identities(result, traj)
+
+
+def test_dual_phase_matches_independent_ode():
+    """Start each phase at the plan's start state; DOP853 on the moving-pivot pendulum must land
+    on the plan's end state, and from there on foot k+1 reach apex k+1 at v_{k+1} (≤ 1e-9)."""
+    sc = feasible_scenario(21, steps=5, breakpoints=3, dual=True)
+    result = footplan.plan(sc)
+    points = list(sc.com_surface.points)
+    for tr in result.transitions:
+        ds = tr.dual_support
+        a, b = result.steps[tr.from_step], result.steps[tr.to_step]
+        start = sample_at(result, [ds.start_time_s + 1e-12], 1.0)
+        state0 = (start.com_x[0], start.com_velocity_x[0], start.com_y[0],
+                  start.com_velocity_y[0])
+        end = integrate_dual(points, a.foot_position_world, b.foot_position_world, state0,
+                             ds.duration_s)
+        plan_end = sample_at(result, [ds.end_time_s - 1e-12], 1.0)
+        np.testing.assert_allclose(
+            end, [plan_end.com_x[0], plan_end.com_velocity_x[0], plan_end.com_y[0],
+                  plan_end.com_velocity_y[0]], atol=2e-9, rtol=0)
+        apex = integrate(points, b.foot_position_world, end, b.apex_time_s - ds.end_time_s)
+        np.testing.assert_allclose(apex[:2], [b.foot_position_world[0], b.apex_velocity],
+                                   atol=1e-9, rtol=0)
+        assert abs(apex[3]) < 1e-9  # the lateral rule held through the dual phase
+
+
+def test_continuity_at_every_phase_boundary():
+    sc = feasible_scenario(5, steps=6, breakpoints=2, dual=True)
+    result = footplan.plan(sc)
+    for ph in result.phases[1:]:
+        t0 = ph.start_time_s
+        near = sample_at(result, [t0 - 1e-9, t0 + 1e-9], 1.0)
+        assert np.max(np.abs(np.diff(near.com_position, axis=0))) < 1e-8
+        assert np.max(np.abs(np.diff(near.com_velocity[:, :2], axis=0))) < 1e-7
+        # ẍ and ÿ are continuous at both ends of a dual phase (s = 0 or 1 there)
+        assert np.max(np.abs(np.diff(near.com_acceleration[:, :2], axis=0))) < 1e-6
+
+
+def test_peak_speed_lower_than_instant_switch_and_load_ratio_monotone():
+    for data in (flat([0.6, 0.9, 0.9, 0.9, 0.5], dual_support={"fraction": 0.25}),):
+        result = plan_dict(data)
+        traj = result.sample(1000.0)
+        for tr in result.transitions:
+            assert tr.peak_velocity < tr.instant_switch_velocity
+            ds = tr.dual_support
+            mask = (traj.time_s >= ds.start_time_s) & (traj.time_s <= ds.end_time_s)
+            s = traj.load_ratio[mask]
+            assert np.all(np.diff(s) >= 0) and s[0] < 0.01 and s[-1] > 0.99
+    result = footplan.plan(footplan.default_scenario())
+    assert all(t.peak_velocity < t.instant_switch_velocity for t in result.transitions)
+
+
+def test_apex_velocities_and_lateral_rule_met():
+    result = footplan.plan(feasible_scenario(8, steps=6, dual=True))
+    apex = sample_at(result, [s.apex_time_s for s in result.steps], 1.0)
+    np.testing.assert_allclose(apex.com_velocity_x, [s.apex_velocity for s in result.steps],
+                               atol=1e-9)
+    assert np.max(np.abs(apex.com_velocity_y[1:])) < 1e-9
+
+
+def test_forces_inside_cones_at_1khz_when_plan_succeeds():
+    for seed in range(6):
+        result = footplan.plan(feasible_scenario(40 + seed, steps=5, dual=True))
+        traj = result.sample(1000.0)
+        scale = result.scenario.mass * G
+        assert np.nanmin(traj.friction_margin_min) > -1e-6 * scale
+        check_force_identities(result, traj)
+
+
+def steep(mu):
+    steps = [{"x": 0.0, "y": -0.05, "z": 0.0, "apex_velocity": 0.7}]
+    for k in range(1, 5):
+        steps.append({"x": 0.5 * k, "z": 0.3 * k * (-1) ** k, "apex_velocity": 0.7})
+    return {"steps": steps, "friction": mu, "com_surface": {"auto": {"height": 1.0}}}
+
+
+def test_low_friction_fails_with_step_time_and_margin():
+    with pytest.raises(FrictionError) as info:
+        plan_dict(steep(0.1))
+    err = info.value
+    assert err.exit_code == 1 and err.margin_n < 0 and err.required_friction > 0.1
+    msg = str(err)
+    assert f"t = {err.time_s:.4f} s" in msg and "friction cone" in msg
+    assert ("transition" in msg) or ("step" in msg)
+    # the remedy: the μ it asks for makes the whole plan feasible, a little less does not
+    plan_dict(steep(err.required_friction * 1.001))
+    with pytest.raises(FrictionError):
+        plan_dict(steep(err.required_friction * 0.97))
+
+
+def test_tilted_normals_are_used():
+    data = flat([0.6, 0.7, 0.7, 0.6])
+    data["steps"][2]["normal"] = [-0.25, 0.1, 1.0]
+    result = plan_dict(data)
+    traj = result.sample(500.0)
+    n = np.array([-0.25, 0.1, 1.0]) / np.linalg.norm([-0.25, 0.1, 1.0])
+    side = result.steps[2].side
+    force = traj.force_left if side == "left" else traj.force_right
+    margin = traj.friction_margin_left if side == "left" else traj.friction_margin_right
+    on = (traj.stance_step == 2) & (traj.phase == "single")
+    fn = force[on] @ n
+    ft = np.linalg.norm(force[on] - fn[:, None] * n, axis=1)
+    np.testing.assert_allclose(margin[on], 0.6 * fn - ft, atol=1e-9)
+    # a flat-ground force is tilted relative to this normal: the margin differs from +z's
+    fz = force[on][:, 2]
+    flat_margin = 0.6 * fz - np.linalg.norm(force[on][:, :2], axis=1)
+    assert np.max(np.abs(margin[on] - flat_margin)) > 1.0
+
+
+def test_phase_too_long_reports_the_longest_that_fits():
+    data = flat([0.6, 0.6, 0.6], dual_support={"duration": 1.5})
+    with pytest.raises(DualSupportTooLongError) as info:
+        plan_dict(data)
+    err = info.value
+    assert err.step == 0 and 0.0 < err.longest_duration_s < 1.5
+    assert f"{err.longest_duration_s:.4f} s" in str(err)
+    ok = copy.deepcopy(data)
+    ok["dual_support"]["duration"] = err.longest_duration_s * 0.99
+    plan_dict(ok)
+    bad = copy.deepcopy(data)
+    bad["dual_support"]["duration"] = err.longest_duration_s * 1.02
+    with pytest.raises(DualSupportTooLongError):
+        plan_dict(bad)
+
+
+def test_per_transition_overrides():
+    data = flat([0.6, 0.7, 0.7, 0.6], dual_support={"fraction": 0.2})
+    data["steps"][2]["dual_support"] = {"enabled": False}
+    data["steps"][3]["dual_support"] = {"duration": 0.1}
+    result = plan_dict(data)
+    assert result.transitions[1].dual_support is None
+    assert result.transitions[2].dual_support.duration_s == pytest.approx(0.1, abs=1e-12)
+    first = result.transitions[0]
+    assert first.dual_support.duration_s == pytest.approx(
+        0.2 * footplan.plan(footplan.scenario_from_dict(
+            flat([0.6, 0.7, 0.7, 0.6], dual_support={"enabled": False}))
+        ).transitions[0].duration_s, abs=1e-12)
+
+
+def test_disabled_dual_support_gives_instant_switches():
+    data = flat([0.6, 0.7, 0.6], dual_support={"enabled": False})
+    result = plan_dict(data)
+    assert all(t.dual_support is None for t in result.transitions)
+    assert set(result.sample(200.0).phase) == {"single"}
+    assert result.to_dict()["transitions"][0]["dual_support"] is None
+
+
+def test_quintic_model_is_reported_not_realisable():
+    data = flat([0.6, 0.8, 0.8, 0.6], dual_support={"model": "quintic"})
+    result = plan_dict(data)
+    instant = plan_dict(flat([0.6, 0.8, 0.8, 0.6], dual_support={"enabled": False}))
+    for a, b in zip(result.steps, instant.steps, strict=True):
+        assert a.apex_time_s == pytest.approx(b.apex_time_s, abs=1e-12)
+    for tr in result.transitions:
+        q = tr.quintic
+        assert q is not None and not q.realisable and q.max_moment_residual > 1e-4
+        assert tr.dual_support is None
+    traj = result.sample(1000.0)
+    assert "blend" in set(traj.phase)
+    for ph in result.phases[1:]:
+        near = sample_at(result, [ph.start_time_s - 1e-9, ph.start_time_s + 1e-9], 1.0)
+        assert np.max(np.abs(np.diff(near.com_acceleration, axis=0))) < 1e-5
+    rough = copy.deepcopy(footplan.schema.DEFAULT_SCENARIO)
+    rough["dual_support"] = {"model": "quintic"}
+    residuals = [t.quintic.max_moment_residual for t in plan_dict(rough).transitions]
+    assert min(residuals) > 0.05  # N·m: no pair of point contacts can produce the blend
+    # the dynamic model has no moment residual
+    dynamic = plan_dict(flat([0.6, 0.8, 0.8, 0.6])).sample(1000.0)
+    assert np.max(dynamic.moment_residual) < 1e-6 * 60 * G
+
+
+def test_paper_method_with_dual_support_agrees():
+    sc = footplan.default_scenario()
+    exact = footplan.plan(sc)
+    paper = footplan.plan(sc, method="paper", time_step=1e-4)
+    for a, b in zip(exact.steps, paper.steps, strict=True):
+        assert a.apex_time_s == pytest.approx(b.apex_time_s, abs=2e-3)
+        assert a.foot_position_world[1] == pytest.approx(b.foot_position_world[1], abs=5e-4)
+
+
+def test_plan_json_reports_dual_support():
+    d = footplan.plan(footplan.default_scenario()).to_dict()
+    ds = d["transitions"][0]["dual_support"]
+    assert set(ds) >= {"start_time", "end_time", "start_x", "end_x"}
+    assert ds["start_time"] < d["transitions"][0]["switch_time"] < ds["end_time"]
+    assert ds["start_x"] < d["transitions"][0]["switch_x"] < ds["end_x"]
+
+
+@PROPS
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 5),
+       fraction=st.floats(0.05, 0.35))
+def test_force_identities_random(seed, n, fraction):
+    sc = feasible_scenario(seed, steps=n, breakpoints=2, dual=True)
+    data_sc = footplan.Scenario(
+        steps=sc.steps, name=sc.name, gravity=sc.gravity, mass=sc.mass, friction=sc.friction,
+        com_surface=sc.com_surface, lateral=sc.lateral,
+        dual_support=footplan.scenario_from_dict(
+            {"steps": [{"x": 0, "y": 0, "z": 0, "apex_velocity": 1},
+                       {"x": 1, "z": 0, "apex_velocity": 1}],
+             "dual_support": {"fraction": fraction}}).dual_support,
+    )
+    try:
+        result = footplan.plan(data_sc)
+    except (DualSupportTooLongError, FrictionError):
+        return
+    traj = result.sample(400.0)
+    check_force_identities(result, traj)
+    assert np.nanmin(traj.friction_margin_min) > -1e-6 * sc.mass * G
+    assert math.isfinite(result.diagnostics.min_friction_margin)
