@@ -49,11 +49,10 @@ def chebyshev_grid(order: int) -> ChebyshevGrid:
 def interpolate(grid: ChebyshevGrid, u: float, values: FloatArray) -> FloatArray:
     """Rows of ``values`` (k, M+1), given at the nodes, interpolated at one point u."""
     diff = u - grid.nodes
-    hit = np.flatnonzero(diff == 0.0)
-    if hit.size:
-        return np.asarray(values[:, int(hit[0])], dtype=np.float64)
+    if not diff.all():  # u is a node
+        return np.asarray(values[:, int(np.argmin(np.abs(diff)))], dtype=np.float64)
     w = grid.weights / diff
-    return np.asarray(values @ w / w.sum(), dtype=np.float64)
+    return np.asarray(values @ (w / w.sum()), dtype=np.float64)
 
 
 def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
@@ -82,7 +81,8 @@ def solve_linear_ivp(
     """
     m = grid.nodes.size - 1
     t2 = duration * duration
-    a = grid.diff2 - t2 * np.diag(coefficient)
+    a = grid.diff2.copy()
+    a[np.diag_indices(m + 1)] -= t2 * coefficient
     a[0, :] = 0.0
     a[0, 0] = 1.0  # y(0)
     a[m, :] = grid.diff[0, :]  # dy/du(0) = T ẏ(0)

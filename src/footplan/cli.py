@@ -79,17 +79,25 @@ def summary_tables(result: Plan) -> list[Table]:
             f"{s.apex_com_velocity_y:+.0e}",
             "" if s.step_width is None else f"{s.step_width:.4f}",
         )
-    trans = Table(title="transitions (instant switch)")
-    trans.caption = "x in m, t in s, vx in m/s"
-    for col in ("from → to", "switch x", "switch t", "switch vx", "duration"):
+    trans = Table(title="transitions")
+    trans.caption = (
+        "switch: curve crossing (instant) or mid dual phase; x in m, t in s, v in m/s; "
+        "|τ| max: internal force between the feet, N"
+    )
+    for col in ("from → to", "switch x", "switch t", "peak vx", "instant vx", "dual t",
+                "dual x", "|τ| max"):  # fmt: skip
         trans.add_column(col, justify="right")
     for t in result.transitions:
+        ds = t.dual_support
         trans.add_row(
             f"{t.from_step} → {t.to_step}",
             f"{t.switch_x:.4f}",
             f"{t.switch_time_s:.4f}",
-            f"{t.switch_velocity:.4f}",
-            f"{t.duration_s:.4f}",
+            f"{t.peak_velocity:.4f}",
+            f"{t.instant_switch_velocity:.4f}",
+            "—" if ds is None else f"{ds.start_time_s:.3f}–{ds.end_time_s:.3f}",
+            "—" if ds is None else f"{ds.start_x:.3f}–{ds.end_x:.3f}",
+            "—" if ds is None else f"{ds.max_internal_force:.1f}",
         )
     return [steps, trans]
 
@@ -112,7 +120,7 @@ def plan_command(
         raise typer.Exit(2)
     try:
         result = plan(_load(scenario), method=method, time_step=time_step)
-        paths = write_plan(result, out, rate_hz=rate)
+        paths = write_plan(result, out, rate_hz=rate, scenario_source=scenario)
     except FootplanError as err:
         raise _fail(err) from None
     if not quiet:
@@ -138,10 +146,12 @@ def check_command(
         result = plan(sc, method=method, time_step=time_step)
     except FootplanError as err:
         raise _fail(err) from None
+    duals = sum(t.dual_support is not None for t in result.transitions)
     out_console.print(
         f"[green]ok[/]: {scenario} is valid and feasible: {len(result.steps)} steps, "
-        f"{result.duration_s:.3f} s, lateral apex speed ≤ "
-        f"{result.diagnostics.max_lateral_apex_speed:.1e} m/s"
+        f"{result.duration_s:.3f} s, {duals} dual-support phases, lateral apex speed ≤ "
+        f"{result.diagnostics.max_lateral_apex_speed:.1e} m/s, worst friction margin "
+        f"{result.diagnostics.min_friction_margin:.2f} N"
     )
 
 

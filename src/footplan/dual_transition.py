@@ -189,7 +189,7 @@ def _newton(
         tau -= step
         if not 0.0 <= tau <= forward.time_high:
             return None
-        if abs(step) < 1e-13:
+        if abs(step) < 1e-8:  # quadratic convergence: the error left is ~ step² · r''/r'
             return tau
     return None
 

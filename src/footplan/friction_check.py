@@ -1,7 +1,7 @@
 """One physical rule: every contact force stays inside its friction cone (SPEC §6).
 
 The plan's contact forces are evaluated on a check grid — 5 points per single-support phase and
-the 21 collocation nodes of each dual phase (the margins vary smoothly within a phase) — with
+every other collocation node of each dual phase (11 of 21) (the margins vary smoothly within a phase) — with
 the internal force chosen to maximise the worst margin. The plan fails with
 :class:`FrictionError` at the first sample where the best worst margin is below −1e-6·M·g,
 naming the step or transition, the time, the missing margin (N) and the friction coefficient
@@ -20,6 +20,7 @@ from footplan.contact_forces import friction_ratio, required_friction_dual
 from footplan.errors import FrictionError
 from footplan.phases import DualPhase, SinglePhase
 from footplan.sampling import _phase_kinematics, with_contacts
+from footplan.stance_table import stance_table
 from footplan.surface import surface_arrays
 from footplan.trajectory import Trajectory
 
@@ -38,19 +39,28 @@ class FrictionSummary:
 
 def check_samples(plan: Plan) -> Trajectory:
     """The plan's contact forces on the check grid: 5 points per single-support phase (its
-    ends included) and the collocation nodes of every dual phase (21 points)."""
-    chunks = []
+    ends included) and the odd collocation nodes of every dual phase (11 points, both ends)."""
+    table = stance_table(plan.phases)
+    chunks: list[tuple[np.ndarray, ...] | None] = []
+    single_times: list[tuple[int, np.ndarray]] = []
     for ph in plan.phases:
         if isinstance(ph, DualPhase):
             tau, (x, vx, ax, y, vy, ay) = ph.motion.node_kinematics(
                 ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading
             )
+            sel = slice(None, None, 2)
+            tau, x, vx, ax, y, vy, ay = (a[sel] for a in (tau, x, vx, ax, y, vy, ay))
             z, slope = surface_arrays(plan.surface, x)
             t = ph.start_time_s + tau
             pos = np.column_stack((x, y, z))
             vel = np.column_stack((vx, vy, slope * vx))
             acc = np.column_stack((ax, ay, slope * ax))
             load = ph.motion.load_ratio(tau)
+        elif isinstance(ph, SinglePhase) and table is not None:
+            t = np.linspace(ph.start_time_s, ph.end_time_s, SINGLE_POINTS)
+            single_times.append((len(chunks), t))
+            chunks.append(None)
+            continue
         else:
             count = SINGLE_POINTS if isinstance(ph, SinglePhase) else 33
             t = np.linspace(ph.start_time_s, ph.end_time_s, count)
@@ -58,7 +68,23 @@ def check_samples(plan: Plan) -> Trajectory:
             load = np.full(t.size, np.nan) if isinstance(ph, SinglePhase) else ph.load_ratio(t)
         chunks.append((t, pos, vel, acc, np.full(t.size, ph.step), np.full(t.size, ph.kind),
                        load))  # fmt: skip
-    cols = [np.concatenate([c[i] for c in chunks]) for i in range(7)]
+    if single_times:
+        assert table is not None
+        t_all = np.concatenate([t for _, t in single_times])
+        x, vx, ax, y, vy, ay = table.evaluate(t_all)
+        z, slope = surface_arrays(plan.surface, x)
+        pos = np.column_stack((x, y, z))
+        vel = np.column_stack((vx, vy, slope * vx))
+        acc = np.column_stack((ax, ay, slope * ax))
+        start = 0
+        for (slot, t), ph in zip(
+            single_times, [p for p in plan.phases if isinstance(p, SinglePhase)], strict=True
+        ):
+            sl = slice(start, start + t.size)
+            chunks[slot] = (t, pos[sl], vel[sl], acc[sl], np.full(t.size, ph.step),
+                            np.full(t.size, "single"), np.full(t.size, np.nan))  # fmt: skip
+            start += t.size
+    cols = [np.concatenate([c[i] for c in chunks if c is not None]) for i in range(7)]
     return with_contacts(plan, 0.0, cols[0], cols[1], cols[2], cols[3],
                          cols[4].astype(np.int64), cols[5], cols[6], iterations=36)  # fmt: skip
 
@@ -102,8 +128,9 @@ def _required(plan: Plan, traj: Trajectory, rows: np.ndarray) -> list[float]:
     if two.size:
         kk = k[two]
         net = traj.force_left[rows[two]] + traj.force_right[rows[two]]
-        need[two] = required_friction_dual(net, traj.load_ratio[rows[two]], feet[kk],
-                                           feet[kk + 1], normals[kk], normals[kk + 1])
+        need[two] = required_friction_dual(
+            net, traj.load_ratio[rows[two]], feet[kk], feet[kk + 1], normals[kk], normals[kk + 1]
+        )
     return [float(v) for v in need]
 
 

@@ -26,7 +26,7 @@ velocity (ẋ continuous, ż jumps by Δa·ẋ as in single support).
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -39,6 +39,8 @@ from footplan.surface import PiecewiseLinearSurface, Segment
 
 FloatArray = NDArray[np.float64]
 CHEBYSHEV_ORDER = 20  # 1e-13 on the phase (measured against DOP853); 16 gives 1e-11
+_NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
+NODE_LOAD_RATIO = _NODES * _NODES * (3.0 - 2.0 * _NODES)  # s at the nodes
 
 
 def load_ratio_scalar(u: float) -> float:
@@ -73,6 +75,12 @@ class PivotBasis:
         """λ(t) = g / (h_k + s (h_{k+1} − h_k))."""
         s = load_ratio(np.asarray(t, dtype=float) / self.duration)
         h = self.height_trailing + s * (self.height_leading - self.height_trailing)
+        return np.asarray(self.gravity / h, dtype=np.float64)
+
+    @cached_property
+    def lam_nodes(self) -> FloatArray:
+        """λ at the Chebyshev nodes."""
+        h = self.height_trailing + NODE_LOAD_RATIO * (self.height_leading - self.height_trailing)
         return np.asarray(self.gravity / h, dtype=np.float64)
 
     def lam_scalar(self, t: float) -> float:
@@ -123,7 +131,7 @@ def pivot_basis(
             )  # fmt: skip
         heights.append(h)
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
-    s = load_ratio(grid.nodes)
+    s = NODE_LOAD_RATIO
     lam = gravity / (heights[0] + s * (heights[1] - heights[0]))
     forcings = np.vstack((-lam * (1.0 - s), -lam * s))
     values = solve_linear_ivp(grid, duration, lam, forcings)
@@ -160,6 +168,9 @@ class DualPhaseMotion:
     trailing: tuple[float, float, float]
     leading: tuple[float, float, float]
     pieces: tuple[PivotPiece, ...]
+    _node_cache: dict[tuple[float, ...], tuple[FloatArray, tuple[FloatArray, ...]]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
 
     @cached_property
     def _boundaries(self) -> list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]]:
@@ -174,16 +185,26 @@ class DualPhaseMotion:
 
     @property
     def start_x(self) -> float:
-        return float(self.sagittal(np.array([0.0]))[0][0])
+        return float(self.pieces[0].sagittal[0])
 
     @property
     def end_state(self) -> tuple[float, float]:
-        x, v, _ = self.sagittal(np.array([self.duration]))
-        return float(x[0]), float(v[0])
+        values, rates = self.pieces[-1].basis.end
+        c = self.pieces[-1].sagittal
+        return (float(sum(a * b for a, b in zip(values, c, strict=True))),
+                float(sum(a * b for a, b in zip(rates, c, strict=True))))  # fmt: skip
+
+    @cached_property
+    def _starts(self) -> FloatArray:
+        return np.array([p.time_start for p in self.pieces])
+
+    @cached_property
+    def _node_piece(self) -> NDArray[np.intp]:
+        return self._piece_index(chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration)
 
     def _piece_index(self, t: FloatArray) -> NDArray[np.intp]:
-        starts = np.array([p.time_start for p in self.pieces])
-        return np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.pieces) - 1)
+        idx = np.searchsorted(self._starts, t, side="right") - 1
+        return np.clip(idx, 0, len(self.pieces) - 1)
 
     def load_ratio(self, t: FloatArray) -> FloatArray:
         return load_ratio(np.asarray(t, dtype=float) / self.duration)
@@ -216,8 +237,9 @@ class DualPhaseMotion:
 
     def sagittal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(x, ẋ, ẍ) at times t."""
-        return self._evaluate(t, [p.sagittal for p in self.pieces],
-                              (self.trailing[0], self.leading[0]))
+        return self._evaluate(
+            t, [p.sagittal for p in self.pieces], (self.trailing[0], self.leading[0])
+        )
 
     def lambda_at(self, t: FloatArray) -> FloatArray:
         t = np.asarray(t, dtype=float)
@@ -247,10 +269,12 @@ class DualPhaseMotion:
         self, coefficients: list[tuple[float, float, float, float]]
     ) -> tuple[FloatArray, FloatArray]:
         """(position, velocity) at the Chebyshev nodes — no interpolation needed there."""
-        times = chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration
-        pos = np.empty_like(times)
-        vel = np.empty_like(times)
-        idx = self._piece_index(times)
+        if len(self.pieces) == 1:
+            c = np.asarray(coefficients[0])
+            return c @ self.pieces[0].basis.values, c @ self.pieces[0].basis.rates
+        idx = self._node_piece
+        pos = np.empty(idx.size)
+        vel = np.empty(idx.size)
         for i, p in enumerate(self.pieces):
             mask = idx == i
             c = np.asarray(coefficients[i])
@@ -262,21 +286,33 @@ class DualPhaseMotion:
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
     ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
         """Times (relative) and (x, ẋ, ẍ, y, ẏ, ÿ) at the Chebyshev nodes."""
+        key = (y0, vy0, y_trailing, y_leading)
+        if key not in self._node_cache:
+            times, (x, vx, ax), s, lam = self._sagittal_nodes
+            y, vy = self.node_states(self.lateral_coefficients(y0, vy0, y_trailing, y_leading))
+            ay = lam * (y - ((1.0 - s) * y_trailing + s * y_leading))
+            self._node_cache[key] = (times, (x, vx, ax, y, vy, ay))
+        return self._node_cache[key]
+
+    @cached_property
+    def _sagittal_nodes(self) -> tuple[FloatArray, tuple[FloatArray, ...], FloatArray, FloatArray]:
         times = chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration
         x, vx = self.node_states([p.sagittal for p in self.pieces])
-        y, vy = self.node_states(self.lateral_coefficients(y0, vy0, y_trailing, y_leading))
-        s = self.load_ratio(times)
-        lam = self.lambda_at(times)
+        s = NODE_LOAD_RATIO
+        idx = self._node_piece
+        lam = np.empty(times.size)
+        for i, p in enumerate(self.pieces):
+            lam[idx == i] = p.basis.lam_nodes[idx == i]
         ax = lam * (x - ((1.0 - s) * self.trailing[0] + s * self.leading[0]))
-        ay = lam * (y - ((1.0 - s) * y_trailing + s * y_leading))
-        return times, (x, vx, ax, y, vy, ay)
+        return times, (x, vx, ax), s, lam
 
     def lateral(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float, t: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(y, ẏ, ÿ) at times t from (y0, ẏ0) at the phase start."""
-        return self._evaluate(t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading),
-                              (y_trailing, y_leading))
+        return self._evaluate(
+            t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading), (y_trailing, y_leading)
+        )
 
     def lateral_end(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
@@ -410,8 +446,8 @@ def _crossing(
     """(t, ẋ, solutions at t) where x(t) = x_b after t_from, x(T) > x_b being known.
 
     The crossing is bracketed between two Chebyshev nodes and estimated on the cubic Hermite
-    interpolant of that interval (error ~1e-9 s); one Newton step on the Chebyshev interpolant,
-    with ẋ corrected by ẍ Δt from the ODE, brings it to rounding.
+    interpolant of that interval; a Newton step on the Chebyshev interpolant, with ẋ corrected by
+    ẍ Δt from the ODE, leaves an error of order Δt² (Δt < 1e-6 T: below 1e-13 s).
     """
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
     times = basis.node_times
@@ -447,7 +483,7 @@ def _crossing(
         if abs(f) <= 1e-14 * max(1.0, abs(x_b)) or v <= 0.0:
             return t, v, sol
         dt = -f / v
-        if abs(dt) < 1e-9 * basis.duration:  # last step: correct t and ẋ, keep the solutions
+        if abs(dt) < 1e-6 * basis.duration:  # last step (error ~dt²): correct t and ẋ
             pivot = float(coef[2] + load_ratio_scalar(t / basis.duration) * (coef[3] - coef[2]))
             acc = basis.lam_scalar(t) * (x_t - pivot)
             return t + dt, v + acc * dt, sol
@@ -477,18 +513,13 @@ def propagate_dual(
 
 
 def _check_moving_forward(motion: DualPhaseMotion) -> None:
-    """ẋ > 0 throughout: checked at the Chebyshev nodes of every piece and at its ends."""
-    nodes = chebyshev_grid(CHEBYSHEV_ORDER).nodes * motion.duration
-    worst, worst_t = np.inf, 0.0
-    for p in motion.pieces:
-        inside = (nodes >= p.time_start) & (nodes <= p.time_end)
-        v = (p.basis.rates.T @ np.asarray(p.sagittal))[inside]
-        if v.size and v.min() < worst:
-            worst, worst_t = float(v.min()), float(nodes[inside][int(np.argmin(v))])
-    if worst <= 0.0:
+    """ẋ > 0 throughout: checked at the Chebyshev nodes (each on the piece holding it)."""
+    times, (_, v, _), _, _ = motion._sagittal_nodes
+    i = int(np.argmin(v))
+    if v[i] <= 0.0:
         raise InfeasiblePlanError(
             f"transition {motion.step} → {motion.step + 1}: during dual support the CoM stops "
-            f"(ẋ = {worst:.4f} m/s at {worst_t:.4f} s into the phase) and falls back",
+            f"(ẋ = {v[i]:.4f} m/s at {times[i]:.4f} s into the phase) and falls back",
             step=motion.step,
             remedy="shorten the dual-support phase or raise the apex velocities around it",
         )

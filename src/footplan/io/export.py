@@ -69,12 +69,33 @@ def trajectory_csv(trajectory: Trajectory) -> str:
     return ",".join(CSV_COLUMNS) + "\n" + "\n".join(rows) + "\n"
 
 
-def write_plan(plan: Plan, out_dir: Path, *, rate_hz: float = 1000.0) -> dict[str, Path]:
-    """Write ``plan.json`` and ``trajectory.csv`` (sampled at ``rate_hz``) into ``out_dir``."""
+def write_plan(
+    plan: Plan, out_dir: Path, *, rate_hz: float = 1000.0, scenario_source: Path | None = None
+) -> dict[str, Path]:
+    """Write ``plan.json``, ``trajectory.csv`` (sampled at ``rate_hz``) and a copy of the
+    scenario (``scenario.<ext>``, or ``scenario.json`` for the built-in one) into ``out_dir``,
+    so that the directory can be re-planned, plotted and reported on later."""
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"--out {out_dir} exists and is not a directory")
-    paths = {"plan": out_dir / "plan.json", "trajectory": out_dir / "trajectory.csv"}
+    if scenario_source is not None:
+        scenario_path = out_dir / f"scenario{scenario_source.suffix.lower()}"
+        scenario_text = scenario_source.read_text(encoding="utf-8")
+    else:
+        from footplan.schema import DEFAULT_SCENARIO
+
+        scenario_path = out_dir / "scenario.json"
+        scenario_text = json.dumps(DEFAULT_SCENARIO, indent=2) + "\n"
+    paths = {
+        "plan": out_dir / "plan.json",
+        "trajectory": out_dir / "trajectory.csv",
+        "scenario": scenario_path,
+    }
     csv_text = trajectory_csv(plan.sample(rate_hz))
+    for stale in out_dir.glob("scenario.*") if out_dir.is_dir() else ():
+        if stale != scenario_path:
+            stale.unlink()
     atomic_write_text(paths["plan"], plan_json(plan))
     atomic_write_text(paths["trajectory"], csv_text)
+    if scenario_source is None or scenario_source.resolve() != scenario_path.resolve():
+        atomic_write_text(scenario_path, scenario_text)
     return paths
