@@ -1,12 +1,12 @@
 """One physical rule: every contact force stays inside its friction cone (SPEC §6).
 
 The plan's contact forces are evaluated on a check grid — 5 points per single-support phase and
-every other collocation node of each dual phase (11 of 21) (the margins vary smoothly within a phase) — with
-the internal force chosen to maximise the worst margin. The plan fails with
-:class:`FrictionError` at the first sample where the best worst margin is below −1e-6·M·g,
-naming the step or transition, the time, the missing margin (N) and the friction coefficient
-that would be enough. Quintic blend phases (the comparison model) are measured, not enforced:
-their forces are not realisable anyway.
+every other collocation node of each dual phase (11 of 21; the margins vary smoothly within a
+phase) — with the internal force chosen to maximise the worst margin. The plan fails with
+:class:`FrictionError` at the first phase where the best worst margin drops below −1e-6·M·g,
+naming the step or transition, the time of its worst sample, the missing margin (N) and the
+friction coefficient the whole plan needs. Quintic blend phases (the comparison model) are
+measured, not enforced: their forces are not realisable anyway.
 """
 
 from __future__ import annotations
