@@ -62,8 +62,7 @@ def integrate(points, foot, state0, duration, g=9.81, rtol=1e-13, atol=1e-14):
     return s
 
 
-def integrate_dual(points, q_trailing, q_leading, state0, duration, g=9.81, rtol=1e-13,
-                   atol=1e-14):
+def integrate_dual(points, q_trailing, q_leading, state0, duration, g=9.81, rtol=1e-13, atol=1e-14):
     """Integrate the moving-pivot pendulum (x, ẋ, y, ẏ) over a dual phase of ``duration``:
     q(s) = (1 − s) q_k + s q_{k+1}, s = 3u² − 2u³, λ = g / (a x_q + b − z_q) with (a, b) the
     segment under the CoM. Restarts at every breakpoint."""
@@ -94,8 +93,9 @@ def integrate_dual(points, q_trailing, q_leading, state0, duration, g=9.81, rtol
             hit.terminal = True
             hit.direction = 1
             events = [hit]
-        sol = solve_ivp(rhs, (t, duration), s_state, method="DOP853", rtol=rtol, atol=atol,
-                        events=events)
+        sol = solve_ivp(
+            rhs, (t, duration), s_state, method="DOP853", rtol=rtol, atol=atol, events=events
+        )
         s_state = sol.y[:, -1]
         t = float(sol.t[-1])
         if sol.status == 1:

@@ -46,6 +46,7 @@ def random_scenario_dict(
         },
         "dual_support": {"enabled": dual},
         "friction": 2.0,
+        "swing": {"max_speed": 50.0},
     }
 
 

@@ -26,6 +26,7 @@ def flat_lipm(xs, vs, height=1.0, y0=-0.06, com_vy=0.05):
             "com_surface": {"points": [[xs[0] - 1, height], [xs[-1] + 1, height]]},
             "lateral": {"com_vy": com_vy, "min_step_width": -1, "max_step_width": 2},
             "dual_support": {"enabled": False},
+            "swing": {"max_speed": 50.0},
         }
     )
 

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import footplan
-from footplan.errors import DualSupportTooLongError, FrictionError
+from footplan.errors import DualSupportTooLongError, FrictionError, SwingError
 from footplan.sampling import sample_at
 
 from .reference import integrate, integrate_dual
@@ -24,7 +24,11 @@ PROPS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCh
 def flat(vs, step=0.6, height=1.0, **extra):
     steps = [{"x": step * k, "z": 0.0, "apex_velocity": v} for k, v in enumerate(vs)]
     steps[0]["y"] = -0.05
-    data = {"steps": steps, "com_surface": {"points": [[-1.0, height], [step * len(vs), height]]}}
+    data = {
+        "steps": steps,
+        "com_surface": {"points": [[-1.0, height], [step * len(vs), height]]},
+        "swing": {"max_speed": 50.0},
+    }
     data.update(extra)
     return data
 
@@ -80,17 +84,26 @@ def test_dual_phase_matches_independent_ode():
         ds = tr.dual_support
         a, b = result.steps[tr.from_step], result.steps[tr.to_step]
         start = sample_at(result, [ds.start_time_s + 1e-12], 1.0)
-        state0 = (start.com_x[0], start.com_velocity_x[0], start.com_y[0],
-                  start.com_velocity_y[0])
-        end = integrate_dual(points, a.foot_position_world, b.foot_position_world, state0,
-                             ds.duration_s)
+        state0 = (start.com_x[0], start.com_velocity_x[0], start.com_y[0], start.com_velocity_y[0])
+        end = integrate_dual(
+            points, a.foot_position_world, b.foot_position_world, state0, ds.duration_s
+        )
         plan_end = sample_at(result, [ds.end_time_s - 1e-12], 1.0)
         np.testing.assert_allclose(
-            end, [plan_end.com_x[0], plan_end.com_velocity_x[0], plan_end.com_y[0],
-                  plan_end.com_velocity_y[0]], atol=2e-9, rtol=0)
+            end,
+            [
+                plan_end.com_x[0],
+                plan_end.com_velocity_x[0],
+                plan_end.com_y[0],
+                plan_end.com_velocity_y[0],
+            ],
+            atol=2e-9,
+            rtol=0,
+        )
         apex = integrate(points, b.foot_position_world, end, b.apex_time_s - ds.end_time_s)
-        np.testing.assert_allclose(apex[:2], [b.foot_position_world[0], b.apex_velocity],
-                                   atol=1e-9, rtol=0)
+        np.testing.assert_allclose(
+            apex[:2], [b.foot_position_world[0], b.apex_velocity], atol=1e-9, rtol=0
+        )
         assert abs(apex[3]) < 1e-9  # the lateral rule held through the dual phase
 
 
@@ -123,8 +136,9 @@ def test_peak_speed_lower_than_instant_switch_and_load_ratio_monotone():
 def test_apex_velocities_and_lateral_rule_met():
     result = footplan.plan(feasible_scenario(8, steps=6, dual=True))
     apex = sample_at(result, [s.apex_time_s for s in result.steps], 1.0)
-    np.testing.assert_allclose(apex.com_velocity_x, [s.apex_velocity for s in result.steps],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        apex.com_velocity_x, [s.apex_velocity for s in result.steps], atol=1e-9
+    )
     assert np.max(np.abs(apex.com_velocity_y[1:])) < 1e-9
 
 
@@ -141,7 +155,12 @@ def steep(mu):
     steps = [{"x": 0.0, "y": -0.05, "z": 0.0, "apex_velocity": 0.7}]
     for k in range(1, 5):
         steps.append({"x": 0.5 * k, "z": 0.3 * k * (-1) ** k, "apex_velocity": 0.7})
-    return {"steps": steps, "friction": mu, "com_surface": {"auto": {"height": 1.0}}}
+    return {
+        "steps": steps,
+        "friction": mu,
+        "com_surface": {"auto": {"height": 1.0}},
+        "swing": {"max_speed": 50.0},
+    }
 
 
 def test_low_friction_fails_with_step_time_and_margin():
@@ -186,7 +205,10 @@ def test_phase_too_long_reports_the_longest_that_fits():
     assert f"{err.longest_duration_s:.4f} s" in str(err)
     ok = copy.deepcopy(data)
     ok["dual_support"]["duration"] = err.longest_duration_s * 0.99
-    plan_dict(ok)
+    try:
+        plan_dict(ok)  # the phase fits; so long a phase leaves the swing foot little time
+    except SwingError as swing:
+        assert swing.step == 1
     bad = copy.deepcopy(data)
     bad["dual_support"]["duration"] = err.longest_duration_s * 1.02
     with pytest.raises(DualSupportTooLongError):
@@ -202,9 +224,14 @@ def test_per_transition_overrides():
     assert result.transitions[2].dual_support.duration_s == pytest.approx(0.1, abs=1e-12)
     first = result.transitions[0]
     assert first.dual_support.duration_s == pytest.approx(
-        0.2 * footplan.plan(footplan.scenario_from_dict(
-            flat([0.6, 0.7, 0.7, 0.6], dual_support={"enabled": False}))
-        ).transitions[0].duration_s, abs=1e-12)
+        0.2
+        * footplan.plan(
+            footplan.scenario_from_dict(flat([0.6, 0.7, 0.7, 0.6], dual_support={"enabled": False}))
+        )
+        .transitions[0]
+        .duration_s,
+        abs=1e-12,
+    )
 
 
 def test_disabled_dual_support_gives_instant_switches():
@@ -257,21 +284,31 @@ def test_plan_json_reports_dual_support():
 
 
 @PROPS
-@given(seed=st.integers(0, 10_000), n=st.integers(2, 5),
-       fraction=st.floats(0.05, 0.35))
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 5), fraction=st.floats(0.05, 0.35))
 def test_force_identities_random(seed, n, fraction):
     sc = feasible_scenario(seed, steps=n, breakpoints=2, dual=True)
     data_sc = footplan.Scenario(
-        steps=sc.steps, name=sc.name, gravity=sc.gravity, mass=sc.mass, friction=sc.friction,
-        com_surface=sc.com_surface, lateral=sc.lateral,
+        steps=sc.steps,
+        name=sc.name,
+        gravity=sc.gravity,
+        mass=sc.mass,
+        friction=sc.friction,
+        com_surface=sc.com_surface,
+        lateral=sc.lateral,
+        swing=sc.swing,
         dual_support=footplan.scenario_from_dict(
-            {"steps": [{"x": 0, "y": 0, "z": 0, "apex_velocity": 1},
-                       {"x": 1, "z": 0, "apex_velocity": 1}],
-             "dual_support": {"fraction": fraction}}).dual_support,
+            {
+                "steps": [
+                    {"x": 0, "y": 0, "z": 0, "apex_velocity": 1},
+                    {"x": 1, "z": 0, "apex_velocity": 1},
+                ],
+                "dual_support": {"fraction": fraction},
+            }
+        ).dual_support,
     )
     try:
         result = footplan.plan(data_sc)
-    except (DualSupportTooLongError, FrictionError):
+    except (DualSupportTooLongError, FrictionError, SwingError):
         return
     traj = result.sample(400.0)
     check_force_identities(result, traj)

@@ -16,6 +16,7 @@ from footplan.errors import (
     LateralSpeedError,
     PendulumHeightError,
     SurfaceCoverageError,
+    SwingError,
     TransitionError,
 )
 from footplan.exact_curve import build_exact_curve
@@ -33,6 +34,7 @@ def flat(vs, xs=None, height=1.0, **extra):
         "steps": steps,
         "com_surface": {"points": [[-1.0, height], [xs[-1] + 1, height]]},
         "dual_support": {"enabled": False},
+        "swing": {"max_speed": 50.0},
     }
     data.update(extra)
     return data
@@ -95,6 +97,7 @@ def test_remedy_interval_is_exact(seed, factor):
         "lateral": {"min_step_width": -1, "max_step_width": 5, "max_com_speed_y": 100},
         "dual_support": {"enabled": False},
         "friction": 2.0,
+        "swing": {"max_speed": 50.0},
     }
     data["steps"][0]["y"] = 0.0
     data["steps"][1]["apex_velocity"] *= factor
@@ -117,6 +120,8 @@ def test_remedy_interval_is_exact(seed, factor):
             failed_at = None
         except TransitionError as e2:
             failed_at = e2.step
+        except SwingError:  # the transitions exist; a very fast step leaves no swing time
+            failed_at = None
         assert (failed_at != k) == ok
 
 

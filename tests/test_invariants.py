@@ -28,6 +28,7 @@ def mirrored(sc: footplan.Scenario) -> footplan.Scenario:
             "lateral": {"min_step_width": -1, "max_step_width": 5, "max_com_speed_y": 100},
             "friction": sc.friction,
             "dual_support": {"enabled": sc.dual_support.enabled},
+            "swing": {"max_speed": 50.0},
         }
     )
 
@@ -95,6 +96,7 @@ def test_fixed_lateral_foot_is_honoured_and_reported():
     free = footplan.plan(sc)
     data = {
         "dual_support": {"enabled": False},
+        "swing": {"max_speed": 50.0},
         "steps": [
             {"x": s.x, "z": s.z, "apex_velocity": s.apex_velocity}
             | ({"y": s.y} if s.y is not None else {})

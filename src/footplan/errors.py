@@ -198,3 +198,33 @@ class FrictionError(InfeasiblePlanError):
         self.time_s = time_s
         self.margin_n = margin_n
         self.required_friction = required_friction
+
+
+class SwingError(InfeasiblePlanError):
+    """A swing foot cannot reach its foothold in time while clearing the terrain.
+
+    ``shortfall_s`` is how much longer the swing would have to last.
+    """
+
+    def __init__(
+        self, message: str, *, step: int, shortfall_s: float, remedy: str | None = None
+    ) -> None:
+        super().__init__(message, step=step, remedy=remedy)
+        self.shortfall_s = shortfall_s
+
+
+class LegLengthError(InfeasiblePlanError):
+    """A leg in contact would be longer (or shorter) than ``legs.max_length`` (min_length)."""
+
+    def __init__(
+        self, message: str, *, step: int, time_s: float, length: float, bound: float,
+        remedy: str | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__(message, step=step, remedy=remedy)
+        self.time_s = time_s
+        self.length = length
+        self.bound = bound
+
+
+class TerrainClearanceError(InfeasiblePlanError):
+    """The CoM surface comes closer to the terrain than ``com_surface.min_clearance``."""

@@ -89,8 +89,9 @@ def check_samples(plan: Plan) -> Trajectory:
                          cols[4].astype(np.int64), cols[5], cols[6], iterations=36)  # fmt: skip
 
 
-def check_friction(plan: Plan) -> FrictionSummary:
-    traj = check_samples(plan)
+def check_friction(plan: Plan, traj: Trajectory | None = None) -> FrictionSummary:
+    """Raise :class:`FrictionError` if a checked force leaves its cone; else summarise."""
+    traj = check_samples(plan) if traj is None else traj
     sc = plan.scenario
     tol = -1e-6 * sc.mass * sc.gravity
     margin = traj.friction_margin_min

@@ -18,14 +18,16 @@ Stages (SPEC §3–7):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from footplan.dual_transition import DualSwitch, solve_dual_transition
 from footplan.errors import InfeasiblePlanError, ScenarioError, SurfaceCoverageError
 from footplan.exact_curve import ExactCurve, build_exact_curve, join_exact_curves
-from footplan.friction_check import check_friction
+from footplan.footholds import foothold_gap, initial_foot_y, resolve_footholds
+from footplan.friction_check import check_friction, check_samples
+from footplan.kinematics import check_com_clearance, check_legs
 from footplan.lateral import Handover, LateralSolution, sides, solve_lateral
 from footplan.moving_pivot import CHEBYSHEV_ORDER
 from footplan.paper_curve import PaperCurve, integrate_paper_curve, join_paper_curves
@@ -35,6 +37,7 @@ from footplan.result import (
     DualSupportResult,
     Plan,
     PlanDiagnostics,
+    QuinticResult,
     StepResult,
     TransitionResult,
     VelocityJump,
@@ -43,10 +46,13 @@ from footplan.sampling import kinematics_at
 from footplan.scenario import Scenario
 from footplan.stance import StanceMotion
 from footplan.surface import PiecewiseLinearSurface, build_surface
+from footplan.swing import plan_swings
 from footplan.transition import Switch, find_switch_exact, find_switch_paper
 
 METHODS = ("exact", "paper")
 DEFAULT_TIME_STEP = 1e-4
+MAX_FOOTHOLD_ITERATIONS = 60
+FOOTHOLD_TOLERANCE_M = 1e-12
 
 
 @dataclass(frozen=True)
@@ -78,6 +84,29 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
     if method == "paper" and not 1e-7 <= time_step <= 0.05:
         raise ScenarioError(f"time step {time_step!r} s is outside [1e-7, 0.05] s",
                             location="time_step", remedy="the paper used 1e-4 s")  # fmt: skip
+    if scenario.terrain is None:
+        return _plan_resolved(scenario, method, time_step)
+    t_start = time.perf_counter()
+    foot_y = initial_foot_y(scenario)
+    for iteration in range(1, MAX_FOOTHOLD_ITERATIONS + 1):
+        resolved = resolve_footholds(scenario, foot_y)
+        result = _plan_resolved(resolved, method, time_step)
+        foot_y = [s.foot_position_world[1] for s in result.steps]
+        gap = foothold_gap(resolved, scenario, foot_y)
+        if gap <= FOOTHOLD_TOLERANCE_M:
+            diagnostics = replace(result.diagnostics, foothold_iterations=iteration,
+                                  compute_time_s=time.perf_counter() - t_start)  # fmt: skip
+            return replace(result, diagnostics=diagnostics)
+    raise InfeasiblePlanError(
+        f"the footholds read from the terrain at the solved lateral positions did not settle in "
+        f"{MAX_FOOTHOLD_ITERATIONS} plans (last change {gap:.2e} m)",
+        step=None,
+        remedy="give the lateral position y or the height z of the steps on steep lateral terrain",
+    )
+
+
+def _plan_resolved(scenario: Scenario, method: str, time_step: float) -> Plan:
+    """Plan a scenario whose footholds all have their z (see :func:`plan`)."""
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     steps = scenario.steps
@@ -123,7 +152,7 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
         StepResult(
             index=k,
             side=step_sides[k],
-            foot_position_world=(st.x, lateral.steps[k].foot_y, st.z),
+            foot_position_world=(st.x, lateral.steps[k].foot_y, st.foot_z),
             y_solved=lateral.steps[k].solved,
             apex_time_s=apex_times[k],
             apex_velocity=st.apex_velocity,
@@ -143,9 +172,20 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
     draft = Plan(scenario, surface, step_results, (), _diagnostics(method, time_step, 0.0, timings,
                  (), lateral, 0.0), tuple(stances), tuple(phases))  # fmt: skip
     phases, quintic = blend_transitions(draft, switches)
+    step_results = _with_contacts(step_results, handovers, quintic)
     draft = Plan(scenario, surface, step_results, (), draft.diagnostics, tuple(stances),
                  tuple(phases))  # fmt: skip
-    friction = check_friction(draft)
+    swings = plan_swings(
+        [s.foot_position_world for s in step_results], step_sides,
+        [s.contact_start_time_s for s in step_results],
+        [s.contact_end_time_s for s in step_results],
+        step_results[-1].apex_time_s, scenario.terrain, scenario.swing,
+    )  # fmt: skip
+    draft = replace(draft, swings=swings)
+    checked = check_samples(draft)
+    friction = check_friction(draft, checked)
+    legs = check_legs(draft, checked)
+    clearance = check_com_clearance(draft, checked)
     timings["contact_forces"] = time.perf_counter() - tic
     transitions = tuple(
         _transition_result(draft, k, switches[k], handovers[k], lateral, friction, quintic.get(k))
@@ -154,8 +194,37 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
     jumps = _velocity_jumps(surface, stances, step_results)
     diagnostics = _diagnostics(method, time_step, time.perf_counter() - t_start, timings, jumps,
                                lateral, friction.min_margin)  # fmt: skip
+    diagnostics = replace(diagnostics, leg_length_range=legs, min_com_terrain_clearance=clearance)
     return Plan(scenario, surface, step_results, transitions, diagnostics, tuple(stances),
-                tuple(phases))  # fmt: skip
+                tuple(phases), swings)  # fmt: skip
+
+
+def _with_contacts(
+    steps: tuple[StepResult, ...], handovers: list[_Handover], quintic: dict[int, QuinticResult]
+) -> tuple[StepResult, ...]:
+    """Contact intervals: a foot touches from the start of the hand-over onto it (dual phase
+    or blend window, else the switch) to the end of the hand-over off it."""
+    out = []
+    last = len(steps) - 1
+    for k, st in enumerate(steps):
+        if k == 0:
+            start = 0.0
+        elif handovers[k - 1].dual is not None:
+            start = steps[k - 1].stance_end_time_s
+        elif k - 1 in quintic:
+            start = quintic[k - 1].window_start_s
+        else:
+            start = st.stance_start_time_s
+        if k == last:
+            end = st.apex_time_s
+        elif handovers[k].dual is not None:
+            end = steps[k + 1].stance_start_time_s
+        elif k in quintic:
+            end = quintic[k].window_end_s
+        else:
+            end = st.stance_end_time_s
+        out.append(replace(st, contact_start_time_s=start, contact_end_time_s=end))
+    return tuple(out)
 
 
 def _diagnostics(
@@ -182,11 +251,11 @@ def _curves_and_switch(
         return fwd, bwd, find_switch_exact(fwd, bwd, step=k, next_apex_velocity=b.apex_velocity)
     common = {"gravity": scenario.gravity, "time_step": time_step}
     pf = integrate_paper_curve(
-        surface, step=k, foot_x=a.x, foot_z=a.z, anchor_x=a.x,
+        surface, step=k, foot_x=a.x, foot_z=a.foot_z, anchor_x=a.x,
         anchor_velocity=a.apex_velocity, x_limit=b.x, **common,
     )  # fmt: skip
     pb = integrate_paper_curve(
-        surface, step=k + 1, foot_x=b.x, foot_z=b.z, anchor_x=b.x,
+        surface, step=k + 1, foot_x=b.x, foot_z=b.foot_z, anchor_x=b.x,
         anchor_velocity=b.apex_velocity, x_limit=a.x, **common,
     )  # fmt: skip
     sw = find_switch_paper(pf, pb, a.x, b.x)
@@ -213,7 +282,7 @@ def _handover(
     fwd, bwd = curves
     ds = solve_dual_transition(
         surface, fwd, bwd, sw, step=k, duration=duration, gravity=scenario.gravity,
-        trailing=(a.x, 0.0, a.z), leading=(b.x, 0.0, b.z),
+        trailing=(a.x, 0.0, a.foot_z), leading=(b.x, 0.0, b.foot_z),
     )  # fmt: skip
     return _Handover(ds.start_after_apex, ds.start_x, ds.start_velocity, ds.end_before_apex,
                      ds.end_x, bwd.velocity_at(ds.end_x), ds)  # fmt: skip
@@ -362,11 +431,11 @@ def _exact_pair(
     a, b = scenario.steps[k], scenario.steps[k + 1]
     g = scenario.gravity
     fwd = build_exact_curve(
-        surface, step=k, foot_x=a.x, foot_z=a.z, gravity=g, anchor_x=a.x,
+        surface, step=k, foot_x=a.x, foot_z=a.foot_z, gravity=g, anchor_x=a.x,
         anchor_velocity=a.apex_velocity, x_low=a.x, x_high=b.x,
     )  # fmt: skip
     bwd = build_exact_curve(
-        surface, step=k + 1, foot_x=b.x, foot_z=b.z, gravity=g, anchor_x=b.x,
+        surface, step=k + 1, foot_x=b.x, foot_z=b.foot_z, gravity=g, anchor_x=b.x,
         anchor_velocity=b.apex_velocity, x_low=a.x, x_high=b.x,
     )  # fmt: skip
     return fwd, bwd

@@ -14,6 +14,8 @@ from footplan.sampling import sample_at
 from footplan.scenario import Scenario, Side
 from footplan.stance import StanceMotion
 from footplan.surface import PiecewiseLinearSurface
+from footplan.swing import Swing
+from footplan.terrain import Terrain
 from footplan.trajectory import Trajectory
 
 
@@ -33,6 +35,8 @@ class StepResult:
     stance_start_time_s: float
     stance_end_time_s: float
     peak_com_speed_y: float
+    contact_start_time_s: float = 0.0
+    contact_end_time_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -108,6 +112,9 @@ class PlanDiagnostics:
     vertical_velocity_jumps: tuple[VelocityJump, ...]
     max_lateral_apex_speed: float
     min_friction_margin: float
+    foothold_iterations: int = 1
+    leg_length_range: tuple[float, float] = (float("nan"), float("nan"))
+    min_com_terrain_clearance: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -125,6 +132,11 @@ class Plan:
     diagnostics: PlanDiagnostics
     stances: tuple[StanceMotion, ...] = field(repr=False)
     phases: tuple[Phase, ...] = field(repr=False)
+    swings: tuple[Swing, ...] = field(default=(), repr=False)
+
+    @property
+    def terrain(self) -> Terrain | None:
+        return self.scenario.terrain
 
     @property
     def duration_s(self) -> float:
@@ -174,6 +186,10 @@ class Plan:
                     "step_width": s.step_width,
                     "stance_start_time": s.stance_start_time_s,
                     "stance_end_time": s.stance_end_time_s,
+                    "contact_start_time": s.contact_start_time_s,
+                    "contact_end_time": s.contact_end_time_s,
+                    "normal": list(self.scenario.normal_of(s.index)),
+                    "friction": self.scenario.friction_of(s.index),
                     "peak_com_speed_y": s.peak_com_speed_y,
                 }
                 for s in self.steps
@@ -221,6 +237,23 @@ class Plan:
                 ]
             },
             "min_friction_margin": d.min_friction_margin,
+            "foothold_iterations": d.foothold_iterations,
+            "leg_length_range": list(d.leg_length_range),
+            "min_com_terrain_clearance": d.min_com_terrain_clearance,
+            "swings": [
+                {
+                    "step": w.step,
+                    "side": w.side,
+                    "lift_off_time": w.lift_off_time_s,
+                    "touch_down_time": w.touch_down_time_s,
+                    "start": list(w.start),
+                    "end": list(w.end),
+                    "lift_height": w.lift_height,
+                    "peak_speed": w.peak_speed,
+                    "min_clearance": w.min_clearance,
+                }
+                for w in self.swings
+            ],
             "vertical_velocity_jumps": [
                 {"step": j.step, "time": j.time_s, "x": j.x, "jump_vz": j.jump_vz}
                 for j in d.vertical_velocity_jumps

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from footplan.contact_forces import friction_margin, net_force, split_dual
+from footplan.kinematics import leg_lengths
 from footplan.phases import BlendPhase, Phase, SinglePhase
 from footplan.surface import surface_arrays
 from footplan.trajectory import Trajectory
@@ -115,8 +116,33 @@ def with_contacts(
         d = q_l - q_t
         d /= np.linalg.norm(d, axis=1)[:, None]
         residual[two] = np.abs(np.einsum("ij,ij->i", np.cross(q_t - pos[two], force[two]), d))
+    lp, lv, rp, rv, lc, rc = feet_at(plan, t)
+    ll, lr = leg_lengths(plan, pos, lp, rp, lc, rc)
     return Trajectory(rate_hz, t, pos, vel, acc, stance, phase_name, cop, load, f_left,
-                      f_right, internal, m_left, m_right, residual)  # fmt: skip
+                      f_right, internal, m_left, m_right, residual, lp, lv, rp, rv, ll,
+                      lr)  # fmt: skip
+
+
+def feet_at(plan: Plan, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(left position, left velocity, right position, right velocity, left in contact, right
+    in contact): each foot stands on its foothold during its contact and follows its swing
+    otherwise."""
+    n = t.size
+    out = {s: (np.full((n, 3), np.nan), np.zeros((n, 3)), np.zeros(n, dtype=bool))
+           for s in ("left", "right")}  # fmt: skip
+    for st in plan.steps:
+        pos, _, contact = out[st.side]
+        on = (t >= st.contact_start_time_s) & (t <= st.contact_end_time_s)
+        pos[on] = st.foot_position_world
+        contact |= on
+    for w in plan.swings:
+        pos, vel, contact = out[w.side]
+        on = (t >= w.lift_off_time_s) & (t <= w.touch_down_time_s) & ~contact
+        if on.any():
+            p, v, _ = w.state_at(t[on])
+            pos[on], vel[on] = p, v
+    (lp, lv, lc), (rp, rv, rc) = out["left"], out["right"]
+    return lp, lv, rp, rv, lc, rc
 
 
 def _assign(

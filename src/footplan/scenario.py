@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from footplan.terrain import Terrain
+
 Side = Literal["left", "right"]
 
 
@@ -19,17 +21,26 @@ class StepSpec:
     ``x`` and ``z`` are the sagittal position and height of the foothold (its CoP) in the world
     frame; ``y`` its lateral position, ``None`` when the planner solves it (SPEC §7);
     ``apex_velocity`` the forward CoM speed v_k > 0 when the CoM passes over the foot (x = x_k).
-    ``friction`` (μ) and ``normal`` (unit contact normal) default to the scenario's;
+    ``z`` is ``None`` when it is read from the terrain at (x, y) — at the solved y for later
+    steps. ``friction`` (μ) and ``normal`` (unit contact normal) default to the terrain's at the
+    foothold, else the scenario's;
     ``dual_support`` overrides the dual-support phase of the transition *into* this step.
     """
 
     x: float
-    z: float
+    z: float | None
     apex_velocity: float
     y: float | None = None
     friction: float | None = None
     normal: tuple[float, float, float] | None = None
     dual_support: DualSupportOverride | None = None
+
+    @property
+    def foot_z(self) -> float:
+        """z of the foothold; the planner resolves omitted ones from the terrain first."""
+        if self.z is None:
+            raise ValueError("this step's z comes from the terrain: resolve_footholds() first")
+        return self.z
 
 
 @dataclass(frozen=True)
@@ -99,6 +110,28 @@ class DualSupportSettings:
 
 
 @dataclass(frozen=True)
+class SwingSettings:
+    """Swing-foot trajectories (SPEC §8): clearance over the terrain between the footholds (m),
+    maximum foot speed (m/s), and the radius around each foothold where the foot is taking off
+    or landing and the clearance does not apply (m)."""
+
+    clearance: float = 0.1
+    max_speed: float = 8.0
+    contact_radius: float = 0.05
+
+
+@dataclass(frozen=True)
+class LegSettings:
+    """Leg-length bounds (m; ``None``: not checked) and the hip: CoM + ``hip_offset`` (world
+    frame, m), each hip ±``hip_width``/2 laterally towards its side."""
+
+    max_length: float | None = None
+    min_length: float | None = None
+    hip_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hip_width: float = 0.0
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole planning request."""
 
@@ -111,13 +144,18 @@ class Scenario:
     com_surface: SurfaceSpec = field(default_factory=AutoSurface)
     lateral: LateralSettings = field(default_factory=LateralSettings)
     dual_support: DualSupportSettings = field(default_factory=DualSupportSettings)
+    terrain: Terrain | None = None
+    swing: SwingSettings = field(default_factory=SwingSettings)
+    legs: LegSettings = field(default_factory=LegSettings)
+    com_clearance: float = 0.3
 
     @property
     def step_count(self) -> int:
         return len(self.steps)
 
     def friction_of(self, k: int) -> float:
-        """μ of step k (its own, else the scenario's)."""
+        """μ of step k (its own, else the scenario's; terrain values are filled in by
+        :func:`footplan.footholds.resolve_footholds`)."""
         mu = self.steps[k].friction
         return self.friction if mu is None else mu
 

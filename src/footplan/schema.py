@@ -18,10 +18,13 @@ from footplan.scenario import (
     DualSupportOverride,
     DualSupportSettings,
     LateralSettings,
+    LegSettings,
     Scenario,
     StepSpec,
     SurfacePoints,
+    SwingSettings,
 )
+from footplan.terrain import Block, HeightGrid, Ramp, Terrain
 
 
 class _Model(BaseModel):
@@ -60,7 +63,7 @@ def _unit_normal(v: tuple[float, float, float] | None) -> tuple[float, float, fl
 
 class StepModel(_Model):
     x: Coordinate
-    z: Coordinate
+    z: Coordinate | None = None
     apex_velocity: float = Field(gt=0.0, le=20.0)
     y: Coordinate | None = None
     friction: Friction | None = None
@@ -78,6 +81,7 @@ class AutoSurfaceModel(_Model):
 class ComSurfaceModel(_Model):
     points: list[tuple[Coordinate, Coordinate]] | None = None
     auto: AutoSurfaceModel | None = None
+    min_clearance: float = Field(default=0.3, ge=0.0, le=5.0)
 
     @field_validator("points")
     @classmethod
@@ -95,8 +99,8 @@ class ComSurfaceModel(_Model):
 
     @model_validator(mode="after")
     def _one_form(self) -> ComSurfaceModel:
-        if (self.points is None) == (self.auto is None):
-            raise ValueError("give exactly one of 'points' or 'auto'")
+        if self.points is not None and self.auto is not None:
+            raise ValueError("give one of 'points' or 'auto', not both")
         return self
 
 
@@ -126,6 +130,105 @@ class DualSupportModel(_Model):
     quintic_window: float = Field(default=0.4, gt=0.0, lt=1.0)
 
 
+Interval2 = tuple[Coordinate, Coordinate]
+
+
+def _ordered(v: tuple[float, float]) -> tuple[float, float]:
+    if not v[1] > v[0]:
+        raise ValueError(f"the interval [{v[0]}, {v[1]}] must have its end after its start")
+    return v
+
+
+class BlockModel(_Model):
+    x: Interval2
+    top: Coordinate
+    y: Interval2 | None = None
+    friction: Friction | None = None
+
+    _x = field_validator("x")(_ordered)
+
+
+class RampModel(_Model):
+    x: Interval2
+    z: Interval2
+    y: Interval2 | None = None
+    friction: Friction | None = None
+
+    @field_validator("x")
+    @classmethod
+    def _x_order(cls, v: tuple[float, float]) -> tuple[float, float]:
+        return _ordered(v)
+
+
+class GridModel(_Model):
+    x0: Coordinate
+    y0: Coordinate
+    dx: float = Field(gt=0.0, le=100.0)
+    dy: float = Field(gt=0.0, le=100.0)
+    heights: list[list[Coordinate]] | None = None
+    file: str | None = None
+    friction: Friction | None = None
+
+    @model_validator(mode="after")
+    def _shape(self) -> GridModel:
+        if self.heights is None:
+            raise ValueError(
+                "give 'heights' (rows along x, columns along y) or a 'file' (.csv or .npy) "
+                "in a scenario file"
+            )
+        if len(self.heights) < 2 or any(len(r) != len(self.heights[0]) for r in self.heights):
+            raise ValueError("'heights' must be a rectangular array of at least 2 × 2")
+        if len(self.heights[0]) < 2:
+            raise ValueError("'heights' must be a rectangular array of at least 2 × 2")
+        return self
+
+
+class TerrainModel(_Model):
+    base_height: Coordinate = 0.0
+    lateral_slope: float = Field(default=0.0, ge=-5.0, le=5.0)
+    friction: Friction | None = None
+    blocks: list[BlockModel] = []
+    ramps: list[RampModel] = []
+    grid: GridModel | None = None
+
+    def to_terrain(self) -> Terrain:
+        inf = math.inf
+        return Terrain(
+            base_height=self.base_height,
+            lateral_slope=self.lateral_slope,
+            friction=self.friction,
+            blocks=tuple(Block(b.x, b.top, b.y or (-inf, inf), b.friction) for b in self.blocks),
+            ramps=tuple(Ramp(r.x, r.z, r.y or (-inf, inf), r.friction) for r in self.ramps),
+            grid=None if self.grid is None or self.grid.heights is None else HeightGrid(
+                self.grid.x0, self.grid.y0, self.grid.dx, self.grid.dy,
+                tuple(tuple(row) for row in self.grid.heights), self.grid.friction,
+            ),
+        )  # fmt: skip
+
+
+class SwingModel(_Model):
+    clearance: float = Field(default=0.1, ge=0.0, le=2.0)
+    max_speed: float = Field(default=8.0, gt=0.0, le=50.0)
+    contact_radius: float = Field(default=0.05, ge=0.0, le=1.0)
+
+
+class LegsModel(_Model):
+    max_length: float | None = Field(default=None, gt=0.0, le=10.0)
+    min_length: float | None = Field(default=None, ge=0.0, le=10.0)
+    hip_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hip_width: float = Field(default=0.0, ge=0.0, le=2.0)
+
+    @model_validator(mode="after")
+    def _bounds(self) -> LegsModel:
+        if (
+            self.max_length is not None
+            and self.min_length is not None
+            and self.min_length >= self.max_length
+        ):
+            raise ValueError("min_length must be below max_length")
+        return self
+
+
 class ScenarioModel(_Model):
     name: str = "scenario"
     gravity: float = Field(default=9.81, gt=0.0, le=100.0)
@@ -136,6 +239,9 @@ class ScenarioModel(_Model):
     com_surface: ComSurfaceModel | None = None
     lateral: LateralModel = LateralModel()
     dual_support: DualSupportModel = DualSupportModel()
+    terrain: TerrainModel | None = None
+    swing: SwingModel = SwingModel()
+    legs: LegsModel = LegsModel()
 
     _normal = field_validator("normal")(_unit_normal)
 
@@ -143,6 +249,12 @@ class ScenarioModel(_Model):
     def _steps(self) -> ScenarioModel:
         if self.steps[0].y is None:
             raise ValueError("steps[0].y is required (the lateral position of the first foot)")
+        if self.terrain is None:
+            missing = [k for k, st in enumerate(self.steps) if st.z is None]
+            if missing:
+                raise ValueError(
+                    f"steps{missing}: z is missing and there is no [terrain] to read it from"
+                )
         for k in range(1, len(self.steps)):
             if not self.steps[k].x > self.steps[k - 1].x:
                 raise ValueError(
@@ -160,6 +272,7 @@ class ScenarioModel(_Model):
             surface = AutoSurface(cs.auto.height, cs.auto.dip)
         else:
             surface = AutoSurface()
+        sw, legs = self.swing, self.legs
         lat = self.lateral
         ds = self.dual_support
         return Scenario(
@@ -196,6 +309,10 @@ class ScenarioModel(_Model):
             dual_support=DualSupportSettings(
                 ds.enabled, ds.fraction, ds.duration, ds.model, ds.quintic_window
             ),
+            terrain=None if self.terrain is None else self.terrain.to_terrain(),
+            swing=SwingSettings(sw.clearance, sw.max_speed, sw.contact_radius),
+            legs=LegSettings(legs.max_length, legs.min_length, legs.hip_offset, legs.hip_width),
+            com_clearance=0.3 if cs is None else cs.min_clearance,
         )
 
 

@@ -19,6 +19,9 @@ CSV_COLUMNS = (
     "force_left_x", "force_left_y", "force_left_z", "force_right_x", "force_right_y",
     "force_right_z", "internal_force", "friction_margin_left", "friction_margin_right",
     "friction_margin_min", "moment_residual",
+    "left_foot_x", "left_foot_y", "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z",
+    "left_foot_vx", "left_foot_vy", "left_foot_vz", "right_foot_vx", "right_foot_vy",
+    "right_foot_vz", "leg_length_left", "leg_length_right",
 )  # fmt: skip
 
 
@@ -32,7 +35,8 @@ class Trajectory:
     (NaN in single support). Forces are those the ground applies to each foot; a foot in the
     air has zero force and a NaN friction margin. ``moment_residual`` is the moment about the
     CoM that no point forces at the contacts can produce (0 for the dynamic models, generally
-    not for the quintic blend).
+    not for the quintic blend). Foot positions and velocities are those of the stance or swing
+    foot of each side; leg lengths (hip to foot) are NaN for a foot in the air.
     """
 
     rate_hz: float
@@ -50,6 +54,12 @@ class Trajectory:
     friction_margin_left: FloatArray
     friction_margin_right: FloatArray
     moment_residual: FloatArray
+    left_foot_position: FloatArray
+    left_foot_velocity: FloatArray
+    right_foot_position: FloatArray
+    right_foot_velocity: FloatArray
+    leg_length_left: FloatArray
+    leg_length_right: FloatArray
 
     def __len__(self) -> int:
         return int(self.time_s.size)
@@ -102,4 +112,13 @@ class Trajectory:
         cols["friction_margin_right"] = self.friction_margin_right
         cols["friction_margin_min"] = self.friction_margin_min
         cols["moment_residual"] = self.moment_residual
+        for side, p, v in (
+            ("left", self.left_foot_position, self.left_foot_velocity),
+            ("right", self.right_foot_position, self.right_foot_velocity),
+        ):
+            for i, axis in enumerate("xyz"):
+                cols[f"{side}_foot_{axis}"] = p[:, i]
+                cols[f"{side}_foot_v{axis}"] = v[:, i]
+        cols["leg_length_left"] = self.leg_length_left
+        cols["leg_length_right"] = self.leg_length_right
         return cols

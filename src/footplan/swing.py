@@ -1,0 +1,213 @@
+"""Swing-foot trajectories (SPEC §8).
+
+The foot of step j−2 lifts off when its contact ends (the end of its last dual phase, or the
+instant switch) and lands on foothold j when that contact begins. Over the swing, τ = (t −
+t_lift)/T ∈ [0, 1]:
+
+* horizontally (x, y) the foot follows a minimum-jerk profile σ(u) = 10u³ − 15u⁴ + 6u⁵ over
+  τ ∈ [α, 1 − α] (α = ``LIFT_FRACTION``: the foot rises before it travels and lands vertically);
+* vertically z = z₀ + (z₁ − z₀) σ(τ) + H·β(τ), β(τ) = 2^6 τ³ (1 − τ)³ (peak 1 at τ = ½),
+
+so position, velocity and acceleration are zero-velocity, zero-acceleration at both ends. H is
+the smallest lift for which the foot clears the terrain by ``clearance`` wherever it is more than
+``contact_radius`` (horizontally) from both footholds — computed from the terrain on a fine grid
+of the path, not assumed — and at least ``clearance`` itself. A swing that would need a foot
+speed above ``max_speed`` is an error giving the step, the speed and the time it lacks.
+
+The walk starts at apex 0 with the foot of step 1 already in the air: its swing is taken to have
+left the previous foothold of a periodic gait, (2x₀ − x₁, y₁, ·), as long before its
+touch-down as the next swing lasts (so at t = 0 it is mid-swing). After the last step the free
+foot swings to beside the last foothold, landing at the end of the plan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplan.errors import SwingError
+from footplan.scenario import Side, SwingSettings
+from footplan.terrain import Terrain
+
+FloatArray = NDArray[np.float64]
+LIFT_FRACTION = 0.15
+CHECK_POINTS = 241
+
+
+def _mj(u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Minimum-jerk σ(u), σ'(u), σ''(u) on [0, 1] (clipped outside)."""
+    u = np.clip(u, 0.0, 1.0)
+    return (u**3 * (10 - 15 * u + 6 * u * u), 30 * u * u * (1 - u) ** 2,
+            60 * u * (1 - u) * (1 - 2 * u))  # fmt: skip
+
+
+def _bump(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """β(τ) = 64 τ³(1 − τ)³ and its derivatives."""
+    a, b = tau, 1.0 - tau
+    f = 64 * a**3 * b**3
+    df = 64 * (3 * a * a * b**3 - 3 * a**3 * b * b)
+    d2f = 64 * (6 * a * b**3 - 18 * a * a * b * b + 6 * a**3 * b)
+    return f, df, d2f
+
+
+@dataclass(frozen=True)
+class Swing:
+    """The swing that brings the foot of ``side`` onto step ``step``'s foothold."""
+
+    step: int
+    side: Side
+    lift_off_time_s: float
+    touch_down_time_s: float
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    lift_height: float
+    peak_speed: float
+    min_clearance: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.touch_down_time_s - self.lift_off_time_s
+
+    def state_at(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Foot position, velocity, acceleration (n × 3) at times t (absolute)."""
+        return _profile(
+            np.asarray(t, dtype=float),
+            self.lift_off_time_s,
+            self.duration_s,
+            np.asarray(self.start),
+            np.asarray(self.end),
+            self.lift_height,
+        )
+
+
+def _profile(
+    t: FloatArray, t0: float, duration: float, start: FloatArray, end: FloatArray, lift: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    tau = np.clip((t - t0) / duration, 0.0, 1.0)
+    span = 1.0 - 2.0 * LIFT_FRACTION
+    sh, dsh, d2sh = _mj((tau - LIFT_FRACTION) / span)
+    sv, dsv, d2sv = _mj(tau)
+    b, db, d2b = _bump(tau)
+    delta = end - start
+    pos = np.empty((t.size, 3))
+    vel = np.empty((t.size, 3))
+    acc = np.empty((t.size, 3))
+    for axis in (0, 1):
+        pos[:, axis] = start[axis] + delta[axis] * sh
+        vel[:, axis] = delta[axis] * dsh / (span * duration)
+        acc[:, axis] = delta[axis] * d2sh / (span * duration) ** 2
+    pos[:, 2] = start[2] + delta[2] * sv + lift * b
+    vel[:, 2] = (delta[2] * dsv + lift * db) / duration
+    acc[:, 2] = (delta[2] * d2sv + lift * d2b) / duration**2
+    return pos, vel, acc
+
+
+def plan_swing(
+    step: int,
+    side: Side,
+    t0: float,
+    t1: float,
+    start: tuple[float, float, float],
+    end: tuple[float, float, float],
+    terrain: Terrain | None,
+    settings: SwingSettings,
+) -> Swing:
+    """The lowest swing that clears the terrain between ``start`` and ``end`` (SPEC §8)."""
+    duration = t1 - t0
+    if duration <= 0.0:
+        raise SwingError(
+            f"step {step}: the {side} foot has no time to swing (lift-off at {t0:.4f} s, "
+            f"touch-down at {t1:.4f} s)",
+            step=step, shortfall_s=-duration,
+            remedy="shorten the dual-support phases or lengthen the steps around it",
+        )  # fmt: skip
+    p0, p1 = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    tau = np.linspace(0.0, 1.0, CHECK_POINTS)
+    base, _, _ = _profile(t0 + tau * duration, t0, duration, p0, p1, 0.0)
+    bump, _, _ = _bump(tau)
+    free = (np.hypot(base[:, 0] - p0[0], base[:, 1] - p0[1]) > settings.contact_radius) & (
+        np.hypot(base[:, 0] - p1[0], base[:, 1] - p1[1]) > settings.contact_radius
+    )
+    lift = settings.clearance
+    worst_x = float("nan")
+    if free.any():
+        ground = (terrain.height(base[free, 0], base[free, 1]) if terrain is not None
+                  else np.interp(base[free, 0], [p0[0], p1[0]], [p0[2], p1[2]]))  # fmt: skip
+        need = (ground + settings.clearance - base[free, 2]) / bump[free]
+        i = int(np.argmax(need))
+        if need[i] > lift:
+            lift, worst_x = float(need[i]), float(base[free, 0][i])
+    pos, vel, _ = _profile(t0 + tau * duration, t0, duration, p0, p1, lift)
+    speed = np.linalg.norm(vel, axis=1)
+    peak = float(np.max(speed))
+    if peak > settings.max_speed:
+        shortfall = duration * (peak / settings.max_speed - 1.0)
+        what = (
+            f"to clear the terrain at x = {worst_x:.3f} m it must rise {lift:.3f} m"
+            if worst_x == worst_x
+            else f"it travels {np.linalg.norm(p1 - p0):.3f} m"
+        )
+        raise SwingError(
+            f"step {step}: the {side} foot swings {duration:.4f} s from "
+            f"({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) to ({p1[0]:.3f}, {p1[1]:.3f}, "
+            f"{p1[2]:.3f}) and {what}, needing a foot speed of {peak:.2f} m/s above "
+            f"swing.max_speed = {settings.max_speed:.2f} m/s: {shortfall:.4f} s too short",
+            step=step, shortfall_s=shortfall,
+            remedy=(f"allow swing.max_speed ≥ {peak:.2f} m/s, lower swing.clearance, or slow "
+                    f"the steps around step {step} (lower apex velocities) to give the swing "
+                    f"{shortfall:.4f} s more"),
+        )  # fmt: skip
+    if free.any():
+        ground_all = (terrain.height(pos[free, 0], pos[free, 1]) if terrain is not None
+                      else np.interp(pos[free, 0], [p0[0], p1[0]], [p0[2], p1[2]]))  # fmt: skip
+        clearance = float(np.min(pos[free, 2] - ground_all))
+    else:
+        clearance = float("nan")
+    return Swing(
+        step,
+        side,
+        t0,
+        t1,
+        (float(p0[0]), float(p0[1]), float(p0[2])),
+        (float(p1[0]), float(p1[1]), float(p1[2])),
+        lift,
+        peak,
+        clearance,
+    )
+
+
+def plan_swings(
+    feet: Sequence[tuple[float, float, float]],
+    sides: Sequence[Side],
+    contact_start: Sequence[float],
+    contact_end: Sequence[float],
+    end_time: float,
+    terrain: Terrain | None,
+    settings: SwingSettings,
+) -> tuple[Swing, ...]:
+    """All swings of a plan: onto every step j ≥ 1, and the closing one after the last step.
+
+    ``contact_start[j]``/``contact_end[j]`` bound the time foothold j is in contact.
+    """
+    n = len(feet)
+    swings = []
+    for j in range(1, n):
+        if j == 1:
+            x0 = 2 * feet[0][0] - feet[1][0]
+            z0 = float(terrain.height(x0, feet[1][1])) if terrain is not None else feet[0][2]
+            typical = (contact_start[2] - contact_end[0]) if n > 2 else contact_start[1]
+            start, t0 = (x0, feet[1][1], z0), contact_start[1] - max(typical, contact_start[1])
+        else:
+            start, t0 = feet[j - 2], contact_end[j - 2]
+        swings.append(plan_swing(j, sides[j], t0, contact_start[j], start, feet[j], terrain,
+                                 settings))  # fmt: skip
+    if n >= 2 and contact_end[n - 2] < end_time:
+        last = feet[n - 1]
+        y = feet[n - 2][1]
+        z = float(terrain.height(last[0], y)) if terrain is not None else last[2]
+        swings.append(plan_swing(n, sides[n - 2], contact_end[n - 2], end_time, feet[n - 2],
+                                 (last[0], y, z), terrain, settings))  # fmt: skip
+    return tuple(swings)
