@@ -10,7 +10,11 @@ import pytest
 import footplan
 from footplan.io.export import write_plan
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.*"))
+EXAMPLES = sorted(
+    p
+    for p in (Path(__file__).parent.parent / "examples").iterdir()
+    if p.suffix in (".toml", ".yaml", ".yml", ".json")
+)
 
 
 def test_examples_exist():
@@ -37,7 +41,9 @@ def test_example_plans(path, tmp_path):
 
 def test_default_scenario_is_the_rough_example():
     default = footplan.default_scenario()
-    rough = footplan.load_scenario(Path(__file__).parent.parent / "examples/rough_blocks.toml")
+    rough = footplan.load_scenario(
+        Path(__file__).parent.parent / "examples/rough_blocks_random.toml"
+    )
     assert default.steps == rough.steps and default.com_surface == rough.com_surface
 
 

@@ -147,12 +147,43 @@ def check_command(
     except FootplanError as err:
         raise _fail(err) from None
     duals = sum(t.dual_support is not None for t in result.transitions)
+    d = result.diagnostics
+    legs = d.leg_length_range
+    extra = (
+        ""
+        if d.foothold_iterations == 1
+        else f", footholds settled in {d.foothold_iterations} plans"
+    )
     out_console.print(
         f"[green]ok[/]: {scenario} is valid and feasible: {len(result.steps)} steps, "
         f"{result.duration_s:.3f} s, {duals} dual-support phases, lateral apex speed ≤ "
-        f"{result.diagnostics.max_lateral_apex_speed:.1e} m/s, worst friction margin "
-        f"{result.diagnostics.min_friction_margin:.2f} N"
+        f"{d.max_lateral_apex_speed:.1e} m/s, legs {legs[0]:.3f}–{legs[1]:.3f} m in contact"
+        f"{extra}",
+        highlight=False,
     )
+
+
+@app.command("generate")
+def generate_command(
+    kind: Annotated[str, typer.Argument(help="rough | stairs | slope")],
+    steps: Annotated[int, typer.Option("--steps", help="Number of steps (≥ 2).")] = 8,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed (recorded in the file).")] = 2012,
+) -> None:
+    """Print a generated scenario as TOML (redirect it to a file)."""
+    from footplan.generate import KINDS, generate
+    from footplan.io.toml_writer import to_toml
+
+    if kind not in KINDS:
+        err_console.print(
+            f"[bold red]error:[/] unknown kind {kind!r}: use one of {', '.join(KINDS)}"
+        )
+        raise typer.Exit(2)
+    if not 2 <= steps <= 10_000:
+        err_console.print("[bold red]error:[/] --steps must be within [2, 10000]")
+        raise typer.Exit(2)
+    data = generate(kind, steps, seed)
+    header = f"footplan {__version__}: `footplan generate {kind} --steps {steps} --seed {seed}`"
+    sys.stdout.write(to_toml(data, header))
 
 
 def _version(value: bool) -> None:

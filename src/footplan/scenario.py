@@ -116,7 +116,7 @@ class SwingSettings:
     or landing and the clearance does not apply (m)."""
 
     clearance: float = 0.1
-    max_speed: float = 8.0
+    max_speed: float = 10.0
     contact_radius: float = 0.05
 
 

@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from footplan.errors import ScenarioError
+from footplan.generate import rough_blocks
 from footplan.scenario import (
     AutoSurface,
     DualSupportOverride,
@@ -208,7 +209,7 @@ class TerrainModel(_Model):
 
 class SwingModel(_Model):
     clearance: float = Field(default=0.1, ge=0.0, le=2.0)
-    max_speed: float = Field(default=8.0, gt=0.0, le=50.0)
+    max_speed: float = Field(default=10.0, gt=0.0, le=50.0)
     contact_radius: float = Field(default=0.05, ge=0.0, le=1.0)
 
 
@@ -231,6 +232,7 @@ class LegsModel(_Model):
 
 class ScenarioModel(_Model):
     name: str = "scenario"
+    generator: dict[str, Any] | None = None  # provenance of generated files; not used
     gravity: float = Field(default=9.81, gt=0.0, le=100.0)
     mass: float = Field(default=60.0, gt=0.0, le=1e5)
     friction: Friction = 0.6
@@ -353,22 +355,9 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
     return model.to_scenario()
 
 
-# The built-in default: rough terrain of 8 steps in the style of the authors' demo (SPEC §9):
-# 0.6 m steps, heights changing by 0.1–0.3 m, apex 0.6 m/s slowing to 0.3 and 0.05 m/s.
-DEFAULT_SCENARIO: dict[str, Any] = {
-    "name": "default-rough-terrain",
-    "steps": [
-        {"x": -0.11, "y": -0.04, "z": 0.0, "apex_velocity": 0.6},
-        {"x": 0.49, "z": 0.15, "apex_velocity": 0.6},
-        {"x": 1.09, "z": 0.40, "apex_velocity": 0.6},
-        {"x": 1.69, "z": 0.22, "apex_velocity": 0.6},
-        {"x": 2.29, "z": -0.05, "apex_velocity": 0.6},
-        {"x": 2.89, "z": 0.10, "apex_velocity": 0.6},
-        {"x": 3.49, "z": 0.30, "apex_velocity": 0.3},
-        {"x": 4.09, "z": 0.15, "apex_velocity": 0.05},
-    ],
-    "com_surface": {"auto": {"height": 1.1, "dip": 0.03}},
-}
+# The built-in default: the authors' very rough random blocks (SPEC §9), 8 steps, seed 2012 —
+# the same scenario as examples/rough_blocks_random.toml.
+DEFAULT_SCENARIO: dict[str, Any] = rough_blocks(8, 2012)
 
 
 def default_scenario() -> Scenario:

@@ -15,7 +15,7 @@ of the path, not assumed — and at least ``clearance`` itself. A swing that wou
 speed above ``max_speed`` is an error giving the step, the speed and the time it lacks.
 
 The walk starts at apex 0 with the foot of step 1 already in the air: its swing is taken to have
-left the previous foothold of a periodic gait, (2x₀ − x₁, y₁, ·), as long before its
+left the previous foothold of a periodic gait, (2x₀ − x₁, y₁, z₀), as long before its
 touch-down as the next swing lasts (so at t = 0 it is mid-swing). After the last step the free
 foot swings to beside the last foothold, landing at the end of the plan.
 """
@@ -33,7 +33,7 @@ from footplan.scenario import Side, SwingSettings
 from footplan.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
-LIFT_FRACTION = 0.15
+LIFT_FRACTION = 0.1
 CHECK_POINTS = 241
 
 
@@ -125,7 +125,8 @@ def plan_swing(
             remedy="shorten the dual-support phases or lengthen the steps around it",
         )  # fmt: skip
     p0, p1 = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    tau = np.linspace(0.0, 1.0, CHECK_POINTS)
+    tau = _with_edges(np.linspace(0.0, 1.0, CHECK_POINTS), p0, p1, terrain,
+                      settings.contact_radius)  # fmt: skip
     base, _, _ = _profile(t0 + tau * duration, t0, duration, p0, p1, 0.0)
     bump, _, _ = _bump(tau)
     free = (np.hypot(base[:, 0] - p0[0], base[:, 1] - p0[1]) > settings.contact_radius) & (
@@ -177,6 +178,34 @@ def plan_swing(
         peak,
         clearance,
     )
+
+
+def _with_edges(
+    tau: FloatArray, p0: FloatArray, p1: FloatArray, terrain: Terrain | None, radius: float
+) -> FloatArray:
+    """Add the instants where the clearance is tightest between grid points: where the foot
+    leaves and enters the contact zones, and where it passes the x-edges of blocks and ramps
+    (the terrain height jumps or kinks there), just before and after."""
+    length = float(np.hypot(p1[0] - p0[0], p1[1] - p0[1]))
+    if length == 0.0:
+        return tau
+    marks = [radius / length, 1.0 - radius / length]
+    if terrain is not None and p1[0] != p0[0]:
+        edges = [e for b in terrain.blocks for e in b.x] + [e for r in terrain.ramps for e in r.x]
+        marks += [(e - p0[0]) / (p1[0] - p0[0]) for e in edges]
+    r = np.array([m for m in marks if 0.0 < m < 1.0])
+    if r.size == 0:
+        return tau
+    # the path is straight, so the progress along it is σ(u) of the horizontal profile:
+    # invert the minimum-jerk polynomial by bisection (monotone on [0, 1])
+    lo, hi = np.zeros(r.size), np.ones(r.size)
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        below = _mj(mid)[0] < r
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    te = LIFT_FRACTION + 0.5 * (lo + hi) * (1.0 - 2.0 * LIFT_FRACTION)
+    extra = np.concatenate((te - 1e-7, te, te + 1e-7))
+    return np.unique(np.clip(np.concatenate((tau, extra)), 0.0, 1.0))
 
 
 def plan_swings(

@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from footplan.errors import ScenarioError
@@ -50,6 +51,46 @@ def read_mapping(path: Path) -> Any:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Load and validate a scenario file."""
+    """Load and validate a scenario file (a terrain grid file is read relative to it)."""
     p = Path(path)
-    return scenario_from_dict(read_mapping(p), source=str(p))
+    data = read_mapping(p)
+    _read_grid_file(data, p)
+    return scenario_from_dict(data, source=str(p))
+
+
+def _read_grid_file(data: Any, scenario_path: Path) -> None:
+    """Replace ``terrain.grid.file`` (CSV or NPY, rows along x) by its ``heights``."""
+    try:
+        grid = data["terrain"]["grid"]
+        name = grid["file"]
+    except (KeyError, TypeError):
+        return
+    where = f"{scenario_path}: terrain.grid.file"
+    if not isinstance(name, str) or not isinstance(grid, dict):
+        raise ScenarioError("must be a file name", location=where)
+    if "heights" in grid:
+        raise ScenarioError("give 'file' or 'heights', not both", location=where)
+    file = (scenario_path.parent / name).resolve()
+    try:
+        if file.suffix.lower() == ".npy":
+            heights = np.load(file, allow_pickle=False)
+        elif file.suffix.lower() in (".csv", ".txt"):
+            heights = np.loadtxt(file, delimiter=",", comments="#", ndmin=2)
+        else:
+            raise ScenarioError(
+                f"unknown grid format '{file.suffix}'",
+                location=where,
+                remedy="use a .csv (comma-separated, rows along x) or .npy file",
+            )
+    except FileNotFoundError:
+        raise ScenarioError(f"grid file {file} not found", location=where) from None
+    except (OSError, ValueError) as err:
+        raise ScenarioError(f"cannot read grid file {file}: {err}", location=where) from None
+    if heights.ndim != 2 or not np.all(np.isfinite(heights)):
+        raise ScenarioError(
+            f"grid file {file} must hold a 2-D array of finite heights", location=where
+        )
+    grid = dict(grid)
+    del grid["file"]
+    grid["heights"] = heights.astype(float).tolist()
+    data["terrain"]["grid"] = grid

@@ -1,0 +1,218 @@
+"""Terrain, footholds from the terrain, swing feet, leg lengths (issue: terrain & kinematics)."""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import footplan
+from footplan.errors import LegLengthError, ScenarioError, SwingError, TerrainClearanceError
+from footplan.generate import KINDS, generate, lateral_slope
+from footplan.io.toml_writer import to_toml
+from footplan.terrain import Block, HeightGrid, Ramp, Terrain
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
+
+
+def test_heights_blocks_ramps_slope_grid():
+    t = Terrain(
+        base_height=-0.1,
+        lateral_slope=0.15,
+        blocks=(Block((0.0, 1.0), 0.2), Block((0.5, 0.7), 0.5, y=(-0.1, 0.1))),
+        ramps=(Ramp((2.0, 3.0), (0.0, 0.4)),),
+    )
+    h = t.height([-1.0, 0.2, 0.6, 0.6, 2.5, 2.5], [0.0, 0.0, 0.0, 0.3, 0.0, -1.0])
+    np.testing.assert_allclose(h, [-0.1, 0.2, 0.5, 0.2 + 0.045, 0.2, 0.2 - 0.15], atol=1e-15)
+    g = HeightGrid(0.0, 0.0, 0.5, 0.5, ((0.0, 1.0), (2.0, 3.0)))
+    tg = Terrain(base_height=-5.0, grid=g)
+    np.testing.assert_allclose(
+        tg.height([0.0, 0.5, 0.25, 0.25], [0.0, 0.5, 0.25, 0.0]), [0.0, 3.0, 1.5, 1.0], atol=1e-15
+    )
+
+
+def test_normals_of_ramps_and_lateral_slopes():
+    t = Terrain(lateral_slope=0.15, ramps=(Ramp((0.0, 1.0), (0.0, 0.3)),))
+    n = np.array(t.normal(0.5, 0.2))
+    expected = np.array([-0.3, -0.15, 1.0]) / math.sqrt(0.09 + 0.0225 + 1.0)
+    np.testing.assert_allclose(n, expected, atol=1e-15)
+    flat_top = Terrain(blocks=(Block((0.0, 1.0), 0.3),))
+    assert flat_top.normal(0.5, 0.0) == pytest.approx((0.0, 0.0, 1.0))
+    grid = Terrain(grid=HeightGrid(0.0, 0.0, 1.0, 1.0, ((0.0, 0.0), (0.2, 0.2))))
+    np.testing.assert_allclose(grid.normal(0.5, 0.5), np.array([-0.2, 0, 1]) / math.hypot(0.2, 1))
+
+
+def test_footholds_take_terrain_height_normal_friction():
+    data = {
+        "steps": [
+            {"x": 0.0, "y": -0.05, "apex_velocity": 0.5},
+            {"x": 0.5, "apex_velocity": 0.5},
+            {"x": 1.0, "apex_velocity": 0.5, "friction": 0.9},
+        ],
+        "terrain": {"ramps": [{"x": [0.25, 1.5], "z": [0.0, 0.125], "friction": 0.8}]},
+    }
+    result = footplan.plan(footplan.scenario_from_dict(data))
+    zs = [s.foot_position_world[2] for s in result.steps]
+    np.testing.assert_allclose(zs, [0.0, 0.025, 0.075], atol=1e-15)
+    sc = result.scenario
+    assert sc.friction_of(0) == 0.6 and sc.friction_of(1) == 0.8 and sc.friction_of(2) == 0.9
+    np.testing.assert_allclose(sc.normal_of(1), np.array([-0.1, 0, 1]) / math.hypot(0.1, 1))
+    assert sc.normal_of(0) == pytest.approx((0.0, 0.0, 1.0))
+
+
+def test_lateral_slope_converges_and_feet_stand_on_terrain():
+    sc = footplan.load_scenario(EXAMPLES / "slope_lateral_0p15.toml")
+    result = footplan.plan(sc)
+    assert result.diagnostics.foothold_iterations > 2  # y and z were solved together
+    for s in result.steps:
+        x, y, z = s.foot_position_world
+        assert z == pytest.approx(float(sc.terrain.height(x, y)), abs=1e-12)
+    assert max(abs(s.apex_com_velocity_y) for s in result.steps[1:]) < 1e-9
+    # and the slope matters: without it the feet would be elsewhere
+    flat = copy.deepcopy(lateral_slope(8, 2012))
+    flat["terrain"]["lateral_slope"] = 0.0
+    other = footplan.plan(footplan.scenario_from_dict(flat))
+    assert (
+        max(
+            abs(a.foot_position_world[1] - b.foot_position_world[1])
+            for a, b in zip(result.steps, other.steps, strict=True)
+        )
+        > 1e-4
+    )
+
+
+def test_swings_clear_terrain_and_start_end_at_rest():
+    for name in ("rough_blocks_random.toml", "stairs_up_0p18.toml", "grid_measured.toml"):
+        sc = footplan.load_scenario(EXAMPLES / name)
+        result = footplan.plan(sc)
+        assert len(result.swings) == len(result.steps)  # onto steps 1…N−1 and the closing one
+        for w in result.swings:
+            t = np.linspace(w.lift_off_time_s, w.touch_down_time_s, 2001)
+            pos, vel, acc = w.state_at(t)
+            np.testing.assert_allclose(pos[0], w.start, atol=1e-12)
+            np.testing.assert_allclose(pos[-1], w.end, atol=1e-12)
+            for i in (0, -1):
+                assert np.max(np.abs(vel[i])) < 1e-9 and np.max(np.abs(acc[i])) < 1e-7
+            d0 = np.hypot(pos[:, 0] - w.start[0], pos[:, 1] - w.start[1])
+            d1 = np.hypot(pos[:, 0] - w.end[0], pos[:, 1] - w.end[1])
+            free = (d0 > sc.swing.contact_radius) & (d1 > sc.swing.contact_radius)
+            ground = sc.terrain.height(pos[free, 0], pos[free, 1])
+            assert np.all(pos[free, 2] - ground >= sc.swing.clearance - 1e-4), (name, w.step)
+            assert w.peak_speed <= sc.swing.max_speed
+        traj = result.sample(500.0)
+        # a foot in contact stands still on its foothold
+        for side, p, v in (
+            ("left", traj.left_foot_position, traj.left_foot_velocity),
+            ("right", traj.right_foot_position, traj.right_foot_velocity),
+        ):
+            lengths = traj.leg_length_left if side == "left" else traj.leg_length_right
+            contact = ~np.isnan(lengths)
+            assert np.all(np.abs(v[contact]) == 0.0)
+            assert not np.isnan(p).any()
+
+
+def test_swing_too_fast_reports_shortfall_and_remedy_works():
+    data = {
+        "steps": [
+            {"x": 0.0, "y": -0.05, "z": 0.0, "apex_velocity": 0.8},
+            {"x": 0.6, "z": 0.0, "apex_velocity": 0.8},
+            {"x": 1.2, "z": 0.0, "apex_velocity": 0.8},
+        ],
+        "terrain": {"blocks": [{"x": [0.5, 0.7], "top": 0.6, "y": [-1, 0]}]},
+        "com_surface": {"points": [[-1, 1.0], [2, 1.0]]},
+        "swing": {"max_speed": 5.6},
+    }
+    with pytest.raises(SwingError) as info:
+        footplan.plan(footplan.scenario_from_dict(data))
+    err = info.value
+    assert err.step == 2 and err.shortfall_s > 0 and "too short" in str(err)
+    need = float(re.search(r"max_speed ≥ ([0-9.]+)", err.remedy).group(1))
+    data["swing"]["max_speed"] = need + 0.01
+    result = footplan.plan(footplan.scenario_from_dict(data))
+    assert result.swings[1].lift_height > 0.6  # it rose over the block
+
+
+def test_leg_length_bounds():
+    sc_data = tomllib.loads((EXAMPLES / "rough_blocks_random.toml").read_text())
+    sc_data["legs"] = {"max_length": 1.2}
+    with pytest.raises(LegLengthError) as info:
+        footplan.plan(footplan.scenario_from_dict(sc_data))
+    err = info.value
+    assert err.length > 1.2 and err.bound == 1.2 and f"t = {err.time_s:.4f} s" in str(err)
+    assert f"step {err.step}" in str(err)
+    worst = float(re.search(r"max_length to ([0-9.]+)", err.remedy).group(1))
+    sc_data["legs"]["max_length"] = worst + 1e-3
+    result = footplan.plan(footplan.scenario_from_dict(sc_data))
+    assert result.diagnostics.leg_length_range[1] <= worst + 1e-3
+    sc_data["legs"] = {"min_length": 1.0, "hip_offset": [0.0, 0.0, -0.1]}
+    with pytest.raises(LegLengthError, match=r"shorter than legs\.min_length"):
+        footplan.plan(footplan.scenario_from_dict(sc_data))
+
+
+def test_com_too_close_to_terrain():
+    data = {
+        "steps": [
+            {"x": 0.0, "y": -0.05, "z": 0.0, "apex_velocity": 0.6},
+            {"x": 0.6, "z": 0.0, "apex_velocity": 0.6},
+        ],
+        "terrain": {"blocks": [{"x": [0.25, 0.35], "top": 0.8, "y": [-1, 1]}]},
+        "com_surface": {"points": [[-1, 1.0], [2, 1.0]]},
+        "swing": {"max_speed": 50.0},
+    }
+    with pytest.raises(TerrainClearanceError, match="min_clearance"):
+        footplan.plan(footplan.scenario_from_dict(data))
+
+
+def test_grid_files(tmp_path):
+    heights = np.array([[0.0, 0.0, 0.0], [0.1, 0.1, 0.1], [0.2, 0.2, 0.2]])
+    np.savetxt(tmp_path / "h.csv", heights, delimiter=",")
+    np.save(tmp_path / "h.npy", heights)
+    for name in ("h.csv", "h.npy"):
+        text = (
+            "[[steps]]\nx = 0.0\ny = 0.0\napex_velocity = 0.5\n"
+            "[[steps]]\nx = 0.5\napex_velocity = 0.5\n"
+            f'[terrain.grid]\nx0 = -0.5\ny0 = -0.5\ndx = 0.5\ndy = 0.5\nfile = "{name}"\n'
+        )
+        (tmp_path / "s.toml").write_text(text)
+        sc = footplan.load_scenario(tmp_path / "s.toml")
+        assert sc.terrain.height(0.0, 0.0) == pytest.approx(0.1)
+    (tmp_path / "bad.toml").write_text(text.replace(name, "missing.csv"))
+    with pytest.raises(ScenarioError, match=r"terrain\.grid\.file"):
+        footplan.load_scenario(tmp_path / "bad.toml")
+    np.savetxt(tmp_path / "nan.csv", np.array([[0.0, np.nan], [1.0, 1.0]]), delimiter=",")
+    (tmp_path / "nan.toml").write_text(text.replace(name, "nan.csv"))
+    with pytest.raises(ScenarioError, match="finite"):
+        footplan.load_scenario(tmp_path / "nan.toml")
+
+
+def test_missing_z_without_terrain_is_an_input_error():
+    with pytest.raises(ScenarioError, match="no \\[terrain\\]"):
+        footplan.scenario_from_dict(
+            {"steps": [{"x": 0, "y": 0, "apex_velocity": 1}, {"x": 1, "apex_velocity": 1}]}
+        )
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_generators_round_trip_and_plan(kind):
+    data = generate(kind, 6, 11)
+    assert tomllib.loads(to_toml(data)) == data
+    footplan.plan(footplan.scenario_from_dict(data))
+    assert generate(kind, 6, 11) == data  # reproducible from the seed
+
+
+def test_rough_blocks_follow_the_authors_numbers():
+    data = generate("rough", 40, 5)
+    tops = [b["top"] for b in data["terrain"]["blocks"]]
+    steps = np.abs(np.diff(tops))
+    assert np.all((steps >= 0.1 - 1e-9) & (steps <= 0.3 + 1e-9))
+    assert max(abs(t) for t in tops) <= 1.2
+    xs = [s["x"] for s in data["steps"]]
+    np.testing.assert_allclose(np.diff(xs), 0.6, atol=1e-9)
+    v = [s["apex_velocity"] for s in data["steps"]]
+    assert v[:-2] == [0.6] * 38 and v[-2:] == [0.3, 0.05]
+    assert data["steps"][0]["x"] == -0.11 and data["steps"][0]["y"] == -0.04
