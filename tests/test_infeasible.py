@@ -104,6 +104,8 @@ def test_remedy_interval_is_exact(seed, factor):
     try:
         plan_dict(data)
         return
+    except SwingError:  # every transition exists; this draw fails on a swing instead
+        return
     except TransitionError as err:
         assert err.step in (0, 1)
         k, interval = err.step, err.next_apex_velocity_range
