@@ -110,8 +110,9 @@ def test_remedy_interval_is_exact(seed, factor):
         assert err.step in (0, 1)
         k, interval = err.step, err.next_apex_velocity_range
     assert interval is not None
+    low = max(interval.low * 1.0001 + 1e-9, 1e-3)  # the schema's smallest apex velocity
     for v, ok in (
-        (interval.low * 1.0001 + 1e-9, True),
+        (low, True),
         (interval.high * 0.9999, True),
         (interval.high * 1.0001, False),
     ):

@@ -32,12 +32,14 @@ class DualSwitch:
     """A solved dual-support transition k → k+1.
 
     ``start_after_apex`` is τ_s (from apex k to the phase start); ``end_before_apex`` the time
-    from the phase end to apex k+1; ``motion`` the CoM during the phase.
+    from the phase end to apex k+1; ``offset`` how far the phase is shifted from being centred
+    on the instant switch, as a fraction of its length; ``motion`` the CoM during the phase.
     """
 
     start_after_apex: float
     duration: float
     end_before_apex: float
+    offset: float
     start_x: float
     start_velocity: float
     end_x: float
@@ -135,13 +137,18 @@ def solve_dual_transition(
     gravity: float,
     trailing: tuple[float, float, float],
     leading: tuple[float, float, float],
+    offset_hint: float = 0.0,
 ) -> DualSwitch:
-    """Solve transition ``step`` → ``step + 1`` with a dual phase of ``duration`` seconds."""
+    """Solve transition ``step`` → ``step + 1`` with a dual phase of ``duration`` seconds.
+
+    The Newton guess is the instant switch minus half the phase, shifted by ``offset_hint``
+    (as a fraction of the phase: the previous transition's, which a regular gait repeats).
+    """
     cache = BasisCache(surface, duration, trailing, leading, gravity, step)
-    guess = instant.time_after_apex - 0.5 * duration
+    guess = instant.time_after_apex - (0.5 - offset_hint) * duration
     tau = _newton(forward, backward, cache, guess)
     if tau is not None:
-        return _solution(forward, backward, cache, tau)
+        return _solution(forward, backward, cache, tau, instant.time_after_apex)
     bracket = _bracket(forward, backward, cache, guess)
     if bracket is None:
         longest = longest_dual_phase(
@@ -170,7 +177,7 @@ def solve_dual_transition(
         return 1.0 if value is None else value
 
     tau = float(brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200))
-    return _solution(forward, backward, cache, tau)
+    return _solution(forward, backward, cache, tau, instant.time_after_apex)
 
 
 def _newton(
@@ -195,7 +202,7 @@ def _newton(
 
 
 def _solution(
-    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, tau: float
+    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, tau: float, t_sw: float
 ) -> DualSwitch:
     duration = cache.duration
     x0, v0 = forward.state_at_time(tau)
@@ -204,6 +211,7 @@ def _solution(
     return DualSwitch(
         start_after_apex=tau,
         duration=duration,
+        offset=(tau - t_sw) / duration + 0.5,
         end_before_apex=-backward.time_at(x_end),
         start_x=x0,
         start_velocity=v0,

@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import replace
 
+import numpy as np
+
 from footplan.scenario import Scenario, StepSpec
 
 
@@ -32,11 +34,15 @@ def resolve_footholds(scenario: Scenario, foot_y: Sequence[float]) -> Scenario:
     terrain = scenario.terrain
     if terrain is None:
         return scenario
+    heights, normals, mus = terrain.contact(
+        np.array([st.x for st in scenario.steps]), np.asarray(foot_y, dtype=float)
+    )
     steps: list[StepSpec] = []
-    for st, y in zip(scenario.steps, foot_y, strict=True):
-        z = st.z if st.z is not None else float(terrain.height(st.x, y))
-        normal = st.normal if st.normal is not None else terrain.normal(st.x, y)
-        friction = st.friction if st.friction is not None else terrain.friction_at(st.x, y)
+    for k, st in enumerate(scenario.steps):
+        z = st.z if st.z is not None else float(heights[k])
+        n = normals[k]
+        normal = st.normal if st.normal is not None else (float(n[0]), float(n[1]), float(n[2]))
+        friction = st.friction if st.friction is not None else mus[k]
         steps.append(replace(st, z=z, normal=normal, friction=friction))
     return replace(scenario, steps=tuple(steps))
 

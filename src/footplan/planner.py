@@ -84,6 +84,19 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
     if method == "paper" and not 1e-7 <= time_step <= 0.05:
         raise ScenarioError(f"time step {time_step!r} s is outside [1e-7, 0.05] s",
                             location="time_step", remedy="the paper used 1e-4 s")  # fmt: skip
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            return _plan_with_terrain(scenario, method, time_step)
+    except (ArithmeticError, ValueError, FloatingPointError, np.linalg.LinAlgError) as err:
+        raise InfeasiblePlanError(
+            f"the dynamics of this scenario cannot be integrated in floating point "
+            f"({type(err).__name__}: {err}); its numbers are outside the range of a walk",
+            step=None,
+            remedy="check the units and magnitudes of step lengths, heights and apex velocities",
+        ) from None
+
+
+def _plan_with_terrain(scenario: Scenario, method: str, time_step: float) -> Plan:
     if scenario.terrain is None:
         return _plan_resolved(scenario, method, time_step)
     t_start = time.perf_counter()
@@ -126,7 +139,11 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float) -> Plan:
 
     # stage 3: dual-support phases where enabled (the dynamic model)
     tic = time.perf_counter()
-    handovers = [_handover(surface, scenario, k, curves[k], switches[k]) for k in range(n - 1)]
+    handovers: list[_Handover] = []
+    for k in range(n - 1):
+        previous = next((h.dual for h in reversed(handovers) if h.dual is not None), None)
+        hint = previous.offset if previous is not None else 0.0
+        handovers.append(_handover(surface, scenario, k, curves[k], switches[k], hint))
     timings["dual_support"] = time.perf_counter() - tic
     apex_times = [0.0]
     for h in handovers:
@@ -270,6 +287,7 @@ def _handover(
     k: int,
     curves: tuple[StanceMotion, StanceMotion],
     sw: Switch,
+    offset_hint: float = 0.0,
 ) -> _Handover:
     settings = scenario.dual_support_of(k)
     if not settings.enabled or settings.model != "dynamic":
@@ -282,7 +300,7 @@ def _handover(
     fwd, bwd = curves
     ds = solve_dual_transition(
         surface, fwd, bwd, sw, step=k, duration=duration, gravity=scenario.gravity,
-        trailing=(a.x, 0.0, a.foot_z), leading=(b.x, 0.0, b.foot_z),
+        trailing=(a.x, 0.0, a.foot_z), leading=(b.x, 0.0, b.foot_z), offset_hint=offset_hint,
     )  # fmt: skip
     return _Handover(ds.start_after_apex, ds.start_x, ds.start_velocity, ds.end_before_apex,
                      ds.end_x, bwd.velocity_at(ds.end_x), ds)  # fmt: skip

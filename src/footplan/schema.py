@@ -65,7 +65,7 @@ def _unit_normal(v: tuple[float, float, float] | None) -> tuple[float, float, fl
 class StepModel(_Model):
     x: Coordinate
     z: Coordinate | None = None
-    apex_velocity: float = Field(gt=0.0, le=20.0)
+    apex_velocity: float = Field(ge=1e-3, le=20.0)
     y: Coordinate | None = None
     friction: Friction | None = None
     normal: tuple[float, float, float] | None = None
@@ -75,7 +75,7 @@ class StepModel(_Model):
 
 
 class AutoSurfaceModel(_Model):
-    height: float = Field(default=1.1, gt=0.0, le=10.0)
+    height: float = Field(default=1.1, ge=0.05, le=10.0)
     dip: float = Field(default=0.03, ge=-1.0, le=1.0)
 
 
@@ -258,6 +258,11 @@ class ScenarioModel(_Model):
                     f"steps{missing}: z is missing and there is no [terrain] to read it from"
                 )
         for k in range(1, len(self.steps)):
+            if self.steps[k].x - self.steps[k - 1].x > 100.0:
+                raise ValueError(
+                    f"steps[{k}].x is {self.steps[k].x - self.steps[k - 1].x:.1f} m after "
+                    f"steps[{k - 1}].x; a step longer than 100 m is not a walk"
+                )
             if not self.steps[k].x > self.steps[k - 1].x:
                 raise ValueError(
                     f"steps[{k}].x = {self.steps[k].x} must be greater than "

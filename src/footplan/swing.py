@@ -34,7 +34,7 @@ from footplan.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
 LIFT_FRACTION = 0.1
-CHECK_POINTS = 241
+CHECK_POINTS = 121  # plus the contact-zone boundaries and terrain edges, added exactly
 
 
 def _mj(u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -51,6 +51,11 @@ def _bump(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     df = 64 * (3 * a * a * b**3 - 3 * a**3 * b * b)
     d2f = 64 * (6 * a * b**3 - 18 * a * a * b * b + 6 * a**3 * b)
     return f, df, d2f
+
+
+_BASE_TAU = np.linspace(0.0, 1.0, CHECK_POINTS)
+_U_TABLE = np.linspace(0.0, 1.0, 2049)
+_MJ_TABLE = _mj(_U_TABLE)[0]
 
 
 @dataclass(frozen=True)
@@ -125,15 +130,15 @@ def plan_swing(
             remedy="shorten the dual-support phases or lengthen the steps around it",
         )  # fmt: skip
     p0, p1 = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    tau = _with_edges(np.linspace(0.0, 1.0, CHECK_POINTS), p0, p1, terrain,
-                      settings.contact_radius)  # fmt: skip
-    base, _, _ = _profile(t0 + tau * duration, t0, duration, p0, p1, 0.0)
-    bump, _, _ = _bump(tau)
+    tau = _with_edges(_BASE_TAU, p0, p1, terrain, settings.contact_radius)
+    base, base_vel, _ = _profile(t0 + tau * duration, t0, duration, p0, p1, 0.0)
+    bump, dbump, _ = _bump(tau)
     free = (np.hypot(base[:, 0] - p0[0], base[:, 1] - p0[1]) > settings.contact_radius) & (
         np.hypot(base[:, 0] - p1[0], base[:, 1] - p1[1]) > settings.contact_radius
     )
     lift = settings.clearance
     worst_x = float("nan")
+    ground = np.empty(0)
     if free.any():
         ground = (terrain.height(base[free, 0], base[free, 1]) if terrain is not None
                   else np.interp(base[free, 0], [p0[0], p1[0]], [p0[2], p1[2]]))  # fmt: skip
@@ -141,9 +146,9 @@ def plan_swing(
         i = int(np.argmax(need))
         if need[i] > lift:
             lift, worst_x = float(need[i]), float(base[free, 0][i])
-    pos, vel, _ = _profile(t0 + tau * duration, t0, duration, p0, p1, lift)
-    speed = np.linalg.norm(vel, axis=1)
-    peak = float(np.max(speed))
+    vel = base_vel.copy()
+    vel[:, 2] += lift * dbump / duration  # the lift only adds H·β(τ) to z
+    peak = float(np.max(np.linalg.norm(vel, axis=1)))
     if peak > settings.max_speed:
         shortfall = duration * (peak / settings.max_speed - 1.0)
         what = (
@@ -161,12 +166,8 @@ def plan_swing(
                     f"the steps around step {step} (lower apex velocities) to give the swing "
                     f"{shortfall:.4f} s more"),
         )  # fmt: skip
-    if free.any():
-        ground_all = (terrain.height(pos[free, 0], pos[free, 1]) if terrain is not None
-                      else np.interp(pos[free, 0], [p0[0], p1[0]], [p0[2], p1[2]]))  # fmt: skip
-        clearance = float(np.min(pos[free, 2] - ground_all))
-    else:
-        clearance = float("nan")
+    clearance = (float(np.min(base[free, 2] + lift * bump[free] - ground)) if free.any()
+                 else float("nan"))  # fmt: skip
     return Swing(
         step,
         side,
@@ -196,14 +197,13 @@ def _with_edges(
     r = np.array([m for m in marks if 0.0 < m < 1.0])
     if r.size == 0:
         return tau
-    # the path is straight, so the progress along it is σ(u) of the horizontal profile:
-    # invert the minimum-jerk polynomial by bisection (monotone on [0, 1])
-    lo, hi = np.zeros(r.size), np.ones(r.size)
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        below = _mj(mid)[0] < r
-        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-    te = LIFT_FRACTION + 0.5 * (lo + hi) * (1.0 - 2.0 * LIFT_FRACTION)
+    # the path is straight, so the progress along it is σ(u) of the horizontal profile: invert
+    # the (monotone) minimum-jerk polynomial from a table, polished by two Newton steps
+    u = np.interp(r, _MJ_TABLE, _U_TABLE)
+    for _ in range(2):
+        f, df, _ = _mj(u)
+        u = np.clip(u - (f - r) / np.maximum(df, 1e-12), 0.0, 1.0)
+    te = LIFT_FRACTION + u * (1.0 - 2.0 * LIFT_FRACTION)
     extra = np.concatenate((te - 1e-7, te, te + 1e-7))
     return np.unique(np.clip(np.concatenate((tau, extra)), 0.0, 1.0))
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -69,40 +70,66 @@ class Terrain:
     grid: HeightGrid | None = None
 
     # -- evaluation -------------------------------------------------------------------------
+    @cached_property
+    def _blocks(self) -> FloatArray:
+        """Rows (x₀, x₁, y₀, y₁, top) of the blocks."""
+        return np.array([(*b.x, *b.y, b.top) for b in self.blocks], dtype=float).reshape(-1, 5)
+
+    @cached_property
+    def _ramps(self) -> FloatArray:
+        """Rows (x₀, x₁, y₀, y₁, z₀, slope) of the ramps."""
+        return np.array(
+            [(*r.x, *r.y, r.z[0], (r.z[1] - r.z[0]) / (r.x[1] - r.x[0])) for r in self.ramps],
+            dtype=float,
+        ).reshape(-1, 6)
+
     def _layers(
         self, x: FloatArray, y: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
         """(profile height, ∂/∂x, ∂/∂y, feature id) of the highest feature at each point.
 
-        Feature ids: −1 base, 0… blocks, then ramps, then the grid.
+        Feature ids: −1 base, 0… blocks, then ramps, then the grid. All features are tested
+        at once (points × features); the first of equally high features wins.
         """
+        shape = x.shape
+        x, y = x.ravel(), y.ravel()
         h = np.full(x.shape, self.base_height, dtype=float)
         gx = np.zeros(x.shape)
         gy = np.zeros(x.shape)
         fid = np.full(x.shape, -1, dtype=np.int64)
-        for i, b in enumerate(self.blocks):
-            inside = (x >= b.x[0]) & (x <= b.x[1]) & (y >= b.y[0]) & (y <= b.y[1]) & (b.top > h)
-            h = np.where(inside, b.top, h)
-            gx = np.where(inside, 0.0, gx)
-            gy = np.where(inside, 0.0, gy)
-            fid = np.where(inside, i, fid)
-        offset = len(self.blocks)
-        for i, r in enumerate(self.ramps):
-            slope = (r.z[1] - r.z[0]) / (r.x[1] - r.x[0])
-            z = r.z[0] + slope * (x - r.x[0])
-            inside = (x >= r.x[0]) & (x <= r.x[1]) & (y >= r.y[0]) & (y <= r.y[1]) & (z > h)
-            h = np.where(inside, z, h)
-            gx = np.where(inside, slope, gx)
-            gy = np.where(inside, 0.0, gy)
-            fid = np.where(inside, offset + i, fid)
+        n_blocks = len(self.blocks)
+        if n_blocks:
+            b = self._blocks
+            xc, yc = x[:, None], y[:, None]
+            inside = (xc >= b[:, 0]) & (xc <= b[:, 1]) & (yc >= b[:, 2]) & (yc <= b[:, 3])
+            tops = np.where(inside, b[:, 4], -np.inf)
+            i = np.argmax(tops, axis=1)
+            best = tops[np.arange(x.size), i]
+            up = best > h
+            h = np.where(up, best, h)
+            gx = np.where(up, 0.0, gx)
+            gy = np.where(up, 0.0, gy)
+            fid = np.where(up, i, fid)
+        if self.ramps:
+            r = self._ramps
+            xc, yc = x[:, None], y[:, None]
+            inside = (xc >= r[:, 0]) & (xc <= r[:, 1]) & (yc >= r[:, 2]) & (yc <= r[:, 3])
+            z = np.where(inside, r[:, 4] + r[:, 5] * (xc - r[:, 0]), -np.inf)
+            i = np.argmax(z, axis=1)
+            best = z[np.arange(x.size), i]
+            up = best > h
+            h = np.where(up, best, h)
+            gx = np.where(up, r[i, 5], gx)
+            gy = np.where(up, 0.0, gy)
+            fid = np.where(up, n_blocks + i, fid)
         if self.grid is not None:
             zg, dzx, dzy, covered = _bilinear(self.grid, x, y)
-            inside = covered & (zg > h)
-            h = np.where(inside, zg, h)
-            gx = np.where(inside, dzx, gx)
-            gy = np.where(inside, dzy, gy)
-            fid = np.where(inside, offset + len(self.ramps), fid)
-        return h, gx, gy, fid
+            up = covered & (zg > h)
+            h = np.where(up, zg, h)
+            gx = np.where(up, dzx, gx)
+            gy = np.where(up, dzy, gy)
+            fid = np.where(up, n_blocks + len(self.ramps), fid)
+        return h.reshape(shape), gx.reshape(shape), gy.reshape(shape), fid.reshape(shape)
 
     def height(self, x: FloatArray | float, y: FloatArray | float) -> FloatArray:
         """h_T(x, y), m (vectorised)."""
@@ -110,23 +137,31 @@ class Terrain:
         h, _, _, _ = self._layers(xa, ya)
         return np.asarray(h + self.lateral_slope * ya, dtype=float)
 
-    def normal(self, x: float, y: float) -> tuple[float, float, float]:
-        """Unit contact normal at (x, y)."""
-        _, gx, gy, _ = self._layers(np.array([x], dtype=float), np.array([y], dtype=float))
-        n = np.array([-gx[0], -(gy[0] + self.lateral_slope), 1.0])
-        n /= np.linalg.norm(n)
-        return (float(n[0]), float(n[1]), float(n[2]))
-
-    def friction_at(self, x: float, y: float) -> float | None:
-        """μ of the feature under (x, y), else the terrain's (``None``: the scenario's)."""
-        _, _, _, fid = self._layers(np.array([x], dtype=float), np.array([y], dtype=float))
-        i = int(fid[0])
+    def contact(
+        self, x: FloatArray, y: FloatArray
+    ) -> tuple[FloatArray, FloatArray, list[float | None]]:
+        """(heights, unit normals n × 3, friction per point) — footholds in one call."""
+        xa, ya = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
+        h, gx, gy, fid = self._layers(xa, ya)
+        n = np.column_stack((-gx, -(gy + self.lateral_slope), np.ones(xa.size)))
+        n /= np.linalg.norm(n, axis=1)[:, None]
         feats: list[Block | Ramp | HeightGrid] = [*self.blocks, *self.ramps]
         if self.grid is not None:
             feats.append(self.grid)
-        if i >= 0 and feats[i].friction is not None:
-            return feats[i].friction
-        return self.friction
+        mus = [
+            feats[i].friction if i >= 0 and feats[i].friction is not None else self.friction
+            for i in fid.tolist()
+        ]
+        return h + self.lateral_slope * ya, n, mus
+
+    def normal(self, x: float, y: float) -> tuple[float, float, float]:
+        """Unit contact normal at (x, y)."""
+        _, n, _ = self.contact(np.array([x]), np.array([y]))
+        return (float(n[0, 0]), float(n[0, 1]), float(n[0, 2]))
+
+    def friction_at(self, x: float, y: float) -> float | None:
+        """μ of the feature under (x, y), else the terrain's (``None``: the scenario's)."""
+        return self.contact(np.array([x]), np.array([y]))[2][0]
 
     @property
     def depends_on_y(self) -> bool:
