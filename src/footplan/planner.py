@@ -26,7 +26,7 @@ from footplan.dual_transition import DualSwitch, solve_dual_transition
 from footplan.errors import InfeasiblePlanError, ScenarioError, SurfaceCoverageError
 from footplan.exact_curve import ExactCurve, build_exact_curve, join_exact_curves
 from footplan.footholds import foothold_gap, initial_foot_y, resolve_footholds
-from footplan.friction_check import check_friction, check_samples
+from footplan.friction_check import FrictionSummary, check_friction, check_samples
 from footplan.kinematics import check_com_clearance, check_legs
 from footplan.lateral import Handover, LateralSolution, sides, solve_lateral
 from footplan.moving_pivot import CHEBYSHEV_ORDER
@@ -46,7 +46,7 @@ from footplan.sampling import kinematics_at
 from footplan.scenario import Scenario
 from footplan.stance import StanceMotion
 from footplan.surface import PiecewiseLinearSurface, build_surface
-from footplan.swing import plan_swings
+from footplan.swing import Swing, plan_swings
 from footplan.transition import Switch, find_switch_exact, find_switch_paper
 
 METHODS = ("exact", "paper")
@@ -69,12 +69,24 @@ class _Handover:
     dual: DualSwitch | None
 
 
-def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_TIME_STEP) -> Plan:
+def plan(
+    scenario: Scenario,
+    method: str = "exact",
+    time_step: float = DEFAULT_TIME_STEP,
+    *,
+    contacts: bool = True,
+) -> Plan:
     """Plan the walk of ``scenario``.
 
     ``method="exact"`` (default) uses the closed forms of SPEC §3 on every surface segment;
     ``method="paper"`` the paper's time stepping with ε = ``time_step`` seconds. Dual-support
     phases, when enabled, are integrated by Chebyshev collocation in both cases.
+
+    ``contacts=False`` stops after the core solve — footholds, hand-over times, CoM motion and
+    the lateral placement, with their checks — for fast replanning: no swing feet, and no
+    friction, leg-length or terrain-clearance checks (``sample()`` still derives the contact
+    forces from the motion, unchecked).
+
     Raises :class:`InfeasiblePlanError` (a subclass naming the step, with a remedy) when no
     motion satisfies the scenario.
     """
@@ -86,7 +98,7 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
                             location="time_step", remedy="the paper used 1e-4 s")  # fmt: skip
     try:
         with np.errstate(over="raise", invalid="raise", divide="raise"):
-            return _plan_with_terrain(scenario, method, time_step)
+            return _plan_with_terrain(scenario, method, time_step, contacts)
     except (ArithmeticError, ValueError, FloatingPointError, np.linalg.LinAlgError) as err:
         raise InfeasiblePlanError(
             f"the dynamics of this scenario cannot be integrated in floating point "
@@ -96,14 +108,16 @@ def plan(scenario: Scenario, method: str = "exact", time_step: float = DEFAULT_T
         ) from None
 
 
-def _plan_with_terrain(scenario: Scenario, method: str, time_step: float) -> Plan:
+def _plan_with_terrain(
+    scenario: Scenario, method: str, time_step: float, contacts: bool
+) -> Plan:
     if scenario.terrain is None:
-        return _plan_resolved(scenario, method, time_step)
+        return _plan_resolved(scenario, method, time_step, contacts)
     t_start = time.perf_counter()
     foot_y = initial_foot_y(scenario)
     for iteration in range(1, MAX_FOOTHOLD_ITERATIONS + 1):
         resolved = resolve_footholds(scenario, foot_y)
-        result = _plan_resolved(resolved, method, time_step)
+        result = _plan_resolved(resolved, method, time_step, contacts)
         foot_y = [s.foot_position_world[1] for s in result.steps]
         gap = foothold_gap(resolved, scenario, foot_y)
         if gap <= FOOTHOLD_TOLERANCE_M:
@@ -118,7 +132,7 @@ def _plan_with_terrain(scenario: Scenario, method: str, time_step: float) -> Pla
     )
 
 
-def _plan_resolved(scenario: Scenario, method: str, time_step: float) -> Plan:
+def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: bool) -> Plan:
     """Plan a scenario whose footholds all have their z (see :func:`plan`)."""
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
@@ -192,6 +206,10 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float) -> Plan:
     step_results = _with_contacts(step_results, handovers, quintic)
     draft = Plan(scenario, surface, step_results, (), draft.diagnostics, tuple(stances),
                  tuple(phases))  # fmt: skip
+    if not contacts:
+        return _finish(draft, switches, handovers, lateral, FrictionSummary(float("nan")),
+                       quintic, (), (float("nan"), float("nan")), float("nan"), t_start,
+                       timings, method, time_step)  # fmt: skip
     swings = plan_swings(
         [s.foot_position_world for s in step_results], step_sides,
         [s.contact_start_time_s for s in step_results],
@@ -204,16 +222,27 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float) -> Plan:
     legs = check_legs(draft, checked)
     clearance = check_com_clearance(draft, checked)
     timings["contact_forces"] = time.perf_counter() - tic
+    return _finish(draft, switches, handovers, lateral, friction, quintic, swings, legs,
+                   clearance, t_start, timings, method, time_step)  # fmt: skip
+
+
+def _finish(
+    draft: Plan, switches: list[Switch], handovers: list[_Handover], lateral: LateralSolution,
+    friction: FrictionSummary, quintic: dict[int, QuinticResult], swings: tuple[Swing, ...],
+    legs: tuple[float, float], clearance: float, t_start: float, timings: dict[str, float],
+    method: str, time_step: float,
+) -> Plan:  # fmt: skip
+    """Assemble the transition results and diagnostics of a solved plan."""
+    n = len(draft.steps)
     transitions = tuple(
         _transition_result(draft, k, switches[k], handovers[k], lateral, friction, quintic.get(k))
         for k in range(n - 1)
     )
-    jumps = _velocity_jumps(surface, stances, step_results)
+    jumps = _velocity_jumps(draft.surface, list(draft.stances), draft.steps)
     diagnostics = _diagnostics(method, time_step, time.perf_counter() - t_start, timings, jumps,
                                lateral, friction.min_margin)  # fmt: skip
     diagnostics = replace(diagnostics, leg_length_range=legs, min_com_terrain_clearance=clearance)
-    return Plan(scenario, surface, step_results, transitions, diagnostics, tuple(stances),
-                tuple(phases), swings)  # fmt: skip
+    return replace(draft, transitions=transitions, diagnostics=diagnostics, swings=swings)
 
 
 def _with_contacts(
