@@ -86,7 +86,8 @@ def check_samples(plan: Plan) -> Trajectory:
             start += t.size
     cols = [np.concatenate([c[i] for c in chunks if c is not None]) for i in range(7)]
     return with_contacts(plan, 0.0, cols[0], cols[1], cols[2], cols[3],
-                         cols[4].astype(np.int64), cols[5], cols[6], iterations=36)  # fmt: skip
+                         cols[4].astype(np.int64), cols[5], cols[6], iterations=36,
+                         swing_feet=False)  # fmt: skip
 
 
 def check_friction(plan: Plan, traj: Trajectory | None = None) -> FrictionSummary:

@@ -81,9 +81,10 @@ def sample_at(plan: Plan, times: Sequence[float] | np.ndarray, rate_hz: float) -
 def with_contacts(
     plan: Plan, rate_hz: float, t: np.ndarray, pos: np.ndarray, vel: np.ndarray,
     acc: np.ndarray, stance: np.ndarray, phase_name: np.ndarray, load: np.ndarray,
-    *, iterations: int = 44,
+    *, iterations: int = 44, swing_feet: bool = True,
 ) -> Trajectory:  # fmt: skip
-    """Add the contact forces, CoP, internal force and margins to sampled kinematics."""
+    """Add the contact forces, CoP, internal force, margins and feet to sampled kinematics
+    (``swing_feet=False``: feet in the air are left NaN, for checks that need only contacts)."""
     sc = plan.scenario
     n = t.size
     feet = np.array([s.foot_position_world for s in plan.steps])
@@ -116,14 +117,14 @@ def with_contacts(
         d = q_l - q_t
         d /= np.linalg.norm(d, axis=1)[:, None]
         residual[two] = np.abs(np.einsum("ij,ij->i", np.cross(q_t - pos[two], force[two]), d))
-    lp, lv, rp, rv, lc, rc = feet_at(plan, t)
+    lp, lv, rp, rv, lc, rc = feet_at(plan, t, swing_feet=swing_feet)
     ll, lr = leg_lengths(plan, pos, lp, rp, lc, rc)
     return Trajectory(rate_hz, t, pos, vel, acc, stance, phase_name, cop, load, f_left,
                       f_right, internal, m_left, m_right, residual, lp, lv, rp, rv, ll,
                       lr)  # fmt: skip
 
 
-def feet_at(plan: Plan, t: np.ndarray) -> tuple[np.ndarray, ...]:
+def feet_at(plan: Plan, t: np.ndarray, *, swing_feet: bool = True) -> tuple[np.ndarray, ...]:
     """(left position, left velocity, right position, right velocity, left in contact, right
     in contact): each foot stands on its foothold during its contact and follows its swing
     otherwise."""
@@ -135,7 +136,7 @@ def feet_at(plan: Plan, t: np.ndarray) -> tuple[np.ndarray, ...]:
         on = (t >= st.contact_start_time_s) & (t <= st.contact_end_time_s)
         pos[on] = st.foot_position_world
         contact |= on
-    for w in plan.swings:
+    for w in plan.swings if swing_feet else ():
         pos, vel, contact = out[w.side]
         on = (t >= w.lift_off_time_s) & (t <= w.touch_down_time_s) & ~contact
         if on.any():
