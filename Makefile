@@ -20,6 +20,8 @@ $(VENV)/.installed-dev: $(BIN)/activate pyproject.toml
 
 demo: $(VENV)/.installed
 	$(BIN)/footplan plan --out $(OUT)
+	MPLBACKEND=Agg $(BIN)/footplan plot $(OUT) --out $(OUT)/figures
+	MPLBACKEND=Agg $(BIN)/footplan report $(OUT) --out $(OUT)
 
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks

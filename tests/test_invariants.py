@@ -119,3 +119,17 @@ def test_fixed_lateral_foot_is_honoured_and_reported():
     assert abs(fixed.steps[2].apex_com_velocity_y) > 1e-3
     assert fixed.steps[1].foot_position_world == free.steps[1].foot_position_world
     assert abs(fixed.steps[3].apex_com_velocity_y) < 1e-12  # solved again after it
+
+
+def test_sampling_one_ulp_around_every_phase_boundary():
+    """At a boundary the phases' end and start times differ by rounding; a time one ulp on
+    either side must still be evaluated by the right formula (regression)."""
+    for dual in (False, True):
+        sc = feasible_scenario(12, steps=5, breakpoints=2, dual=dual)
+        result = footplan.plan(sc)
+        for ph in result.phases[1:]:
+            t0 = ph.start_time_s
+            ts = [np.nextafter(t0, -np.inf), t0, np.nextafter(t0, np.inf)]
+            near = sample_at(result, ts, 1.0)
+            assert np.max(np.abs(np.diff(near.com_position, axis=0))) < 1e-9
+            assert np.max(np.abs(np.diff(near.com_velocity[:, :2], axis=0))) < 1e-8

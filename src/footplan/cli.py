@@ -201,6 +201,15 @@ def _root(
     """footplan: 3D foot placement planning on very rough terrain."""
 
 
+def _register_extras() -> None:
+    from footplan.cli_figures import register
+
+    register(app)
+
+
+_register_extras()
+
+
 def main() -> None:
     try:
         app()

@@ -236,11 +236,15 @@ class ExactCurve:
         ve = np.empty_like(times)
         ae = np.empty_like(times)
         d, vd = e0, ve0
+        first = True
         for p in self.pieces:
-            if p.time_end <= t_from:
+            if p.time_end <= t_from and p is not self.pieces[-1]:
                 continue
             lo = max(p.time_start, t_from)
-            mask = (times >= lo) & ((times < p.time_end) | (p is self.pieces[-1]))
+            # times just outside the range (rounding at a phase boundary) are extrapolated
+            after = (times >= lo) | first
+            mask = after & ((times < p.time_end) | (p is self.pieces[-1]))
+            first = False
             if mask.any():
                 tau = times[mask] - lo
                 c, s = np.cosh(p.omega * tau), np.sinh(p.omega * tau)

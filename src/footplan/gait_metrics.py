@@ -198,8 +198,8 @@ def true_intervals(t: ArrayLike, mask: ArrayLike) -> FloatArray:
     if tt.size == 0:
         return np.empty((0, 2))
     edges = np.diff(mm.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    ends = list(np.flatnonzero(edges == -1) + 1)
+    starts = [int(i) for i in np.flatnonzero(edges == 1) + 1]
+    ends = [int(i) for i in np.flatnonzero(edges == -1) + 1]
     if mm[0]:
         starts.insert(0, 0)
     if mm[-1]:
@@ -290,24 +290,35 @@ def _steady_range(n: int, steady: tuple[int, int]) -> list[int]:
 
 
 def _samples(plan: Plan, rate_hz: float) -> Trajectory:
-    """Plan samples at ``rate_hz`` plus every apex and surface-kink crossing (exact extremes).
+    """Plan samples at ``rate_hz`` plus the instants where extremes occur.
 
-    Phase boundaries are deliberately not added: evaluating a phase exactly at its first
-    instant is not reliable in every footplan version (floating-point ties between phases).
+    Added: every apex (lateral extremes), 1 ns either side of every phase boundary (the
+    forward-speed peak of an instant switch is a cusp there) and every crossing of a surface
+    kink (vertical extremes). Boundaries are approached, not hit: a sample exactly at a phase's
+    first instant can fall on the wrong side of a floating-point tie between two phases.
     """
     count = int(np.floor(plan.duration_s * rate_hz + 1e-9)) + 1
-    grid = np.arange(count) / rate_hz
-    apexes = np.array([s.apex_time_s for s in plan.steps])
-    t = np.unique(np.clip(np.concatenate((grid, apexes)), 0.0, plan.duration_s))
+    extra = [np.arange(count) / rate_hz, np.array([s.apex_time_s for s in plan.steps])]
+    for ph in getattr(plan, "phases", ()) or ():
+        for b in (float(ph.start_time_s), float(ph.end_time_s)):
+            extra.append(np.array([b - 1e-9, b + 1e-9]))
+    t = _distinct(np.clip(np.concatenate(extra), 0.0, plan.duration_s))
     first = plan.sample_times(t)
     x = first.com_position[:, 0]
-    if not np.all(np.diff(x) > 0.0):
+    if not np.all(np.diff(x) > -1e-12):
         return first
+    x = np.maximum.accumulate(x)
     # the CoM moves forward: add the instants it crosses the surface's kinks (z extremes there)
     bx = np.asarray(plan.surface.breakpoints_x, dtype=float)
     bx = bx[(bx > x[0]) & (bx < x[-1])]
     t_kinks = np.interp(bx, x, first.time_s)
-    return plan.sample_times(np.unique(np.concatenate((t, t_kinks))))
+    return plan.sample_times(_distinct(np.concatenate((t, t_kinks))))
+
+
+def _distinct(times: FloatArray, tol: float = 1e-12) -> FloatArray:
+    """Sorted times with those closer than ``tol`` (s) to their predecessor dropped."""
+    t = np.unique(times)
+    return np.asarray(t[np.concatenate(([True], np.diff(t) > tol))], dtype=float)
 
 
 def gait_metrics(
@@ -332,8 +343,9 @@ def gait_metrics(
             "no steady step; use a smaller exclusion or a longer walk"
         )
         nan = math.nan
-        return GaitMetrics(nan, nan, nan, nan, nan, nan, nan, nan, nan, tuple(idx), 0,
-                           (nan, nan), tuple(notes))  # fmt: skip
+        return GaitMetrics(
+            nan, nan, nan, nan, nan, nan, nan, nan, nan, tuple(idx), 0, (nan, nan), tuple(notes)
+        )
     traj = trajectory if trajectory is not None else _samples(plan, rate_hz)
     apex_t = np.array([plan.steps[k].apex_time_s for k in idx])
     feet = np.array([plan.steps[k].foot_position_world for k in idx])
@@ -348,7 +360,11 @@ def gait_metrics(
     pos, vel = traj.com_position, traj.com_velocity
     vertical = peak_to_peak_per_stride(t, pos[:, 2], strides)
     lateral = peak_to_peak_per_stride(t, pos[:, 1], strides)
-    fluct = fluctuation_per_stride(t, vel[:, 0], strides)
+    # speed fluctuation with the exact stride mean: distance / duration between apexes
+    mean_vx = np.array(
+        [(np.interp(b, t, pos[:, 0]) - np.interp(a, t, pos[:, 0])) / (b - a) for a, b in strides]
+    )
+    fluct = peak_to_peak_per_stride(t, vel[:, 0], strides) / mean_vx if strides.size else []
     x_start = float(np.interp(start, t, pos[:, 0]))
     x_end = float(np.interp(end, t, pos[:, 0]))
     if np.any(np.abs(np.diff(feet[:, 2])) > 1e-9):

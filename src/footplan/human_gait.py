@@ -29,6 +29,8 @@ For each target speed v* a straight walk on flat ground is planned:
   roughly a human CoM height) over the feet with a ``dip`` (3 cm) half-way between apexes; or
   ``"constant"`` — a constant height, the linear inverted pendulum, with no vertical motion.
 * Dual support enabled with the scenario default fraction 0.2 of the step duration.
+* The swing-foot speed limit is lifted to 50 m/s (the swing foot does not affect the CoM, and
+  the robot-oriented default limit would reject the short swings of fast walking).
 * Apex velocity: found by secant iterations so that the mean forward speed over the steady
   window equals v* (to 1e-9 m/s); the PIPM is slowest at the apex, so it is below v*.
 * Lateral: foot 0 at y = −w/2 and the CoM at apex 0 offset laterally so that the steady step
@@ -105,7 +107,7 @@ class HumanReference:
     speeds_m_s: tuple[float, ...]
     values: tuple[float, ...]
     source: str
-    basis: Literal["measured", "typical", "model"]
+    basis: Literal["measured", "typical", "model", "target"]
     range: tuple[float, float] | None = None
     model: Callable[[float], float] | None = field(default=None, compare=False)
 
@@ -137,7 +139,7 @@ HUMAN_REFERENCES: dict[str, HumanReference] = {
         WALK_RATIO_SOURCE,
         "model",
         model=human_cadence,
-    ),  # fmt: skip
+    ),
     "step_length_m": HumanReference(
         "step_length_m",
         (NORMAL_SPEED_M_S,),
@@ -145,7 +147,7 @@ HUMAN_REFERENCES: dict[str, HumanReference] = {
         WALK_RATIO_SOURCE,
         "model",
         model=human_step_length,
-    ),  # fmt: skip
+    ),
     "step_width_m": HumanReference(
         "step_width_m",
         (NORMAL_SPEED_M_S,),
@@ -153,7 +155,7 @@ HUMAN_REFERENCES: dict[str, HumanReference] = {
         GAIT_TABLES,
         "typical",
         range=STEP_WIDTH_RANGE_M,
-    ),  # fmt: skip
+    ),
     "mean_forward_speed_m_s": HumanReference(
         "mean_forward_speed_m_s",
         (0.0, 10.0),
@@ -161,16 +163,21 @@ HUMAN_REFERENCES: dict[str, HumanReference] = {
         "the target walking speed",
         "model",
         model=float,
-    ),  # fmt: skip
+    ),
 }
 """Human figures by :class:`~footplan.gait_metrics.GaitMetrics` field name."""
 
 COMPARED_METRICS = tuple(HUMAN_REFERENCES)
 
-CONTROLLED_METRICS = frozenset({
-    "cadence_steps_per_min", "step_length_m", "step_width_m", "mean_forward_speed_m_s",
-    "double_support_fraction",
-})  # fmt: skip
+CONTROLLED_METRICS = frozenset(
+    {
+        "cadence_steps_per_min",
+        "step_length_m",
+        "step_width_m",
+        "mean_forward_speed_m_s",
+        "double_support_fraction",
+    }
+)
 """Metrics the comparison scenario sets (directly or through its dual-support fraction)."""
 
 
@@ -246,6 +253,9 @@ def walk_scenario(
             "max_step_width": 0.6,
         },
         "dual_support": {"enabled": dual_fraction > 0.0, "fraction": max(dual_fraction, 0.05)},
+        # the swing foot does not move the CoM: lift the robot's foot-speed limit so that fast
+        # human-like steps are not rejected for a reason unrelated to the compared metrics
+        "swing": {"max_speed": 50.0},
     }
 
 
@@ -290,10 +300,15 @@ def plan_walk(
         raise ValueError("speed must be positive")
     length = human_step_length(speed_m_s) if step_length is None else step_length
     common: dict[str, Any] = {
-        "step_length": length, "n_steps": n_steps, "surface": surface,
-        "com_height": com_height, "dip": dip, "step_width": step_width,
-        "dual_fraction": dual_fraction, "name": f"human-comparison-{speed_m_s:g}",
-    }  # fmt: skip
+        "step_length": length,
+        "n_steps": n_steps,
+        "surface": surface,
+        "com_height": com_height,
+        "dip": dip,
+        "step_width": step_width,
+        "dual_fraction": dual_fraction,
+        "name": f"human-comparison-{speed_m_s:g}",
+    }
 
     def run(v_apex: float, offset: float | None = None) -> tuple[dict[str, Any], Plan]:
         d = walk_scenario(apex_velocity=v_apex, lateral_offset=offset, **common)
@@ -314,7 +329,13 @@ def plan_walk(
         f1 = _steady_speed(p1, steady) - speed_m_s
         iterations += 1
     if abs(f1) > 1e-6:
-        raise RuntimeError(f"speed match failed at {speed_m_s} m/s (residual {f1:.2e} m/s)")
+        from footplan.errors import InfeasiblePlanError
+
+        raise InfeasiblePlanError(
+            f"no apex velocity gives a mean forward speed of {speed_m_s} m/s with "
+            f"{length:.3f} m steps (residual {f1:.2e} m/s)",
+            remedy="choose another speed or step length",
+        )
     # step width: affine in the lateral offset
     d_a, p_a = run(v1)
     offset_a = d_a["lateral"]["com_y"] - d_a["steps"][0]["y"]
@@ -368,8 +389,17 @@ def comparison_rows(runs: Sequence[WalkRun]) -> list[ComparisonRow]:
         for metric, ref in HUMAN_REFERENCES.items():
             fp = float(values[metric])  # type: ignore[arg-type]
             hu = ref.at(run.target_speed_m_s)
-            rows.append(ComparisonRow(run.target_speed_m_s, metric, fp, hu, fp - hu,
-                                      metric in CONTROLLED_METRICS, ref.basis))  # fmt: skip
+            rows.append(
+                ComparisonRow(
+                    run.target_speed_m_s,
+                    metric,
+                    fp,
+                    hu,
+                    fp - hu,
+                    metric in CONTROLLED_METRICS,
+                    ref.basis,
+                )
+            )
     return rows
 
 
@@ -402,7 +432,7 @@ def compare_human(
             com_height=com_height,
             dip=dip,
             step_width=step_width,
-        )  # fmt: skip
+        )
         for v in speeds
     ]
     return comparison_rows(runs)

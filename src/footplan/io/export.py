@@ -27,6 +27,7 @@ def atomic_write_text(path: Path, text: str) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
     except OSError as err:
         Path(tmp).unlink(missing_ok=True)
@@ -34,6 +35,12 @@ def atomic_write_text(path: Path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def plan_json(plan: Plan) -> str:
@@ -98,4 +105,33 @@ def write_plan(
     atomic_write_text(paths["trajectory"], csv_text)
     if scenario_source is None or scenario_source.resolve() != scenario_path.resolve():
         atomic_write_text(scenario_path, scenario_text)
+        if scenario_source is not None:
+            _copy_grid_file(scenario_source, out_dir)
     return paths
+
+
+def _copy_grid_file(scenario_source: Path, out_dir: Path) -> None:
+    """Copy a terrain height-grid file the scenario refers to, so the copy stays loadable."""
+    from footplan.io.scenario_file import read_mapping
+
+    data = read_mapping(scenario_source)
+    try:
+        name = data["terrain"]["grid"]["file"]
+    except (KeyError, TypeError):
+        return
+    if not isinstance(name, str):
+        return
+    rel = Path(name)
+    if rel.is_absolute() or ".." in rel.parts:
+        return  # the copy refers to the same place as the original
+    source = scenario_source.parent / rel
+    target = out_dir / rel
+    if source.resolve() == target.resolve():
+        return
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f".{target.name}.tmp")
+        tmp.write_bytes(source.read_bytes())
+        os.replace(tmp, target)
+    except OSError as err:
+        raise OutputError(f"cannot copy the grid file {source} to {target}: {err}") from None
