@@ -145,6 +145,7 @@ class Terrain:
         h, gx, gy, fid = self._layers(xa, ya)
         n = np.column_stack((-gx, -(gy + self.lateral_slope), np.ones(xa.size)))
         n /= np.linalg.norm(n, axis=1)[:, None]
+        n += 0.0  # no negative zeros in outputs
         feats: list[Block | Ramp | HeightGrid] = [*self.blocks, *self.ramps]
         if self.grid is not None:
             feats.append(self.grid)
