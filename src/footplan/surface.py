@@ -134,11 +134,11 @@ def auto_surface_points(
     """
     points: list[tuple[float, float]] = []
     for k, step in enumerate(steps):
-        apex_z = step.z + height
+        apex_z = step.foot_z + height
         points.append((step.x, apex_z))
         if k + 1 < len(steps):
             nxt = steps[k + 1]
-            points.append((0.5 * (step.x + nxt.x), 0.5 * (apex_z + nxt.z + height) - dip))
+            points.append((0.5 * (step.x + nxt.x), 0.5 * (apex_z + nxt.foot_z + height) - dip))
     return tuple(points)
 
 
