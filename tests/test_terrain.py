@@ -216,3 +216,15 @@ def test_rough_blocks_follow_the_authors_numbers():
     v = [s["apex_velocity"] for s in data["steps"]]
     assert v[:-2] == [0.6] * 38 and v[-2:] == [0.3, 0.05]
     assert data["steps"][0]["x"] == -0.11 and data["steps"][0]["y"] == -0.04
+
+
+def test_plan_directory_keeps_the_grid_file(tmp_path):
+    """The copy of a scenario in a plan directory stays loadable (its grid file comes along)."""
+    from footplan.io.export import write_plan
+
+    src = EXAMPLES / "grid_measured.toml"
+    result = footplan.plan(footplan.load_scenario(src))
+    paths = write_plan(result, tmp_path, rate_hz=50.0, scenario_source=src)
+    assert (tmp_path / "grid_measured_heights.csv").is_file()
+    again = footplan.plan(footplan.load_scenario(paths["scenario"]))
+    assert again.steps[-1].foot_position_world == result.steps[-1].foot_position_world
