@@ -121,91 +121,7 @@ def plan_swing(
     settings: SwingSettings,
 ) -> Swing:
     """The lowest swing that clears the terrain between ``start`` and ``end`` (SPEC §8)."""
-    duration = t1 - t0
-    if duration <= 0.0:
-        raise SwingError(
-            f"step {step}: the {side} foot has no time to swing (lift-off at {t0:.4f} s, "
-            f"touch-down at {t1:.4f} s)",
-            step=step, shortfall_s=-duration,
-            remedy="shorten the dual-support phases or lengthen the steps around it",
-        )  # fmt: skip
-    p0, p1 = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    tau = _with_edges(_BASE_TAU, p0, p1, terrain, settings.contact_radius)
-    base, base_vel, _ = _profile(t0 + tau * duration, t0, duration, p0, p1, 0.0)
-    bump, dbump, _ = _bump(tau)
-    free = (np.hypot(base[:, 0] - p0[0], base[:, 1] - p0[1]) > settings.contact_radius) & (
-        np.hypot(base[:, 0] - p1[0], base[:, 1] - p1[1]) > settings.contact_radius
-    )
-    lift = settings.clearance
-    worst_x = float("nan")
-    ground = np.empty(0)
-    if free.any():
-        ground = (terrain.height(base[free, 0], base[free, 1]) if terrain is not None
-                  else np.interp(base[free, 0], [p0[0], p1[0]], [p0[2], p1[2]]))  # fmt: skip
-        need = (ground + settings.clearance - base[free, 2]) / bump[free]
-        i = int(np.argmax(need))
-        if need[i] > lift:
-            lift, worst_x = float(need[i]), float(base[free, 0][i])
-    vel = base_vel.copy()
-    vel[:, 2] += lift * dbump / duration  # the lift only adds H·β(τ) to z
-    peak = float(np.max(np.linalg.norm(vel, axis=1)))
-    if peak > settings.max_speed:
-        shortfall = duration * (peak / settings.max_speed - 1.0)
-        what = (
-            f"to clear the terrain at x = {worst_x:.3f} m it must rise {lift:.3f} m"
-            if worst_x == worst_x
-            else f"it travels {np.linalg.norm(p1 - p0):.3f} m"
-        )
-        raise SwingError(
-            f"step {step}: the {side} foot swings {duration:.4f} s from "
-            f"({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) to ({p1[0]:.3f}, {p1[1]:.3f}, "
-            f"{p1[2]:.3f}) and {what}, needing a foot speed of {peak:.2f} m/s above "
-            f"swing.max_speed = {settings.max_speed:.2f} m/s: {shortfall:.4f} s too short",
-            step=step, shortfall_s=shortfall,
-            remedy=(f"allow swing.max_speed ≥ {peak:.2f} m/s, lower swing.clearance, or slow "
-                    f"the steps around step {step} (lower apex velocities) to give the swing "
-                    f"{shortfall:.4f} s more"),
-        )  # fmt: skip
-    clearance = (float(np.min(base[free, 2] + lift * bump[free] - ground)) if free.any()
-                 else float("nan"))  # fmt: skip
-    return Swing(
-        step,
-        side,
-        t0,
-        t1,
-        (float(p0[0]), float(p0[1]), float(p0[2])),
-        (float(p1[0]), float(p1[1]), float(p1[2])),
-        lift,
-        peak,
-        clearance,
-    )
-
-
-def _with_edges(
-    tau: FloatArray, p0: FloatArray, p1: FloatArray, terrain: Terrain | None, radius: float
-) -> FloatArray:
-    """Add the instants where the clearance is tightest between grid points: where the foot
-    leaves and enters the contact zones, and where it passes the x-edges of blocks and ramps
-    (the terrain height jumps or kinks there), just before and after."""
-    length = float(np.hypot(p1[0] - p0[0], p1[1] - p0[1]))
-    if length == 0.0:
-        return tau
-    marks = [radius / length, 1.0 - radius / length]
-    if terrain is not None and p1[0] != p0[0]:
-        edges = [e for b in terrain.blocks for e in b.x] + [e for r in terrain.ramps for e in r.x]
-        marks += [(e - p0[0]) / (p1[0] - p0[0]) for e in edges]
-    r = np.array([m for m in marks if 0.0 < m < 1.0])
-    if r.size == 0:
-        return tau
-    # the path is straight, so the progress along it is σ(u) of the horizontal profile: invert
-    # the (monotone) minimum-jerk polynomial from a table, polished by two Newton steps
-    u = np.interp(r, _MJ_TABLE, _U_TABLE)
-    for _ in range(2):
-        f, df, _ = _mj(u)
-        u = np.clip(u - (f - r) / np.maximum(df, 1e-12), 0.0, 1.0)
-    te = LIFT_FRACTION + u * (1.0 - 2.0 * LIFT_FRACTION)
-    extra = np.concatenate((te - 1e-7, te, te + 1e-7))
-    return np.unique(np.clip(np.concatenate((tau, extra)), 0.0, 1.0))
+    return _plan_batch([(step, side, t0, t1, start, end)], terrain, settings)[0]
 
 
 def plan_swings(
@@ -219,24 +135,151 @@ def plan_swings(
 ) -> tuple[Swing, ...]:
     """All swings of a plan: onto every step j ≥ 1, and the closing one after the last step.
 
-    ``contact_start[j]``/``contact_end[j]`` bound the time foothold j is in contact.
+    ``contact_start[j]``/``contact_end[j]`` bound the time foothold j is in contact. The swings
+    are planned together, in arrays (swings × check points), as :func:`plan_swing` plans one.
     """
     n = len(feet)
-    swings = []
+    specs: list[Spec] = []
     for j in range(1, n):
         if j == 1:
             x0 = 2 * feet[0][0] - feet[1][0]
-            z0 = float(terrain.height(x0, feet[1][1])) if terrain is not None else feet[0][2]
             typical = (contact_start[2] - contact_end[0]) if n > 2 else contact_start[1]
-            start, t0 = (x0, feet[1][1], z0), contact_start[1] - max(typical, contact_start[1])
+            start, t0 = (
+                (x0, feet[1][1], feet[0][2]),
+                contact_start[1] - max(typical, contact_start[1]),
+            )
         else:
             start, t0 = feet[j - 2], contact_end[j - 2]
-        swings.append(plan_swing(j, sides[j], t0, contact_start[j], start, feet[j], terrain,
-                                 settings))  # fmt: skip
+        specs.append((j, sides[j], t0, contact_start[j], start, feet[j]))
     if n >= 2 and contact_end[n - 2] < end_time:
         last = feet[n - 1]
         y = feet[n - 2][1]
         z = float(terrain.height(last[0], y)) if terrain is not None else last[2]
-        swings.append(plan_swing(n, sides[n - 2], contact_end[n - 2], end_time, feet[n - 2],
-                                 (last[0], y, z), terrain, settings))  # fmt: skip
-    return tuple(swings)
+        specs.append((n, sides[n - 2], contact_end[n - 2], end_time, feet[n - 2],
+                      (last[0], y, z)))  # fmt: skip
+    return _plan_batch(specs, terrain, settings)
+
+
+Point = tuple[float, float, float]
+Spec = tuple[int, Side, float, float, Point, Point]
+
+
+def _plan_batch(specs: Sequence[Spec], terrain: Terrain | None, settings: SwingSettings
+                ) -> tuple[Swing, ...]:  # fmt: skip
+    """Plan swings (step, side, lift-off, touch-down, start, end) together, in arrays of
+    swings × check points."""
+    for step, side, t0, t1, _, _ in specs:
+        if t1 - t0 <= 0.0:
+            raise SwingError(
+                f"step {step}: the {side} foot has no time to swing (lift-off at {t0:.4f} s, "
+                f"touch-down at {t1:.4f} s)",
+                step=step, shortfall_s=t0 - t1,
+                remedy="shorten the dual-support phases or lengthen the steps around it",
+            )  # fmt: skip
+    if not specs:
+        return ()
+    p0 = np.array([sp[4] for sp in specs], dtype=float)
+    p1 = np.array([sp[5] for sp in specs], dtype=float)
+    duration = np.array([sp[3] - sp[2] for sp in specs])
+    tau = _batch_grid(p0, p1, terrain, settings.contact_radius)  # (swings, points)
+    span = 1.0 - 2.0 * LIFT_FRACTION
+    sh, dsh, _ = _mj((tau - LIFT_FRACTION) / span)
+    sv, dsv, _ = _mj(tau)
+    bump, dbump, _ = _bump(tau)
+    delta = p1 - p0
+    x = p0[:, 0:1] + delta[:, 0:1] * sh
+    y = p0[:, 1:2] + delta[:, 1:2] * sh
+    z = p0[:, 2:3] + delta[:, 2:3] * sv
+    vx = delta[:, 0:1] * dsh / (span * duration[:, None])
+    vy = delta[:, 1:2] * dsh / (span * duration[:, None])
+    vz = delta[:, 2:3] * dsv / duration[:, None]
+    radius = settings.contact_radius
+    free = (np.hypot(x - p0[:, 0:1], y - p0[:, 1:2]) > radius) & (
+        np.hypot(x - p1[:, 0:1], y - p1[:, 1:2]) > radius
+    )
+    if terrain is not None:
+        ground = terrain.height(x.ravel(), y.ravel()).reshape(x.shape)
+    else:
+        ground = p0[:, 2:3] + delta[:, 2:3] * sh
+    need = np.where(free, (ground + settings.clearance - z) / np.where(free, bump, 1.0), -np.inf)
+    worst = np.argmax(need, axis=1)
+    rows = np.arange(len(specs))
+    lift = np.maximum(need[rows, worst], settings.clearance)
+    raised = need[rows, worst] > settings.clearance
+    vz_total = vz + lift[:, None] * dbump / duration[:, None]
+    speed = np.sqrt(vx * vx + vy * vy + vz_total * vz_total)
+    peak = speed.max(axis=1)
+    gap = np.where(free, z + lift[:, None] * bump - ground, np.inf)
+    clearance = np.where(free.any(axis=1), gap.min(axis=1), np.nan)
+    for i, (step, side, t0, t1, a, b) in enumerate(specs):
+        if peak[i] > settings.max_speed:
+            worst_x = float(x[i, worst[i]]) if raised[i] else float("nan")
+            raise _too_fast(step, side, t1 - t0, np.asarray(a), np.asarray(b), float(lift[i]),
+                            worst_x, float(peak[i]), settings)  # fmt: skip
+    return tuple(
+        Swing(
+            step,
+            side,
+            t0,
+            t1,
+            (float(a[0]), float(a[1]), float(a[2])),
+            (float(b[0]), float(b[1]), float(b[2])),
+            float(lift[i]),
+            float(peak[i]),
+            float(clearance[i]),
+        )
+        for i, (step, side, t0, t1, a, b) in enumerate(specs)
+    )
+
+
+def _batch_grid(
+    p0: FloatArray, p1: FloatArray, terrain: Terrain | None, radius: float
+) -> FloatArray:
+    """Check instants of every swing: the common grid plus, per swing, the contact-zone
+    boundaries and the terrain edges it passes (just before, at and after each)."""
+    length = np.hypot(p1[:, 0] - p0[:, 0], p1[:, 1] - p0[:, 1])
+    safe = np.where(length > 0.0, length, 1.0)
+    marks = [radius / safe, 1.0 - radius / safe]
+    if terrain is not None:
+        edges = np.array([e for b in terrain.blocks for e in b.x]
+                         + [e for r in terrain.ramps for e in r.x])  # fmt: skip
+        if edges.size:
+            dx = p1[:, 0] - p0[:, 0]
+            r = (edges[None, :] - p0[:, 0:1]) / np.where(dx != 0.0, dx, np.inf)[:, None]
+            marks.extend(r.T)
+    r = np.column_stack(marks)
+    valid = (r > 0.0) & (r < 1.0) & (length[:, None] > 0.0)
+    # keep the valid marks of each swing, packed to the left (invalid ones sort last)
+    r = np.sort(np.where(valid, r, 2.0), axis=1)
+    width = max(int(valid.sum(axis=1).max()), 1)
+    r = np.where(r[:, :width] < 2.0, r[:, :width], 0.5)
+    u = np.interp(r, _MJ_TABLE, _U_TABLE)
+    for _ in range(2):
+        f, df, _ = _mj(u)
+        u = np.clip(u - (f - r) / np.maximum(df, 1e-12), 0.0, 1.0)
+    te = LIFT_FRACTION + u * (1.0 - 2.0 * LIFT_FRACTION)
+    base = np.broadcast_to(_BASE_TAU, (p0.shape[0], _BASE_TAU.size))
+    grid = np.concatenate((base, te - 1e-7, te, te + 1e-7), axis=1)
+    return np.clip(grid, 0.0, 1.0)
+
+
+def _too_fast(
+    step: int, side: Side, duration: float, p0: FloatArray, p1: FloatArray, lift: float,
+    worst_x: float, peak: float, settings: SwingSettings,
+) -> SwingError:  # fmt: skip
+    shortfall = duration * (peak / settings.max_speed - 1.0)
+    what = (
+        f"to clear the terrain at x = {worst_x:.3f} m it must rise {lift:.3f} m"
+        if worst_x == worst_x
+        else f"it travels {np.linalg.norm(p1 - p0):.3f} m"
+    )
+    return SwingError(
+        f"step {step}: the {side} foot swings {duration:.4f} s from "
+        f"({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) to ({p1[0]:.3f}, {p1[1]:.3f}, "
+        f"{p1[2]:.3f}) and {what}, needing a foot speed of {peak:.2f} m/s above "
+        f"swing.max_speed = {settings.max_speed:.2f} m/s: {shortfall:.4f} s too short",
+        step=step, shortfall_s=shortfall,
+        remedy=(f"allow swing.max_speed ≥ {peak:.2f} m/s, lower swing.clearance, or slow "
+                f"the steps around step {step} (lower apex velocities) to give the swing "
+                f"{shortfall:.4f} s more"),
+    )  # fmt: skip

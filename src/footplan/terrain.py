@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 INF = math.inf
+CHUNK = 1024  # points per chunk on long terrains
 
 
 @dataclass(frozen=True)
@@ -89,10 +90,29 @@ class Terrain:
         """(profile height, ∂/∂x, ∂/∂y, feature id) of the highest feature at each point.
 
         Feature ids: −1 base, 0… blocks, then ramps, then the grid. All features are tested
-        at once (points × features); the first of equally high features wins.
+        at once (points × features); the first of equally high features wins. Many points on a
+        long terrain are done in x-sorted chunks, each against the features overlapping it, so
+        the cost stays linear in the terrain's length.
         """
         shape = x.shape
         x, y = x.ravel(), y.ravel()
+        features = len(self.blocks) + len(self.ramps)
+        if x.size > CHUNK and features > 8:
+            order = np.argsort(x, kind="stable")
+            h, gx, gy = np.empty(x.size), np.empty(x.size), np.empty(x.size)
+            fid = np.empty(x.size, dtype=np.int64)
+            for lo in range(0, x.size, CHUNK):
+                idx = order[lo : lo + CHUNK]
+                part = self._layers_in(x[idx], y[idx], float(x[idx[0]]), float(x[idx[-1]]))
+                h[idx], gx[idx], gy[idx], fid[idx] = part
+        else:
+            h, gx, gy, fid = self._layers_in(x, y, -INF, INF)
+        return h.reshape(shape), gx.reshape(shape), gy.reshape(shape), fid.reshape(shape)
+
+    def _layers_in(
+        self, x: FloatArray, y: FloatArray, x_lo: float, x_hi: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
+        """:meth:`_layers` for points with x in [x_lo, x_hi], against the features there."""
         h = np.full(x.shape, self.base_height, dtype=float)
         gx = np.zeros(x.shape)
         gy = np.zeros(x.shape)
@@ -100,28 +120,33 @@ class Terrain:
         n_blocks = len(self.blocks)
         if n_blocks:
             b = self._blocks
+            near = np.flatnonzero((b[:, 1] >= x_lo) & (b[:, 0] <= x_hi))
+            b = b[near]
             xc, yc = x[:, None], y[:, None]
             inside = (xc >= b[:, 0]) & (xc <= b[:, 1]) & (yc >= b[:, 2]) & (yc <= b[:, 3])
             tops = np.where(inside, b[:, 4], -np.inf)
-            i = np.argmax(tops, axis=1)
-            best = tops[np.arange(x.size), i]
+            i = np.argmax(tops, axis=1) if near.size else np.zeros(x.size, dtype=np.int64)
+            best = tops[np.arange(x.size), i] if near.size else np.full(x.size, -np.inf)
             up = best > h
             h = np.where(up, best, h)
             gx = np.where(up, 0.0, gx)
             gy = np.where(up, 0.0, gy)
-            fid = np.where(up, i, fid)
+            fid = np.where(up, near[i] if near.size else -1, fid)
         if self.ramps:
             r = self._ramps
+            near = np.flatnonzero((r[:, 1] >= x_lo) & (r[:, 0] <= x_hi))
+            r = r[near]
             xc, yc = x[:, None], y[:, None]
             inside = (xc >= r[:, 0]) & (xc <= r[:, 1]) & (yc >= r[:, 2]) & (yc <= r[:, 3])
             z = np.where(inside, r[:, 4] + r[:, 5] * (xc - r[:, 0]), -np.inf)
-            i = np.argmax(z, axis=1)
-            best = z[np.arange(x.size), i]
-            up = best > h
-            h = np.where(up, best, h)
-            gx = np.where(up, r[i, 5], gx)
-            gy = np.where(up, 0.0, gy)
-            fid = np.where(up, n_blocks + i, fid)
+            if near.size:
+                i = np.argmax(z, axis=1)
+                best = z[np.arange(x.size), i]
+                up = best > h
+                h = np.where(up, best, h)
+                gx = np.where(up, r[i, 5], gx)
+                gy = np.where(up, 0.0, gy)
+                fid = np.where(up, n_blocks + near[i], fid)
         if self.grid is not None:
             zg, dzx, dzy, covered = _bilinear(self.grid, x, y)
             up = covered & (zg > h)
@@ -129,7 +154,7 @@ class Terrain:
             gx = np.where(up, dzx, gx)
             gy = np.where(up, dzy, gy)
             fid = np.where(up, n_blocks + len(self.ramps), fid)
-        return h.reshape(shape), gx.reshape(shape), gy.reshape(shape), fid.reshape(shape)
+        return h, gx, gy, fid
 
     def height(self, x: FloatArray | float, y: FloatArray | float) -> FloatArray:
         """h_T(x, y), m (vectorised)."""
