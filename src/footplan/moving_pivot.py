@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -130,15 +130,25 @@ def pivot_basis(
                 remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
             )  # fmt: skip
         heights.append(h)
+    values, rates = _solutions(heights[0], heights[1], duration, gravity)
+    return PivotBasis(segment, duration, heights[0], heights[1], gravity, values, rates)
+
+
+@lru_cache(maxsize=512)
+def _solutions(
+    h_trailing: float, h_leading: float, duration: float, gravity: float
+) -> tuple[FloatArray, FloatArray]:
+    """The four solutions depend only on the two pendulum heights, T and g — a regular gait on
+    the automatic surface repeats them from step to step, so they are cached."""
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
     s = NODE_LOAD_RATIO
-    lam = gravity / (heights[0] + s * (heights[1] - heights[0]))
+    lam = gravity / (h_trailing + s * (h_leading - h_trailing))
     forcings = np.vstack((-lam * (1.0 - s), -lam * s))
     values = solve_linear_ivp(grid, duration, lam, forcings)
     rates = values @ grid.diff.T / duration
     values.setflags(write=False)
     rates.setflags(write=False)
-    return PivotBasis(segment, duration, heights[0], heights[1], gravity, values, rates)
+    return values, rates
 
 
 @dataclass(frozen=True)
