@@ -14,13 +14,12 @@ The figures are listed in :data:`FIGURES` (file stem → function); see ``docs/f
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from footplan.errors import OutputError
+from footplan.io.export import atomic_write_bytes
 from footplan.viz._data import DEFAULT_RATE_HZ
 from footplan.viz.figures import (
     FIGURES,
@@ -58,31 +57,6 @@ __all__ = [
 
 DEFAULT_DPI = 120
 FORMATS = ("png", "svg")
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it into place.
-
-    Readers never see half a file. Failures raise :class:`~footplan.errors.OutputError`.
-    """
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as err:
-        raise OutputError(f"cannot write into {path.parent}: {err.strerror or err}") from None
-    try:
-        os.fchmod(fd, 0o644)  # mkstemp creates 0600; these are ordinary shareable outputs
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as err:
-        Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {err.strerror or err}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def figure_bytes(fig: Figure, fmt: str = "png", dpi: float = DEFAULT_DPI) -> bytes:
