@@ -202,15 +202,6 @@ class ExactCurve:
         )
         return np.asarray(omegas[idx], dtype=float)
 
-    def segment_at(self, times: FloatArray) -> NDArray[np.int64]:
-        """Surface segment index active at each time."""
-        starts = np.array([p.time_start for p in self.pieces])
-        segs = np.array([p.segment for p in self.pieces], dtype=np.int64)
-        idx = np.clip(
-            np.searchsorted(starts, np.asarray(times), side="right") - 1, 0, len(self.pieces) - 1
-        )
-        return np.asarray(segs[idx], dtype=np.int64)
-
     def lateral_intervals(self, t_from: float, t_to: float) -> list[tuple[float, float]]:
         """(ω, duration) of the constant-ω intervals covering [t_from, t_to]."""
         out = []

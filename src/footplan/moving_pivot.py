@@ -251,15 +251,6 @@ class DualPhaseMotion:
             t, [p.sagittal for p in self.pieces], (self.trailing[0], self.leading[0])
         )
 
-    def lambda_at(self, t: FloatArray) -> FloatArray:
-        t = np.asarray(t, dtype=float)
-        out = np.empty_like(t)
-        idx = self._piece_index(t)
-        for i, piece in enumerate(self.pieces):
-            mask = idx == i
-            out[mask] = piece.basis.lam(t[mask])
-        return out
-
     def lateral_coefficients(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
     ) -> list[tuple[float, float, float, float]]:
@@ -331,14 +322,6 @@ class DualPhaseMotion:
         c = np.asarray(self.lateral_coefficients(y0, vy0, y_trailing, y_leading)[-1])
         (values, rates) = self.pieces[-1].basis.end
         return float(np.dot(values, c)), float(np.dot(rates, c))
-
-
-def _rematch(
-    basis: PivotBasis, t: float, state: tuple[float, float], c_k: float, c_k1: float
-) -> tuple[float, float, float, float]:
-    """Homogeneous coefficients (c₁, c₂) on ``basis`` so that the motion has ``state`` at t."""
-    v, r = basis.at_time(t)
-    return _match(v, r, state, c_k, c_k1)
 
 
 def _match(

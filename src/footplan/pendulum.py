@@ -44,22 +44,3 @@ def omega_squared(
             ),
         )
     return gravity / height
-
-
-def sagittal_acceleration_smooth(
-    x: float,
-    velocity_x: float,
-    foot_x: float,
-    foot_z: float,
-    height: float,
-    slope: float,
-    curvature: float,
-    gravity: float,
-) -> float:
-    """ẍ on a general smooth surface z = h(x) (SPEC §3, for curved surfaces).
-
-    ẍ = (x − x_f)(g + h''(x) ẋ²) / (h(x) − z_f − h'(x)(x − x_f)). On a straight segment
-    (h'' = 0) this reduces to ω² (x − x_f) of Eq. 10.
-    """
-    d = x - foot_x
-    return d * (gravity + curvature * velocity_x * velocity_x) / (height - foot_z - slope * d)

@@ -108,9 +108,7 @@ def plan(
         ) from None
 
 
-def _plan_with_terrain(
-    scenario: Scenario, method: str, time_step: float, contacts: bool
-) -> Plan:
+def _plan_with_terrain(scenario: Scenario, method: str, time_step: float, contacts: bool) -> Plan:
     if scenario.terrain is None:
         return _plan_resolved(scenario, method, time_step, contacts)
     t_start = time.perf_counter()
