@@ -159,9 +159,7 @@ def solve_lateral(
             ),
         ]
         if h.dual is not None:  # |ẏ| at the collocation nodes of the phase
-            vy_dual = h.dual.node_velocities(
-                h.dual.lateral_coefficients(y_out, vy_out, foot_y[k], y_next)
-            )
+            vy_dual = h.dual.node_kinematics(y_out, vy_out, foot_y[k], y_next)[1][4]
             i = int(np.argmax(np.abs(vy_dual)))
             t_node = h.dual.duration * float(chebyshev_grid(CHEBYSHEV_ORDER).nodes[i])
             parts.append((float(abs(vy_dual[i])), apex_times[k] + h.time_out + t_node))
