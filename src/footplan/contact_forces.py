@@ -12,20 +12,19 @@ friction margin of a foot with unit normal n and coefficient μ is
     m = μ (n·f) − ‖f − (n·f) n‖      (N; m ≥ 0 ⇔ f inside its cone).
 
 Each margin is concave in τ (linear minus the norm of an affine map), so the worst margin
-min(m_k, m_{k+1}) is concave and its maximiser — the τ footplan chooses — is found by a
-vectorised golden-section search. When the best worst margin is ≥ 0, τ lies in the feasible
-interval of both cones.
+min(m_k, m_{k+1}) is concave and its maximiser is the τ footplan chooses. Written as scalar
+functions of τ, m(τ) = μ(α + βτ) − √(AA + 2AB τ + BB τ²), each margin peaks at a closed-form τ*;
+the worst margin peaks at the τ* that lies under the other margin, else where the two margins
+cross between their peaks (a safeguarded Newton solve). When the best worst margin is ≥ 0, τ
+lies in the feasible interval of both cones.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
-GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 def net_force(mass: float, gravity: float, acceleration: FloatArray) -> FloatArray:
@@ -66,34 +65,44 @@ def split_dual(
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """(f_trailing, f_leading, τ, m_trailing, m_leading) maximising the worst margin.
 
-    Feet, normals and μ may be given per sample (rows) or once for all. 44 golden-section steps
-    shrink the bracket ±2‖F‖ by 0.618⁴⁴ ≈ 6e-10, so τ is within ~1e-9 ‖F‖ of the optimum.
+    Feet, normals and μ may be given per sample (rows) or once for all. The optimum is found
+    in closed form where one margin's peak lies under the other, else by ``iterations // 3``
+    safeguarded Newton steps on the crossing of the two margins (to rounding).
     """
     e = np.asarray(q_leading, dtype=float) - np.asarray(q_trailing, dtype=float)
     e = e / np.linalg.norm(e, axis=-1, keepdims=True)
+    e = np.broadcast_to(e, net.shape)
     a_t = (1.0 - s)[:, None] * net
     a_l = s[:, None] * net
-
-    def worst(tau: FloatArray) -> FloatArray:
-        te = tau[:, None] * e
-        m_t = friction_margin(a_t + te, normal_trailing, mu_trailing)
-        m_l = friction_margin(a_l - te, normal_leading, mu_leading)
-        return np.minimum(m_t, m_l)
+    # each margin as a scalar function of τ: m(τ) = μ(α + βτ) − √(AA + 2AB τ + BB τ²), with
+    # α, β the normal parts of the fixed and τ-proportional force and A, B their tangential parts
+    m_trail = _margin_coefficients(a_t, e, normal_trailing, mu_trailing)
+    m_lead = _margin_coefficients(a_l, -e, normal_leading, mu_leading)
 
     bound = 2.0 * np.linalg.norm(net, axis=1) + 1e-9
-    lo, hi = -bound, bound
-    c = hi - GOLDEN * (hi - lo)
-    d = lo + GOLDEN * (hi - lo)
-    fc, fd = worst(c), worst(d)
-    for _ in range(iterations):
-        left = fc >= fd  # the maximum lies in [lo, d]: drop (d, hi]
-        hi = np.where(left, d, hi)
-        lo = np.where(left, lo, c)
-        point = np.where(left, hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo))
-        f_point = worst(point)
-        c, d = np.where(left, point, d), np.where(left, c, point)
-        fc, fd = np.where(left, f_point, fd), np.where(left, fc, f_point)
+    # each margin alone peaks at τ* (closed form); the worst margin peaks at whichever τ* lies
+    # under the other margin, else where the two margins cross, between the two peaks
+    t_trail = _argmax(m_trail, bound)
+    t_lead = _argmax(m_lead, bound)
+    use_trail = _margin(m_trail, t_trail) <= _margin(m_lead, t_trail)
+    use_lead = ~use_trail & (_margin(m_lead, t_lead) <= _margin(m_trail, t_lead))
+    lo = np.minimum(t_trail, t_lead)
+    hi = np.maximum(t_trail, t_lead)
     tau = 0.5 * (lo + hi)
+    rising = (
+        t_trail > t_lead
+    )  # on [lo, hi] g = m_trail − m_lead rises if the trailing peak is right
+    for _ in range(iterations // 3):  # safeguarded Newton on g(τ) = 0
+        g = _margin(m_trail, tau) - _margin(m_lead, tau)
+        dg = _slope(m_trail, tau) - _slope(m_lead, tau)
+        below = (g < 0.0) == rising
+        lo = np.where(below, tau, lo)
+        hi = np.where(below, hi, tau)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = tau - g / dg
+        inside = (step > lo) & (step < hi) & np.isfinite(step)
+        tau = np.where(inside, step, 0.5 * (lo + hi))
+    tau = np.where(use_trail, t_trail, np.where(use_lead, t_lead, tau))
     f_t = a_t + tau[:, None] * e
     f_l = a_l - tau[:, None] * e
     return (
@@ -103,6 +112,48 @@ def split_dual(
         friction_margin(f_t, normal_trailing, mu_trailing),
         friction_margin(f_l, normal_leading, mu_leading),
     )
+
+
+def _margin_coefficients(
+    a: FloatArray, d: FloatArray, normal: FloatArray, mu: float | FloatArray
+) -> tuple[FloatArray, ...]:
+    """(μα, μβ, AA, AB, BB) of f(τ) = a + τ d against the cone of ``normal``, per row."""
+    n = np.broadcast_to(np.asarray(normal, dtype=float), a.shape)
+    alpha = np.einsum("ij,ij->i", a, n)
+    beta = np.einsum("ij,ij->i", d, n)
+    ta = a - alpha[:, None] * n
+    td = d - beta[:, None] * n
+    return (mu * alpha, mu * beta, np.einsum("ij,ij->i", ta, ta),
+            np.einsum("ij,ij->i", ta, td), np.einsum("ij,ij->i", td, td))  # fmt: skip
+
+
+def _argmax(c: tuple[FloatArray, ...], bound: FloatArray) -> FloatArray:
+    """τ maximising one margin m(τ) = μα + μβ τ − √(BB (τ + AB/BB)² + D), D = AA − AB²/BB.
+
+    m'(τ) = 0 ⇔ BB u / √(BB u² + D) = μβ, u = τ + AB/BB, so u = μβ √D / √(BB (BB − μ²β²)).
+    When |μβ| ≥ √BB the margin grows without bound along sign(β): the bracket end is taken.
+    """
+    _, mub, aa, ab, bb = c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        safe_bb = np.where(bb > 0.0, bb, 1.0)
+        d = np.maximum(aa - ab * ab / safe_bb, 0.0)
+        room = bb - mub * mub
+        u = mub * np.sqrt(d / np.where(room > 0.0, safe_bb * room, 1.0))
+        tau = u - ab / safe_bb
+    unbounded = (room <= 0.0) | (bb <= 0.0)
+    tau = np.where(unbounded, np.sign(mub) * bound, tau)
+    return np.asarray(np.clip(tau, -bound, bound))
+
+
+def _slope(c: tuple[FloatArray, ...], tau: FloatArray) -> FloatArray:
+    _, mub, aa, ab, bb = c
+    root = np.sqrt(np.maximum(aa + tau * (2.0 * ab + tau * bb), 1e-300))
+    return np.asarray(mub - (ab + tau * bb) / root)
+
+
+def _margin(c: tuple[FloatArray, ...], tau: FloatArray) -> FloatArray:
+    mua, mub, aa, ab, bb = c
+    return np.asarray(mua + mub * tau - np.sqrt(np.maximum(aa + tau * (2.0 * ab + tau * bb), 0.0)))
 
 
 def required_friction_dual(

@@ -195,7 +195,7 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: 
         for k, st in enumerate(steps)
     )
 
-    # stage 6: phases, comparison blend, friction
+    # stage 6: phases, comparison blend, swings, friction and leg checks
     tic = time.perf_counter()
     phases = _phases(step_results, stances, handovers, lateral)
     draft = Plan(scenario, surface, step_results, (), _diagnostics(method, time_step, 0.0, timings,
@@ -215,6 +215,8 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: 
         step_results[-1].apex_time_s, scenario.terrain, scenario.swing,
     )  # fmt: skip
     draft = replace(draft, swings=swings)
+    timings["swings"] = time.perf_counter() - tic
+    tic = time.perf_counter()
     checked = check_samples(draft)
     friction = check_friction(draft, checked)
     legs = check_legs(draft, checked)
