@@ -26,7 +26,9 @@ def mirrored(sc: footplan.Scenario) -> footplan.Scenario:
             "steps": steps,
             "com_surface": {"points": points},
             "lateral": {"min_step_width": -1, "max_step_width": 5, "max_com_speed_y": 100},
-            "friction": sc.friction,
+            # the lateral motion is not mirrored (y is solved afresh), so its friction need
+            # differs; this test is about the sagittal motion
+            "friction": 10.0,
             "dual_support": {"enabled": sc.dual_support.enabled},
             "swing": {"max_speed": 50.0},
         }
