@@ -18,8 +18,11 @@ PROPS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCh
 
 def mirrored(sc: footplan.Scenario) -> footplan.Scenario:
     """The same terrain walked backwards: x → −x, steps and surface points reversed."""
-    steps = [{"x": -s.x, "z": s.z, "apex_velocity": s.apex_velocity} for s in reversed(sc.steps)]
-    steps[0]["y"] = 0.05
+    # footholds at fixed y (alternating sides): the lateral motion is not what is mirrored
+    steps = [
+        {"x": -s.x, "z": s.z, "apex_velocity": s.apex_velocity, "y": 0.05 * (-1) ** k}
+        for k, s in enumerate(reversed(sc.steps))
+    ]
     points = [[-x, z] for x, z in reversed(sc.com_surface.points)]
     return footplan.scenario_from_dict(
         {
