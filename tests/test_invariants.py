@@ -16,22 +16,24 @@ SEEDS = st.integers(min_value=0, max_value=10_000)
 PROPS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def mirrored(sc: footplan.Scenario) -> footplan.Scenario:
-    """The same terrain walked backwards: x → −x, steps and surface points reversed."""
-    # footholds at fixed y (alternating sides): the lateral motion is not what is mirrored
+def mirrored(sc: footplan.Scenario, fwd: footplan.Plan) -> footplan.Scenario:
+    """The same walk backwards: x → −x, steps and surface points reversed, and the lateral
+    state of the last apex as the first (ẏ reversed), the feet where the forward plan put them."""
+    last = fwd.steps[-1]
     steps = [
-        {"x": -s.x, "z": s.z, "apex_velocity": s.apex_velocity, "y": 0.05 * (-1) ** k}
-        for k, s in enumerate(reversed(sc.steps))
-    ]
+        {"x": -s.x, "z": s.z, "apex_velocity": s.apex_velocity,
+         "y": r.foot_position_world[1]}
+        for s, r in zip(reversed(sc.steps), reversed(fwd.steps), strict=True)
+    ]  # fmt: skip
     points = [[-x, z] for x, z in reversed(sc.com_surface.points)]
     return footplan.scenario_from_dict(
         {
             "steps": steps,
             "com_surface": {"points": points},
-            "lateral": {"min_step_width": -1, "max_step_width": 5, "max_com_speed_y": 100},
-            # the lateral motion is not mirrored (y is solved afresh), so its friction need
-            # differs; this test is about the sagittal motion
-            "friction": 10.0,
+            "lateral": {"com_y": last.apex_com_position[1], "com_vy": -last.apex_com_velocity_y,
+                        "first_side": last.side, "min_step_width": -1, "max_step_width": 5,
+                        "max_com_speed_y": 100},  # fmt: skip
+            "friction": sc.friction,
             "dual_support": {"enabled": sc.dual_support.enabled},
             "swing": {"max_speed": 50.0},
         }
@@ -43,11 +45,14 @@ def mirrored(sc: footplan.Scenario) -> footplan.Scenario:
 def test_time_reversal(seed, n, dual):
     """Walking the mirrored scenario retraces the motion backwards in time (the PIPM is
     time-reversible, and so is the dual phase: s(u) ↦ 1 − s(1 − u) swaps the feet): same step
-    durations in reverse order, mirrored switch positions."""
+    durations in reverse order, mirrored switch positions, and the lateral sway retraced."""
     sc = feasible_scenario(seed, steps=n, breakpoints=2, dual=dual)
     tol = 1e-9 if dual else 1e-12  # dual phases: collocation (1e-13) and shooting (1e-13 s)
-    fwd = footplan.plan(sc)
-    bwd = footplan.plan(mirrored(sc))
+    fwd = footplan.plan(sc, contacts=False)  # the motion is what is reversible
+    bwd = footplan.plan(mirrored(sc, fwd), contacts=False)
+    for a, b in zip(fwd.steps, reversed(bwd.steps), strict=True):
+        assert a.apex_com_position[1] == pytest.approx(b.apex_com_position[1], abs=1e4 * tol)
+        assert a.apex_com_velocity_y == pytest.approx(-b.apex_com_velocity_y, abs=1e4 * tol)
     for a, b in zip(fwd.transitions, reversed(bwd.transitions), strict=True):
         assert a.duration_s == pytest.approx(b.duration_s, abs=tol)
         assert a.switch_x == pytest.approx(-b.switch_x, abs=tol)
