@@ -30,9 +30,14 @@ def mirrored(sc: footplan.Scenario, fwd: footplan.Plan) -> footplan.Scenario:
         {
             "steps": steps,
             "com_surface": {"points": points},
-            "lateral": {"com_y": last.apex_com_position[1], "com_vy": -last.apex_com_velocity_y,
-                        "first_side": last.side, "min_step_width": -1, "max_step_width": 5,
-                        "max_com_speed_y": 100},  # fmt: skip
+            "lateral": {
+                "com_y": last.apex_com_position[1],
+                "com_vy": -last.apex_com_velocity_y,
+                "first_side": last.side,
+                "min_step_width": -1,
+                "max_step_width": 5,
+                "max_com_speed_y": 100,
+            },
             "friction": sc.friction,
             "dual_support": {"enabled": sc.dual_support.enabled},
             "swing": {"max_speed": 50.0},
