@@ -18,7 +18,8 @@ import numpy as np
 
 from footplan.contact_forces import friction_ratio, required_friction_dual
 from footplan.errors import FrictionError
-from footplan.phases import DualPhase, SinglePhase
+from footplan.moving_pivot import NODE_LOAD_RATIO
+from footplan.phases import DualPhase, Phase, SinglePhase
 from footplan.sampling import _phase_kinematics, with_contacts
 from footplan.stance_table import stance_table
 from footplan.surface import surface_arrays
@@ -39,55 +40,60 @@ class FrictionSummary:
 
 def check_samples(plan: Plan) -> Trajectory:
     """The plan's contact forces on the check grid: 5 points per single-support phase (its
-    ends included) and the odd collocation nodes of every dual phase (11 points, both ends)."""
+    ends included) and the odd collocation nodes of every dual phase (11 points, both ends),
+    evaluated in a few array passes and returned in time order."""
     table = stance_table(plan.phases)
-    chunks: list[tuple[np.ndarray, ...] | None] = []
-    single_times: list[tuple[int, np.ndarray]] = []
-    for ph in plan.phases:
-        if isinstance(ph, DualPhase):
-            tau, (x, vx, ax, y, vy, ay) = ph.motion.node_kinematics(
+    chunks: list[tuple[np.ndarray, ...]] = []
+    singles = [p for p in plan.phases if isinstance(p, SinglePhase)]
+    duals = [p for p in plan.phases if isinstance(p, DualPhase)]
+    rest: list[Phase] = [p for p in plan.phases if not isinstance(p, SinglePhase | DualPhase)]
+    if table is not None and singles:
+        u = np.linspace(0.0, 1.0, SINGLE_POINTS)
+        start = np.array([p.start_time_s for p in singles])
+        end = np.array([p.end_time_s for p in singles])
+        t = (start[:, None] + (end - start)[:, None] * u).ravel()
+        x, vx, ax, y, vy, ay = table.evaluate(t)
+        steps = np.repeat([p.step for p in singles], SINGLE_POINTS)
+        chunks.append(_on_surface(plan, t, x, vx, ax, y, vy, ay, steps, "single",
+                                  np.full(t.size, np.nan)))  # fmt: skip
+    else:
+        rest = [*singles, *rest]
+    if duals:
+        sel = slice(None, None, 2)
+        cols: list[list[np.ndarray]] = [[] for _ in range(7)]
+        for ph in duals:
+            tau, kin = ph.motion.node_kinematics(
                 ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading
             )
-            sel = slice(None, None, 2)
-            tau, x, vx, ax, y, vy, ay = (a[sel] for a in (tau, x, vx, ax, y, vy, ay))
-            z, slope = surface_arrays(plan.surface, x)
-            t = ph.start_time_s + tau
-            pos = np.column_stack((x, y, z))
-            vel = np.column_stack((vx, vy, slope * vx))
-            acc = np.column_stack((ax, ay, slope * ax))
-            load = ph.motion.load_ratio(tau)
-        elif isinstance(ph, SinglePhase) and table is not None:
-            t = np.linspace(ph.start_time_s, ph.end_time_s, SINGLE_POINTS)
-            single_times.append((len(chunks), t))
-            chunks.append(None)
-            continue
-        else:
-            count = SINGLE_POINTS if isinstance(ph, SinglePhase) else 33
-            t = np.linspace(ph.start_time_s, ph.end_time_s, count)
-            pos, vel, acc = _phase_kinematics(plan, ph, t)
-            load = np.full(t.size, np.nan) if isinstance(ph, SinglePhase) else ph.load_ratio(t)
-        chunks.append((t, pos, vel, acc, np.full(t.size, ph.step), np.full(t.size, ph.kind),
-                       load))  # fmt: skip
-    if single_times:
-        assert table is not None
-        t_all = np.concatenate([t for _, t in single_times])
-        x, vx, ax, y, vy, ay = table.evaluate(t_all)
-        z, slope = surface_arrays(plan.surface, x)
-        pos = np.column_stack((x, y, z))
-        vel = np.column_stack((vx, vy, slope * vx))
-        acc = np.column_stack((ax, ay, slope * ax))
-        start = 0
-        for (slot, t), ph in zip(
-            single_times, [p for p in plan.phases if isinstance(p, SinglePhase)], strict=True
-        ):
-            sl = slice(start, start + t.size)
-            chunks[slot] = (t, pos[sl], vel[sl], acc[sl], np.full(t.size, ph.step),
-                            np.full(t.size, "single"), np.full(t.size, np.nan))  # fmt: skip
-            start += t.size
-    cols = [np.concatenate([c[i] for c in chunks if c is not None]) for i in range(7)]
-    return with_contacts(plan, 0.0, cols[0], cols[1], cols[2], cols[3],
-                         cols[4].astype(np.int64), cols[5], cols[6], iterations=36,
-                         swing_feet=False)  # fmt: skip
+            for col, arr in zip(cols, (ph.start_time_s + tau, *kin), strict=True):
+                col.append(arr[sel])
+        t, x, vx, ax, y, vy, ay = (np.concatenate(c) for c in cols)
+        steps = np.repeat([p.step for p in duals], cols[0][0].size)
+        load = np.tile(NODE_LOAD_RATIO[sel], len(duals))
+        chunks.append(_on_surface(plan, t, x, vx, ax, y, vy, ay, steps, "dual", load))
+    for other in rest:  # paper-method stances and quintic blends
+        count = SINGLE_POINTS if isinstance(other, SinglePhase) else 33
+        t = np.linspace(other.start_time_s, other.end_time_s, count)
+        pos, vel, acc = _phase_kinematics(plan, other, t)
+        load = (np.full(t.size, np.nan) if isinstance(other, SinglePhase)
+                else other.load_ratio(t))  # fmt: skip
+        chunks.append((t, pos, vel, acc, np.full(t.size, other.step),
+                       np.full(t.size, other.kind), load))  # fmt: skip
+    merged = [np.concatenate([c[i] for c in chunks]) for i in range(7)]
+    order = np.argsort(merged[0], kind="stable")
+    t, pos, vel, acc, steps, kinds, load = (m[order] for m in merged)
+    return with_contacts(plan, 0.0, t, pos, vel, acc, steps.astype(np.int64), kinds, load,
+                         iterations=36, swing_feet=False)  # fmt: skip
+
+
+def _on_surface(
+    plan: Plan, t: np.ndarray, x: np.ndarray, vx: np.ndarray, ax: np.ndarray, y: np.ndarray,
+    vy: np.ndarray, ay: np.ndarray, steps: np.ndarray, kind: str, load: np.ndarray,
+) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """(t, pos, vel, acc, step, phase, load) with z from the surface: ż = h'ẋ, z̈ = h'ẍ."""
+    z, slope = surface_arrays(plan.surface, x)
+    return (t, np.column_stack((x, y, z)), np.column_stack((vx, vy, slope * vx)),
+            np.column_stack((ax, ay, slope * ax)), steps, np.full(t.size, kind), load)  # fmt: skip
 
 
 def check_friction(plan: Plan, traj: Trajectory | None = None) -> FrictionSummary:

@@ -117,7 +117,8 @@ def _plan_with_terrain(scenario: Scenario, method: str, time_step: float, contac
         resolved = resolve_footholds(scenario, foot_y)
         result = _plan_resolved(resolved, method, time_step, contacts)
         foot_y = [s.foot_position_world[1] for s in result.steps]
-        gap = foothold_gap(resolved, scenario, foot_y)
+        # heights, normals and friction that do not vary with y are right at the first pass
+        gap = foothold_gap(resolved, scenario, foot_y) if scenario.terrain.depends_on_y else 0.0
         if gap <= FOOTHOLD_TOLERANCE_M:
             diagnostics = replace(result.diagnostics, foothold_iterations=iteration,
                                   compute_time_s=time.perf_counter() - t_start)  # fmt: skip
