@@ -122,9 +122,7 @@ def solve_lateral(
         if h.dual is None:
             a, b, c, d = y_out, 0.0, vy_out, 0.0
         else:
-            a, c = h.dual.lateral_end(y_out, vy_out, foot_y[k], 0.0)  # affine in y_{k+1}:
-            a1, c1 = h.dual.lateral_end(y_out, vy_out, foot_y[k], 1.0)
-            b, d = a1 - a, c1 - c
+            a, b, c, d = h.dual.lateral_end_affine(y_out, vy_out, foot_y[k])
         phi = stances[k + 1].lateral_transfer(h.time_in, 0.0)
         given = steps[k + 1].y
         if given is None:

@@ -315,6 +315,19 @@ class DualPhaseMotion:
             t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading), (y_trailing, y_leading)
         )
 
+    def lateral_end_affine(
+        self, y0: float, vy0: float, y_trailing: float
+    ) -> tuple[float, float, float, float]:
+        """(A, B, C, D): the end state is (A + B y_{k+1}, C + D y_{k+1}) — the lateral motion is
+        linear in the leading foot's y, which the lateral rule then chooses."""
+        if len(self.pieces) == 1:  # no breakpoint crossed: two dot products with the end values
+            (h1, h2, p1, p2), (r1, r2, q1, q2) = self.pieces[0].basis.end
+            return (h1 * y0 + h2 * vy0 + p1 * y_trailing, p2,
+                    r1 * y0 + r2 * vy0 + q1 * y_trailing, q2)  # fmt: skip
+        a, c = self.lateral_end(y0, vy0, y_trailing, 0.0)
+        b, d = self.lateral_end(0.0, 0.0, 0.0, 1.0)
+        return a, b, c, d
+
     def lateral_end(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
     ) -> tuple[float, float]:
