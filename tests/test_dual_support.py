@@ -314,3 +314,28 @@ def test_force_identities_random(seed, n, fraction):
     check_force_identities(result, traj)
     assert np.nanmin(traj.friction_margin_min) > -1e-6 * sc.mass * G
     assert math.isfinite(result.diagnostics.min_friction_margin)
+
+
+def test_internal_force_maximises_the_worst_margin():
+    """The closed-form τ is at least as good as the best of a dense grid of τ (random forces,
+    load ratios, tilted normals)."""
+    from footplan.contact_forces import friction_margin, split_dual
+
+    rng = np.random.default_rng(3)
+    n = 60
+    net = rng.normal(size=(n, 3)) * [80.0, 40.0, 60.0] + [0.0, 0.0, 600.0]
+    s = rng.uniform(0.0, 1.0, n)
+    q_t = rng.normal(size=(n, 3)) * 0.1
+    q_l = q_t + [0.6, 0.15, 0.25]
+    n_t = np.array([0.1, 0.0, 1.0]) / np.linalg.norm([0.1, 0.0, 1.0])
+    n_l = np.array([-0.2, 0.1, 1.0]) / np.linalg.norm([-0.2, 0.1, 1.0])
+    _, _, tau, m_t, m_l = split_dual(net, s, q_t, q_l, n_t, 0.5, n_l, 0.7)
+    best = np.minimum(m_t, m_l)
+    taus = np.linspace(-1500.0, 1500.0, 20001)
+    for i in range(n):
+        e = (q_l[i] - q_t[i]) / np.linalg.norm(q_l[i] - q_t[i])
+        f_t = (1 - s[i]) * net[i] + taus[:, None] * e
+        f_l = s[i] * net[i] - taus[:, None] * e
+        grid = np.minimum(friction_margin(f_t, n_t, 0.5), friction_margin(f_l, n_l, 0.7))
+        assert best[i] >= grid.max() - 1e-6
+        np.testing.assert_allclose(m_t[i] if m_t[i] < m_l[i] else m_l[i], best[i])
