@@ -326,10 +326,10 @@ def test_internal_force_maximises_the_worst_margin():
     net = rng.normal(size=(n, 3)) * [80.0, 40.0, 60.0] + [0.0, 0.0, 600.0]
     s = rng.uniform(0.0, 1.0, n)
     q_t = rng.normal(size=(n, 3)) * 0.1
-    q_l = q_t + [0.6, 0.15, 0.25]
+    q_l = q_t + np.array([0.6, 0.15, 0.25])
     n_t = np.array([0.1, 0.0, 1.0]) / np.linalg.norm([0.1, 0.0, 1.0])
     n_l = np.array([-0.2, 0.1, 1.0]) / np.linalg.norm([-0.2, 0.1, 1.0])
-    _, _, tau, m_t, m_l = split_dual(net, s, q_t, q_l, n_t, 0.5, n_l, 0.7)
+    *_, m_t, m_l = split_dual(net, s, q_t, q_l, n_t, 0.5, n_l, 0.7)
     best = np.minimum(m_t, m_l)
     taus = np.linspace(-1500.0, 1500.0, 20001)
     for i in range(n):

@@ -100,7 +100,8 @@ def split_dual(
         hi = np.where(below, hi, tau)
         with np.errstate(divide="ignore", invalid="ignore"):
             step = tau - g / dg
-        inside = (step > lo) & (step < hi) & np.isfinite(step)
+        # a step that stays in the bracket is taken (at the root it is τ itself); else bisect
+        inside = (step >= lo) & (step <= hi) & np.isfinite(step)
         tau = np.where(inside, step, 0.5 * (lo + hi))
     tau = np.where(use_trail, t_trail, np.where(use_lead, t_lead, tau))
     f_t = a_t + tau[:, None] * e
