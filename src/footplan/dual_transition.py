@@ -16,6 +16,7 @@ bisection and reported.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from scipy.optimize import brentq
@@ -151,17 +152,10 @@ def solve_dual_transition(
         return _solution(forward, backward, cache, tau, instant.time_after_apex)
     bracket = _bracket(forward, backward, cache, guess)
     if bracket is None:
-        longest = longest_dual_phase(
-            surface,
-            forward,
-            backward,
-            instant,
-            step=step,
-            duration=duration,
-            gravity=gravity,
-            trailing=trailing,
-            leading=leading,
-        )
+        longest = _longest_phase(
+            lambda length: BasisCache(surface, length, trailing, leading, gravity, step),
+            forward, backward, instant, duration,
+        )  # fmt: skip
         raise DualSupportTooLongError(
             f"transition {step} → {step + 1}: a dual-support phase of {duration:.4f} s does not "
             f"fit: no start on the curve of foot {step} ends on the curve through apex "
@@ -221,25 +215,19 @@ def _solution(
     )
 
 
-def longest_dual_phase(
-    surface: PiecewiseLinearSurface,
+def _longest_phase(
+    cache_for: Callable[[float], BasisCache],
     forward: StanceMotion,
     backward: StanceMotion,
     instant: Switch,
-    *,
-    step: int,
     duration: float,
-    gravity: float,
-    trailing: tuple[float, float, float],
-    leading: tuple[float, float, float],
 ) -> float:
-    """The longest phase (s, to 0.1 ms) for which the shooting has a solution."""
+    """The longest phase (s, to 0.1 ms) for which the shooting has a solution (bisection)."""
     lo, hi = 0.0, duration
     while hi - lo > 1e-4:
         mid = 0.5 * (lo + hi)
-        cache = BasisCache(surface, mid, trailing, leading, gravity, step)
         guess = instant.time_after_apex - 0.5 * mid
-        if _bracket(forward, backward, cache, guess) is None:
+        if _bracket(forward, backward, cache_for(mid), guess) is None:
             hi = mid
         else:
             lo = mid

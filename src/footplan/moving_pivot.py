@@ -262,10 +262,6 @@ class DualPhaseMotion:
             coefs.append(_match(vn, rn, state, y_trailing, y_leading))
         return coefs
 
-    def node_velocities(self, coefficients: list[tuple[float, float, float, float]]) -> FloatArray:
-        """Velocities at the Chebyshev nodes (each node on the piece holding it)."""
-        return self.node_states(coefficients)[1]
-
     def node_states(
         self, coefficients: list[tuple[float, float, float, float]]
     ) -> tuple[FloatArray, FloatArray]:

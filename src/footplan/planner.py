@@ -403,13 +403,8 @@ def _phases(
 
 def _transition_result(
     plan_: Plan, k: int, sw: Switch, h: _Handover, lateral: LateralSolution,
-    friction: object, quintic: object,
+    friction: FrictionSummary, quintic: QuinticResult | None,
 ) -> TransitionResult:  # fmt: skip
-    from footplan.friction_check import FrictionSummary
-    from footplan.result import QuinticResult
-
-    assert isinstance(friction, FrictionSummary)
-    assert quintic is None or isinstance(quintic, QuinticResult)
     a, b = plan_.steps[k], plan_.steps[k + 1]
     dual = None
     peak = max(h.out_velocity, h.in_velocity)

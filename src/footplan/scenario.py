@@ -149,10 +149,6 @@ class Scenario:
     legs: LegSettings = field(default_factory=LegSettings)
     com_clearance: float = 0.3
 
-    @property
-    def step_count(self) -> int:
-        return len(self.steps)
-
     def friction_of(self, k: int) -> float:
         """μ of step k (its own, else the scenario's; terrain values are filled in by
         :func:`footplan.footholds.resolve_footholds`)."""

@@ -2,7 +2,7 @@
 
 footplan's surfaces are piecewise linear: straight segments z = a_i x + b_i between breakpoints
 X_0 < X_1 < … < X_n. On segment i, z̈ = a_i ẍ (paper Eq. 8), which is what makes the sagittal
-and lateral pendulum dynamics linear and decoupled (SPEC §3). The class exposes h, h' and h''
+and lateral pendulum dynamics linear and decoupled (SPEC §3). The class exposes h and h'
 so that dynamics code written against it also serves smooth surfaces later.
 """
 
@@ -116,10 +116,6 @@ class PiecewiseLinearSurface:
     def slope(self, x: float, *, side: str = "right") -> float:
         """h'(x); at a breakpoint, the slope on ``side``."""
         return self.segment(self.segment_index_at(x, side=side)).slope
-
-    def curvature(self, x: float) -> float:
-        """h''(x): zero on every segment (impulses at breakpoints are reported separately)."""
-        return 0.0
 
     def covers(self, x_low: float, x_high: float, tol: float = 1e-12) -> bool:
         return self.x_min <= x_low + tol and self.x_max >= x_high - tol

@@ -185,10 +185,6 @@ class Terrain:
         _, n, _ = self.contact(np.array([x]), np.array([y]))
         return (float(n[0, 0]), float(n[0, 1]), float(n[0, 2]))
 
-    def friction_at(self, x: float, y: float) -> float | None:
-        """μ of the feature under (x, y), else the terrain's (``None``: the scenario's)."""
-        return self.contact(np.array([x]), np.array([y]))[2][0]
-
     @property
     def depends_on_y(self) -> bool:
         """Whether heights vary laterally at all (lateral slope, y-bounded features, a grid)."""

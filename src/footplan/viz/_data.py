@@ -6,7 +6,6 @@ phases and splits the samples the same way.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -263,18 +262,3 @@ def instant_switch_curves(
         return xf, vf, xb, vb, xc, float(fwd.velocity_at(xc))
     except Exception:  # an internal API: the figure simply omits these curves
         return None
-
-
-def finite_range(*arrays: FloatArray, pad: float = 0.05) -> tuple[float, float]:
-    """(low, high) over the finite values of ``arrays`` with a relative padding."""
-    vals = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
-    vals = vals[np.isfinite(vals)]
-    if vals.size == 0:
-        return (0.0, 1.0)
-    lo, hi = float(vals.min()), float(vals.max())
-    span = hi - lo if hi > lo else max(abs(hi), 1.0)
-    return lo - pad * span, hi + pad * span
-
-
-def is_finite(value: float | None) -> bool:
-    return value is not None and math.isfinite(value)
