@@ -26,6 +26,7 @@ from typer.testing import CliRunner, Result
 
 import footplan
 from footplan.cli import app
+from footplan.io.toml_writer import to_toml
 from footplan.schema import default_scenario
 
 DEFAULT = default_scenario()  # what `footplan plan` uses without a file
@@ -612,36 +613,6 @@ BASE: dict[str, Any] = {
     "lateral": {"max_step_width": 0.6, "first_side": "right"},
     "dual_support": {"enabled": False, "fraction": 0.2},
 }
-
-
-def _toml_key(key: str) -> str:
-    if key and all(c.isascii() and (c.isalnum() or c in "_-") for c in key):
-        return key
-    return json.dumps(key)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"no TOML form for {v!r}")
-
-
-def to_toml(data: dict[str, Any]) -> str:
-    return "".join(f"{_toml_key(k)} = {_toml_value(v)}\n" for k, v in data.items())
 
 
 def test_toml_writer_round_trips() -> None:

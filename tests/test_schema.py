@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 import footplan
 from footplan import Scenario, ScenarioError, StepSpec, load_scenario, scenario_from_dict
 from footplan.errors import FootplanError
+from footplan.io.toml_writer import to_toml
 from footplan.scenario import AutoSurface, DualSupportSettings, LateralSettings, SurfacePoints
 from footplan.schema import DEFAULT_SCENARIO, default_scenario
 
@@ -104,39 +105,6 @@ EXPECTED = Scenario(
 
 def base() -> dict[str, Any]:
     return copy.deepcopy(BASE)
-
-
-# --- a tiny TOML writer (TOML 1.0 inline tables), for data that hand-written text can't cover --
-
-
-def _toml_key(key: str) -> str:
-    if key and all(c.isascii() and (c.isalnum() or c in "_-") for c in key):
-        return key
-    return json.dumps(key)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"no TOML form for {v!r}")
-
-
-def to_toml(data: dict[str, Any]) -> str:
-    return "".join(f"{_toml_key(k)} = {_toml_value(v)}\n" for k, v in data.items())
 
 
 def write(tmp_path: Path, data: Any, fmt: str, name: str = "scenario") -> Path:
