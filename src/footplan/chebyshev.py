@@ -46,13 +46,20 @@ def chebyshev_grid(order: int) -> ChebyshevGrid:
     return ChebyshevGrid(u, d_u, d2, w)
 
 
-def interpolate(grid: ChebyshevGrid, u: float, values: FloatArray) -> FloatArray:
-    """Rows of ``values`` (k, M+1), given at the nodes, interpolated at one point u."""
+def barycentric_weights(grid: ChebyshevGrid, u: float) -> FloatArray:
+    """L(u) with f(u) = L(u) · f(nodes) at one point (one-hot when u is a node)."""
     diff = u - grid.nodes
     if not diff.all():  # u is a node
-        return np.asarray(values[:, int(np.argmin(np.abs(diff)))], dtype=np.float64)
+        out = np.zeros(grid.nodes.size)
+        out[int(np.argmin(np.abs(diff)))] = 1.0
+        return out
     w = grid.weights / diff
-    return np.asarray(values @ (w / w.sum()), dtype=np.float64)
+    return np.asarray(w / w.sum(), dtype=np.float64)
+
+
+def interpolate(grid: ChebyshevGrid, u: float, values: FloatArray) -> FloatArray:
+    """Rows of ``values`` (k, M+1), given at the nodes, interpolated at one point u."""
+    return np.asarray(values @ barycentric_weights(grid, u), dtype=np.float64)
 
 
 def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
@@ -91,3 +98,28 @@ def solve_linear_ivp(
     rhs[m, 1] = duration
     rhs[1:m, 2:] = t2 * forcings[:, 1:m].T
     return np.asarray(np.linalg.solve(a, rhs).T, dtype=float)
+
+
+def solve_linear_ivp_batch(
+    grid: ChebyshevGrid, durations: FloatArray, coefficients: FloatArray, forcings: FloatArray
+) -> FloatArray:
+    """:func:`solve_linear_ivp` for n problems in one stacked solve.
+
+    ``durations`` (n,), ``coefficients`` (n, M+1), ``forcings`` (n, n_f, M+1); returns
+    (n, 2 + n_f, M+1). One LAPACK call for all systems instead of one per problem.
+    """
+    n = durations.size
+    m = grid.nodes.size - 1
+    t2 = durations * durations
+    a = np.broadcast_to(grid.diff2, (n, m + 1, m + 1)).copy()
+    diag = np.arange(m + 1)
+    a[:, diag, diag] -= t2[:, None] * coefficients
+    a[:, 0, :] = 0.0
+    a[:, 0, 0] = 1.0
+    a[:, m, :] = grid.diff[0, :]
+    n_f = forcings.shape[1]
+    rhs = np.zeros((n, m + 1, 2 + n_f))
+    rhs[:, 0, 0] = 1.0
+    rhs[:, m, 1] = durations
+    rhs[:, 1:m, 2:] = t2[:, None, None] * forcings[:, :, 1:m].transpose(0, 2, 1)
+    return np.asarray(np.linalg.solve(a, rhs).transpose(0, 2, 1), dtype=float)

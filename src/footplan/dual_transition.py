@@ -24,7 +24,6 @@ from scipy.optimize import brentq
 from footplan.errors import DualSupportTooLongError
 from footplan.moving_pivot import BasisCache, DualPhaseMotion, dual_end_state, propagate_dual
 from footplan.stance import StanceMotion
-from footplan.surface import PiecewiseLinearSurface
 from footplan.transition import Switch
 
 
@@ -128,24 +127,22 @@ def _bracket_below_limit(
 
 
 def solve_dual_transition(
-    surface: PiecewiseLinearSurface,
     forward: StanceMotion,
     backward: StanceMotion,
     instant: Switch,
+    cache: BasisCache,
     *,
-    step: int,
-    duration: float,
-    gravity: float,
-    trailing: tuple[float, float, float],
-    leading: tuple[float, float, float],
     offset_hint: float = 0.0,
 ) -> DualSwitch:
-    """Solve transition ``step`` → ``step + 1`` with a dual phase of ``duration`` seconds.
+    """Solve transition k → k+1 with the dual phase described by ``cache`` (its surface,
+    length T, feet, gravity and step k; :func:`footplan.moving_pivot.prepare_caches` can fill
+    several transitions' caches in one solve).
 
     The Newton guess is the instant switch minus half the phase, shifted by ``offset_hint``
     (as a fraction of the phase: the previous transition's, which a regular gait repeats).
     """
-    cache = BasisCache(surface, duration, trailing, leading, gravity, step)
+    surface, duration, step = cache.surface, cache.duration, cache.step
+    trailing, leading, gravity = cache.trailing, cache.leading, cache.gravity
     guess = instant.time_after_apex - (0.5 - offset_hint) * duration
     tau = _newton(forward, backward, cache, guess)
     if tau is not None:

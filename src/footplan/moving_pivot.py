@@ -26,13 +26,19 @@ velocity (ẋ continuous, ż jumps by Δa·ẋ as in single support).
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.chebyshev import chebyshev_grid, interpolate, interpolation_matrix, solve_linear_ivp
+from footplan.chebyshev import (
+    chebyshev_grid,
+    interpolate,
+    interpolation_matrix,
+    solve_linear_ivp_batch,
+)
 from footplan.errors import InfeasiblePlanError, PendulumHeightError
 from footplan.pendulum import pendulum_height
 from footplan.surface import PiecewiseLinearSurface, Segment
@@ -108,6 +114,14 @@ class PivotBasis:
         return np.asarray(np.vstack((self.values, self.rates)), dtype=np.float64)
 
 
+def _heights(
+    segment: Segment, trailing: tuple[float, float, float], leading: tuple[float, float, float]
+) -> tuple[float, float]:
+    """Heights of the segment's line over the trailing and leading feet."""
+    return (pendulum_height(segment, trailing[0], trailing[2]),
+            pendulum_height(segment, leading[0], leading[2]))  # fmt: skip
+
+
 def pivot_basis(
     segment: Segment,
     duration: float,
@@ -118,9 +132,8 @@ def pivot_basis(
     step: int,
 ) -> PivotBasis:
     """Solve the four reference motions on ``segment`` for a phase of ``duration`` seconds."""
-    heights = []
-    for j, foot in ((step, trailing), (step + 1, leading)):
-        h = pendulum_height(segment, foot[0], foot[2])
+    heights = _heights(segment, trailing, leading)
+    for j, h in zip((step, step + 1), heights, strict=True):
         if h <= 0.0:
             raise PendulumHeightError(
                 f"transition {step} → {step + 1}: during dual support the CoM surface segment "
@@ -129,26 +142,34 @@ def pivot_basis(
                 step=step, segment=segment.number, height=h,
                 remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
             )  # fmt: skip
-        heights.append(h)
-    values, rates = _solutions(heights[0], heights[1], duration, gravity)
-    return PivotBasis(segment, duration, heights[0], heights[1], gravity, values, rates)
+    return solve_bases([(segment, duration, heights[0], heights[1])], gravity)[0]
 
 
-@lru_cache(maxsize=512)
-def _solutions(
-    h_trailing: float, h_leading: float, duration: float, gravity: float
-) -> tuple[FloatArray, FloatArray]:
-    """The four solutions depend only on the two pendulum heights, T and g — a regular gait on
-    the automatic surface repeats them from step to step, so they are cached."""
+def solve_bases(
+    jobs: Sequence[tuple[Segment, float, float, float]], gravity: float
+) -> list[PivotBasis]:
+    """The bases of several (segment, T, h_k, h_{k+1}) in one stacked collocation solve.
+
+    λ at the nodes is g / (h_k + s (h_{k+1} − h_k)); the forcings are −λ(1 − s) and −λ s.
+    Heights must be positive (:func:`pivot_basis` checks and reports them).
+    """
+    if not jobs:
+        return []
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
     s = NODE_LOAD_RATIO
-    lam = gravity / (h_trailing + s * (h_leading - h_trailing))
-    forcings = np.vstack((-lam * (1.0 - s), -lam * s))
-    values = solve_linear_ivp(grid, duration, lam, forcings)
-    rates = values @ grid.diff.T / duration
+    durations = np.array([job[1] for job in jobs])
+    h_k = np.array([job[2] for job in jobs])[:, None]
+    h_k1 = np.array([job[3] for job in jobs])[:, None]
+    lam = gravity / (h_k + s * (h_k1 - h_k))
+    forcings = np.stack((-lam * (1.0 - s), -lam * s), axis=1)
+    values = solve_linear_ivp_batch(grid, durations, lam, forcings)
+    rates = values @ grid.diff.T / durations[:, None, None]
     values.setflags(write=False)
     rates.setflags(write=False)
-    return values, rates
+    return [
+        PivotBasis(seg, duration, hk, hk1, gravity, values[i], rates[i])
+        for i, (seg, duration, hk, hk1) in enumerate(jobs)
+    ]
 
 
 @dataclass(frozen=True)
@@ -366,6 +387,20 @@ class BasisCache:
         self._bases: dict[int, PivotBasis] = {}
         self._ends: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
 
+    def likely_segments(self) -> list[tuple[int, Segment, float, float]]:
+        """(index, segment, h_k, h_{k+1}) of the segments between the two feet with positive
+        heights: those a phase from apex k to apex k+1 can cross (others are solved on demand,
+        with the height check of :func:`pivot_basis`)."""
+        first = self.surface.segment_index_at(self.trailing[0], side="right")
+        last = self.surface.segment_index_at(self.leading[0], side="left")
+        out = []
+        for i in range(first, last + 1):
+            seg = self.surface.segment(i)
+            h_k, h_k1 = _heights(seg, self.trailing, self.leading)
+            if h_k > 0.0 and h_k1 > 0.0:
+                out.append((i, seg, h_k, h_k1))
+        return out
+
     def end(self, index: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
         if index not in self._ends:
             self._ends[index] = self.get(index).end
@@ -378,6 +413,20 @@ class BasisCache:
                 self.gravity, step=self.step,
             )  # fmt: skip
         return self._bases[index]
+
+
+def prepare_caches(caches: Sequence[BasisCache]) -> None:
+    """Fill the caches of several transitions with the bases of their likely segments, in one
+    stacked solve (:func:`solve_bases`): the shooting then finds them ready."""
+    requests = [(c, i, seg, hk, hk1) for c in caches for i, seg, hk, hk1 in c.likely_segments()]
+    by_gravity: dict[float, list[int]] = {}
+    for n, (c, *_rest) in enumerate(requests):
+        by_gravity.setdefault(c.gravity, []).append(n)
+    for gravity, members in by_gravity.items():
+        jobs = [(requests[n][2], requests[n][0].duration, requests[n][3], requests[n][4])
+                for n in members]  # fmt: skip
+        for n, basis in zip(members, solve_bases(jobs, gravity), strict=True):
+            requests[n][0]._bases[requests[n][1]] = basis
 
 
 Piece = tuple[float, float, int, tuple[float, float, float, float]]

@@ -29,7 +29,7 @@ from footplan.footholds import foothold_gap, initial_foot_y, resolve_footholds
 from footplan.friction_check import FrictionSummary, check_friction, check_samples
 from footplan.kinematics import check_com_clearance, check_legs
 from footplan.lateral import Handover, LateralSolution, sides, solve_lateral
-from footplan.moving_pivot import CHEBYSHEV_ORDER
+from footplan.moving_pivot import CHEBYSHEV_ORDER, BasisCache, prepare_caches
 from footplan.paper_curve import PaperCurve, integrate_paper_curve, join_paper_curves
 from footplan.phases import DualPhase, Phase, SinglePhase
 from footplan.quintic_blend import blend_transitions
@@ -152,11 +152,13 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: 
 
     # stage 3: dual-support phases where enabled (the dynamic model)
     tic = time.perf_counter()
+    caches = {k: _dual_cache(surface, scenario, k, switches[k]) for k in range(n - 1)}
+    prepare_caches([c for c in caches.values() if c is not None])
     handovers: list[_Handover] = []
     for k in range(n - 1):
         previous = next((h.dual for h in reversed(handovers) if h.dual is not None), None)
         hint = previous.offset if previous is not None else 0.0
-        handovers.append(_handover(surface, scenario, k, curves[k], switches[k], hint))
+        handovers.append(_handover(k, curves[k], switches[k], caches[k], hint))
     timings["dual_support"] = time.perf_counter() - tic
     apex_times = [0.0]
     for h in handovers:
@@ -311,27 +313,33 @@ def _curves_and_switch(
     return pf, pb, sw
 
 
-def _handover(
-    surface: PiecewiseLinearSurface,
-    scenario: Scenario,
-    k: int,
-    curves: tuple[StanceMotion, StanceMotion],
-    sw: Switch,
-    offset_hint: float = 0.0,
-) -> _Handover:
+def _dual_cache(
+    surface: PiecewiseLinearSurface, scenario: Scenario, k: int, sw: Switch
+) -> BasisCache | None:
+    """The dual phase of transition k (length, feet), or ``None`` without a dynamic phase."""
     settings = scenario.dual_support_of(k)
     if not settings.enabled or settings.model != "dynamic":
-        return _Handover(sw.time_after_apex, sw.x, sw.velocity, sw.time_before_apex, sw.x,
-                         sw.velocity, None)  # fmt: skip
+        return None
     duration = settings.duration_s
     if duration is None:
         duration = settings.fraction * (sw.time_after_apex + sw.time_before_apex)
     a, b = scenario.steps[k], scenario.steps[k + 1]
+    return BasisCache(surface, duration, (a.x, 0.0, a.foot_z), (b.x, 0.0, b.foot_z),
+                      scenario.gravity, k)  # fmt: skip
+
+
+def _handover(
+    k: int,
+    curves: tuple[StanceMotion, StanceMotion],
+    sw: Switch,
+    cache: BasisCache | None,
+    offset_hint: float = 0.0,
+) -> _Handover:
+    if cache is None:
+        return _Handover(sw.time_after_apex, sw.x, sw.velocity, sw.time_before_apex, sw.x,
+                         sw.velocity, None)  # fmt: skip
     fwd, bwd = curves
-    ds = solve_dual_transition(
-        surface, fwd, bwd, sw, step=k, duration=duration, gravity=scenario.gravity,
-        trailing=(a.x, 0.0, a.foot_z), leading=(b.x, 0.0, b.foot_z), offset_hint=offset_hint,
-    )  # fmt: skip
+    ds = solve_dual_transition(fwd, bwd, sw, cache, offset_hint=offset_hint)
     return _Handover(ds.start_after_apex, ds.start_x, ds.start_velocity, ds.end_before_apex,
                      ds.end_x, bwd.velocity_at(ds.end_x), ds)  # fmt: skip
 
