@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.chebyshev import (
+    barycentric_weights,
     chebyshev_grid,
     interpolate,
     interpolation_matrix,
@@ -72,10 +73,11 @@ class PivotBasis:
     values: FloatArray  # (4, M+1)
     rates: FloatArray  # (4, M+1), d/dt
 
-    @property
-    def end(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    @cached_property
+    def end(self) -> tuple[Quad, Quad]:
         """(values, rates) at t = T (the last node), as plain floats for fast shooting."""
-        return tuple(self.values[:, -1].tolist()), tuple(self.rates[:, -1].tolist())
+        v, r = self.values[:, -1].tolist(), self.rates[:, -1].tolist()
+        return (v[0], v[1], v[2], v[3]), (r[0], r[1], r[2], r[3])
 
     def lam(self, t: FloatArray) -> FloatArray:
         """λ(t) = g / (h_k + s (h_{k+1} − h_k))."""
@@ -172,6 +174,15 @@ def solve_bases(
     ]
 
 
+Quad = tuple[float, float, float, float]
+# (values, rates) of the previous piece's solutions and of this piece's, at a crossing
+Boundary = tuple[Quad, Quad, Quad, Quad]
+
+
+def _dot4(a: Quad, b: Quad) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
 @dataclass(frozen=True)
 class PivotPiece:
     """The phase on one segment, t in [time_start, time_end] (relative to the phase start).
@@ -184,6 +195,7 @@ class PivotPiece:
     time_end: float
     basis: PivotBasis
     sagittal: tuple[float, float, float, float]
+    boundary: Boundary | None = None  # at time_start, from the previous piece (None: first)
 
 
 @dataclass(frozen=True)
@@ -203,16 +215,11 @@ class DualPhaseMotion:
         default_factory=dict, compare=False, repr=False
     )
 
-    @cached_property
-    def _boundaries(self) -> list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]]:
+    @property
+    def _boundaries(self) -> list[Boundary]:
         """At each breakpoint crossing: (values, rates) of the solutions of the piece before
-        and of the piece after."""
-        out = []
-        for prev, nxt in itertools.pairwise(self.pieces):
-            vp, rp = prev.basis.at_time(nxt.time_start)
-            vn, rn = nxt.basis.at_time(nxt.time_start)
-            out.append((vp, rp, vn, rn))
-        return out
+        and of the piece after, as found by the shooting."""
+        return [p.boundary for p in self.pieces[1:] if p.boundary is not None]
 
     @property
     def start_x(self) -> float:
@@ -230,8 +237,12 @@ class DualPhaseMotion:
         return np.array([p.time_start for p in self.pieces])
 
     @cached_property
-    def _node_piece(self) -> NDArray[np.intp]:
-        return self._piece_index(chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration)
+    def _node_slices(self) -> tuple[slice, ...]:
+        """The Chebyshev nodes of each piece (contiguous: the pieces follow each other)."""
+        times = _NODES * self.duration
+        cuts = [0, *(int(np.searchsorted(times, p.time_start)) for p in self.pieces[1:])]
+        cuts.append(times.size)
+        return tuple(slice(a, b) for a, b in itertools.pairwise(cuts))
 
     def _piece_index(self, t: FloatArray) -> NDArray[np.intp]:
         idx = np.searchsorted(self._starts, t, side="right") - 1
@@ -274,31 +285,24 @@ class DualPhaseMotion:
 
     def lateral_coefficients(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
-    ) -> list[tuple[float, float, float, float]]:
+    ) -> list[Quad]:
         """Coefficients of y on every piece, matched in (y, ẏ) at each breakpoint crossing."""
-        coefs = [(y0, vy0, y_trailing, y_leading)]
+        coefs: list[Quad] = [(y0, vy0, y_trailing, y_leading)]
         for vp, rp, vn, rn in self._boundaries:
-            c = np.asarray(coefs[-1])
-            state = (float(vp @ c), float(rp @ c))
-            coefs.append(_match(vn, rn, state, y_trailing, y_leading))
+            c = coefs[-1]
+            coefs.append(_match(vn, rn, (_dot4(vp, c), _dot4(rp, c)), y_trailing, y_leading))
         return coefs
 
-    def node_states(
-        self, coefficients: list[tuple[float, float, float, float]]
-    ) -> tuple[FloatArray, FloatArray]:
+    def node_states(self, coefficients: list[Quad]) -> tuple[FloatArray, FloatArray]:
         """(position, velocity) at the Chebyshev nodes — no interpolation needed there."""
         if len(self.pieces) == 1:
             c = np.asarray(coefficients[0])
             return c @ self.pieces[0].basis.values, c @ self.pieces[0].basis.rates
-        idx = self._node_piece
-        pos = np.empty(idx.size)
-        vel = np.empty(idx.size)
-        for i, p in enumerate(self.pieces):
-            mask = idx == i
-            c = np.asarray(coefficients[i])
-            pos[mask] = (c @ p.basis.values)[mask]
-            vel[mask] = (c @ p.basis.rates)[mask]
-        return pos, vel
+        parts = [
+            (np.asarray(c) @ p.basis.values[:, sl], np.asarray(c) @ p.basis.rates[:, sl])
+            for c, p, sl in zip(coefficients, self.pieces, self._node_slices, strict=True)
+        ]
+        return np.concatenate([a for a, _ in parts]), np.concatenate([b for _, b in parts])
 
     def node_kinematics(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
@@ -314,13 +318,14 @@ class DualPhaseMotion:
 
     @cached_property
     def _sagittal_nodes(self) -> tuple[FloatArray, tuple[FloatArray, ...], FloatArray, FloatArray]:
-        times = chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration
+        times = _NODES * self.duration
         x, vx = self.node_states([p.sagittal for p in self.pieces])
         s = NODE_LOAD_RATIO
-        idx = self._node_piece
-        lam = np.empty(times.size)
-        for i, p in enumerate(self.pieces):
-            lam[idx == i] = p.basis.lam_nodes[idx == i]
+        if len(self.pieces) == 1:
+            lam = self.pieces[0].basis.lam_nodes
+        else:
+            pairs = zip(self.pieces, self._node_slices, strict=True)
+            lam = np.concatenate([p.basis.lam_nodes[sl] for p, sl in pairs])
         ax = lam * (x - ((1.0 - s) * self.trailing[0] + s * self.leading[0]))
         return times, (x, vx, ax), s, lam
 
@@ -332,9 +337,7 @@ class DualPhaseMotion:
             t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading), (y_trailing, y_leading)
         )
 
-    def lateral_end_affine(
-        self, y0: float, vy0: float, y_trailing: float
-    ) -> tuple[float, float, float, float]:
+    def lateral_end_affine(self, y0: float, vy0: float, y_trailing: float) -> Quad:
         """(A, B, C, D): the end state is (A + B y_{k+1}, C + D y_{k+1}) — the lateral motion is
         linear in the leading foot's y, which the lateral rule then chooses."""
         if len(self.pieces) == 1:  # no breakpoint crossed: two dot products with the end values
@@ -349,21 +352,17 @@ class DualPhaseMotion:
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
     ) -> tuple[float, float]:
         """(y, ẏ) at the end of the phase."""
-        c = np.asarray(self.lateral_coefficients(y0, vy0, y_trailing, y_leading)[-1])
-        (values, rates) = self.pieces[-1].basis.end
-        return float(np.dot(values, c)), float(np.dot(rates, c))
+        c = self.lateral_coefficients(y0, vy0, y_trailing, y_leading)[-1]
+        values, rates = self.pieces[-1].basis.end
+        return _dot4(values, c), _dot4(rates, c)
 
 
-def _match(
-    v: FloatArray, r: FloatArray, state: tuple[float, float], c_k: float, c_k1: float
-) -> tuple[float, float, float, float]:
+def _match(v: Quad, r: Quad, state: tuple[float, float], c_k: float, c_k1: float) -> Quad:
     """Solve [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts, at one time."""
     rhs_p = state[0] - v[2] * c_k - v[3] * c_k1
     rhs_v = state[1] - r[2] * c_k - r[3] * c_k1
     det = v[0] * r[1] - v[1] * r[0]
-    c1 = (rhs_p * r[1] - v[1] * rhs_v) / det
-    c2 = (v[0] * rhs_v - r[0] * rhs_p) / det
-    return (float(c1), float(c2), c_k, c_k1)
+    return ((rhs_p * r[1] - v[1] * rhs_v) / det, (v[0] * rhs_v - r[0] * rhs_p) / det, c_k, c_k1)
 
 
 class BasisCache:
@@ -429,53 +428,58 @@ def prepare_caches(caches: Sequence[BasisCache]) -> None:
             requests[n][0]._bases[requests[n][1]] = basis
 
 
-Piece = tuple[float, float, int, tuple[float, float, float, float]]
+Piece = tuple[float, float, int, Quad, Boundary | None]
 
 
 def _pieces(
     cache: BasisCache, x0: float, v0: float, *, jacobian: bool = False
-) -> tuple[list[Piece], float, float, tuple[float, float, float, float] | None]:
+) -> tuple[list[Piece], float, float, Quad | None]:
     """The phase from (x0, ẋ0) cut at surface breakpoints: (pieces, x_end, ẋ_end, J).
 
-    Each piece is (t_from, t_to, segment, coefficients). x is monotone within a piece (ẋ > 0 is
-    checked afterwards), so a crossing exists iff x(T) on the current segment's solutions lies
-    past the segment's end. With ``jacobian``, J = ∂(x_end, ẋ_end)/∂(x0, ẋ0) (row-major),
-    including the saltation matrix [[1, 0], [(a⁺ − a⁻)/ẋ, 1]] at every crossing, where the
-    vector field jumps while the state is continuous.
+    Each piece is (t_from, t_to, segment, coefficients, boundary at t_from). x is monotone
+    within a piece (ẋ > 0 is checked afterwards), so a crossing exists iff x(T) on the current
+    segment's solutions lies past the segment's end. With ``jacobian``,
+    J = ∂(x_end, ẋ_end)/∂(x0, ẋ0) (row-major), including the saltation matrix
+    [[1, 0], [(λ⁺ − λ⁻)(x_b − x_q)/ẋ, 1]] at every crossing, where the vector field jumps while
+    the state is continuous.
     """
     surface, duration = cache.surface, cache.duration
     xk, xk1 = cache.trailing[0], cache.leading[0]
     last = surface.segment_count - 1
     seg_index = surface.segment_index_at(x0, side="right")
-    coef = (x0, v0, xk, xk1)
+    coef: Quad = (x0, v0, xk, xk1)
     t_from = 0.0
     pieces: list[Piece] = []
-    jac = (1.0, 0.0, 0.0, 1.0)  # ∂(c₁, c₂)/∂(x0, ẋ0) of the current piece
+    boundary: Boundary | None = None
+    jac: Quad = (1.0, 0.0, 0.0, 1.0)  # ∂(c₁, c₂)/∂(x0, ẋ0) of the current piece
     while True:
         basis = cache.get(seg_index)
-        (h1, h2, p1, p2), (r1, r2, q1, q2) = cache.end(seg_index)
-        c0, c1, c2, c3 = coef
-        x_end = h1 * c0 + h2 * c1 + p1 * c2 + p2 * c3
+        end_v, end_r = basis.end
+        x_end = _dot4(end_v, coef)
         x_b = basis.segment.x_end
         if x_end <= x_b or seg_index == last:
-            pieces.append((t_from, duration, seg_index, coef))
-            v_end = r1 * c0 + r2 * c1 + q1 * c2 + q2 * c3
+            pieces.append((t_from, duration, seg_index, coef, boundary))
+            v_end = _dot4(end_r, coef)
             if not jacobian:
                 return pieces, x_end, v_end, None
-            return pieces, x_end, v_end, _mul((h1, h2, r1, r2), jac)
-        t_c, v_c, old = _crossing(basis, np.asarray(coef), x_b, t_from)
-        pieces.append((t_from, t_c, seg_index, coef))
+            return pieces, x_end, v_end, _mul((end_v[0], end_v[1], end_r[0], end_r[1]), jac)
+        t_c, v_c = _crossing(basis, coef, x_b, t_from)
+        pieces.append((t_from, t_c, seg_index, coef, boundary))
         nxt = cache.get(seg_index + 1)
-        v_new, r_new = nxt.at_time(t_c)
+        weights = barycentric_weights(chebyshev_grid(CHEBYSHEV_ORDER), t_c / duration)
+        old = (basis.stacked @ weights).tolist()
+        new = (nxt.stacked @ weights).tolist()
+        boundary = ((old[0], old[1], old[2], old[3]), (old[4], old[5], old[6], old[7]),
+                    (new[0], new[1], new[2], new[3]), (new[4], new[5], new[6], new[7]))  # fmt: skip
         if jacobian:
             pivot = xk + load_ratio_scalar(t_c / duration) * (xk1 - xk)
             jump = nxt.lam_scalar(t_c) - basis.lam_scalar(t_c)
             saltation = (1.0, 0.0, jump * (x_b - pivot) / v_c, 1.0)
-            h_old = (float(old[0]), float(old[1]), float(old[4]), float(old[5]))
-            m = (float(v_new[0]), float(v_new[1]), float(r_new[0]), float(r_new[1]))
+            h_old = (old[0], old[1], old[4], old[5])
+            m = (new[0], new[1], new[4], new[5])
             jac = _mul(_inverse(m), _mul(saltation, _mul(h_old, jac)))
         seg_index += 1
-        coef = _match(v_new, r_new, (x_b, v_c), xk, xk1)
+        coef = _match(boundary[2], boundary[3], (x_b, v_c), xk, xk1)
         t_from = t_c
 
 
@@ -491,10 +495,8 @@ def _inverse(a: tuple[float, float, float, float]) -> tuple[float, float, float,
     return (a[3] / det, -a[1] / det, -a[2] / det, a[0] / det)
 
 
-def _crossing(
-    basis: PivotBasis, coef: FloatArray, x_b: float, t_from: float
-) -> tuple[float, float, FloatArray]:
-    """(t, ẋ, solutions at t) where x(t) = x_b after t_from, x(T) > x_b being known.
+def _crossing(basis: PivotBasis, coef: Quad, x_b: float, t_from: float) -> tuple[float, float]:
+    """(t, ẋ) where x(t) = x_b after t_from, x(T) > x_b being known.
 
     The crossing is bracketed between two Chebyshev nodes and estimated on the cubic Hermite
     interpolant of that interval; a Newton step on the Chebyshev interpolant, with ẋ corrected by
@@ -502,8 +504,9 @@ def _crossing(
     """
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
     times = basis.node_times
-    x_nodes = coef @ basis.values
-    v_nodes = coef @ basis.rates
+    c = np.asarray(coef)
+    x_nodes = c @ basis.values
+    v_nodes = c @ basis.rates
     j = int(np.searchsorted(x_nodes, x_b))
     while times[j] <= t_from:
         j += 1
@@ -529,17 +532,17 @@ def _crossing(
         t = t0 + (t1 - t0) * 0.5
     for _ in range(6):
         sol = interpolate(grid, t / basis.duration, basis.stacked)
-        x_t, v = float(sol[:4] @ coef), float(sol[4:] @ coef)
+        x_t, v = (sol.reshape(2, 4) @ c).tolist()
         f = x_t - x_b
         if abs(f) <= 1e-14 * max(1.0, abs(x_b)) or v <= 0.0:
-            return t, v, sol
+            return t, v
         dt = -f / v
         if abs(dt) < 1e-6 * basis.duration:  # last step (error ~dt²): correct t and ẋ
-            pivot = float(coef[2] + load_ratio_scalar(t / basis.duration) * (coef[3] - coef[2]))
+            pivot = coef[2] + load_ratio_scalar(t / basis.duration) * (coef[3] - coef[2])
             acc = basis.lam_scalar(t) * (x_t - pivot)
-            return t + dt, v + acc * dt, sol
+            return t + dt, v + acc * dt
         t = min(max(t + dt, t0), t1)
-    return t, v, sol
+    return t, v
 
 
 def dual_end_state(
@@ -556,7 +559,7 @@ def propagate_dual(
 ) -> DualPhaseMotion:
     """The dual phase from (x0, ẋ0), crossing surface breakpoints as the CoM reaches them."""
     raw, _, _, _ = _pieces(cache, x0, v0)
-    pieces = tuple(PivotPiece(a, b, cache.get(i), coef) for a, b, i, coef in raw)
+    pieces = tuple(PivotPiece(a, b, cache.get(i), coef, bd) for a, b, i, coef, bd in raw)
     motion = DualPhaseMotion(cache.step, cache.duration, cache.trailing, cache.leading, pieces)
     if check:
         _check_moving_forward(motion)
