@@ -92,9 +92,15 @@ def split_dual(
     rising = (
         t_trail > t_lead
     )  # on [lo, hi] g = m_trail − m_lead rises if the trailing peak is right
+    mua_t, mub_t, aa_t, ab_t, bb_t = m_trail
+    mua_l, mub_l, aa_l, ab_l, bb_l = m_lead
     for _ in range(iterations // 3):  # safeguarded Newton on g(τ) = 0
-        g = _margin(m_trail, tau) - _margin(m_lead, tau)
-        dg = _slope(m_trail, tau) - _slope(m_lead, tau)
+        q_t = ab_t + tau * bb_t
+        q_l = ab_l + tau * bb_l
+        root_t = np.sqrt(np.maximum(aa_t + tau * (ab_t + q_t), 1e-300))
+        root_l = np.sqrt(np.maximum(aa_l + tau * (ab_l + q_l), 1e-300))
+        g = (mua_t - mua_l) + (mub_t - mub_l) * tau - root_t + root_l
+        dg = (mub_t - mub_l) - q_t / root_t + q_l / root_l
         below = (g < 0.0) == rising
         lo = np.where(below, tau, lo)
         hi = np.where(below, hi, tau)
@@ -102,7 +108,11 @@ def split_dual(
             step = tau - g / dg
         # a step that stays in the bracket is taken (at the root it is τ itself); else bisect
         inside = (step >= lo) & (step <= hi) & np.isfinite(step)
-        tau = np.where(inside, step, 0.5 * (lo + hi))
+        new_tau = np.where(inside, step, 0.5 * (lo + hi))
+        converged = bool(np.all(np.abs(new_tau - tau) <= 1e-13 * (np.abs(tau) + bound)))
+        tau = new_tau
+        if converged:  # every sample at its root (Newton) or bracketed to rounding
+            break
     tau = np.where(use_trail, t_trail, np.where(use_lead, t_lead, tau))
     f_t = a_t + tau[:, None] * e
     f_l = a_l - tau[:, None] * e
