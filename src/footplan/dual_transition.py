@@ -6,23 +6,26 @@ still met. With T fixed, τ_s is the one unknown:
 
     r(τ_s) = ẋ_end(τ_s) − ẋ_{k+1}(x_end(τ_s)) = 0,      0 ≤ τ_s,  x_end < x_{k+1}.
 
-Starting later means starting faster, so r increases with τ_s; the root is bracketed by
-Newton's method from the guess τ_sw − T/2 (the instant switch, centred), with the exact
-derivative of the phase map (:func:`footplan.moving_pivot.dual_end_state`), converges in about
-three evaluations; should it fail, the root is bracketed by stepping out from the guess and
+Starting later means starting faster, so r increases with τ_s. Newton's method from the guess
+τ_sw − T/2 (the instant switch, centred), with the exact derivative of the phase map
+(:func:`footplan.phase_map.phase_map`), converges in about three evaluations; all transitions
+of a plan iterate together, each phase-map evaluation batched over those not yet converged.
+Should Newton fail for a transition, its root is bracketed by stepping out from the guess and
 found by Brent's method to 1e-14 s. When no start works, the longest T that fits is found by
 bisection and reported.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
 from scipy.optimize import brentq
 
 from footplan.errors import DualSupportTooLongError
-from footplan.moving_pivot import BasisCache, DualPhaseMotion, dual_end_state, propagate_dual
+from footplan.moving_pivot import BasisCache, DualPhaseMotion, check_moving_forward
+from footplan.phase_map import dual_motions, phase_map
 from footplan.stance import StanceMotion
 from footplan.transition import Switch
 
@@ -56,10 +59,19 @@ def _residual_and_slope(
     Jacobian and dẋ/dx = ẍ/ẋ along the backward curve.
     """
     x0, v0 = forward.state_at_time(tau)
-    a0 = forward.acceleration_at(x0)
-    x_end, v_end, jac = dual_end_state(cache, x0, v0)
+    result = phase_map([cache], np.array([x0]), np.array([v0]))
+    return _slope(forward, backward, x0, v0, float(result.x_end[0]), float(result.v_end[0]),
+                  result.jacobian[0].tolist())  # fmt: skip
+
+
+def _slope(
+    forward: StanceMotion, backward: StanceMotion, x0: float, v0: float, x_end: float,
+    v_end: float, jac: list[float],
+) -> tuple[float, float] | None:  # fmt: skip
+    """(r, dr/dτ) from one phase-map evaluation (``None`` past apex k+1)."""
     if x_end >= backward.foot_x:
         return None
+    a0 = forward.acceleration_at(x0)
     v_b = backward.velocity_at(x_end)
     dx = jac[0] * v0 + jac[1] * a0
     dv = jac[2] * v0 + jac[3] * a0
@@ -126,27 +138,98 @@ def _bracket_below_limit(
     return None
 
 
-def solve_dual_transition(
-    forward: StanceMotion,
-    backward: StanceMotion,
-    instant: Switch,
-    cache: BasisCache,
-    *,
-    offset_hint: float = 0.0,
-) -> DualSwitch:
-    """Solve transition k → k+1 with the dual phase described by ``cache`` (its surface,
-    length T, feet, gravity and step k; :func:`footplan.moving_pivot.prepare_caches` can fill
-    several transitions' caches in one solve).
+NEWTON_TOLERANCE_S = 1e-11  # predicted error of τ_s left after the last Newton step
+Job = tuple[StanceMotion, StanceMotion, Switch, BasisCache]  # forward, backward, instant, phase
 
-    The Newton guess is the instant switch minus half the phase, shifted by ``offset_hint``
-    (as a fraction of the phase: the previous transition's, which a regular gait repeats).
+
+def solve_dual_transitions(jobs: Sequence[Job]) -> list[DualSwitch]:
+    """Solve transitions k → k+1 (forward curve of k, backward curve through apex k+1, the
+    instant switch, and the phase's :class:`BasisCache`), all together.
+
+    :func:`footplan.moving_pivot.prepare_caches` can fill the caches in one solve beforehand.
+    Raises :class:`DualSupportTooLongError` for the first transition whose phase does not fit.
     """
+    taus = _newton(jobs)
+    for j, (forward, backward, instant, cache) in enumerate(jobs):
+        if taus[j] is None:
+            taus[j] = _fallback(forward, backward, instant, cache)
+    starts = [jobs[j][0].state_at_time(tau) for j, tau in enumerate(_known(taus))]
+    motions = dual_motions([job[3] for job in jobs], np.array([s[0] for s in starts]),
+                           np.array([s[1] for s in starts]))  # fmt: skip
+    out = []
+    for (_, backward, instant, cache), tau, (x0, v0), motion in zip(
+        jobs, _known(taus), starts, motions, strict=True
+    ):
+        check_moving_forward(motion)
+        x_end, v_end = motion.end_state
+        out.append(DualSwitch(
+            start_after_apex=tau,
+            duration=cache.duration,
+            offset=(tau - instant.time_after_apex) / cache.duration + 0.5,
+            end_before_apex=-backward.time_at(x_end),
+            start_x=x0,
+            start_velocity=v0,
+            end_x=x_end,
+            end_velocity=v_end,
+            motion=motion,
+        ))  # fmt: skip
+    return out
+
+
+def _known(taus: list[float | None]) -> list[float]:
+    out = [t for t in taus if t is not None]
+    assert len(out) == len(taus)
+    return out
+
+
+def _newton(jobs: Sequence[Job]) -> list[float | None]:
+    """Newton iterations on r(τ) from the centred guesses, every transition at once
+    (quadratic: ~3 evaluations, stopping once the predicted error is below 1e-11 s); ``None``
+    for a transition whose iterates leave the valid range or do not converge in 10 (the caller
+    then brackets its root and uses Brent's method)."""
+    taus: list[float | None] = [None] * len(jobs)
+    tau = [min(max(i.time_after_apex - 0.5 * c.duration, 0.0), f.time_high)
+           for f, _, i, c in jobs]  # fmt: skip
+    last_step = [float("inf")] * len(jobs)
+    active = list(range(len(jobs)))
+    for _ in range(10):
+        if not active:
+            break
+        starts = [jobs[j][0].state_at_time(tau[j]) for j in active]
+        result = phase_map([jobs[j][3] for j in active], np.array([s[0] for s in starts]),
+                           np.array([s[1] for s in starts]), record=False)  # fmt: skip
+        ends = zip(result.x_end.tolist(), result.v_end.tolist(), result.jacobian.tolist(),
+                   strict=True)  # fmt: skip
+        still = []
+        for j, (x0, v0), (x_end, v_end, jac) in zip(active, starts, ends, strict=True):
+            forward, backward = jobs[j][0], jobs[j][1]
+            out = _slope(forward, backward, x0, v0, x_end, v_end, jac)
+            if out is None or out[1] <= 0.0:
+                continue
+            step = out[0] / out[1]
+            tau[j] -= step
+            if not 0.0 <= tau[j] <= forward.time_high:
+                continue
+            # quadratic convergence: the error left after this step is ~ C step², with
+            # C = |step / previous step²| once the steps contract (at least tenfold)
+            contracting = abs(step) < 0.1 * last_step[j] < float("inf")
+            left = abs(step) ** 3 / last_step[j] ** 2 if contracting else float("inf")
+            if abs(step) < 1e-12 or left < NEWTON_TOLERANCE_S:
+                taus[j] = tau[j]
+            else:
+                last_step[j] = abs(step)
+                still.append(j)
+        active = still
+    return taus
+
+
+def _fallback(
+    forward: StanceMotion, backward: StanceMotion, instant: Switch, cache: BasisCache
+) -> float:
+    """τ_s by bracketing and Brent's method, or :class:`DualSupportTooLongError`."""
     surface, duration, step = cache.surface, cache.duration, cache.step
     trailing, leading, gravity = cache.trailing, cache.leading, cache.gravity
-    guess = instant.time_after_apex - (0.5 - offset_hint) * duration
-    tau = _newton(forward, backward, cache, guess)
-    if tau is not None:
-        return _solution(forward, backward, cache, tau, instant.time_after_apex)
+    guess = instant.time_after_apex - 0.5 * duration
     bracket = _bracket(forward, backward, cache, guess)
     if bracket is None:
         longest = _longest_phase(
@@ -167,49 +250,7 @@ def solve_dual_transition(
         value = _residual(t, forward, backward, cache)
         return 1.0 if value is None else value
 
-    tau = float(brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200))
-    return _solution(forward, backward, cache, tau, instant.time_after_apex)
-
-
-def _newton(
-    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, guess: float
-) -> float | None:
-    """Newton iterations on r(τ) from the centred guess (quadratic: ~3 evaluations); ``None``
-    if they leave the valid range or do not converge (the caller then brackets and uses
-    Brent's method)."""
-    tau = min(max(guess, 0.0), forward.time_high)
-    for _ in range(10):
-        out = _residual_and_slope(tau, forward, backward, cache)
-        if out is None or out[1] <= 0.0:
-            return None
-        r, slope = out
-        step = r / slope
-        tau -= step
-        if not 0.0 <= tau <= forward.time_high:
-            return None
-        if abs(step) < 1e-8:  # quadratic convergence: the error left is ~ step² · r''/r'
-            return tau
-    return None
-
-
-def _solution(
-    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, tau: float, t_sw: float
-) -> DualSwitch:
-    duration = cache.duration
-    x0, v0 = forward.state_at_time(tau)
-    motion = propagate_dual(cache, x0, v0)
-    x_end, v_end = motion.end_state
-    return DualSwitch(
-        start_after_apex=tau,
-        duration=duration,
-        offset=(tau - t_sw) / duration + 0.5,
-        end_before_apex=-backward.time_at(x_end),
-        start_x=x0,
-        start_velocity=v0,
-        end_x=x_end,
-        end_velocity=v_end,
-        motion=motion,
-    )
+    return float(brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200))
 
 
 def _longest_phase(

@@ -19,8 +19,9 @@ Chebyshev collocation (:mod:`footplan.chebyshev`, error ~1e-13); then
 
 for any start state, which makes the shooting of :mod:`footplan.dual_transition` cheap. When the
 CoM crosses a surface breakpoint during the phase, the crossing time is found on the
-interpolant and the motion continues with the next segment's solutions, matched in position and
-velocity (ẋ continuous, ż jumps by Δa·ẋ as in single support).
+interpolant (:mod:`footplan.phase_map`) and the motion continues with the next segment's
+solutions, matched in position and velocity (ẋ continuous, ż jumps by Δa·ẋ as in single
+support); :class:`DualPhaseMotion` keeps the pieces and the basis values at each crossing.
 """
 
 from __future__ import annotations
@@ -34,9 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.chebyshev import (
-    barycentric_weights,
     chebyshev_grid,
-    interpolate,
     interpolation_matrix,
     solve_linear_ivp_batch,
 )
@@ -48,11 +47,6 @@ FloatArray = NDArray[np.float64]
 CHEBYSHEV_ORDER = 20  # 1e-13 on the phase (measured against DOP853); 16 gives 1e-11
 _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 NODE_LOAD_RATIO = _NODES * _NODES * (3.0 - 2.0 * _NODES)  # s at the nodes
-
-
-def load_ratio_scalar(u: float) -> float:
-    """s(u) for one u in [0, 1]."""
-    return u * u * (3.0 - 2.0 * u)
 
 
 def load_ratio(u: FloatArray) -> FloatArray:
@@ -91,21 +85,10 @@ class PivotBasis:
         h = self.height_trailing + NODE_LOAD_RATIO * (self.height_leading - self.height_trailing)
         return np.asarray(self.gravity / h, dtype=np.float64)
 
-    def lam_scalar(self, t: float) -> float:
-        s = load_ratio_scalar(t / self.duration)
-        return self.gravity / (
-            self.height_trailing + s * (self.height_leading - self.height_trailing)
-        )
-
     def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(values, rates) of the four solutions at times t: arrays (n, 4)."""
         mat = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), np.asarray(t) / self.duration)
         return mat @ self.values.T, mat @ self.rates.T
-
-    def at_time(self, t: float) -> tuple[FloatArray, FloatArray]:
-        """(values, rates) of the four solutions at one time: two arrays of 4."""
-        both = interpolate(chebyshev_grid(CHEBYSHEV_ORDER), t / self.duration, self.stacked)
-        return both[:4], both[4:]
 
     @cached_property
     def node_times(self) -> FloatArray:
@@ -211,6 +194,10 @@ class DualPhaseMotion:
     trailing: tuple[float, float, float]
     leading: tuple[float, float, float]
     pieces: tuple[PivotPiece, ...]
+    # (x, ẋ, λ) at the Chebyshev nodes when the phase map already has them (else computed)
+    node_sagittal: tuple[FloatArray, FloatArray, FloatArray] | None = field(
+        default=None, compare=False, repr=False
+    )
     _node_cache: dict[tuple[float, ...], tuple[FloatArray, tuple[FloatArray, ...]]] = field(
         default_factory=dict, compare=False, repr=False
     )
@@ -319,8 +306,12 @@ class DualPhaseMotion:
     @cached_property
     def _sagittal_nodes(self) -> tuple[FloatArray, tuple[FloatArray, ...], FloatArray, FloatArray]:
         times = _NODES * self.duration
-        x, vx = self.node_states([p.sagittal for p in self.pieces])
         s = NODE_LOAD_RATIO
+        if self.node_sagittal is not None:
+            x, vx, lam = self.node_sagittal
+            ax = lam * (x - ((1.0 - s) * self.trailing[0] + s * self.leading[0]))
+            return times, (x, vx, ax), s, lam
+        x, vx = self.node_states([p.sagittal for p in self.pieces])
         if len(self.pieces) == 1:
             lam = self.pieces[0].basis.lam_nodes
         else:
@@ -384,7 +375,6 @@ class BasisCache:
         self.gravity = gravity
         self.step = step
         self._bases: dict[int, PivotBasis] = {}
-        self._ends: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
 
     def likely_segments(self) -> list[tuple[int, Segment, float, float]]:
         """(index, segment, h_k, h_{k+1}) of the segments between the two feet with positive
@@ -399,11 +389,6 @@ class BasisCache:
             if h_k > 0.0 and h_k1 > 0.0:
                 out.append((i, seg, h_k, h_k1))
         return out
-
-    def end(self, index: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        if index not in self._ends:
-            self._ends[index] = self.get(index).end
-        return self._ends[index]
 
     def get(self, index: int) -> PivotBasis:
         if index not in self._bases:
@@ -428,145 +413,7 @@ def prepare_caches(caches: Sequence[BasisCache]) -> None:
             requests[n][0]._bases[requests[n][1]] = basis
 
 
-Piece = tuple[float, float, int, Quad, Boundary | None]
-
-
-def _pieces(
-    cache: BasisCache, x0: float, v0: float, *, jacobian: bool = False
-) -> tuple[list[Piece], float, float, Quad | None]:
-    """The phase from (x0, ẋ0) cut at surface breakpoints: (pieces, x_end, ẋ_end, J).
-
-    Each piece is (t_from, t_to, segment, coefficients, boundary at t_from). x is monotone
-    within a piece (ẋ > 0 is checked afterwards), so a crossing exists iff x(T) on the current
-    segment's solutions lies past the segment's end. With ``jacobian``,
-    J = ∂(x_end, ẋ_end)/∂(x0, ẋ0) (row-major), including the saltation matrix
-    [[1, 0], [(λ⁺ − λ⁻)(x_b − x_q)/ẋ, 1]] at every crossing, where the vector field jumps while
-    the state is continuous.
-    """
-    surface, duration = cache.surface, cache.duration
-    xk, xk1 = cache.trailing[0], cache.leading[0]
-    last = surface.segment_count - 1
-    seg_index = surface.segment_index_at(x0, side="right")
-    coef: Quad = (x0, v0, xk, xk1)
-    t_from = 0.0
-    pieces: list[Piece] = []
-    boundary: Boundary | None = None
-    jac: Quad = (1.0, 0.0, 0.0, 1.0)  # ∂(c₁, c₂)/∂(x0, ẋ0) of the current piece
-    while True:
-        basis = cache.get(seg_index)
-        end_v, end_r = basis.end
-        x_end = _dot4(end_v, coef)
-        x_b = basis.segment.x_end
-        if x_end <= x_b or seg_index == last:
-            pieces.append((t_from, duration, seg_index, coef, boundary))
-            v_end = _dot4(end_r, coef)
-            if not jacobian:
-                return pieces, x_end, v_end, None
-            return pieces, x_end, v_end, _mul((end_v[0], end_v[1], end_r[0], end_r[1]), jac)
-        t_c, v_c = _crossing(basis, coef, x_b, t_from)
-        pieces.append((t_from, t_c, seg_index, coef, boundary))
-        nxt = cache.get(seg_index + 1)
-        weights = barycentric_weights(chebyshev_grid(CHEBYSHEV_ORDER), t_c / duration)
-        old = (basis.stacked @ weights).tolist()
-        new = (nxt.stacked @ weights).tolist()
-        boundary = ((old[0], old[1], old[2], old[3]), (old[4], old[5], old[6], old[7]),
-                    (new[0], new[1], new[2], new[3]), (new[4], new[5], new[6], new[7]))  # fmt: skip
-        if jacobian:
-            pivot = xk + load_ratio_scalar(t_c / duration) * (xk1 - xk)
-            jump = nxt.lam_scalar(t_c) - basis.lam_scalar(t_c)
-            saltation = (1.0, 0.0, jump * (x_b - pivot) / v_c, 1.0)
-            h_old = (old[0], old[1], old[4], old[5])
-            m = (new[0], new[1], new[4], new[5])
-            jac = _mul(_inverse(m), _mul(saltation, _mul(h_old, jac)))
-        seg_index += 1
-        coef = _match(boundary[2], boundary[3], (x_b, v_c), xk, xk1)
-        t_from = t_c
-
-
-def _mul(
-    a: tuple[float, float, float, float], b: tuple[float, float, float, float]
-) -> tuple[float, float, float, float]:
-    return (a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3],
-            a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3])  # fmt: skip
-
-
-def _inverse(a: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
-    det = a[0] * a[3] - a[1] * a[2]
-    return (a[3] / det, -a[1] / det, -a[2] / det, a[0] / det)
-
-
-def _crossing(basis: PivotBasis, coef: Quad, x_b: float, t_from: float) -> tuple[float, float]:
-    """(t, ẋ) where x(t) = x_b after t_from, x(T) > x_b being known.
-
-    The crossing is bracketed between two Chebyshev nodes and estimated on the cubic Hermite
-    interpolant of that interval; a Newton step on the Chebyshev interpolant, with ẋ corrected by
-    ẍ Δt from the ODE, leaves an error of order Δt² (Δt < 1e-6 T: below 1e-13 s).
-    """
-    grid = chebyshev_grid(CHEBYSHEV_ORDER)
-    times = basis.node_times
-    c = np.asarray(coef)
-    x_nodes = c @ basis.values
-    v_nodes = c @ basis.rates
-    j = int(np.searchsorted(x_nodes, x_b))
-    while times[j] <= t_from:
-        j += 1
-    t0 = max(float(times[j - 1]), t_from)
-    t1 = float(times[j])
-    x0_ = float(x_nodes[j - 1])
-    x1_ = float(x_nodes[j])
-    if t0 == float(times[j - 1]):  # cubic Hermite on [t0, t1] from the node values
-        h = t1 - t0
-        v0_, v1_ = float(v_nodes[j - 1]) * h, float(v_nodes[j]) * h
-        u = (x_b - x0_) / (x1_ - x0_)
-        for _ in range(5):  # Newton on the Hermite cubic in u ∈ [0, 1]
-            u2, u3 = u * u, u * u * u
-            f = ((2 * u3 - 3 * u2 + 1) * x0_ + (u3 - 2 * u2 + u) * v0_
-                 + (-2 * u3 + 3 * u2) * x1_ + (u3 - u2) * v1_ - x_b)  # fmt: skip
-            df = ((6 * u2 - 6 * u) * x0_ + (3 * u2 - 4 * u + 1) * v0_
-                  + (-6 * u2 + 6 * u) * x1_ + (3 * u2 - 2 * u) * v1_)  # fmt: skip
-            if df <= 0.0:
-                break
-            u = min(max(u - f / df, 0.0), 1.0)
-        t = t0 + u * h
-    else:
-        t = t0 + (t1 - t0) * 0.5
-    for _ in range(6):
-        sol = interpolate(grid, t / basis.duration, basis.stacked)
-        x_t, v = (sol.reshape(2, 4) @ c).tolist()
-        f = x_t - x_b
-        if abs(f) <= 1e-14 * max(1.0, abs(x_b)) or v <= 0.0:
-            return t, v
-        dt = -f / v
-        if abs(dt) < 1e-6 * basis.duration:  # last step (error ~dt²): correct t and ẋ
-            pivot = coef[2] + load_ratio_scalar(t / basis.duration) * (coef[3] - coef[2])
-            acc = basis.lam_scalar(t) * (x_t - pivot)
-            return t + dt, v + acc * dt
-        t = min(max(t + dt, t0), t1)
-    return t, v
-
-
-def dual_end_state(
-    cache: BasisCache, x0: float, v0: float
-) -> tuple[float, float, tuple[float, float, float, float]]:
-    """(x, ẋ) at the end of the phase from (x0, ẋ0) and its Jacobian: the shooting residual."""
-    _, x_end, v_end, jac = _pieces(cache, x0, v0, jacobian=True)
-    assert jac is not None
-    return x_end, v_end, jac
-
-
-def propagate_dual(
-    cache: BasisCache, x0: float, v0: float, *, check: bool = True
-) -> DualPhaseMotion:
-    """The dual phase from (x0, ẋ0), crossing surface breakpoints as the CoM reaches them."""
-    raw, _, _, _ = _pieces(cache, x0, v0)
-    pieces = tuple(PivotPiece(a, b, cache.get(i), coef, bd) for a, b, i, coef, bd in raw)
-    motion = DualPhaseMotion(cache.step, cache.duration, cache.trailing, cache.leading, pieces)
-    if check:
-        _check_moving_forward(motion)
-    return motion
-
-
-def _check_moving_forward(motion: DualPhaseMotion) -> None:
+def check_moving_forward(motion: DualPhaseMotion) -> None:
     """ẋ > 0 throughout: checked at the Chebyshev nodes (each on the piece holding it)."""
     times, (_, v, _), _, _ = motion._sagittal_nodes
     i = int(np.argmin(v))

@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from footplan.dual_transition import DualSwitch, solve_dual_transition
+from footplan.dual_transition import DualSwitch, solve_dual_transitions
 from footplan.errors import InfeasiblePlanError, ScenarioError, SurfaceCoverageError
 from footplan.exact_curve import ExactCurve, build_exact_curve, join_exact_curves
 from footplan.footholds import foothold_gap, initial_foot_y, resolve_footholds
@@ -152,13 +152,14 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: 
 
     # stage 3: dual-support phases where enabled (the dynamic model)
     tic = time.perf_counter()
-    caches = {k: _dual_cache(surface, scenario, k, switches[k]) for k in range(n - 1)}
-    prepare_caches([c for c in caches.values() if c is not None])
-    handovers: list[_Handover] = []
-    for k in range(n - 1):
-        previous = next((h.dual for h in reversed(handovers) if h.dual is not None), None)
-        hint = previous.offset if previous is not None else 0.0
-        handovers.append(_handover(k, curves[k], switches[k], caches[k], hint))
+    caches = [_dual_cache(surface, scenario, k, switches[k]) for k in range(n - 1)]
+    dual_steps = [k for k in range(n - 1) if caches[k] is not None]
+    prepare_caches([c for c in caches if c is not None])
+    solved = solve_dual_transitions(
+        [(curves[k][0], curves[k][1], switches[k], caches[k]) for k in dual_steps]  # type: ignore[misc]
+    )
+    duals: dict[int, DualSwitch] = dict(zip(dual_steps, solved, strict=True))
+    handovers = [_handover(curves[k][1], switches[k], duals.get(k)) for k in range(n - 1)]
     timings["dual_support"] = time.perf_counter() - tic
     apex_times = [0.0]
     for h in handovers:
@@ -328,20 +329,13 @@ def _dual_cache(
                       scenario.gravity, k)  # fmt: skip
 
 
-def _handover(
-    k: int,
-    curves: tuple[StanceMotion, StanceMotion],
-    sw: Switch,
-    cache: BasisCache | None,
-    offset_hint: float = 0.0,
-) -> _Handover:
-    if cache is None:
+def _handover(backward: StanceMotion, sw: Switch, ds: DualSwitch | None) -> _Handover:
+    """The hand-over of a transition: its dual phase's ends, or the instant switch."""
+    if ds is None:
         return _Handover(sw.time_after_apex, sw.x, sw.velocity, sw.time_before_apex, sw.x,
                          sw.velocity, None)  # fmt: skip
-    fwd, bwd = curves
-    ds = solve_dual_transition(fwd, bwd, sw, cache, offset_hint=offset_hint)
     return _Handover(ds.start_after_apex, ds.start_x, ds.start_velocity, ds.end_before_apex,
-                     ds.end_x, bwd.velocity_at(ds.end_x), ds)  # fmt: skip
+                     ds.end_x, backward.velocity_at(ds.end_x), ds)  # fmt: skip
 
 
 def _stance(
