@@ -1,0 +1,88 @@
+"""The batched dual-support phase map (footplan.phase_map): batching changes nothing, the
+Jacobian is the derivative of the map, the recorded node states are the pieces' motion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import footplan
+from footplan.generate import rough_blocks
+from footplan.moving_pivot import BasisCache, DualPhaseMotion, PivotPiece, prepare_caches
+from footplan.phase_map import phase_map
+from footplan.phases import DualPhase
+
+from .scenarios import feasible_scenario
+
+
+def _dual_starts(scenario):
+    """(caches, x0, v0) of every dual phase of the planned scenario."""
+    result = footplan.plan(scenario)
+    caches, x0, v0 = [], [], []
+    for ph in result.phases:
+        if isinstance(ph, DualPhase):
+            m = ph.motion
+            caches.append(BasisCache(result.surface, m.duration, m.trailing, m.leading,
+                                     result.scenario.gravity, m.step))  # fmt: skip
+            x0.append(m.pieces[0].sagittal[0])
+            v0.append(m.pieces[0].sagittal[1])
+    return caches, np.array(x0), np.array(v0), result
+
+
+@pytest.fixture(scope="module")
+def rough():
+    caches, x0, v0, result = _dual_starts(footplan.scenario_from_dict(rough_blocks(12, 2012)))
+    prepare_caches(caches)
+    return caches, x0, v0, result
+
+
+def test_batched_equals_one_at_a_time(rough):
+    caches, x0, v0, _ = rough
+    batched = phase_map(caches, x0, v0)
+    assert sum(len(p) for p in batched.pieces) > len(caches)  # breakpoints are crossed
+    for j, cache in enumerate(caches):
+        alone = phase_map([cache], x0[j : j + 1], v0[j : j + 1])
+        assert alone.x_end[0] == pytest.approx(batched.x_end[j], abs=1e-14)
+        assert alone.v_end[0] == pytest.approx(batched.v_end[j], abs=1e-14)
+        np.testing.assert_allclose(alone.jacobian[0], batched.jacobian[j], atol=1e-12)
+        assert [p[2] for p in alone.pieces[0]] == [p[2] for p in batched.pieces[j]]
+
+
+def test_jacobian_matches_finite_differences(rough):
+    caches, x0, v0, _ = rough
+    base = phase_map(caches, x0, v0, record=False)
+    h = 1e-6
+    for col, (dx, dv) in enumerate(((h, 0.0), (0.0, h))):
+        up = phase_map(caches, x0 + dx, v0 + dv, record=False)
+        down = phase_map(caches, x0 - dx, v0 - dv, record=False)
+        d_x = (up.x_end - down.x_end) / (2 * h)
+        d_v = (up.v_end - down.v_end) / (2 * h)
+        np.testing.assert_allclose(base.jacobian[:, col], d_x, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(base.jacobian[:, 2 + col], d_v, rtol=1e-6, atol=1e-7)
+
+
+def test_plan_meets_the_end_state_it_shoots_for(rough):
+    """The recorded end state is the motion's and lands on the curve through apex k+1."""
+    caches, x0, v0, result = rough
+    mapped = phase_map(caches, x0, v0)
+    duals = [ph for ph in result.phases if isinstance(ph, DualPhase)]
+    for j, ph in enumerate(duals):
+        x_end, v_end = ph.motion.end_state
+        assert mapped.x_end[j] == pytest.approx(x_end, abs=1e-13)
+        assert mapped.v_end[j] == pytest.approx(v_end, abs=1e-13)
+
+
+@pytest.mark.parametrize("seed", [3, 17, 2012])
+def test_recorded_node_states_match_the_pieces(seed):
+    scenario = feasible_scenario(seed, steps=6, dual=True)
+    caches, x0, v0, _ = _dual_starts(scenario)
+    mapped = phase_map(caches, x0, v0)
+    for j, cache in enumerate(caches):
+        pieces = tuple(
+            PivotPiece(a, b, cache.get(i), c, bd) for a, b, i, c, bd in mapped.pieces[j]
+        )
+        fresh = DualPhaseMotion(cache.step, cache.duration, cache.trailing, cache.leading, pieces)
+        x, v = fresh.node_states([p.sagittal for p in pieces])
+        np.testing.assert_allclose(mapped.node_states[j, 0], x, atol=1e-13)
+        np.testing.assert_allclose(mapped.node_states[j, 1], v, atol=1e-13)
+        assert np.all(mapped.node_states[j, 1] > 0.0)
