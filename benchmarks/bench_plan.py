@@ -345,24 +345,36 @@ def dual_and_terrain(repeats: int) -> None:
     instant_data = dict(data, dual_support={"enabled": False})
     instant = footplan.scenario_from_dict(instant_data)
     n = max(10, repeats // 4)
-    t_dual = statistics.median(time_calls(lambda: footplan.plan(dual), n, 2)) * 1e3
-    t_inst = statistics.median(time_calls(lambda: footplan.plan(instant), n, 2)) * 1e3
+    # dual and instant plans alternate, so that the VM's drifting speed hits both alike
+    pairs = [(time_calls(lambda: footplan.plan(dual), 1, 1 if i == 0 else 0)[0],
+              time_calls(lambda: footplan.plan(instant), 1, 1 if i == 0 else 0)[0])
+             for i in range(n)]  # fmt: skip
+    t_dual = statistics.median(p[0] for p in pairs) * 1e3
+    t_inst = statistics.median(p[1] for p in pairs) * 1e3
+    t_dual_min = min(p[0] for p in pairs) * 1e3
     plan_dual = footplan.plan(dual)
+    stage_runs = [footplan.plan(dual).diagnostics.timings_s for _ in range(9)]
+    long = footplan.scenario_from_dict(rough_blocks(5 * DUAL_STEPS, DUAL_SEED))
+    t_long = statistics.median(time_calls(lambda: footplan.plan(long), max(5, n // 5), 1)) * 1e3
     t_sample = statistics.median(time_calls(lambda: plan_dual.sample(SAMPLE_RATE_HZ), 5, 1)) * 1e3
     t_both = (
         statistics.median(time_calls(lambda: footplan.plan(dual).sample(SAMPLE_RATE_HZ), 5, 1))
         * 1e3
     )
-    stages = plan_dual.diagnostics.timings_s
+    stages = {k: statistics.median(r[k] for r in stage_runs) for k in stage_runs[0]}
     print(
         f"dual support and terrain: rough_blocks({DUAL_STEPS}, seed {DUAL_SEED}) — blocks "
         "terrain, footholds from the terrain, automatic CoM surface, dual fraction 0.2"
     )
     print(
         f"  plan() with dual support, lateral solve, forces, swings: {t_dual:.2f} ms median "
-        f"(target ≤ {DUAL_TARGET_MS:g} ms: {'PASS' if t_dual <= DUAL_TARGET_MS else 'FAIL'})"
+        f"(target ≤ {DUAL_TARGET_MS:g} ms: {'PASS' if t_dual <= DUAL_TARGET_MS else 'FAIL'}); "
+        f"minimum {t_dual_min:.2f} ms; no cache carries over between plan() calls"
     )
-    print("  stages (ms): " + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in stages.items()))
+    print("  stages (median ms): " + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in stages.items()))
+    print(
+        f"  {5 * DUAL_STEPS} steps: {t_long:.2f} ms (growth ×{t_long / t_dual:.2f} for ×5 steps)"
+    )
     print(
         f"  same plan with instant switches (baseline): {t_inst:.2f} ms; "
         f"ratio dual/instant {t_dual / t_inst:.2f}"
