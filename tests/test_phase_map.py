@@ -78,9 +78,7 @@ def test_recorded_node_states_match_the_pieces(seed):
     caches, x0, v0, _ = _dual_starts(scenario)
     mapped = phase_map(caches, x0, v0)
     for j, cache in enumerate(caches):
-        pieces = tuple(
-            PivotPiece(a, b, cache.get(i), c, bd) for a, b, i, c, bd in mapped.pieces[j]
-        )
+        pieces = tuple(PivotPiece(a, b, cache.get(i), c, bd) for a, b, i, c, bd in mapped.pieces[j])
         fresh = DualPhaseMotion(cache.step, cache.duration, cache.trailing, cache.leading, pieces)
         x, v = fresh.node_states([p.sagittal for p in pieces])
         np.testing.assert_allclose(mapped.node_states[j, 0], x, atol=1e-13)

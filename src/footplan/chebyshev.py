@@ -46,22 +46,6 @@ def chebyshev_grid(order: int) -> ChebyshevGrid:
     return ChebyshevGrid(u, d_u, d2, w)
 
 
-def barycentric_weights(grid: ChebyshevGrid, u: float) -> FloatArray:
-    """L(u) with f(u) = L(u) · f(nodes) at one point (one-hot when u is a node)."""
-    diff = u - grid.nodes
-    if not diff.all():  # u is a node
-        out = np.zeros(grid.nodes.size)
-        out[int(np.argmin(np.abs(diff)))] = 1.0
-        return out
-    w = grid.weights / diff
-    return np.asarray(w / w.sum(), dtype=np.float64)
-
-
-def interpolate(grid: ChebyshevGrid, u: float, values: FloatArray) -> FloatArray:
-    """Rows of ``values`` (k, M+1), given at the nodes, interpolated at one point u."""
-    return np.asarray(values @ barycentric_weights(grid, u), dtype=np.float64)
-
-
 def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
     """Rows L(u_i) with f(u_i) = L(u_i) · f(nodes), barycentric formula."""
     u = np.atleast_1d(np.asarray(u, dtype=float))
@@ -76,37 +60,17 @@ def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
     return np.asarray(mat, dtype=np.float64)
 
 
-def solve_linear_ivp(
-    grid: ChebyshevGrid, duration: float, coefficient: FloatArray, forcings: FloatArray
-) -> FloatArray:
-    """Fundamental and particular solutions of ÿ = c(t) y + f(t) on t ∈ [0, duration].
-
-    ``coefficient`` holds c at the nodes; ``forcings`` is (n_f, M+1). Returns values at the
-    nodes, shape (2 + n_f, M+1): h₁ (y(0)=1, ẏ(0)=0), h₂ (y(0)=0, ẏ(0)=1), then one particular
-    solution per forcing with zero initial state. The ODE is collocated at the interior nodes
-    and the two initial conditions replace the end rows (a square, well-posed system).
-    """
-    m = grid.nodes.size - 1
-    t2 = duration * duration
-    a = grid.diff2.copy()
-    a[np.diag_indices(m + 1)] -= t2 * coefficient
-    a[0, :] = 0.0
-    a[0, 0] = 1.0  # y(0)
-    a[m, :] = grid.diff[0, :]  # dy/du(0) = T ẏ(0)
-    rhs = np.zeros((m + 1, 2 + forcings.shape[0]))
-    rhs[0, 0] = 1.0
-    rhs[m, 1] = duration
-    rhs[1:m, 2:] = t2 * forcings[:, 1:m].T
-    return np.asarray(np.linalg.solve(a, rhs).T, dtype=float)
-
-
 def solve_linear_ivp_batch(
     grid: ChebyshevGrid, durations: FloatArray, coefficients: FloatArray, forcings: FloatArray
 ) -> FloatArray:
-    """:func:`solve_linear_ivp` for n problems in one stacked solve.
+    """Fundamental and particular solutions of ÿ = c(t) y + f(t) on t ∈ [0, T], n problems at
+    once (one stacked LAPACK call).
 
-    ``durations`` (n,), ``coefficients`` (n, M+1), ``forcings`` (n, n_f, M+1); returns
-    (n, 2 + n_f, M+1). One LAPACK call for all systems instead of one per problem.
+    ``durations`` (n,) are the T; ``coefficients`` (n, M+1) hold c at the nodes; ``forcings``
+    (n, n_f, M+1). Returns values at the nodes, (n, 2 + n_f, M+1): h₁ (y(0)=1, ẏ(0)=0),
+    h₂ (y(0)=0, ẏ(0)=1), then one particular solution per forcing with zero initial state. The
+    ODE is collocated at the interior nodes and the two initial conditions replace the end rows
+    (a square, well-posed system).
     """
     n = durations.size
     m = grid.nodes.size - 1

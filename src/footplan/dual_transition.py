@@ -35,14 +35,12 @@ class DualSwitch:
     """A solved dual-support transition k → k+1.
 
     ``start_after_apex`` is τ_s (from apex k to the phase start); ``end_before_apex`` the time
-    from the phase end to apex k+1; ``offset`` how far the phase is shifted from being centred
-    on the instant switch, as a fraction of its length; ``motion`` the CoM during the phase.
+    from the phase end to apex k+1; ``motion`` the CoM during the phase.
     """
 
     start_after_apex: float
     duration: float
     end_before_apex: float
-    offset: float
     start_x: float
     start_velocity: float
     end_x: float
@@ -50,25 +48,15 @@ class DualSwitch:
     motion: DualPhaseMotion
 
 
-def _residual_and_slope(
-    tau: float, forward: StanceMotion, backward: StanceMotion, cache: BasisCache
-) -> tuple[float, float] | None:
-    """(r(τ), dr/dτ); ``None`` when the phase would end at or past apex k+1.
-
-    dr/dτ = (∂ẋ_e − (dẋ_{k+1}/dx) ∂x_e) · (ẋ₀, ẍ₀), with ∂(x_e, ẋ_e)/∂(x₀, ẋ₀) the phase's
-    Jacobian and dẋ/dx = ẍ/ẋ along the backward curve.
-    """
-    x0, v0 = forward.state_at_time(tau)
-    result = phase_map([cache], np.array([x0]), np.array([v0]))
-    return _slope(forward, backward, x0, v0, float(result.x_end[0]), float(result.v_end[0]),
-                  result.jacobian[0].tolist())  # fmt: skip
-
-
 def _slope(
     forward: StanceMotion, backward: StanceMotion, x0: float, v0: float, x_end: float,
     v_end: float, jac: list[float],
 ) -> tuple[float, float] | None:  # fmt: skip
-    """(r, dr/dτ) from one phase-map evaluation (``None`` past apex k+1)."""
+    """(r, dr/dτ) from one phase-map evaluation (``None`` past apex k+1).
+
+    dr/dτ = (∂ẋ_e − (dẋ_{k+1}/dx) ∂x_e) · (ẋ₀, ẍ₀), with ∂(x_e, ẋ_e)/∂(x₀, ẋ₀) the phase's
+    Jacobian and dẋ/dx = ẍ/ẋ along the backward curve.
+    """
     if x_end >= backward.foot_x:
         return None
     a0 = forward.acceleration_at(x0)
@@ -82,7 +70,10 @@ def _residual(
     tau: float, forward: StanceMotion, backward: StanceMotion, cache: BasisCache
 ) -> float | None:
     """r(τ); ``None`` when the phase would end at or past apex k+1."""
-    out = _residual_and_slope(tau, forward, backward, cache)
+    x0, v0 = forward.state_at_time(tau)
+    result = phase_map([cache], np.array([x0]), np.array([v0]), record=False)
+    out = _slope(forward, backward, x0, v0, float(result.x_end[0]), float(result.v_end[0]),
+                 result.jacobian[0].tolist())  # fmt: skip
     return None if out is None else out[0]
 
 
@@ -149,23 +140,20 @@ def solve_dual_transitions(jobs: Sequence[Job]) -> list[DualSwitch]:
     :func:`footplan.moving_pivot.prepare_caches` can fill the caches in one solve beforehand.
     Raises :class:`DualSupportTooLongError` for the first transition whose phase does not fit.
     """
-    taus = _newton(jobs)
-    for j, (forward, backward, instant, cache) in enumerate(jobs):
-        if taus[j] is None:
-            taus[j] = _fallback(forward, backward, instant, cache)
-    starts = [jobs[j][0].state_at_time(tau) for j, tau in enumerate(_known(taus))]
+    taus = [tau if tau is not None else _fallback(*job)
+            for tau, job in zip(_newton(jobs), jobs, strict=True)]  # fmt: skip
+    starts = [job[0].state_at_time(tau) for job, tau in zip(jobs, taus, strict=True)]
     motions = dual_motions([job[3] for job in jobs], np.array([s[0] for s in starts]),
                            np.array([s[1] for s in starts]))  # fmt: skip
     out = []
-    for (_, backward, instant, cache), tau, (x0, v0), motion in zip(
-        jobs, _known(taus), starts, motions, strict=True
+    for (_, backward, _, cache), tau, (x0, v0), motion in zip(
+        jobs, taus, starts, motions, strict=True
     ):
         check_moving_forward(motion)
         x_end, v_end = motion.end_state
         out.append(DualSwitch(
             start_after_apex=tau,
             duration=cache.duration,
-            offset=(tau - instant.time_after_apex) / cache.duration + 0.5,
             end_before_apex=-backward.time_at(x_end),
             start_x=x0,
             start_velocity=v0,
@@ -173,12 +161,6 @@ def solve_dual_transitions(jobs: Sequence[Job]) -> list[DualSwitch]:
             end_velocity=v_end,
             motion=motion,
         ))  # fmt: skip
-    return out
-
-
-def _known(taus: list[float | None]) -> list[float]:
-    out = [t for t in taus if t is not None]
-    assert len(out) == len(taus)
     return out
 
 

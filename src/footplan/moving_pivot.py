@@ -30,6 +30,7 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -91,10 +92,6 @@ class PivotBasis:
         return mat @ self.values.T, mat @ self.rates.T
 
     @cached_property
-    def node_times(self) -> FloatArray:
-        return np.asarray(chebyshev_grid(CHEBYSHEV_ORDER).nodes * self.duration)
-
-    @cached_property
     def stacked(self) -> FloatArray:
         return np.asarray(np.vstack((self.values, self.rates)), dtype=np.float64)
 
@@ -107,36 +104,11 @@ def _heights(
             pendulum_height(segment, leading[0], leading[2]))  # fmt: skip
 
 
-def pivot_basis(
-    segment: Segment,
-    duration: float,
-    trailing: tuple[float, float, float],
-    leading: tuple[float, float, float],
-    gravity: float,
-    *,
-    step: int,
-) -> PivotBasis:
-    """Solve the four reference motions on ``segment`` for a phase of ``duration`` seconds."""
-    heights = _heights(segment, trailing, leading)
-    for j, h in zip((step, step + 1), heights, strict=True):
-        if h <= 0.0:
-            raise PendulumHeightError(
-                f"transition {step} → {step + 1}: during dual support the CoM surface segment "
-                f"{segment.number} is {h:.4f} m above foot {j}; the pendulum height must be "
-                "positive",
-                step=step, segment=segment.number, height=h,
-                remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
-            )  # fmt: skip
-    return solve_bases([(segment, duration, heights[0], heights[1])], gravity)[0]
-
-
-def solve_bases(
-    jobs: Sequence[tuple[Segment, float, float, float]], gravity: float
-) -> list[PivotBasis]:
-    """The bases of several (segment, T, h_k, h_{k+1}) in one stacked collocation solve.
+def solve_bases(jobs: Sequence[tuple[Segment, float, float, float, float]]) -> list[PivotBasis]:
+    """The bases of several (segment, T, h_k, h_{k+1}, g) in one stacked collocation solve.
 
     λ at the nodes is g / (h_k + s (h_{k+1} − h_k)); the forcings are −λ(1 − s) and −λ s.
-    Heights must be positive (:func:`pivot_basis` checks and reports them).
+    Heights must be positive (:meth:`BasisCache.get` checks and reports them).
     """
     if not jobs:
         return []
@@ -145,6 +117,7 @@ def solve_bases(
     durations = np.array([job[1] for job in jobs])
     h_k = np.array([job[2] for job in jobs])[:, None]
     h_k1 = np.array([job[3] for job in jobs])[:, None]
+    gravity = np.array([job[4] for job in jobs])[:, None]
     lam = gravity / (h_k + s * (h_k1 - h_k))
     forcings = np.stack((-lam * (1.0 - s), -lam * s), axis=1)
     values = solve_linear_ivp_batch(grid, durations, lam, forcings)
@@ -152,8 +125,8 @@ def solve_bases(
     values.setflags(write=False)
     rates.setflags(write=False)
     return [
-        PivotBasis(seg, duration, hk, hk1, gravity, values[i], rates[i])
-        for i, (seg, duration, hk, hk1) in enumerate(jobs)
+        PivotBasis(seg, duration, hk, hk1, g, values[i], rates[i])
+        for i, (seg, duration, hk, hk1, g) in enumerate(jobs)
     ]
 
 
@@ -277,7 +250,8 @@ class DualPhaseMotion:
         coefs: list[Quad] = [(y0, vy0, y_trailing, y_leading)]
         for vp, rp, vn, rn in self._boundaries:
             c = coefs[-1]
-            coefs.append(_match(vn, rn, (_dot4(vp, c), _dot4(rp, c)), y_trailing, y_leading))
+            c1, c2 = match_coefficients(vn, rn, _dot4(vp, c), _dot4(rp, c), y_trailing, y_leading)
+            coefs.append((c1, c2, y_trailing, y_leading))
         return coefs
 
     def node_states(self, coefficients: list[Quad]) -> tuple[FloatArray, FloatArray]:
@@ -348,12 +322,17 @@ class DualPhaseMotion:
         return _dot4(values, c), _dot4(rates, c)
 
 
-def _match(v: Quad, r: Quad, state: tuple[float, float], c_k: float, c_k1: float) -> Quad:
-    """Solve [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts, at one time."""
-    rhs_p = state[0] - v[2] * c_k - v[3] * c_k1
-    rhs_v = state[1] - r[2] * c_k - r[3] * c_k1
+def match_coefficients(v: Any, r: Any, position: Any, velocity: Any, c_k: Any, c_k1: Any
+                       ) -> tuple[Any, Any]:  # fmt: skip
+    """(c₁, c₂) solving [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts at one time.
+
+    ``v`` and ``r`` index as (h₁, h₂, p₁, p₂) values and rates there: floats (one phase) or
+    columns of arrays (many phases at once, :mod:`footplan.phase_map`).
+    """
+    rhs_p = position - v[2] * c_k - v[3] * c_k1
+    rhs_v = velocity - r[2] * c_k - r[3] * c_k1
     det = v[0] * r[1] - v[1] * r[0]
-    return ((rhs_p * r[1] - v[1] * rhs_v) / det, (v[0] * rhs_v - r[0] * rhs_p) / det, c_k, c_k1)
+    return (rhs_p * r[1] - v[1] * rhs_v) / det, (v[0] * rhs_v - r[0] * rhs_p) / det
 
 
 class BasisCache:
@@ -379,7 +358,7 @@ class BasisCache:
     def likely_segments(self) -> list[tuple[int, Segment, float, float]]:
         """(index, segment, h_k, h_{k+1}) of the segments between the two feet with positive
         heights: those a phase from apex k to apex k+1 can cross (others are solved on demand,
-        with the height check of :func:`pivot_basis`)."""
+        with the height check of :meth:`get`)."""
         first = self.surface.segment_index_at(self.trailing[0], side="right")
         last = self.surface.segment_index_at(self.leading[0], side="left")
         out = []
@@ -391,26 +370,33 @@ class BasisCache:
         return out
 
     def get(self, index: int) -> PivotBasis:
+        """The bases on segment ``index``, solved on first use (with the height check)."""
         if index not in self._bases:
-            self._bases[index] = pivot_basis(
-                self.surface.segment(index), self.duration, self.trailing, self.leading,
-                self.gravity, step=self.step,
-            )  # fmt: skip
+            segment = self.surface.segment(index)
+            heights = _heights(segment, self.trailing, self.leading)
+            step = self.step
+            for j, h in zip((step, step + 1), heights, strict=True):
+                if h <= 0.0:
+                    raise PendulumHeightError(
+                        f"transition {step} → {step + 1}: during dual support the CoM surface "
+                        f"segment {segment.number} is {h:.4f} m above foot {j}; the pendulum "
+                        "height must be positive",
+                        step=step, segment=segment.number, height=h,
+                        remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
+                    )  # fmt: skip
+            job = (segment, self.duration, heights[0], heights[1], self.gravity)
+            self._bases[index] = solve_bases([job])[0]
         return self._bases[index]
 
 
 def prepare_caches(caches: Sequence[BasisCache]) -> None:
     """Fill the caches of several transitions with the bases of their likely segments, in one
     stacked solve (:func:`solve_bases`): the shooting then finds them ready."""
-    requests = [(c, i, seg, hk, hk1) for c in caches for i, seg, hk, hk1 in c.likely_segments()]
-    by_gravity: dict[float, list[int]] = {}
-    for n, (c, *_rest) in enumerate(requests):
-        by_gravity.setdefault(c.gravity, []).append(n)
-    for gravity, members in by_gravity.items():
-        jobs = [(requests[n][2], requests[n][0].duration, requests[n][3], requests[n][4])
-                for n in members]  # fmt: skip
-        for n, basis in zip(members, solve_bases(jobs, gravity), strict=True):
-            requests[n][0]._bases[requests[n][1]] = basis
+    requests = [(c, i, (seg, c.duration, hk, hk1, c.gravity))
+                for c in caches for i, seg, hk, hk1 in c.likely_segments()]  # fmt: skip
+    bases = solve_bases([job for _, _, job in requests])
+    for (cache, index, _), basis in zip(requests, bases, strict=True):
+        cache._bases[index] = basis
 
 
 def check_moving_forward(motion: DualPhaseMotion) -> None:

@@ -38,6 +38,7 @@ from footplan.moving_pivot import (
     PivotPiece,
     Quad,
     load_ratio,
+    match_coefficients,
 )
 
 FloatArray = NDArray[np.float64]
@@ -135,7 +136,9 @@ def phase_map(
                 boundary[j] = (_quad(o[:4]), _quad(o[4:]), _quad(w[:4]), _quad(w[4:]))
         for j in idx.tolist():
             seg[j] += 1
-        coef[idx] = _match(new, x_b[cross], v_c, feet[idx])
+        c1, c2 = match_coefficients(new[:, :4].T, new[:, 4:].T, x_b[cross], v_c,
+                                    feet[idx, 0], feet[idx, 1])  # fmt: skip
+        coef[idx] = np.column_stack((c1, c2, feet[idx]))
         t_from[idx] = t_c
         active = idx
     return PhaseMap(x_end, v_end, jac_end, pieces, nodes)
@@ -178,17 +181,6 @@ def _lam(bases: list[PivotBasis], s: FloatArray) -> FloatArray:
     h_k1 = np.array([b.height_leading for b in bases])
     g = np.array([b.gravity for b in bases])
     return np.asarray(g / (h_k + s * (h_k1 - h_k)))
-
-
-def _match(new: FloatArray, x_b: FloatArray, v_c: FloatArray, feet: FloatArray) -> FloatArray:
-    """Coefficients (c₁, c₂, x_k, x_{k+1}) on the next segment with x = x_b, ẋ = v_c at the
-    crossing: [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts."""
-    rhs_p = x_b - new[:, 2] * feet[:, 0] - new[:, 3] * feet[:, 1]
-    rhs_v = v_c - new[:, 6] * feet[:, 0] - new[:, 7] * feet[:, 1]
-    det = new[:, 0] * new[:, 5] - new[:, 1] * new[:, 4]
-    c1 = (rhs_p * new[:, 5] - new[:, 1] * rhs_v) / det
-    c2 = (new[:, 0] * rhs_v - new[:, 4] * rhs_p) / det
-    return np.column_stack((c1, c2, feet))
 
 
 def _mul(a: FloatArray, b: FloatArray) -> FloatArray:
