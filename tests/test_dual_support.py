@@ -316,9 +316,9 @@ def test_force_identities_random(seed, n, fraction):
     assert math.isfinite(result.diagnostics.min_friction_margin)
 
 
-def test_internal_force_maximises_the_worst_margin():
+def test_internal_force_maximises_the_worst_margin(implementation):
     """The closed-form τ is at least as good as the best of a dense grid of τ (random forces,
-    load ratios, tilted normals)."""
+    load ratios, tilted normals), compiled or in numpy."""
     from footplan.contact_forces import friction_margin, split_dual
 
     rng = np.random.default_rng(3)

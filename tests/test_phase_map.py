@@ -36,7 +36,7 @@ def rough():
     return caches, x0, v0, result
 
 
-def test_batched_equals_one_at_a_time(rough):
+def test_batched_equals_one_at_a_time(rough, implementation):
     caches, x0, v0, _ = rough
     batched = phase_map(caches, x0, v0)
     assert sum(len(p) for p in batched.pieces) > len(caches)  # breakpoints are crossed
@@ -48,7 +48,7 @@ def test_batched_equals_one_at_a_time(rough):
         assert [p[2] for p in alone.pieces[0]] == [p[2] for p in batched.pieces[j]]
 
 
-def test_jacobian_matches_finite_differences(rough):
+def test_jacobian_matches_finite_differences(rough, implementation):
     caches, x0, v0, _ = rough
     base = phase_map(caches, x0, v0, record=False)
     h = 1e-6
@@ -61,7 +61,7 @@ def test_jacobian_matches_finite_differences(rough):
         np.testing.assert_allclose(base.jacobian[:, 2 + col], d_v, rtol=1e-6, atol=1e-7)
 
 
-def test_plan_meets_the_end_state_it_shoots_for(rough):
+def test_plan_meets_the_end_state_it_shoots_for(rough, implementation):
     """The recorded end state is the motion's and lands on the curve through apex k+1."""
     caches, x0, v0, result = rough
     mapped = phase_map(caches, x0, v0)
@@ -73,7 +73,7 @@ def test_plan_meets_the_end_state_it_shoots_for(rough):
 
 
 @pytest.mark.parametrize("seed", [3, 17, 2012])
-def test_recorded_node_states_match_the_pieces(seed):
+def test_recorded_node_states_match_the_pieces(seed, implementation):
     scenario = feasible_scenario(seed, steps=6, dual=True)
     caches, x0, v0, _ = _dual_starts(scenario)
     mapped = phase_map(caches, x0, v0)

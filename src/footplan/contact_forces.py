@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.kernels import compiled
+
 FloatArray = NDArray[np.float64]
 
 
@@ -67,8 +69,34 @@ def split_dual(
 
     Feet, normals and μ may be given per sample (rows) or once for all. The optimum is found
     in closed form where one margin's peak lies under the other, else by ``iterations // 3``
-    safeguarded Newton steps on the crossing of the two margins (to rounding).
+    safeguarded Newton steps on the crossing of the two margins (to rounding). Runs the
+    compiled loop of :mod:`footplan.kernels.split_dual` when numba is installed (results
+    equal to rounding), else — and wherever that result is not finite — the numpy code.
     """
+    kernel = compiled("split_dual")
+    if kernel is not None:
+        n = net.shape[0]
+
+        def rows(a: FloatArray | float, width: int) -> FloatArray:
+            shape = (n, width) if width else (n,)
+            return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape))
+
+        out = (np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n))
+        kernel(rows(net, 3), rows(s, 0), rows(q_trailing, 3), rows(q_leading, 3),
+               rows(normal_trailing, 3), rows(mu_trailing, 0), rows(normal_leading, 3),
+               rows(mu_leading, 0), iterations, *out)  # fmt: skip
+        if all(np.isfinite(a).all() for a in out):
+            return out
+    return _split_dual_numpy(net, s, q_trailing, q_leading, normal_trailing, mu_trailing,
+                             normal_leading, mu_leading, iterations)  # fmt: skip
+
+
+def _split_dual_numpy(
+    net: FloatArray, s: FloatArray, q_trailing: FloatArray, q_leading: FloatArray,
+    normal_trailing: FloatArray, mu_trailing: float | FloatArray, normal_leading: FloatArray,
+    mu_leading: float | FloatArray, iterations: int,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """:func:`split_dual` in batched numpy."""
     e = np.asarray(q_leading, dtype=float) - np.asarray(q_trailing, dtype=float)
     e = e / np.linalg.norm(e, axis=-1, keepdims=True)
     e = np.broadcast_to(e, net.shape)

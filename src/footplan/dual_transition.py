@@ -24,8 +24,9 @@ import numpy as np
 from scipy.optimize import brentq
 
 from footplan.errors import DualSupportTooLongError
+from footplan.kernels import compiled
 from footplan.moving_pivot import BasisCache, DualPhaseMotion, check_moving_forward
-from footplan.phase_map import dual_motions, phase_map
+from footplan.phase_map import BasisBank, dual_motions, phase_map
 from footplan.stance import StanceMotion
 from footplan.transition import Switch
 
@@ -140,11 +141,15 @@ def solve_dual_transitions(jobs: Sequence[Job]) -> list[DualSwitch]:
     :func:`footplan.moving_pivot.prepare_caches` can fill the caches in one solve beforehand.
     Raises :class:`DualSupportTooLongError` for the first transition whose phase does not fit.
     """
+    if not jobs:
+        return []
+    caches = [job[3] for job in jobs]
+    bank = BasisBank(caches) if compiled("phase_map") is not None else None  # arrays for numba
     taus = [tau if tau is not None else _fallback(*job)
-            for tau, job in zip(_newton(jobs), jobs, strict=True)]  # fmt: skip
+            for tau, job in zip(_newton(jobs, bank), jobs, strict=True)]  # fmt: skip
     starts = [job[0].state_at_time(tau) for job, tau in zip(jobs, taus, strict=True)]
-    motions = dual_motions([job[3] for job in jobs], np.array([s[0] for s in starts]),
-                           np.array([s[1] for s in starts]))  # fmt: skip
+    motions = dual_motions(caches, np.array([s[0] for s in starts]),
+                           np.array([s[1] for s in starts]), bank=bank)  # fmt: skip
     out = []
     for (_, backward, _, cache), tau, (x0, v0), motion in zip(
         jobs, taus, starts, motions, strict=True
@@ -164,7 +169,7 @@ def solve_dual_transitions(jobs: Sequence[Job]) -> list[DualSwitch]:
     return out
 
 
-def _newton(jobs: Sequence[Job]) -> list[float | None]:
+def _newton(jobs: Sequence[Job], bank: BasisBank | None) -> list[float | None]:
     """Newton iterations on r(τ) from the centred guesses, every transition at once
     (quadratic: ~3 evaluations, stopping once the predicted error is below 1e-11 s); ``None``
     for a transition whose iterates leave the valid range or do not converge in 10 (the caller
@@ -178,8 +183,9 @@ def _newton(jobs: Sequence[Job]) -> list[float | None]:
         if not active:
             break
         starts = [jobs[j][0].state_at_time(tau[j]) for j in active]
+        subset = bank.select(active) if bank and len(active) < len(jobs) else bank
         result = phase_map([jobs[j][3] for j in active], np.array([s[0] for s in starts]),
-                           np.array([s[1] for s in starts]), record=False)  # fmt: skip
+                           np.array([s[1] for s in starts]), record=False, bank=subset)  # fmt: skip
         ends = zip(result.x_end.tolist(), result.v_end.tolist(), result.jacobian.tolist(),
                    strict=True)  # fmt: skip
         still = []

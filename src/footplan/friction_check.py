@@ -113,10 +113,13 @@ def check_friction(plan: Plan, traj: Trajectory | None = None) -> FrictionSummar
         worst = same[int(np.argmin(margin[bad[same]]))]
         raise _friction_error(plan, traj, int(bad[worst]), needs[worst], max(needs))
     two = traj.phase != "single"
-    for k in np.unique(traj.stance_step[two]):
-        mask = two & (traj.stance_step == k)
-        summary.dual_min_margin[int(k)] = float(np.nanmin(margin[mask]))
-        summary.dual_max_internal[int(k)] = float(np.max(np.abs(traj.internal_force[mask])))
+    steps, which = np.unique(traj.stance_step[two], return_inverse=True)
+    lowest = np.full(steps.size, np.nan)
+    np.fmin.at(lowest, which, margin[two])  # fmin: NaN only where all are NaN, as nanmin
+    largest = np.zeros(steps.size)
+    np.maximum.at(largest, which, np.abs(traj.internal_force[two]))
+    summary.dual_min_margin.update(zip(steps.tolist(), lowest.tolist(), strict=True))
+    summary.dual_max_internal.update(zip(steps.tolist(), largest.tolist(), strict=True))
     return summary
 
 

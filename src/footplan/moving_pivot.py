@@ -65,14 +65,23 @@ class PivotBasis:
     height_trailing: float
     height_leading: float
     gravity: float
-    values: FloatArray  # (4, M+1)
-    rates: FloatArray  # (4, M+1), d/dt
+    stacked: FloatArray  # (8, M+1): values of h₁, h₂, p₁, p₂, then their time derivatives
+
+    @property
+    def values(self) -> FloatArray:
+        """h₁, h₂, p₁, p₂ at the nodes, (4, M+1)."""
+        return self.stacked[:4]
+
+    @property
+    def rates(self) -> FloatArray:
+        """Their time derivatives at the nodes, (4, M+1)."""
+        return self.stacked[4:]
 
     @cached_property
     def end(self) -> tuple[Quad, Quad]:
         """(values, rates) at t = T (the last node), as plain floats for fast shooting."""
-        v, r = self.values[:, -1].tolist(), self.rates[:, -1].tolist()
-        return (v[0], v[1], v[2], v[3]), (r[0], r[1], r[2], r[3])
+        e = self.stacked[:, -1].tolist()
+        return (e[0], e[1], e[2], e[3]), (e[4], e[5], e[6], e[7])
 
     def lam(self, t: FloatArray) -> FloatArray:
         """λ(t) = g / (h_k + s (h_{k+1} − h_k))."""
@@ -90,10 +99,6 @@ class PivotBasis:
         """(values, rates) of the four solutions at times t: arrays (n, 4)."""
         mat = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), np.asarray(t) / self.duration)
         return mat @ self.values.T, mat @ self.rates.T
-
-    @cached_property
-    def stacked(self) -> FloatArray:
-        return np.asarray(np.vstack((self.values, self.rates)), dtype=np.float64)
 
 
 def _heights(
@@ -121,11 +126,10 @@ def solve_bases(jobs: Sequence[tuple[Segment, float, float, float, float]]) -> l
     lam = gravity / (h_k + s * (h_k1 - h_k))
     forcings = np.stack((-lam * (1.0 - s), -lam * s), axis=1)
     values = solve_linear_ivp_batch(grid, durations, lam, forcings)
-    rates = values @ grid.diff.T / durations[:, None, None]
-    values.setflags(write=False)
-    rates.setflags(write=False)
+    stacked = np.concatenate((values, values @ grid.diff.T / durations[:, None, None]), axis=1)
+    stacked.setflags(write=False)
     return [
-        PivotBasis(seg, duration, hk, hk1, g, values[i], rates[i])
+        PivotBasis(seg, duration, hk, hk1, g, stacked[i])
         for i, (seg, duration, hk, hk1, g) in enumerate(jobs)
     ]
 

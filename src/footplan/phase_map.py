@@ -24,11 +24,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from footplan.chebyshev import chebyshev_grid, interpolation_matrix
+from footplan.kernels import compiled
 from footplan.moving_pivot import (
     CHEBYSHEV_ORDER,
     BasisCache,
@@ -62,10 +64,35 @@ class PhaseMap:
 
 
 def phase_map(
+    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True,
+    bank: BasisBank | None = None,
+) -> PhaseMap:  # fmt: skip
+    """The phase map of transition ``caches[j]`` from (x0[j], v0[j]), for every j; with
+    ``record=False`` the pieces are not kept (Newton iterations need only the end states).
+    ``bank`` (of these caches) saves rebuilding it, when the caller maps them repeatedly.
+
+    Runs the compiled loop of :mod:`footplan.kernels.phase_map` when numba is installed (the
+    ``fast`` extra) and not disabled with ``FOOTPLAN_NUMBA=0``, else the batched numpy code
+    (:func:`phase_map_numpy`), which also takes over if a compiled result is not finite; the
+    two agree to rounding.
+    """
+    kernel = compiled("phase_map")
+    if kernel is None:
+        return phase_map_numpy(caches, x0, v0, record=record)
+    if bank is None or bank.caches != list(caches):
+        bank = BasisBank(caches)
+    result = _phase_map_compiled(kernel, bank, x0, v0, record)
+    if not (np.isfinite(result.x_end).all() and np.isfinite(result.v_end).all()
+            and np.isfinite(result.jacobian).all()):  # fmt: skip
+        return phase_map_numpy(caches, x0, v0, record=record)  # raises what went wrong
+    return result
+
+
+def phase_map_numpy(
     caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True
 ) -> PhaseMap:
-    """The phase map of transition ``caches[j]`` from (x0[j], v0[j]), for every j; with
-    ``record=False`` the pieces are not kept (Newton iterations need only the end states)."""
+    """:func:`phase_map` in batched numpy: all transitions advance together, one segment per
+    round (the module docstring)."""
     n = len(caches)
     x0 = np.asarray(x0, dtype=float)
     v0 = np.asarray(v0, dtype=float)
@@ -201,13 +228,99 @@ def _quad(values: Sequence[float]) -> Quad:
 
 
 def dual_motions(
-    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray
-) -> list[DualPhaseMotion]:
+    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *,
+    bank: BasisBank | None = None,
+) -> list[DualPhaseMotion]:  # fmt: skip
     """The dual phases from (x0[j], v0[j]), crossing breakpoints as the CoM reaches them."""
-    result = phase_map(caches, x0, v0)
+    result = phase_map(caches, x0, v0, bank=bank)
     return [
         DualPhaseMotion(c.step, c.duration, c.trailing, c.leading,
                         tuple(PivotPiece(a, b, c.get(i), co, bd) for a, b, i, co, bd in raw),
                         (nodes[0], nodes[1], nodes[2]))
         for c, raw, nodes in zip(caches, result.pieces, result.node_states, strict=True)
     ]  # fmt: skip
+
+
+class BasisBank:
+    """The bases held by the caches of several transitions, as the arrays the compiled loop
+    reads: ``stacked`` (B, 8, M+1), λ at the nodes (B, M+1), segment ends (B,), (h_k, h_{k+1},
+    g) (B, 3), and ``rows`` (n, S): the bank row of each (transition, segment), −1 where that
+    basis is not solved yet. Built once per shooting, :meth:`select`-ed per Newton round."""
+
+    def __init__(self, caches: Sequence[BasisCache]) -> None:
+        self.caches = list(caches)
+        surface = self.caches[0].surface
+        self.breakpoints_x = np.asarray(surface.breakpoints_x, dtype=float)
+        self.duration = np.array([c.duration for c in self.caches])
+        self.feet = np.array([(c.trailing[0], c.leading[0]) for c in self.caches]).reshape(-1, 2)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Rebuild the arrays from the caches (after bases were solved on demand)."""
+        rows = np.full((len(self.caches), self.breakpoints_x.size - 1), -1, dtype=np.int64)
+        bases: list[PivotBasis] = []
+        for j, cache in enumerate(self.caches):
+            for seg, basis in cache._bases.items():
+                rows[j, seg] = len(bases)
+                bases.append(basis)
+        self.rows = rows
+        if bases:
+            self.stacked = np.stack([b.stacked for b in bases])
+            self.lam = np.stack([b.lam_nodes for b in bases])
+        else:
+            self.stacked = np.empty((0, 8, _NODES.size))
+            self.lam = np.empty((0, _NODES.size))
+        self.x_b = np.array([b.segment.x_end for b in bases], dtype=float)
+        self.height = np.array([(b.height_trailing, b.height_leading, b.gravity) for b in bases],
+                               dtype=float).reshape(-1, 3)  # fmt: skip
+
+    def select(self, indices: Sequence[int]) -> BasisBank:
+        """The bank of the transitions ``indices`` (arrays shared, rows taken)."""
+        out = object.__new__(BasisBank)
+        idx = np.asarray(indices, dtype=np.int64)
+        out.caches = [self.caches[i] for i in idx.tolist()]
+        out.breakpoints_x = self.breakpoints_x
+        out.duration, out.feet, out.rows = self.duration[idx], self.feet[idx], self.rows[idx]
+        out.stacked, out.lam, out.x_b, out.height = self.stacked, self.lam, self.x_b, self.height
+        return out
+
+
+def _phase_map_compiled(
+    kernel: Any, bank: BasisBank, x0: FloatArray, v0: FloatArray, record: bool
+) -> PhaseMap:
+    """:func:`phase_map` by the compiled loop; segments missing from the caches are solved
+    (with :meth:`BasisCache.get`'s height check) as the loop asks for them."""
+    n = len(bank.caches)
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    v0 = np.ascontiguousarray(v0, dtype=float)
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    x_end, v_end, jac, status = np.empty(n), np.empty(n), np.empty((n, 4)), np.empty(n, np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    p = bank.rows.shape[1] if record else 1  # pieces: at most one per segment
+    times, seg = np.empty((n, p, 2)), np.empty((n, p), dtype=np.int64)
+    coef, bound = np.empty((n, p, 4)), np.empty((n, p, 16))
+    nodes = np.full((n, 3, _NODES.size), np.nan)
+    todo = np.arange(n)
+    while True:
+        kernel(bank.stacked, bank.lam, bank.x_b, bank.height, bank.rows, bank.breakpoints_x,
+               grid.nodes, grid.weights, x0, v0, bank.feet, bank.duration, todo, record,
+               CROSSING_TOLERANCE, CROSSING_ITERATIONS, x_end, v_end, jac, status, count, times,
+               seg, coef, bound, nodes)  # fmt: skip
+        todo = todo[status[todo] >= 0]
+        if not todo.size:
+            break
+        for j in todo.tolist():
+            bank.caches[j].get(int(status[j]))  # solves it, or raises PendulumHeightError
+        bank.refresh()
+    pieces: list[list[Piece]] = [[] for _ in range(n)]
+    if record:
+        k = int(count.max())
+        ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
+        cs, bs = coef[:, :k].tolist(), bound[:, :k].tolist()
+        for j, c in enumerate(count.tolist()):
+            pieces[j] = [(ts[j][0][0], ts[j][0][1], ss[j][0], _quad(cs[j][0]), None)]
+            for i in range(1, c):
+                b = bs[j][i]
+                edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
+                pieces[j].append((ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge))
+    return PhaseMap(x_end, v_end, jac, pieces, nodes)

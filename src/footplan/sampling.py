@@ -101,7 +101,7 @@ def with_contacts(
     k = stance[single]
     margin = friction_margin(force[single], normals[k], mus[k])
     _assign(left[k], single, force[single], margin, f_left, f_right, m_left, m_right)
-    residual[single] = np.linalg.norm(np.cross(feet[k] - pos[single], force[single]), axis=1)
+    residual[single] = np.linalg.norm(_cross(feet[k] - pos[single], force[single]), axis=1)
     two = ~single
     if two.any():
         k = stance[two]
@@ -116,7 +116,7 @@ def with_contacts(
         internal[two] = tau
         d = q_l - q_t
         d /= np.linalg.norm(d, axis=1)[:, None]
-        residual[two] = np.abs(np.einsum("ij,ij->i", np.cross(q_t - pos[two], force[two]), d))
+        residual[two] = np.abs(np.einsum("ij,ij->i", _cross(q_t - pos[two], force[two]), d))
     lp, lv, rp, rv, lc, rc = feet_at(plan, t, swing_feet=swing_feet)
     ll, lr = leg_lengths(plan, pos, lp, rp, lc, rc)
     return Trajectory(rate_hz, t, pos, vel, acc, stance, phase_name, cop, load, f_left,
@@ -131,11 +131,17 @@ def feet_at(plan: Plan, t: np.ndarray, *, swing_feet: bool = True) -> tuple[np.n
     n = t.size
     out = {s: (np.full((n, 3), np.nan), np.zeros((n, 3)), np.zeros(n, dtype=bool))
            for s in ("left", "right")}  # fmt: skip
-    for st in plan.steps:
-        pos, _, contact = out[st.side]
-        on = (t >= st.contact_start_time_s) & (t <= st.contact_end_time_s)
-        pos[on] = st.foot_position_world
+    for side, (pos, _, contact) in out.items():
+        # one foot's contacts follow each other in time: the last to start before t holds it
+        own = [st for st in plan.steps if st.side == side]
+        if not own:
+            continue
+        starts = np.array([st.contact_start_time_s for st in own])
+        ends = np.array([st.contact_end_time_s for st in own])
+        i = np.searchsorted(starts, t, side="right") - 1
+        on = (i >= 0) & (t <= ends[np.maximum(i, 0)])
         contact |= on
+        pos[on] = np.array([st.foot_position_world for st in own])[i[on]]
     for w in plan.swings if swing_feet else ():
         pos, vel, contact = out[w.side]
         on = (t >= w.lift_off_time_s) & (t <= w.touch_down_time_s) & ~contact
@@ -155,3 +161,10 @@ def _assign(
     lr, rr = rows[is_left], rows[~is_left]
     f_left[lr], m_left[lr] = force[is_left], margin[is_left]
     f_right[rr], m_right[rr] = force[~is_left], margin[~is_left]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a × b (np.cross costs more than the arithmetic on short arrays)."""
+    return np.column_stack((a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+                            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))  # fmt: skip

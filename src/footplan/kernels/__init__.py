@@ -1,0 +1,40 @@
+"""Compiled kernels (optional ``fast`` extra: numba) for the planner's hottest loops.
+
+Each kernel computes exactly what a numpy function of the core computes — the same formulas,
+iterations and tolerances, sample by sample instead of batched — so that numba can compile it
+to machine code. The numpy functions stay the reference: they run when numba is not installed
+or ``FOOTPLAN_NUMBA=0`` is set, and wherever a compiled result is not finite (the numpy code
+then raises the floating-point error the planner reports). The tests compare the two.
+
+* :mod:`footplan.kernels.phase_map` — the dual-support phase map (:mod:`footplan.phase_map`).
+* :mod:`footplan.kernels.split_dual` — the internal-force optimum of two contacts
+  (:func:`footplan.contact_forces.split_dual`).
+
+numba is imported on first use only; each kernel is compiled on its first call, or loaded from
+numba's on-disk cache (``__pycache__`` next to the module, or ``NUMBA_CACHE_DIR``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from typing import Any
+
+_LOADED: dict[str, Any] = {}
+
+
+def compiled(name: str) -> Any | None:
+    """The compiled kernel ``name`` (a module of this package holding a function of the same
+    name), or ``None`` when numba is missing or ``FOOTPLAN_NUMBA=0``."""
+    if os.environ.get("FOOTPLAN_NUMBA", "1") == "0":
+        return None
+    if name not in _LOADED:
+        try:
+            module = importlib.import_module(f"footplan.kernels.{name}")
+        except ImportError as err:  # numba is the optional ``fast`` extra
+            if err.name != "numba":
+                raise
+            _LOADED[name] = None
+        else:
+            _LOADED[name] = getattr(module, name)
+    return _LOADED[name]

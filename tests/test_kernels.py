@@ -1,0 +1,177 @@
+"""The numba kernels (the ``fast`` extra) compute what the numpy code computes: phase maps and
+internal-force splits agree to rounding, missing bases are solved on demand, a non-finite
+compiled result defers to numpy, and whole plans are the same either way."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import footplan
+from footplan import contact_forces, kernels, phase_map
+from footplan.generate import rough_blocks
+from footplan.moving_pivot import BasisCache, prepare_caches
+from footplan.phases import DualPhase
+
+from .scenarios import feasible_scenario
+
+pytestmark = pytest.mark.skipif(
+    kernels.compiled("phase_map") is None, reason="numba is not installed (the fast extra)"
+)
+
+
+def _caches(result):
+    caches, x0, v0 = [], [], []
+    for ph in result.phases:
+        if isinstance(ph, DualPhase):
+            m = ph.motion
+            caches.append(BasisCache(result.surface, m.duration, m.trailing, m.leading,
+                                     result.scenario.gravity, m.step))  # fmt: skip
+            x0.append(m.pieces[0].sagittal[0])
+            v0.append(m.pieces[0].sagittal[1])
+    return caches, np.array(x0), np.array(v0)
+
+
+def _assert_same_map(a, b):
+    np.testing.assert_allclose(a.x_end, b.x_end, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(a.v_end, b.v_end, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(a.jacobian, b.jacobian, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.isnan(a.node_states), np.isnan(b.node_states))
+    np.testing.assert_allclose(a.node_states, b.node_states, rtol=0, atol=1e-12)
+    assert len(a.pieces) == len(b.pieces)
+    for pa, pb in zip(a.pieces, b.pieces, strict=True):
+        assert [p[2] for p in pa] == [p[2] for p in pb]  # the same segments
+        for qa, qb in zip(pa, pb, strict=True):
+            np.testing.assert_allclose(qa[:2], qb[:2], rtol=0, atol=1e-13)  # times
+            np.testing.assert_allclose(qa[3], qb[3], rtol=0, atol=1e-12)  # coefficients
+            assert (qa[4] is None) == (qb[4] is None)
+            if qa[4] is not None:
+                np.testing.assert_allclose(np.ravel(qa[4]), np.ravel(qb[4]), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [1, 8, 2012])
+def test_compiled_phase_map_equals_numpy(seed):
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, seed)))
+    caches, x0, v0 = _caches(result)
+    prepare_caches(caches)
+    assert sum(len(c._bases) for c in caches) > len(caches)  # several segments per phase
+    for record in (True, False):
+        fast = phase_map.phase_map(caches, x0, v0, record=record)
+        slow = phase_map.phase_map_numpy(caches, x0, v0, record=record)
+        _assert_same_map(fast, slow)
+    assert sum(len(p) for p in fast.pieces) == 0  # record=False keeps no pieces
+    assert sum(len(p) for p in phase_map.phase_map(caches, x0, v0).pieces) > len(caches)
+
+
+def test_compiled_phase_map_solves_missing_bases_on_demand():
+    """Caches that were never prepared: the loop asks for each basis as it needs it."""
+    result = footplan.plan(feasible_scenario(5, steps=6, dual=True))
+    cold, x0, v0 = _caches(result)
+    warm, _, _ = _caches(result)
+    prepare_caches(warm)
+    fast = phase_map.phase_map(cold, x0, v0)
+    assert all(c._bases for c in cold)  # solved on demand
+    _assert_same_map(fast, phase_map.phase_map_numpy(warm, x0, v0))
+
+
+def test_a_shared_bank_gives_the_same_map_as_a_fresh_one():
+    result = footplan.plan(feasible_scenario(11, steps=5, dual=True))
+    caches, x0, v0 = _caches(result)
+    prepare_caches(caches)
+    bank = phase_map.BasisBank(caches)
+    _assert_same_map(phase_map.phase_map(caches, x0, v0, bank=bank),
+                     phase_map.phase_map(caches, x0, v0))  # fmt: skip
+    pick = [2, 0]
+    sub = bank.select(pick)
+    _assert_same_map(
+        phase_map.phase_map([caches[i] for i in pick], x0[pick], v0[pick], bank=sub),
+        phase_map.phase_map_numpy([caches[i] for i in pick], x0[pick], v0[pick]),
+    )
+
+
+def test_a_non_finite_compiled_result_defers_to_numpy(monkeypatch):
+    result = footplan.plan(feasible_scenario(3, steps=4, dual=True))
+    caches, x0, v0 = _caches(result)
+    kernel = kernels.compiled("phase_map")
+    calls = []
+
+    def broken(*args):
+        kernel(*args)
+        args[16][:] = np.nan  # x_end
+        calls.append(1)
+
+    monkeypatch.setitem(kernels._LOADED, "phase_map", broken)
+    out = phase_map.phase_map(caches, x0, v0)
+    assert calls
+    assert np.isfinite(out.x_end).all()
+    _assert_same_map(out, phase_map.phase_map_numpy(caches, x0, v0))
+
+
+def test_without_numba_the_kernels_are_none(monkeypatch):
+    import sys
+
+    monkeypatch.setattr(kernels, "_LOADED", {})
+    monkeypatch.setitem(sys.modules, "numba", None)  # import numba → ImportError
+    monkeypatch.delitem(sys.modules, "footplan.kernels.split_dual", raising=False)
+    assert kernels.compiled("split_dual") is None
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")
+    monkeypatch.setattr(kernels, "_LOADED", {"phase_map": object()})
+    assert kernels.compiled("phase_map") is None
+
+
+unit = st.floats(-1.0, 1.0)
+
+
+@given(
+    st.integers(0, 2**32 - 1),
+    st.floats(0.05, 2.0),
+    st.floats(0.05, 2.0),
+    st.tuples(unit, unit),
+    st.tuples(unit, unit),
+)
+def test_compiled_split_equals_numpy(seed, mu_t, mu_l, tilt_t, tilt_l):
+    rng = np.random.default_rng(seed)
+    n = 40
+    net = rng.normal(size=(n, 3)) * [120.0, 60.0, 80.0] + [0.0, 0.0, 500.0]
+    s = rng.uniform(0.0, 1.0, n)
+    s[:2] = (0.0, 1.0)  # the ends of the phase, where one foot is unloaded
+    q_t = rng.normal(size=(n, 3)) * 0.1
+    q_l = q_t + rng.uniform([0.2, -0.3, -0.3], [0.9, 0.3, 0.3], (n, 3))
+    n_t = np.array([0.4 * tilt_t[0], 0.4 * tilt_t[1], 1.0])
+    n_l = np.array([0.4 * tilt_l[0], 0.4 * tilt_l[1], 1.0])
+    n_t, n_l = n_t / np.linalg.norm(n_t), n_l / np.linalg.norm(n_l)
+    fast = contact_forces.split_dual(net, s, q_t, q_l, n_t, mu_t, n_l, mu_l)
+    slow = contact_forces._split_dual_numpy(net, s, q_t, q_l, n_t, mu_t, n_l, mu_l, 44)
+    scale = np.linalg.norm(net, axis=1)
+    for a, b in zip(fast, slow, strict=True):
+        err = np.abs(a - b).reshape(n, -1).max(axis=1)
+        assert np.all(err <= 1e-9 * scale), err.max()
+    # per-row normals and friction give the same as the shared ones
+    rows = contact_forces.split_dual(net, s, q_t, q_l, np.tile(n_t, (n, 1)), np.full(n, mu_t),
+                                     np.tile(n_l, (n, 1)), np.full(n, mu_l))  # fmt: skip
+    for a, b in zip(rows, fast, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_plan_is_the_same_with_and_without_numba(monkeypatch):
+    scenario = footplan.scenario_from_dict(rough_blocks(12, 2012))
+    fast = footplan.plan(scenario)
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")
+    slow = footplan.plan(scenario)
+    for a, b in zip(fast.transitions, slow.transitions, strict=True):
+        assert a.dual_support is not None and b.dual_support is not None
+        assert a.dual_support.start_time_s == pytest.approx(b.dual_support.start_time_s, abs=1e-12)
+        assert a.dual_support.end_x == pytest.approx(b.dual_support.end_x, abs=1e-12)
+        assert a.peak_velocity == pytest.approx(b.peak_velocity, abs=1e-12)
+        assert a.dual_support.min_friction_margin == pytest.approx(
+            b.dual_support.min_friction_margin, abs=1e-7
+        )
+    for a, b in zip(fast.steps, slow.steps, strict=True):
+        assert a.foot_position_world == pytest.approx(b.foot_position_world, abs=1e-12)
+        assert a.apex_time_s == pytest.approx(b.apex_time_s, abs=1e-12)
+    t = np.linspace(0.0, fast.duration_s, 777)
+    tf, ts = fast.sample_times(t), slow.sample_times(t)
+    np.testing.assert_allclose(tf.com_position, ts.com_position, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(tf.internal_force, ts.internal_force, rtol=0, atol=1e-6)
