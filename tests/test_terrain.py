@@ -36,6 +36,46 @@ def test_heights_blocks_ramps_slope_grid():
     )
 
 
+def _highest_by_brute_force(terrain, x, y):
+    """Height and feature id of the highest block or base at each point, block by block."""
+    h = np.full(x.size, terrain.base_height)
+    fid = np.full(x.size, -1)
+    for i, b in enumerate(terrain.blocks):
+        inside = (x >= b.x[0]) & (x <= b.x[1]) & (y >= b.y[0]) & (y <= b.y[1])
+        up = inside & (b.top > h)  # strictly higher: the first of equal blocks wins
+        h, fid = np.where(up, b.top, h), np.where(up, i, fid)
+    return h, fid
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_block_lookup_equals_testing_every_block(seed):
+    """Rows of blocks are looked up as a step function of x; bounded blocks are tested directly.
+    Random overlapping, touching, unbounded and equal-height blocks, points on every edge and one
+    float either side of it."""
+    rng = np.random.default_rng(seed)
+    blocks = []
+    for i in range(int(rng.integers(1, 14))):
+        x0 = float(rng.choice([rng.uniform(-2, 2), -1.0, 0.0, 0.5]))
+        x1 = x0 + float(rng.choice([rng.uniform(0.01, 1.5), 0.5]))
+        x0 = -math.inf if rng.random() < 0.1 else x0
+        y = (-math.inf, math.inf)
+        if rng.random() < 0.3:
+            y = (float(rng.uniform(-1, 0)), float(rng.uniform(0, 1)))
+        top = float(rng.choice([rng.uniform(-0.5, 0.5), 0.1, 0.2]))
+        blocks.append(Block((x0, x1), top, y, 0.3 if i % 3 else None))
+    terrain = Terrain(base_height=float(rng.uniform(-0.3, 0.1)), blocks=tuple(blocks))
+    edges = np.array([e for b in blocks for e in b.x if math.isfinite(e)])
+    near = (edges, np.nextafter(edges, 9.0), np.nextafter(edges, -9.0))
+    x = np.concatenate([rng.uniform(-3, 3, 400), *near])
+    y = rng.uniform(-1.2, 1.2, x.size)
+    h_ref, fid_ref = _highest_by_brute_force(terrain, x, y)
+    h, _, _, fid = terrain._layers(x, y)
+    np.testing.assert_array_equal(h, h_ref)
+    np.testing.assert_array_equal(fid, fid_ref)
+    _, _, mus = terrain.contact(x, y)
+    assert mus == [blocks[i].friction if i >= 0 else None for i in fid_ref.tolist()]
+
+
 def test_normals_of_ramps_and_lateral_slopes():
     t = Terrain(lateral_slope=0.15, ramps=(Ramp((0.0, 1.0), (0.0, 0.3)),))
     n = np.array(t.normal(0.5, 0.2))

@@ -77,6 +77,64 @@ class Terrain:
         return np.array([(*b.x, *b.y, b.top) for b in self.blocks], dtype=float).reshape(-1, 5)
 
     @cached_property
+    def _strips(self) -> tuple[FloatArray, FloatArray, NDArray[np.int64], NDArray[np.int64]]:
+        """Blocks that span all y, as a step function of x, and the ids of the others.
+
+        (knots, top per cell, block id per cell, ids of y-bounded blocks): the finite block
+        edges sorted, and cells alternating between the open intervals and the knots (cell
+        2i + 1 is knot i, cell 2i lies just before it). Within a cell the covering blocks do
+        not change, so each cell's highest block (the first of equal ones) is found once, at a
+        point inside it.
+        """
+        b = self._blocks
+        spans = np.isneginf(b[:, 2]) & np.isposinf(b[:, 3])
+        ids = np.flatnonzero(spans)
+        edges = b[ids, :2].ravel()
+        knots = np.unique(edges[np.isfinite(edges)])
+        k = knots.size
+        points = np.zeros(2 * k + 1)
+        if k:
+            points[1::2] = knots
+            points[2:-1:2] = 0.5 * (knots[:-1] + knots[1:])
+            points[0], points[-1] = knots[0] - 1.0, knots[-1] + 1.0
+        inside = (points[:, None] >= b[ids, 0]) & (points[:, None] <= b[ids, 1])
+        tops = np.where(inside, b[ids, 4], -np.inf)
+        if ids.size:
+            i = np.argmax(tops, axis=1)
+            best = tops[np.arange(points.size), i]
+            fid = np.where(np.isfinite(best), ids[i], -1)
+        else:
+            best, fid = np.full(points.size, -np.inf), np.full(points.size, -1)
+        return knots, best, fid.astype(np.int64), np.flatnonzero(~spans)
+
+    def _highest_block(self, x: FloatArray, y: FloatArray, x_lo: float, x_hi: float
+                       ) -> tuple[FloatArray, NDArray[np.int64]]:  # fmt: skip
+        """(top, id) of the highest block covering each point (the first of equal ones;
+        −inf, −1 where none does): y-spanning blocks by lookup, the others tested directly."""
+        knots, cell_top, cell_id, bounded = self._strips
+        i = np.searchsorted(knots, x, side="left")
+        if knots.size:
+            on_knot = (i < knots.size) & (knots[np.minimum(i, knots.size - 1)] == x)
+        else:
+            on_knot = np.zeros(x.size, dtype=bool)
+        cell = 2 * i + on_knot
+        top, fid = cell_top[cell], cell_id[cell]
+        b = self._blocks[bounded]
+        near = np.flatnonzero((b[:, 1] >= x_lo) & (b[:, 0] <= x_hi))
+        if near.size:
+            b = b[near]
+            xc, yc = x[:, None], y[:, None]
+            inside = (xc >= b[:, 0]) & (xc <= b[:, 1]) & (yc >= b[:, 2]) & (yc <= b[:, 3])
+            tops = np.where(inside, b[:, 4], -np.inf)
+            j = np.argmax(tops, axis=1)
+            other = tops[np.arange(x.size), j]
+            other_id = bounded[near[j]]
+            wins = (other > top) | ((other == top) & (other_id < fid) & np.isfinite(other))
+            top = np.where(wins, other, top)
+            fid = np.where(wins, other_id, fid)
+        return top, fid
+
+    @cached_property
     def _ramps(self) -> FloatArray:
         """Rows (x₀, x₁, y₀, y₁, z₀, slope) of the ramps."""
         return np.array(
@@ -119,19 +177,10 @@ class Terrain:
         fid = np.full(x.shape, -1, dtype=np.int64)
         n_blocks = len(self.blocks)
         if n_blocks:
-            b = self._blocks
-            near = np.flatnonzero((b[:, 1] >= x_lo) & (b[:, 0] <= x_hi))
-            b = b[near]
-            xc, yc = x[:, None], y[:, None]
-            inside = (xc >= b[:, 0]) & (xc <= b[:, 1]) & (yc >= b[:, 2]) & (yc <= b[:, 3])
-            tops = np.where(inside, b[:, 4], -np.inf)
-            i = np.argmax(tops, axis=1) if near.size else np.zeros(x.size, dtype=np.int64)
-            best = tops[np.arange(x.size), i] if near.size else np.full(x.size, -np.inf)
+            best, block = self._highest_block(x, y, x_lo, x_hi)
             up = best > h
             h = np.where(up, best, h)
-            gx = np.where(up, 0.0, gx)
-            gy = np.where(up, 0.0, gy)
-            fid = np.where(up, near[i] if near.size else -1, fid)
+            fid = np.where(up, block, fid)
         if self.ramps:
             r = self._ramps
             near = np.flatnonzero((r[:, 1] >= x_lo) & (r[:, 0] <= x_hi))
