@@ -147,15 +147,16 @@ class Terrain:
     ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
         """(profile height, ∂/∂x, ∂/∂y, feature id) of the highest feature at each point.
 
-        Feature ids: −1 base, 0… blocks, then ramps, then the grid. All features are tested
-        at once (points × features); the first of equally high features wins. Many points on a
-        long terrain are done in x-sorted chunks, each against the features overlapping it, so
-        the cost stays linear in the terrain's length.
+        Feature ids: −1 base, 0… blocks, then ramps, then the grid; the first of equally high
+        features wins. Blocks spanning all y are looked up (:attr:`_strips`); the other
+        features are tested at once (points × features), and many points on a long terrain in
+        x-sorted chunks, each against the features overlapping it, so that the cost stays
+        linear in the terrain's length.
         """
         shape = x.shape
         x, y = x.ravel(), y.ravel()
-        features = len(self.blocks) + len(self.ramps)
-        if x.size > CHUNK and features > 8:
+        tested = self._strips[3].size + len(self.ramps)  # features tested point by point
+        if x.size > CHUNK and tested > 8:
             order = np.argsort(x, kind="stable")
             h, gx, gy = np.empty(x.size), np.empty(x.size), np.empty(x.size)
             fid = np.empty(x.size, dtype=np.int64)
