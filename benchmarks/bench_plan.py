@@ -190,6 +190,12 @@ def print_machine() -> None:
     print(f"  python    : {platform.python_version()} ({platform.python_implementation()})")
     print(f"  numpy     : {np.__version__}")
     print(f"  footplan  : {footplan.__version__}")
+    try:
+        import numba
+
+        print(f"  numba     : {numba.__version__} (the fast extra: compiled kernels)")
+    except ImportError:
+        print("  numba     : not installed (numpy code only)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -336,22 +342,70 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def alternate(
+    fns: Sequence[Callable[[], object]], rounds: int, *, collect_each: bool = False
+) -> list[list[float]]:
+    """Wall times (s) of ``fns`` called in turn, ``rounds`` times after one untimed round, so
+    that the VM's drifting speed affects them alike. The garbage collector is disabled for the
+    whole loop, as ``timeit`` does; ``collect_each`` runs a full ``gc.collect()`` (untimed)
+    before every call instead, which leaves each call with cold memory caches."""
+    for fn in fns:
+        fn()
+    gc.collect()
+    was_enabled = gc.isenabled()
+    gc.disable()
+    times: list[list[float]] = [[] for _ in fns]
+    try:
+        for _ in range(rounds):
+            for fn, out in zip(fns, times, strict=True):
+                if collect_each:
+                    gc.collect()
+                tic = time.perf_counter()
+                fn()
+                out.append(time.perf_counter() - tic)
+    finally:
+        if was_enabled:
+            gc.enable()
+    return times
+
+
+def without_kernels(fn: Callable[[], object]) -> Callable[[], object]:
+    """``fn`` run with ``FOOTPLAN_NUMBA=0``: the numpy code instead of the compiled kernels."""
+
+    def run() -> object:
+        os.environ["FOOTPLAN_NUMBA"] = "0"
+        try:
+            return fn()
+        finally:
+            del os.environ["FOOTPLAN_NUMBA"]
+
+    return run
+
+
 def dual_and_terrain(repeats: int) -> None:
     """Dual support (issue 3) and terrain + sampling (issue 4) on the authors' random blocks."""
     from footplan.generate import rough_blocks
+    from footplan.kernels import compiled
 
     data = rough_blocks(DUAL_STEPS, DUAL_SEED)
     dual = footplan.scenario_from_dict(data)
     instant_data = dict(data, dual_support={"enabled": False})
     instant = footplan.scenario_from_dict(instant_data)
     n = max(10, repeats // 4)
-    # dual and instant plans alternate, so that the VM's drifting speed hits both alike
-    pairs = [(time_calls(lambda: footplan.plan(dual), 1, 1 if i == 0 else 0)[0],
-              time_calls(lambda: footplan.plan(instant), 1, 1 if i == 0 else 0)[0])
-             for i in range(n)]  # fmt: skip
-    t_dual = statistics.median(p[0] for p in pairs) * 1e3
-    t_inst = statistics.median(p[1] for p in pairs) * 1e3
-    t_dual_min = min(p[0] for p in pairs) * 1e3
+    kernels = compiled("phase_map") is not None
+    if kernels:
+        import numba
+
+        how = f"compiled kernels (numba {numba.__version__})"
+    else:
+        how = "numpy code (numba is not installed: pip install 'footplan[fast]' for the kernels)"
+    fns: list[Callable[[], object]] = [lambda: footplan.plan(dual), lambda: footplan.plan(instant)]
+    if kernels:
+        fns.append(without_kernels(lambda: footplan.plan(dual)))
+    warm = alternate(fns, n)
+    cold = alternate(fns, max(5, n // 2), collect_each=True)
+    t_dual, t_inst = (statistics.median(t) * 1e3 for t in warm[:2])
+    t_dual_min = min(warm[0]) * 1e3
     plan_dual = footplan.plan(dual)
     stage_runs = [footplan.plan(dual).diagnostics.timings_s for _ in range(9)]
     long = footplan.scenario_from_dict(rough_blocks(5 * DUAL_STEPS, DUAL_SEED))
@@ -366,19 +420,31 @@ def dual_and_terrain(repeats: int) -> None:
         f"dual support and terrain: rough_blocks({DUAL_STEPS}, seed {DUAL_SEED}) — blocks "
         "terrain, footholds from the terrain, automatic CoM surface, dual fraction 0.2"
     )
+    print(f"  running: {how}")
     print(
         f"  plan() with dual support, lateral solve, forces, swings: {t_dual:.2f} ms median "
         f"(target ≤ {DUAL_TARGET_MS:g} ms: {'PASS' if t_dual <= DUAL_TARGET_MS else 'FAIL'}); "
-        f"minimum {t_dual_min:.2f} ms; no cache carries over between plan() calls"
+        f"minimum {t_dual_min:.2f} ms; {n} plans alternated with the others below; no cache "
+        "carries over between plan() calls"
     )
+    if kernels:
+        t_numpy = statistics.median(warm[2]) * 1e3
+        print(
+            f"  the same without the kernels (FOOTPLAN_NUMBA=0, numpy only): {t_numpy:.2f} ms "
+            f"median (×{t_numpy / t_dual:.2f})"
+        )
     print("  stages (median ms): " + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in stages.items()))
-    print(
-        f"  {5 * DUAL_STEPS} steps: {t_long:.2f} ms (growth ×{t_long / t_dual:.2f} for ×5 steps)"
-    )
     print(
         f"  same plan with instant switches (baseline): {t_inst:.2f} ms; "
         f"ratio dual/instant {t_dual / t_inst:.2f}"
     )
+    labels = ["dual", "instant", "dual without kernels"][: len(cold)]
+    cold_ms = [
+        f"{label} {statistics.median(t) * 1e3:.2f} ms"
+        for label, t in zip(labels, cold, strict=True)
+    ]
+    print("  cold, a full gc.collect() before every call: " + ", ".join(cold_ms))
+    print(f"  {5 * DUAL_STEPS} steps: {t_long:.2f} ms (growth ×{t_long / t_dual:.2f} for ×5 steps)")
     print(
         f"  sample({SAMPLE_RATE_HZ:g}) with contact forces, internal force, margins, feet: "
         f"{t_sample:.2f} ms for {plan_dual.duration_s:.2f} s of motion "
