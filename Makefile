@@ -14,6 +14,10 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(BIN)/python -m pip install --quiet -e .
 	touch $@
 
+$(VENV)/.installed-fast: $(BIN)/activate pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[fast]'
+	touch $(VENV)/.installed $@
+
 $(VENV)/.installed-dev: $(BIN)/activate pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(VENV)/.installed $@
@@ -28,7 +32,7 @@ test: $(VENV)/.installed-dev
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
 
-bench: $(VENV)/.installed
+bench: $(VENV)/.installed-fast
 	$(BIN)/python benchmarks/bench_plan.py
 
 clean:
