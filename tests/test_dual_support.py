@@ -339,3 +339,28 @@ def test_internal_force_maximises_the_worst_margin(implementation):
         grid = np.minimum(friction_margin(f_t, n_t, 0.5), friction_margin(f_l, n_l, 0.7))
         assert best[i] >= grid.max() - 1e-6
         np.testing.assert_allclose(m_t[i] if m_t[i] < m_l[i] else m_l[i], best[i])
+
+
+def test_friction_summary_per_transition_matches_a_loop_and_keeps_nan_quiet():
+    """The per-transition minimum margin and largest internal force equal a loop over the
+    transitions; a NaN internal force propagates without a floating-point error, under the
+    planner's errstate, as np.max does."""
+    import dataclasses
+
+    from footplan.friction_check import check_friction, check_samples
+
+    result = footplan.plan(feasible_scenario(7, steps=5, dual=True))
+    traj = check_samples(result)
+    summary = check_friction(result, traj)
+    two = traj.phase != "single"
+    for k in np.unique(traj.stance_step[two]).tolist():
+        mask = two & (traj.stance_step == k)
+        assert summary.dual_min_margin[k] == np.nanmin(traj.friction_margin_min[mask])
+        assert summary.dual_max_internal[k] == np.max(np.abs(traj.internal_force[mask]))
+    internal = traj.internal_force.copy()
+    first = int(np.flatnonzero(two)[0])
+    internal[first] = np.nan
+    with np.errstate(over="raise", invalid="raise", divide="raise"):
+        quiet = check_friction(result, dataclasses.replace(traj, internal_force=internal))
+    k = int(traj.stance_step[first])
+    assert math.isnan(quiet.dual_max_internal[k])

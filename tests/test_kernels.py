@@ -175,3 +175,63 @@ def test_a_plan_is_the_same_with_and_without_numba(monkeypatch):
     tf, ts = fast.sample_times(t), slow.sample_times(t)
     np.testing.assert_allclose(tf.com_position, ts.com_position, rtol=0, atol=1e-11)
     np.testing.assert_allclose(tf.internal_force, ts.internal_force, rtol=0, atol=1e-6)
+
+
+def test_a_height_error_names_the_same_transition_as_numpy():
+    """Bases solved on demand can fail the height check; the compiled path then reports the
+    transition and segment the reference (numpy) order meets first."""
+    from footplan.errors import PendulumHeightError
+    from footplan.surface import PiecewiseLinearSurface
+
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        bx = np.concatenate(([-1.0], np.sort(rng.uniform(-0.5, 1.5, 40)), [2.0]))
+        surface = PiecewiseLinearSurface(tuple(bx), tuple(1.0 + 0.02 * rng.normal(size=bx.size)))
+        spec = []
+        for _ in range(20):
+            xt = rng.uniform(-0.3, 0.5)
+            xl = xt + rng.uniform(0.3, 0.8)
+            spec.append((rng.uniform(0.1, 0.4), xt, xl, rng.uniform(xt, xl), rng.uniform(0.2, 3)))
+        x0 = np.array([s[3] for s in spec])
+        v0 = np.array([s[4] for s in spec])
+        errors = []
+        for fn in (phase_map.phase_map_numpy, phase_map.phase_map):
+            caches = [BasisCache(surface, d, (xt, 0.0, 0.0), (xl, 0.0, 0.0), 9.81, j)
+                      for j, (d, xt, xl, _, _) in enumerate(spec)]  # fmt: skip
+            prepare_caches(caches)
+            with pytest.raises(PendulumHeightError) as err:
+                fn(caches, x0, v0)
+            errors.append((err.value.step, err.value.segment))
+        assert errors[0] == errors[1]
+
+
+def test_caches_of_different_surfaces_and_no_caches_use_numpy():
+    a = footplan.plan(feasible_scenario(3, steps=4, dual=True))
+    b = footplan.plan(feasible_scenario(4, steps=4, dual=True))
+    (ca, xa, va), (cb, xb, vb) = _caches(a), _caches(b)
+    mixed = [ca[0], cb[0]]
+    x0, v0 = np.array([xa[0], xb[0]]), np.array([va[0], vb[0]])
+    _assert_same_map(phase_map.phase_map(mixed, x0, v0), phase_map.phase_map_numpy(mixed, x0, v0))
+    with pytest.raises(ValueError, match="one surface"):
+        phase_map.BasisBank(mixed)
+    empty = phase_map.phase_map([], np.empty(0), np.empty(0))
+    assert empty.x_end.size == 0 and empty.pieces == []
+
+
+def test_an_unusable_numba_warns_and_falls_back(monkeypatch):
+    def broken(name):
+        raise ImportError("Numba needs NumPy 2.5 or less")  # numba's own check: name is None
+
+    monkeypatch.setattr(kernels, "_LOADED", {})
+    monkeypatch.setattr(kernels.importlib, "import_module", broken)
+    with pytest.warns(RuntimeWarning, match="numba cannot be imported"):
+        assert kernels.compiled("phase_map") is None
+    assert kernels.compiled("phase_map") is None  # decided once
+
+    def ours(name):
+        raise ImportError("a bug of ours", name="footplan.kernels.helpers")
+
+    monkeypatch.setattr(kernels, "_LOADED", {})
+    monkeypatch.setattr(kernels.importlib, "import_module", ours)
+    with pytest.raises(ImportError, match="a bug of ours"):
+        kernels.compiled("phase_map")

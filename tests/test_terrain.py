@@ -76,6 +76,27 @@ def test_block_lookup_equals_testing_every_block(seed):
     assert mus == [blocks[i].friction if i >= 0 else None for i in fid_ref.tolist()]
 
 
+def test_block_lookup_of_nan_points_and_huge_coordinates():
+    """NaN points lie in no block (every comparison fails), as block by block; knots of 1e17 m,
+    where knot − 1 rounds to the knot, still split the cells right."""
+    terrain = Terrain(
+        base_height=-0.1, blocks=(Block((0.0, math.inf), 0.2), Block((1e17, 2e17), 0.5))
+    )
+    x = np.array([np.nan, 0.5, 0.5, 2e17, 3e17, -1e17, 1e17])
+    y = np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0, 0.0])
+    h_ref, fid_ref = _highest_by_brute_force(terrain, x, y)
+    h, _, _, fid = terrain._layers(x, y)
+    np.testing.assert_array_equal(h, h_ref)
+    np.testing.assert_array_equal(fid, fid_ref)
+    assert fid.tolist() == [-1, -1, 0, 1, 0, -1, 1]
+    many = np.concatenate((np.linspace(-1.0, 3.0, 3000), [np.nan]))  # chunked: NaN sorts last
+    ramps = tuple(Ramp((2.0 + 0.08 * i, 2.05 + 0.08 * i), (0.0, 0.3)) for i in range(12))
+    wide = Terrain(blocks=terrain.blocks, ramps=ramps)
+    h_many = wide.height(many, np.zeros(many.size))
+    for i in range(0, 3000, 7):
+        assert h_many[i] == wide.height(many[i : i + 1], np.zeros(1))[0]
+
+
 def test_normals_of_ramps_and_lateral_slopes():
     t = Terrain(lateral_slope=0.15, ramps=(Ramp((0.0, 1.0), (0.0, 0.3)),))
     n = np.array(t.normal(0.5, 0.2))

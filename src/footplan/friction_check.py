@@ -115,9 +115,10 @@ def check_friction(plan: Plan, traj: Trajectory | None = None) -> FrictionSummar
     two = traj.phase != "single"
     steps, which = np.unique(traj.stance_step[two], return_inverse=True)
     lowest = np.full(steps.size, np.nan)
-    np.fmin.at(lowest, which, margin[two])  # fmin: NaN only where all are NaN, as nanmin
     largest = np.zeros(steps.size)
-    np.maximum.at(largest, which, np.abs(traj.internal_force[two]))
+    with np.errstate(invalid="ignore"):  # NaN propagates quietly, as np.max does
+        np.fmin.at(lowest, which, margin[two])  # fmin: NaN only where all are NaN, as nanmin
+        np.maximum.at(largest, which, np.abs(traj.internal_force[two]))
     summary.dual_min_margin.update(zip(steps.tolist(), lowest.tolist(), strict=True))
     summary.dual_max_internal.update(zip(steps.tolist(), largest.tolist(), strict=True))
     return summary

@@ -66,6 +66,7 @@ class PivotBasis:
     height_leading: float
     gravity: float
     stacked: FloatArray  # (8, M+1): values of h₁, h₂, p₁, p₂, then their time derivatives
+    lam_nodes: FloatArray  # (M+1,): λ at the nodes
 
     @property
     def values(self) -> FloatArray:
@@ -87,12 +88,6 @@ class PivotBasis:
         """λ(t) = g / (h_k + s (h_{k+1} − h_k))."""
         s = load_ratio(np.asarray(t, dtype=float) / self.duration)
         h = self.height_trailing + s * (self.height_leading - self.height_trailing)
-        return np.asarray(self.gravity / h, dtype=np.float64)
-
-    @cached_property
-    def lam_nodes(self) -> FloatArray:
-        """λ at the Chebyshev nodes."""
-        h = self.height_trailing + NODE_LOAD_RATIO * (self.height_leading - self.height_trailing)
         return np.asarray(self.gravity / h, dtype=np.float64)
 
     def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -128,8 +123,9 @@ def solve_bases(jobs: Sequence[tuple[Segment, float, float, float, float]]) -> l
     values = solve_linear_ivp_batch(grid, durations, lam, forcings)
     stacked = np.concatenate((values, values @ grid.diff.T / durations[:, None, None]), axis=1)
     stacked.setflags(write=False)
+    lam.setflags(write=False)
     return [
-        PivotBasis(seg, duration, hk, hk1, g, stacked[i])
+        PivotBasis(seg, duration, hk, hk1, g, stacked[i], lam[i])
         for i, (seg, duration, hk, hk1, g) in enumerate(jobs)
     ]
 

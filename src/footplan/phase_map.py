@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.chebyshev import chebyshev_grid, interpolation_matrix
+from footplan.errors import PendulumHeightError
 from footplan.kernels import compiled
 from footplan.moving_pivot import (
     CHEBYSHEV_ORDER,
@@ -77,11 +78,14 @@ def phase_map(
     two agree to rounding.
     """
     kernel = compiled("phase_map")
-    if kernel is None:
-        return phase_map_numpy(caches, x0, v0, record=record)
+    if kernel is None or not caches or any(c.surface is not caches[0].surface for c in caches):
+        return phase_map_numpy(caches, x0, v0, record=record)  # (the bank holds one surface)
     if bank is None or bank.caches != list(caches):
         bank = BasisBank(caches)
-    result = _phase_map_compiled(kernel, bank, x0, v0, record)
+    try:
+        result = _phase_map_compiled(kernel, bank, x0, v0, record)
+    except PendulumHeightError:  # report the transition the reference order meets first
+        return phase_map_numpy(caches, x0, v0, record=record)
     if not (np.isfinite(result.x_end).all() and np.isfinite(result.v_end).all()
             and np.isfinite(result.jacobian).all()):  # fmt: skip
         return phase_map_numpy(caches, x0, v0, record=record)  # raises what went wrong
@@ -250,6 +254,8 @@ class BasisBank:
     def __init__(self, caches: Sequence[BasisCache]) -> None:
         self.caches = list(caches)
         surface = self.caches[0].surface
+        if any(c.surface is not surface for c in self.caches):
+            raise ValueError("a basis bank holds the transitions of one surface")
         self.breakpoints_x = np.asarray(surface.breakpoints_x, dtype=float)
         self.duration = np.array([c.duration for c in self.caches])
         self.feet = np.array([(c.trailing[0], c.leading[0]) for c in self.caches]).reshape(-1, 2)

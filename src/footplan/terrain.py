@@ -96,7 +96,7 @@ class Terrain:
         if k:
             points[1::2] = knots
             points[2:-1:2] = 0.5 * (knots[:-1] + knots[1:])
-            points[0], points[-1] = knots[0] - 1.0, knots[-1] + 1.0
+            points[0], points[-1] = -np.inf, np.inf  # (knot ∓ 1 may round to the knot)
         inside = (points[:, None] >= b[ids, 0]) & (points[:, None] <= b[ids, 1])
         tops = np.where(inside, b[ids, 4], -np.inf)
         if ids.size:
@@ -118,7 +118,9 @@ class Terrain:
         else:
             on_knot = np.zeros(x.size, dtype=bool)
         cell = 2 * i + on_knot
-        top, fid = cell_top[cell], cell_id[cell]
+        nan = np.isnan(x) | np.isnan(y)  # inside nothing, as every comparison fails
+        top = np.where(nan, -np.inf, cell_top[cell])
+        fid = np.where(nan, -1, cell_id[cell])
         b = self._blocks[bounded]
         near = np.flatnonzero((b[:, 1] >= x_lo) & (b[:, 0] <= x_hi))
         if near.size:
@@ -162,7 +164,10 @@ class Terrain:
             fid = np.empty(x.size, dtype=np.int64)
             for lo in range(0, x.size, CHUNK):
                 idx = order[lo : lo + CHUNK]
-                part = self._layers_in(x[idx], y[idx], float(x[idx[0]]), float(x[idx[-1]]))
+                x_lo, x_hi = float(x[idx[0]]), float(x[idx[-1]])  # NaN sorts last
+                x_lo = -INF if math.isnan(x_lo) else x_lo
+                x_hi = INF if math.isnan(x_hi) else x_hi
+                part = self._layers_in(x[idx], y[idx], x_lo, x_hi)
                 h[idx], gx[idx], gy[idx], fid[idx] = part
         else:
             h, gx, gy, fid = self._layers_in(x, y, -INF, INF)

@@ -3,8 +3,11 @@
 Each kernel computes exactly what a numpy function of the core computes — the same formulas,
 iterations and tolerances, sample by sample instead of batched — so that numba can compile it
 to machine code. The numpy functions stay the reference: they run when numba is not installed
-or ``FOOTPLAN_NUMBA=0`` is set, and wherever a compiled result is not finite (the numpy code
-then raises the floating-point error the planner reports). The tests compare the two.
+or ``FOOTPLAN_NUMBA=0`` is set, and wherever a compiled result is not finite or an error is
+found (the numpy code then raises the error the planner reports: the compiled loops compute
+inf/NaN instead of raising, and clamp a few intermediate values, so in degenerate cases — an
+exactly flat chord, a subnormal velocity — they may return a finite result where numpy would
+raise). The tests compare the two.
 
 * :mod:`footplan.kernels.phase_map` — the dual-support phase map (:mod:`footplan.phase_map`).
 * :mod:`footplan.kernels.split_dual` — the internal-force optimum of two contacts
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import warnings
 from typing import Any
 
 _LOADED: dict[str, Any] = {}
@@ -32,8 +36,13 @@ def compiled(name: str) -> Any | None:
         try:
             module = importlib.import_module(f"footplan.kernels.{name}")
         except ImportError as err:  # numba is the optional ``fast`` extra
-            if err.name != "numba":
-                raise
+            if err.name is not None and err.name.startswith("footplan"):
+                raise  # a bug of ours, not a missing extra
+            if err.name != "numba":  # installed but unusable (e.g. its numpy version check)
+                warnings.warn(
+                    f"numba cannot be imported ({err}); footplan uses its numpy code",
+                    RuntimeWarning, stacklevel=2,
+                )  # fmt: skip
             _LOADED[name] = None
         else:
             _LOADED[name] = getattr(module, name)

@@ -4,7 +4,7 @@ The same computation as :func:`footplan.phase_map.phase_map` — the same formul
 and tolerances, transition by transition instead of batched — in plain loops that numba
 compiles to machine code. Batched numpy spends most of its time in the overhead of about a
 hundred small array calls per round; the compiled loop does the arithmetic alone (the two agree
-to rounding, ~1e-15: ``tests/test_phase_map.py``).
+to rounding, ≤ 1e-13: ``tests/test_kernels.py``).
 
 For transition j, from (x₀, ẋ₀) with coefficients c = (x₀, ẋ₀, x_k, x_{k+1}) on its first
 segment: while x(T) = c · (h₁, h₂, p₁, p₂)(T) lies past the segment's end x_b, find the crossing

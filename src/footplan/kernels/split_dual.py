@@ -4,8 +4,8 @@ The same computation as :func:`footplan.contact_forces.split_dual`: with
 f_k = (1 − s) F + τ e and f_{k+1} = s F − τ e, each foot's margin as a function of τ is
 m(τ) = μ(α + βτ) − √(AA + 2AB τ + BB τ²); each margin alone peaks at a closed-form τ*; the worst
 margin peaks at whichever τ* lies under the other margin, else where the two margins cross
-between the peaks — found by the same safeguarded Newton iteration, with the same stopping rule,
-applied to each sample until it converges.
+between the peaks — found by the same safeguarded Newton iteration and tolerance, stopped for
+each sample when it converges (the numpy code stops when all have).
 """
 
 from __future__ import annotations
