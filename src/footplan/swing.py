@@ -40,16 +40,18 @@ CHECK_POINTS = 121  # plus the contact-zone boundaries and terrain edges, added 
 def _mj(u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Minimum-jerk σ(u), σ'(u), σ''(u) on [0, 1] (clipped outside)."""
     u = np.clip(u, 0.0, 1.0)
-    return (u**3 * (10 - 15 * u + 6 * u * u), 30 * u * u * (1 - u) ** 2,
-            60 * u * (1 - u) * (1 - 2 * u))  # fmt: skip
+    u2, w = u * u, 1.0 - u  # products, not powers: numpy's ** 3 is a slow general pow
+    return (u2 * u * (10.0 - 15.0 * u + 6.0 * u2), 30.0 * u2 * w * w,
+            60.0 * u * w * (1.0 - 2.0 * u))  # fmt: skip
 
 
 def _bump(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """β(τ) = 64 τ³(1 − τ)³ and its derivatives."""
     a, b = tau, 1.0 - tau
-    f = 64 * a**3 * b**3
-    df = 64 * (3 * a * a * b**3 - 3 * a**3 * b * b)
-    d2f = 64 * (6 * a * b**3 - 18 * a * a * b * b + 6 * a**3 * b)
+    ab = a * b
+    f = 64.0 * ab * ab * ab
+    df = 192.0 * ab * ab * (b - a)  # 64 (3a²b³ − 3a³b²)
+    d2f = 384.0 * ab * (b * b - 3.0 * ab + a * a)  # 64 (6ab³ − 18a²b² + 6a³b)
     return f, df, d2f
 
 
