@@ -364,3 +364,33 @@ def test_friction_summary_per_transition_matches_a_loop_and_keeps_nan_quiet():
         quiet = check_friction(result, dataclasses.replace(traj, internal_force=internal))
     k = int(traj.stance_step[first])
     assert math.isnan(quiet.dual_max_internal[k])
+
+
+@pytest.mark.parametrize("seed", [2, 9, 21])
+def test_batched_node_kinematics_equal_each_phase_on_its_own(seed):
+    """fill_node_kinematics (all dual phases at once) gives each phase's lateral node states as
+    evaluating that phase's pieces at the node times does (interpolation, an independent path),
+    and as the per-piece products of node_states."""
+    from footplan.moving_pivot import DualPhaseMotion, fill_node_kinematics
+
+    result = footplan.plan(feasible_scenario(seed, steps=6, dual=True))
+    duals = [ph for ph in result.phases if ph.kind == "dual"]
+    assert any(len(ph.motion.pieces) > 1 for ph in duals)  # breakpoints crossed
+    fresh = [DualPhaseMotion(m.step, m.duration, m.trailing, m.leading, m.pieces)
+             for m in (ph.motion for ph in duals)]  # fmt: skip
+    keys = [(ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading)
+            for ph in duals]  # fmt: skip
+    fill_node_kinematics([(m, *key) for m, key in zip(fresh, keys, strict=True)])
+    for m, key in zip(fresh, keys, strict=True):
+        times, (x, vx, ax, y, vy, ay) = m._node_cache[key]
+        y_ref, vy_ref, ay_ref = m.lateral(*key, times)
+        np.testing.assert_allclose(y, y_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(vy, vy_ref, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(ay, ay_ref, rtol=0, atol=1e-9)
+        y_own, vy_own = m.node_states(m.lateral_coefficients(*key))
+        np.testing.assert_allclose(y, y_own, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(vy, vy_own, rtol=0, atol=1e-14)
+        x_ref, vx_ref, ax_ref = m.sagittal(times)
+        np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(vx, vx_ref, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(ax, ax_ref, rtol=0, atol=1e-9)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import re
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -201,6 +202,46 @@ def test_lateral_speed_bound_error_and_remedy():
     )
     result = plan_dict(data)
     assert max(s.peak_com_speed_y for s in result.steps) <= data["lateral"]["max_com_speed_y"]
+
+
+@pytest.mark.parametrize("dual", [False, True])
+def test_lateral_errors_come_in_transition_order(dual):
+    """A lateral speed error at transition 0 comes before a step-width error at step 3, and a
+    width error at step 1 before the speed checks of transition 0 (dual speeds are computed
+    together after the placement, but checked in this order)."""
+    data = flat([0.5, 0.5, 0.5, 0.5, 0.5], lateral={"max_com_speed_y": 0.01},
+                dual_support={"enabled": dual})  # fmt: skip
+    data["steps"][3]["y"] = 3.0
+    with pytest.raises(LateralSpeedError) as speed:
+        plan_dict(data)
+    assert speed.value.step == 0
+    data["steps"][1]["y"] = -3.0
+    with pytest.raises(LateralPlacementError) as width:
+        plan_dict(data)
+    assert width.value.step == 1
+
+
+def test_dual_phase_lateral_speed_is_checked_at_its_nodes():
+    """With a bound just under the plan's peak lateral speed, and that peak inside a dual
+    phase, the error names that transition, a time inside its phase and the peak speed."""
+    data = flat([0.5, 0.5, 0.5, 0.5], dual_support={"enabled": True, "fraction": 0.5},
+                lateral={"com_vy": 0.3})  # fmt: skip
+    result = plan_dict(data)
+    traj = result.sample(4000.0)
+    dual = traj.phase == "dual"
+    fastest = int(np.argmax(np.abs(traj.com_velocity[:, 1]) * dual))
+    peak = float(np.max(np.abs(traj.com_velocity[dual, 1])))
+    assert peak >= float(np.max(np.abs(traj.com_velocity[~dual, 1]))) - 1e-9  # a dual peak
+    data["lateral"]["max_com_speed_y"] = 0.999 * peak
+    with pytest.raises(LateralSpeedError) as info:
+        plan_dict(data)
+    k = int(traj.stance_step[fastest])
+    ds = result.transitions[k].dual_support
+    assert info.value.step == k
+    assert ds.start_time_s <= info.value.time_s <= ds.end_time_s
+    # the peak is refined between the collocation nodes (they alone miss it by 0.1 % here)
+    assert info.value.speed == pytest.approx(peak, abs=1e-5)
+    assert result.steps[k].peak_com_speed_y == pytest.approx(peak, abs=1e-5)
 
 
 def test_curve_that_stops_and_falls_back():

@@ -25,9 +25,11 @@ import numpy as np
 
 from footplan.chebyshev import chebyshev_grid
 from footplan.errors import Interval, LateralPlacementError, LateralSpeedError
-from footplan.moving_pivot import CHEBYSHEV_ORDER, DualPhaseMotion
+from footplan.moving_pivot import CHEBYSHEV_ORDER, DualPhaseMotion, fill_node_kinematics
 from footplan.scenario import LateralSettings, Side, StepSpec
 from footplan.stance import Matrix2, StanceMotion
+
+_NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 
 
 @dataclass(frozen=True)
@@ -114,6 +116,23 @@ def solve_lateral(
     peaks = [(abs(settings.com_vy), apex_times[0])] * n
     out_states: list[tuple[float, float]] = []
     in_states: list[tuple[float, float]] = []
+    # speed checks wait until the dual phases' node speeds are computed together; they run in
+    # the order of the transitions, before any later width error
+    pending: list[tuple[int, list[tuple[float, float]], _DualCheck | None]] = []
+
+    def run_checks() -> None:
+        duals = [dual for _, _, dual in pending if dual is not None]
+        fill_node_kinematics([dual[1:] for dual in duals])
+        dual_peaks = iter(_dual_speed_peaks(duals))
+        for k, parts, dual in pending:
+            if dual is not None:
+                parts.append(next(dual_peaks))
+            for speed, t_peak in parts:
+                _check_speed(k, speed, t_peak, settings)
+            peaks[k] = max(peaks[k], parts[0], *parts[2:])
+            peaks[k + 1] = parts[1]
+        pending.clear()
+
     for k in range(n - 1):
         h = handovers[k]
         e, vy = apex_y[k] - foot_y[k], apex_vy[k]
@@ -137,6 +156,7 @@ def solve_lateral(
 
         width = signed_width(step_sides[k + 1], foot_y[k], y_next)
         if not settings.min_step_width <= width <= settings.max_step_width:
+            run_checks()
             raise _width_error(
                 k + 1,
                 step_sides[k + 1],
@@ -156,20 +176,16 @@ def solve_lateral(
                 apex_times[k + 1],
             ),
         ]
-        if h.dual is not None:  # |ẏ| at the collocation nodes of the phase
-            vy_dual = h.dual.node_kinematics(y_out, vy_out, foot_y[k], y_next)[1][4]
-            i = int(np.argmax(np.abs(vy_dual)))
-            t_node = h.dual.duration * float(chebyshev_grid(CHEBYSHEV_ORDER).nodes[i])
-            parts.append((float(abs(vy_dual[i])), apex_times[k] + h.time_out + t_node))
-        for speed, t_peak in parts:
-            _check_speed(k, speed, t_peak, settings)
-        peaks[k] = max(peaks[k], parts[0], *parts[2:])
-        peaks[k + 1] = parts[1]
+        dual = None
+        if h.dual is not None:
+            dual = (apex_times[k] + h.time_out, h.dual, y_out, vy_out, foot_y[k], y_next)
+        pending.append((k, parts, dual))
         foot_y.append(y_next)
         out_states.append((y_out, vy_out))
         in_states.append((y_in, vy_in))
         apex_y.append(y_next + e_apex)
         apex_vy.append(vy_apex)
+    run_checks()
     out = tuple(
         LateralStep(
             foot_y=foot_y[k],
@@ -183,6 +199,56 @@ def solve_lateral(
         for k in range(n)
     )
     return LateralSolution(out, tuple(out_states), tuple(in_states))
+
+
+# (phase start time, motion, y₀, ẏ₀, y_k, y_{k+1}) of a dual phase whose speed is checked
+_DualCheck = tuple[float, DualPhaseMotion, float, float, float, float]
+
+
+def _dual_speed_peaks(duals: Sequence[_DualCheck]) -> list[tuple[float, float]]:
+    """(max |ẏ|, absolute time) over each dual phase.
+
+    ẏ and ÿ are known at the collocation nodes. From the node where |ẏ| is largest, |ẏ| still
+    rises towards one neighbour (where ẏ ÿ > 0); on that node interval the cubic Hermite
+    interpolant of ẏ (values ẏ, slopes ÿ; error O(h⁴ d⁴ẏ/dt⁴)) is maximised in closed form —
+    its derivative is a quadratic with one root in the interval. On a 0.63 m/s peak inside a
+    long phase this is 2e-6 m/s below the true peak, where the largest node value alone is
+    7e-4 m/s (0.1 %) below (``tests/test_infeasible.py``).
+    """
+    if not duals:
+        return []
+    kin = [dual[1].node_kinematics(*dual[2:])[1] for dual in duals]
+    vy = np.array([k[4] for k in kin])
+    ay = np.array([k[5] for k in kin])
+    times = np.array([dual[1].duration for dual in duals])[:, None] * _NODES
+    rows = np.arange(len(duals))
+    i = np.argmax(np.abs(vy), axis=1)
+    best, at = np.abs(vy[rows, i]), times[rows, i]
+    rising = vy[rows, i] * ay[rows, i] > 0.0
+    lo = np.clip(np.where(rising, i, i - 1), 0, _NODES.size - 2)
+    hi = lo + 1
+    h = times[rows, hi] - times[rows, lo]
+    v0, v1 = vy[rows, lo], vy[rows, hi]
+    m0, m1 = ay[rows, lo] * h, ay[rows, hi] * h
+    # p'(τ) = a τ² + b τ + c for the Hermite cubic p on τ ∈ [0, 1]; p'(0) = m0, p'(1) = m1
+    a = 6.0 * (v0 - v1) + 3.0 * (m0 + m1)
+    b = 6.0 * (v1 - v0) - 4.0 * m0 - 2.0 * m1
+    root = np.sqrt(np.maximum(b * b - 4.0 * a * m0, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # the stable pair of roots: q = −(b + sign(b) √D)/2, τ = q/a and m0/q
+        q = -0.5 * (b + np.copysign(root, b))
+        candidates = (q / a, m0 / q)
+    for tau in candidates:
+        inside = np.isfinite(tau) & (tau > 0.0) & (tau < 1.0) & (m0 * m1 < 0.0)
+        tau = np.where(inside, tau, 0.0)
+        t2 = tau * tau
+        t3 = t2 * tau
+        p = ((2.0 * t3 - 3.0 * t2 + 1.0) * v0 + (t3 - 2.0 * t2 + tau) * m0
+             + (3.0 * t2 - 2.0 * t3) * v1 + (t3 - t2) * m1)  # fmt: skip
+        higher = inside & (np.abs(p) > best)
+        best = np.where(higher, np.abs(p), best)
+        at = np.where(higher, times[rows, lo] + tau * h, at)
+    return [(float(v), dual[0] + float(t)) for v, t, dual in zip(best, at, duals, strict=True)]
 
 
 def _shift(peak: tuple[float, float], t0: float) -> tuple[float, float]:

@@ -254,6 +254,14 @@ class DualPhaseMotion:
             coefs.append((c1, c2, y_trailing, y_leading))
         return coefs
 
+    @cached_property
+    def _node_bases(self) -> FloatArray:
+        """(8, M+1): the solutions' values and rates at each node, from the piece holding it."""
+        if len(self.pieces) == 1:
+            return self.pieces[0].basis.stacked
+        pairs = zip(self.pieces, self._node_slices, strict=True)
+        return np.concatenate([p.basis.stacked[:, sl] for p, sl in pairs], axis=1)
+
     def node_states(self, coefficients: list[Quad]) -> tuple[FloatArray, FloatArray]:
         """(position, velocity) at the Chebyshev nodes — no interpolation needed there."""
         if len(self.pieces) == 1:
@@ -271,10 +279,7 @@ class DualPhaseMotion:
         """Times (relative) and (x, ẋ, ẍ, y, ẏ, ÿ) at the Chebyshev nodes."""
         key = (y0, vy0, y_trailing, y_leading)
         if key not in self._node_cache:
-            times, (x, vx, ax), s, lam = self._sagittal_nodes
-            y, vy = self.node_states(self.lateral_coefficients(y0, vy0, y_trailing, y_leading))
-            ay = lam * (y - ((1.0 - s) * y_trailing + s * y_leading))
-            self._node_cache[key] = (times, (x, vx, ax, y, vy, ay))
+            fill_node_kinematics([(self, *key)])
         return self._node_cache[key]
 
     @cached_property
@@ -320,6 +325,38 @@ class DualPhaseMotion:
         c = self.lateral_coefficients(y0, vy0, y_trailing, y_leading)[-1]
         values, rates = self.pieces[-1].basis.end
         return _dot4(values, c), _dot4(rates, c)
+
+
+def fill_node_kinematics(
+    requests: Sequence[tuple[DualPhaseMotion, float, float, float, float]],
+) -> None:
+    """:meth:`DualPhaseMotion.node_kinematics` of many phases (motion, y₀, ẏ₀, y_k, y_{k+1})
+    in a few array operations, left in each motion's cache.
+
+    y at node n is c_p · (h₁, h₂, p₁, p₂)(t_n) with c_p the lateral coefficients of the piece p
+    holding the node (:meth:`DualPhaseMotion.lateral_coefficients`), ẏ the same with the rates,
+    and ÿ = λ (y − ((1 − s) y_k + s y_{k+1})).
+    """
+    todo = [r for r in requests if r[1:] not in r[0]._node_cache]
+    if not todo:
+        return
+    m = _NODES.size
+    coefs: list[Quad] = []
+    counts: list[int] = []
+    for motion, y0, vy0, y_t, y_l in todo:
+        coefs.extend(motion.lateral_coefficients(y0, vy0, y_t, y_l))
+        counts.extend(sl.stop - sl.start for sl in motion._node_slices)
+    per_node = np.repeat(np.array(coefs), counts, axis=0).reshape(len(todo), m, 4)
+    bases = np.array([motion._node_bases for motion, *_ in todo])  # (n, 8, M+1)
+    y = np.einsum("nmk,nkm->nm", per_node, bases[:, :4])
+    vy = np.einsum("nmk,nkm->nm", per_node, bases[:, 4:])
+    feet = np.array([(r[3], r[4]) for r in todo])
+    lam = np.array([motion._sagittal_nodes[3] for motion, *_ in todo])
+    s = NODE_LOAD_RATIO
+    ay = lam * (y - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
+    for i, (motion, *key) in enumerate(todo):
+        times, (x, vx, ax), _, _ = motion._sagittal_nodes
+        motion._node_cache[tuple(key)] = (times, (x, vx, ax, y[i], vy[i], ay[i]))
 
 
 def match_coefficients(v: Any, r: Any, position: Any, velocity: Any, c_k: Any, c_k1: Any
