@@ -394,3 +394,33 @@ def test_batched_node_kinematics_equal_each_phase_on_its_own(seed):
         np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-12)
         np.testing.assert_allclose(vx, vx_ref, rtol=0, atol=1e-11)
         np.testing.assert_allclose(ax, ax_ref, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", [3, 5, 12, 22, 33])
+def test_dual_lateral_speed_peak_is_never_above_the_true_peak(seed):
+    """The refined peak of each dual phase is |ẏ| at its reported time, is not above the peak
+    of a dense sampling (refined around its maximum), and is within 1e-6 m/s of it —
+    breakpoints between nodes included (phases of 45 % of the step)."""
+    import dataclasses
+
+    from footplan.lateral import _dual_speed_peaks
+
+    scenario = feasible_scenario(seed, steps=6, dual=True)
+    scenario = dataclasses.replace(
+        scenario, dual_support=dataclasses.replace(scenario.dual_support, fraction=0.45)
+    )
+    result = footplan.plan(scenario, contacts=False)
+    duals = [ph for ph in result.phases if ph.kind == "dual"]
+    assert any(len(ph.motion.pieces) > 1 for ph in duals)
+    for ph in duals:
+        key = (ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading)
+        ((speed, t_peak),) = _dual_speed_peaks([(0.0, ph.motion, *key)])
+        assert abs(ph.motion.lateral(*key, np.array([t_peak]))[1][0]) == pytest.approx(
+            speed, abs=1e-13
+        )
+        t = np.linspace(0.0, ph.motion.duration, 4001)
+        i = int(np.argmax(np.abs(ph.motion.lateral(*key, t)[1])))
+        near = np.linspace(t[max(i - 1, 0)], t[min(i + 1, t.size - 1)], 4001)
+        true = float(np.max(np.abs(ph.motion.lateral(*key, near)[1])))
+        assert speed <= true + 1e-12
+        assert speed >= true - 1e-6

@@ -18,17 +18,20 @@ would leave it is an error, never a clamp.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
-from footplan.chebyshev import chebyshev_grid
+from footplan.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.errors import Interval, LateralPlacementError, LateralSpeedError
 from footplan.moving_pivot import CHEBYSHEV_ORDER, DualPhaseMotion, fill_node_kinematics
 from footplan.scenario import LateralSettings, Side, StepSpec
 from footplan.stance import Matrix2, StanceMotion
 
+FloatArray = NDArray[np.float64]
 _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 
 
@@ -210,10 +213,13 @@ def _dual_speed_peaks(duals: Sequence[_DualCheck]) -> list[tuple[float, float]]:
 
     ẏ and ÿ are known at the collocation nodes. From the node where |ẏ| is largest, |ẏ| still
     rises towards one neighbour (where ẏ ÿ > 0); on that node interval the cubic Hermite
-    interpolant of ẏ (values ẏ, slopes ÿ; error O(h⁴ d⁴ẏ/dt⁴)) is maximised in closed form —
-    its derivative is a quadratic with one root in the interval. On a 0.63 m/s peak inside a
-    long phase this is 2e-6 m/s below the true peak, where the largest node value alone is
-    7e-4 m/s (0.1 %) below (``tests/test_infeasible.py``).
+    interpolant of ẏ (values ẏ, slopes ÿ) is maximised in closed form — its derivative is a
+    quadratic with one root in the interval — and the motion's exact ẏ is taken there. So the
+    peak is never above the true one (the cubic alone overshoots where a surface breakpoint
+    lies between the nodes and ÿ jumps) and misses it only by the second-order error of the
+    maximiser: 1e-9 m/s on a 0.63 m/s peak where the largest node value alone is 7e-4 m/s
+    (0.1 %) low (``tests/test_infeasible.py``), 3e-8 m/s where a breakpoint lies in the
+    interval.
     """
     if not duals:
         return []
@@ -230,25 +236,42 @@ def _dual_speed_peaks(duals: Sequence[_DualCheck]) -> list[tuple[float, float]]:
     h = times[rows, hi] - times[rows, lo]
     v0, v1 = vy[rows, lo], vy[rows, hi]
     m0, m1 = ay[rows, lo] * h, ay[rows, hi] * h
-    # p'(τ) = a τ² + b τ + c for the Hermite cubic p on τ ∈ [0, 1]; p'(0) = m0, p'(1) = m1
-    a = 6.0 * (v0 - v1) + 3.0 * (m0 + m1)
-    b = 6.0 * (v1 - v0) - 4.0 * m0 - 2.0 * m1
-    root = np.sqrt(np.maximum(b * b - 4.0 * a * m0, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    found = np.zeros(len(duals), dtype=bool)
+    t_star = np.zeros(len(duals))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # p'(τ) = a τ² + b τ + c for the Hermite cubic p on τ ∈ [0, 1]; p'(0) = m0, p'(1) = m1;
         # the stable pair of roots: q = −(b + sign(b) √D)/2, τ = q/a and m0/q
-        q = -0.5 * (b + np.copysign(root, b))
-        candidates = (q / a, m0 / q)
-    for tau in candidates:
-        inside = np.isfinite(tau) & (tau > 0.0) & (tau < 1.0) & (m0 * m1 < 0.0)
-        tau = np.where(inside, tau, 0.0)
-        t2 = tau * tau
-        t3 = t2 * tau
-        p = ((2.0 * t3 - 3.0 * t2 + 1.0) * v0 + (t3 - 2.0 * t2 + tau) * m0
-             + (3.0 * t2 - 2.0 * t3) * v1 + (t3 - t2) * m1)  # fmt: skip
-        higher = inside & (np.abs(p) > best)
-        best = np.where(higher, np.abs(p), best)
-        at = np.where(higher, times[rows, lo] + tau * h, at)
+        a = 6.0 * (v0 - v1) + 3.0 * (m0 + m1)
+        b = 6.0 * (v1 - v0) - 4.0 * m0 - 2.0 * m1
+        q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(b * b - 4.0 * a * m0, 0.0)), b))
+        for tau in (q / a, m0 / q):
+            inside = np.isfinite(tau) & (tau > 0.0) & (tau < 1.0) & (m0 * m1 < 0.0)
+            found |= inside
+            t_star = np.where(inside, times[rows, lo] + np.where(inside, tau, 0.0) * h, t_star)
+    refine = np.flatnonzero(found)
+    if refine.size:
+        exact = np.abs(_lateral_velocity_at([duals[j] for j in refine.tolist()], t_star[refine]))
+        higher = exact > best[refine]
+        best[refine] = np.where(higher, exact, best[refine])
+        at[refine] = np.where(higher, t_star[refine], at[refine])
     return [(float(v), dual[0] + float(t)) for v, t, dual in zip(best, at, duals, strict=True)]
+
+
+def _lateral_velocity_at(duals: Sequence[_DualCheck], t: FloatArray) -> FloatArray:
+    """ẏ of each dual phase at one time (relative to its start): the coefficients of the piece
+    holding it · the rates of its solutions there (barycentric interpolation, as
+    :meth:`DualPhaseMotion.lateral` evaluates them)."""
+    rates, coefs = [], []
+    for dual, t_j in zip(duals, t.tolist(), strict=True):
+        motion = dual[1]
+        starts = [piece.time_start for piece in motion.pieces]
+        p = max(bisect.bisect_right(starts, t_j) - 1, 0)
+        rates.append(motion.pieces[p].basis.rates)
+        coefs.append(motion.lateral_coefficients(*dual[2:])[p])
+    durations = np.array([dual[1].duration for dual in duals])
+    weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t / durations)
+    at_t = np.einsum("mkn,mn->mk", np.array(rates), weights)
+    return np.asarray(np.einsum("mk,mk->m", at_t, np.array(coefs)), dtype=float)
 
 
 def _shift(peak: tuple[float, float], t0: float) -> tuple[float, float]:
