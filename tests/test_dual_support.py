@@ -381,6 +381,11 @@ def test_batched_node_kinematics_equal_each_phase_on_its_own(seed):
     keys = [(ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading)
             for ph in duals]  # fmt: skip
     fill_node_kinematics([(m, *key) for m, key in zip(fresh, keys, strict=True)])
+    for ph, m in zip(duals, fresh, strict=True):  # the phase map's node states, batched
+        _, planned, _, lam_planned = ph.motion._sagittal_nodes
+        _, own, _, lam_own = m._sagittal_nodes
+        for a, b in zip((*planned, lam_planned), (*own, lam_own), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-12)
     for m, key in zip(fresh, keys, strict=True):
         times, (x, vx, ax, y, vy, ay) = m._node_cache[key]
         y_ref, vy_ref, ay_ref = m.lateral(*key, times)

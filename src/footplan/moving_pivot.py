@@ -167,8 +167,8 @@ class DualPhaseMotion:
     trailing: tuple[float, float, float]
     leading: tuple[float, float, float]
     pieces: tuple[PivotPiece, ...]
-    # (x, ẋ, λ) at the Chebyshev nodes when the phase map already has them (else computed)
-    node_sagittal: tuple[FloatArray, FloatArray, FloatArray] | None = field(
+    # (x, ẋ, ẍ, λ) at the Chebyshev nodes when the phase map already has them (else computed)
+    node_sagittal: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = field(
         default=None, compare=False, repr=False
     )
     _node_cache: dict[tuple[float, ...], tuple[FloatArray, tuple[FloatArray, ...]]] = field(
@@ -287,8 +287,7 @@ class DualPhaseMotion:
         times = _NODES * self.duration
         s = NODE_LOAD_RATIO
         if self.node_sagittal is not None:
-            x, vx, lam = self.node_sagittal
-            ax = lam * (x - ((1.0 - s) * self.trailing[0] + s * self.leading[0]))
+            x, vx, ax, lam = self.node_sagittal
             return times, (x, vx, ax), s, lam
         x, vx = self.node_states([p.sagittal for p in self.pieces])
         if len(self.pieces) == 1:

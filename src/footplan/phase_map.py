@@ -34,6 +34,7 @@ from footplan.errors import PendulumHeightError
 from footplan.kernels import compiled
 from footplan.moving_pivot import (
     CHEBYSHEV_ORDER,
+    NODE_LOAD_RATIO,
     BasisCache,
     Boundary,
     DualPhaseMotion,
@@ -235,13 +236,18 @@ def dual_motions(
     caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *,
     bank: BasisBank | None = None,
 ) -> list[DualPhaseMotion]:  # fmt: skip
-    """The dual phases from (x0[j], v0[j]), crossing breakpoints as the CoM reaches them."""
+    """The dual phases from (x0[j], v0[j]), crossing breakpoints as the CoM reaches them; their
+    node states (x, ẋ, ẍ = λ (x − x_q(s)), λ) come from the phase map, for all at once."""
     result = phase_map(caches, x0, v0, bank=bank)
+    x, vx, lam = result.node_states[:, 0], result.node_states[:, 1], result.node_states[:, 2]
+    feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(-1, 2)
+    s = NODE_LOAD_RATIO
+    ax = lam * (x - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
     return [
         DualPhaseMotion(c.step, c.duration, c.trailing, c.leading,
                         tuple(PivotPiece(a, b, c.get(i), co, bd) for a, b, i, co, bd in raw),
-                        (nodes[0], nodes[1], nodes[2]))
-        for c, raw, nodes in zip(caches, result.pieces, result.node_states, strict=True)
+                        (x[j], vx[j], ax[j], lam[j]))
+        for j, (c, raw) in enumerate(zip(caches, result.pieces, strict=True))
     ]  # fmt: skip
 
 
