@@ -73,3 +73,20 @@ def feasible_scenario(
             except InfeasiblePlanError:
                 break
     raise AssertionError(f"could not draw a feasible scenario from seed {seed}")
+
+
+def dual_phase_caches(result: footplan.Plan) -> tuple[list[Any], np.ndarray, np.ndarray]:
+    """(caches, x0, v0) of every dual phase of a planned ``result``: fresh basis caches of its
+    transitions and the sagittal state at each phase start."""
+    from footplan.moving_pivot import BasisCache
+    from footplan.phases import DualPhase
+
+    caches, x0, v0 = [], [], []
+    for ph in result.phases:
+        if isinstance(ph, DualPhase):
+            m = ph.motion
+            caches.append(BasisCache(result.surface, m.duration, m.trailing, m.leading,
+                                     result.scenario.gravity, m.step))  # fmt: skip
+            x0.append(m.pieces[0].sagittal[0])
+            v0.append(m.pieces[0].sagittal[1])
+    return caches, np.array(x0), np.array(v0)

@@ -13,25 +13,12 @@ import footplan
 from footplan import contact_forces, kernels, phase_map
 from footplan.generate import rough_blocks
 from footplan.moving_pivot import BasisCache, prepare_caches
-from footplan.phases import DualPhase
 
-from .scenarios import feasible_scenario
+from .scenarios import dual_phase_caches, feasible_scenario
 
 pytestmark = pytest.mark.skipif(
     kernels.compiled("phase_map") is None, reason="numba is not installed (the fast extra)"
 )
-
-
-def _caches(result):
-    caches, x0, v0 = [], [], []
-    for ph in result.phases:
-        if isinstance(ph, DualPhase):
-            m = ph.motion
-            caches.append(BasisCache(result.surface, m.duration, m.trailing, m.leading,
-                                     result.scenario.gravity, m.step))  # fmt: skip
-            x0.append(m.pieces[0].sagittal[0])
-            v0.append(m.pieces[0].sagittal[1])
-    return caches, np.array(x0), np.array(v0)
 
 
 def _assert_same_map(a, b):
@@ -54,7 +41,7 @@ def _assert_same_map(a, b):
 @pytest.mark.parametrize("seed", [1, 8, 2012])
 def test_compiled_phase_map_equals_numpy(seed):
     result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, seed)))
-    caches, x0, v0 = _caches(result)
+    caches, x0, v0 = dual_phase_caches(result)
     prepare_caches(caches)
     assert sum(len(c._bases) for c in caches) > len(caches)  # several segments per phase
     for record in (True, False):
@@ -68,8 +55,8 @@ def test_compiled_phase_map_equals_numpy(seed):
 def test_compiled_phase_map_solves_missing_bases_on_demand():
     """Caches that were never prepared: the loop asks for each basis as it needs it."""
     result = footplan.plan(feasible_scenario(5, steps=6, dual=True))
-    cold, x0, v0 = _caches(result)
-    warm, _, _ = _caches(result)
+    cold, x0, v0 = dual_phase_caches(result)
+    warm, _, _ = dual_phase_caches(result)
     prepare_caches(warm)
     fast = phase_map.phase_map(cold, x0, v0)
     assert all(c._bases for c in cold)  # solved on demand
@@ -78,7 +65,7 @@ def test_compiled_phase_map_solves_missing_bases_on_demand():
 
 def test_a_shared_bank_gives_the_same_map_as_a_fresh_one():
     result = footplan.plan(feasible_scenario(11, steps=5, dual=True))
-    caches, x0, v0 = _caches(result)
+    caches, x0, v0 = dual_phase_caches(result)
     prepare_caches(caches)
     bank = phase_map.BasisBank(caches)
     _assert_same_map(phase_map.phase_map(caches, x0, v0, bank=bank),
@@ -93,7 +80,7 @@ def test_a_shared_bank_gives_the_same_map_as_a_fresh_one():
 
 def test_a_non_finite_compiled_result_defers_to_numpy(monkeypatch):
     result = footplan.plan(feasible_scenario(3, steps=4, dual=True))
-    caches, x0, v0 = _caches(result)
+    caches, x0, v0 = dual_phase_caches(result)
     kernel = kernels.compiled("phase_map")
     calls = []
 
@@ -208,7 +195,7 @@ def test_a_height_error_names_the_same_transition_as_numpy():
 def test_caches_of_different_surfaces_and_no_caches_use_numpy():
     a = footplan.plan(feasible_scenario(3, steps=4, dual=True))
     b = footplan.plan(feasible_scenario(4, steps=4, dual=True))
-    (ca, xa, va), (cb, xb, vb) = _caches(a), _caches(b)
+    (ca, xa, va), (cb, xb, vb) = dual_phase_caches(a), dual_phase_caches(b)
     mixed = [ca[0], cb[0]]
     x0, v0 = np.array([xa[0], xb[0]]), np.array([va[0], vb[0]])
     _assert_same_map(phase_map.phase_map(mixed, x0, v0), phase_map.phase_map_numpy(mixed, x0, v0))

@@ -8,25 +8,17 @@ import pytest
 
 import footplan
 from footplan.generate import rough_blocks
-from footplan.moving_pivot import BasisCache, DualPhaseMotion, PivotPiece, prepare_caches
+from footplan.moving_pivot import DualPhaseMotion, PivotPiece, prepare_caches
 from footplan.phase_map import phase_map
 from footplan.phases import DualPhase
 
-from .scenarios import feasible_scenario
+from .scenarios import dual_phase_caches, feasible_scenario
 
 
 def _dual_starts(scenario):
-    """(caches, x0, v0) of every dual phase of the planned scenario."""
+    """(caches, x0, v0) of every dual phase of the planned scenario, and the plan."""
     result = footplan.plan(scenario)
-    caches, x0, v0 = [], [], []
-    for ph in result.phases:
-        if isinstance(ph, DualPhase):
-            m = ph.motion
-            caches.append(BasisCache(result.surface, m.duration, m.trailing, m.leading,
-                                     result.scenario.gravity, m.step))  # fmt: skip
-            x0.append(m.pieces[0].sagittal[0])
-            v0.append(m.pieces[0].sagittal[1])
-    return caches, np.array(x0), np.array(v0), result
+    return (*dual_phase_caches(result), result)
 
 
 @pytest.fixture(scope="module")
