@@ -148,21 +148,7 @@ def select_case(n_steps: int, base_seed: int, *, with_paper: bool) -> Case:
 
 def time_calls(fn: Callable[[], object], repeats: int, warmup: int) -> list[float]:
     """Wall time (s) of ``repeats`` calls of ``fn`` after ``warmup`` untimed calls."""
-    for _ in range(warmup):
-        fn()
-    gc.collect()
-    was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        out = []
-        for _ in range(repeats):
-            tic = time.perf_counter()
-            fn()
-            out.append(time.perf_counter() - tic)
-    finally:
-        if was_enabled:
-            gc.enable()
-    return out
+    return alternate([fn], repeats, warmup=warmup)[0]
 
 
 def max_abs_diff(a: Sequence[float], b: Sequence[float]) -> float:
@@ -343,14 +329,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def alternate(
-    fns: Sequence[Callable[[], object]], rounds: int, *, collect_each: bool = False
-) -> list[list[float]]:
-    """Wall times (s) of ``fns`` called in turn, ``rounds`` times after one untimed round, so
-    that the VM's drifting speed affects them alike. The garbage collector is disabled for the
-    whole loop, as ``timeit`` does; ``collect_each`` runs a full ``gc.collect()`` (untimed)
-    before every call instead, which leaves each call with cold memory caches."""
-    for fn in fns:
-        fn()
+    fns: Sequence[Callable[[], object]], rounds: int, *, warmup: int = 1,
+    collect_each: bool = False,
+) -> list[list[float]]:  # fmt: skip
+    """Wall times (s) of ``fns`` called in turn, ``rounds`` times after ``warmup`` untimed
+    rounds, so that the VM's drifting speed affects them alike. The garbage collector is
+    disabled for the whole loop, as ``timeit`` does; ``collect_each`` runs a full
+    ``gc.collect()`` (untimed) before every call instead, which leaves each call with cold
+    memory caches."""
+    for _ in range(warmup):
+        for fn in fns:
+            fn()
     gc.collect()
     was_enabled = gc.isenabled()
     gc.disable()
