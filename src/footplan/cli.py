@@ -7,10 +7,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from footplan._version import __version__
+from footplan.cli_console import err_console, fail, out_console
 from footplan.errors import FootplanError
 from footplan.planner import DEFAULT_TIME_STEP, METHODS, plan
 from footplan.result import Plan
@@ -22,8 +22,6 @@ app = typer.Typer(
     help="Plan 3D footholds and CoM motion for legged robots on very rough terrain.",
     pretty_exceptions_enable=False,
 )
-out_console = Console()
-err_console = Console(stderr=True, soft_wrap=True)
 
 ScenarioArg = Annotated[
     Path | None,
@@ -42,14 +40,6 @@ def _load(path: Path | None) -> Scenario:
     from footplan.schema import default_scenario
 
     return default_scenario() if path is None else load_scenario(path)
-
-
-def _fail(err: FootplanError) -> typer.Exit:
-    kind = "infeasible plan" if err.exit_code == 1 else "error"
-    err_console.print(f"[bold red]{kind}:[/] {err.message}", highlight=False)
-    if err.remedy:
-        err_console.print(f"[bold]fix:[/] {err.remedy}", highlight=False)
-    return typer.Exit(err.exit_code)
 
 
 def _check_method(method: str) -> None:
@@ -122,7 +112,7 @@ def plan_command(
         result = plan(_load(scenario), method=method, time_step=time_step)
         paths = write_plan(result, out, rate_hz=rate, scenario_source=scenario)
     except FootplanError as err:
-        raise _fail(err) from None
+        raise fail(err) from None
     if not quiet:
         for table in summary_tables(result):
             out_console.print(table)
@@ -145,7 +135,7 @@ def check_command(
         sc = _load(scenario)
         result = plan(sc, method=method, time_step=time_step)
     except FootplanError as err:
-        raise _fail(err) from None
+        raise fail(err) from None
     duals = sum(t.dual_support is not None for t in result.transitions)
     d = result.diagnostics
     legs = d.leg_length_range

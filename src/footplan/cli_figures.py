@@ -25,17 +25,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
+from footplan.cli_console import err_console, fail, out_console
 from footplan.errors import FootplanError, ScenarioError
 
 if TYPE_CHECKING:
     from footplan.human_gait import ComparisonRow
     from footplan.result import Plan
-
-out_console = Console()
-err_console = Console(stderr=True, soft_wrap=True)
 
 SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml", ".json")
 
@@ -59,15 +56,6 @@ MethodOpt = Annotated[
     ),
 ]
 DpiOpt = Annotated[int, typer.Option("--dpi", help="Resolution of the PNG figures, dots/inch.")]
-
-
-def _fail(err: FootplanError) -> typer.Exit:
-    """Print a footplan error (and its remedy) without a traceback; exit with its code."""
-    kind = "infeasible plan" if err.exit_code == 1 else "error"
-    err_console.print(f"[bold red]{kind}:[/] {err.message}", highlight=False)
-    if err.remedy:
-        err_console.print(f"[bold]fix:[/] {err.remedy}", highlight=False)
-    return typer.Exit(err.exit_code)
 
 
 def _usage(message: str) -> typer.Exit:
@@ -271,7 +259,7 @@ def register(app: typer.Typer) -> None:
             formats = ("png", "svg") if svg else ("png",)
             paths = save_all(result, out, formats=formats, dpi=dpi)
         except FootplanError as err:
-            raise _fail(err) from None
+            raise fail(err) from None
         out_console.print(
             f"wrote {len(paths)} figures to {out}: " + ", ".join(p.name for p in paths),
             highlight=False,
@@ -293,7 +281,7 @@ def register(app: typer.Typer) -> None:
             result = load_plan(plan_source, method)
             path = write_report(result, out, dpi=dpi)
         except FootplanError as err:
-            raise _fail(err) from None
+            raise fail(err) from None
         out_console.print(f"wrote {path}", highlight=False)
 
     @app.command("gait-metrics")
@@ -316,7 +304,7 @@ def register(app: typer.Typer) -> None:
         try:
             result = load_plan(plan_source, method)
         except FootplanError as err:
-            raise _fail(err) from None
+            raise fail(err) from None
         steady = (skip_first, skip_last)
         if as_json:
             values: dict[str, Any] = gait_metrics(result, steady=steady).as_dict()
@@ -369,7 +357,7 @@ def register(app: typer.Typer) -> None:
                 )
                 _write_comparison_csv(rows, out / "human_comparison.csv")
         except FootplanError as err:
-            raise _fail(err) from None
+            raise fail(err) from None
         out_console.print(comparison_table(rows, surface))
         if out is not None:
             out_console.print(
