@@ -373,8 +373,8 @@ def without_kernels(fn: Callable[[], object]) -> Callable[[], object]:
 
 def dual_and_terrain(repeats: int) -> None:
     """Dual support (issue 3) and terrain + sampling (issue 4) on the authors' random blocks."""
-    from footplan.generate import rough_blocks
     from footplan.kernels import compiled
+    from footplan.scenario.generators import rough_blocks
 
     data = rough_blocks(DUAL_STEPS, DUAL_SEED)
     dual = footplan.scenario_from_dict(data)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import footplan
-from footplan.generate import lateral_slope, rough_blocks, stairs
+from footplan.scenario.generators import lateral_slope, rough_blocks, stairs
 from footplan.io.toml_writer import to_toml
 
 HERE = Path(__file__).parent

@@ -78,8 +78,8 @@ def feasible_scenario(
 def dual_phase_caches(result: footplan.Plan) -> tuple[list[Any], np.ndarray, np.ndarray]:
     """(caches, x0, v0) of every dual phase of a planned ``result``: fresh basis caches of its
     transitions and the sagittal state at each phase start."""
-    from footplan.moving_pivot import BasisCache
-    from footplan.phases import DualPhase
+    from footplan.dynamics.moving_pivot import BasisCache
+    from footplan.motion.schedule import DualPhase
 
     caches, x0, v0 = [], [], []
     for ph in result.phases:

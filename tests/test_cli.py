@@ -25,9 +25,9 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner, Result
 
 import footplan
-from footplan.cli import app
+from footplan.cli.app import app
 from footplan.io.toml_writer import to_toml
-from footplan.schema import default_scenario
+from footplan.scenario.schema import default_scenario
 
 DEFAULT = default_scenario()  # what `footplan plan` uses without a file
 

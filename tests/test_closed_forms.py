@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import footplan
-from footplan.exact_curve import build_exact_curve
-from footplan.surface import PiecewiseLinearSurface
+from footplan.dynamics.exact_curve import build_exact_curve
+from footplan.dynamics.surface import PiecewiseLinearSurface
 
 from .reference import integrate
 from .scenarios import feasible_scenario

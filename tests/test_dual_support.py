@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 import footplan
 from footplan.errors import DualSupportTooLongError, FrictionError, SwingError
-from footplan.sampling import sample_at
+from footplan.motion.kinematics import sample_at
 
 from .reference import integrate, integrate_dual
 from .scenarios import feasible_scenario
@@ -257,7 +257,7 @@ def test_quintic_model_is_reported_not_realisable():
     for ph in result.phases[1:]:
         near = sample_at(result, [ph.start_time_s - 1e-9, ph.start_time_s + 1e-9], 1.0)
         assert np.max(np.abs(np.diff(near.com_acceleration, axis=0))) < 1e-5
-    rough = copy.deepcopy(footplan.schema.DEFAULT_SCENARIO)
+    rough = copy.deepcopy(footplan.scenario.schema.DEFAULT_SCENARIO)
     rough["dual_support"] = {"model": "quintic"}
     residuals = [t.quintic.max_moment_residual for t in plan_dict(rough).transitions]
     assert min(residuals) > 0.05  # N·m: no pair of point contacts can produce the blend
@@ -319,7 +319,7 @@ def test_force_identities_random(seed, n, fraction):
 def test_internal_force_maximises_the_worst_margin(implementation):
     """The closed-form τ is at least as good as the best of a dense grid of τ (random forces,
     load ratios, tilted normals), compiled or in numpy."""
-    from footplan.contact_forces import friction_margin, split_dual
+    from footplan.contact.forces import friction_margin, split_dual
 
     rng = np.random.default_rng(3)
     n = 60
@@ -347,7 +347,7 @@ def test_friction_summary_per_transition_matches_a_loop_and_keeps_nan_quiet():
     planner's errstate, as np.max does."""
     import dataclasses
 
-    from footplan.friction_check import check_friction, check_samples
+    from footplan.contact.friction import check_friction, check_samples
 
     result = footplan.plan(feasible_scenario(7, steps=5, dual=True))
     traj = check_samples(result)
@@ -371,7 +371,7 @@ def test_batched_node_kinematics_equal_each_phase_on_its_own(seed):
     """fill_node_kinematics (all dual phases at once) gives each phase's lateral node states as
     evaluating that phase's pieces at the node times does (interpolation, an independent path),
     and as the per-piece products of node_states."""
-    from footplan.moving_pivot import DualPhaseMotion, fill_node_kinematics
+    from footplan.dynamics.moving_pivot import DualPhaseMotion, fill_node_kinematics
 
     result = footplan.plan(feasible_scenario(seed, steps=6, dual=True))
     duals = [ph for ph in result.phases if ph.kind == "dual"]
@@ -408,7 +408,7 @@ def test_dual_lateral_speed_peak_is_never_above_the_true_peak(seed):
     breakpoints between nodes included (phases of 45 % of the step)."""
     import dataclasses
 
-    from footplan.lateral import _dual_speed_peaks
+    from footplan.planning.lateral import _dual_speed_peaks
 
     scenario = feasible_scenario(seed, steps=6, dual=True)
     scenario = dataclasses.replace(

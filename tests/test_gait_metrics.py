@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import footplan
-from footplan.gait_metrics import (
+from footplan.analysis.gait_metrics import (
     cadence_steps_per_min,
     double_support_intervals,
     fluctuation_per_stride,
@@ -22,7 +22,7 @@ from footplan.gait_metrics import (
     time_average,
     true_intervals,
 )
-from footplan.human_gait import (
+from footplan.analysis.human_gait import (
     COMPARED_METRICS,
     CONTROLLED_METRICS,
     DEFAULT_SPEEDS,

@@ -11,6 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import footplan
+from footplan.dynamics.exact_curve import build_exact_curve
+from footplan.dynamics.paper_curve import integrate_paper_curve
+from footplan.dynamics.surface import PiecewiseLinearSurface
 from footplan.errors import (
     InfeasiblePlanError,
     LateralPlacementError,
@@ -20,9 +23,6 @@ from footplan.errors import (
     SwingError,
     TransitionError,
 )
-from footplan.exact_curve import build_exact_curve
-from footplan.paper_curve import integrate_paper_curve
-from footplan.surface import PiecewiseLinearSurface
 
 from .scenarios import feasible_scenario, random_scenario_dict
 

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import footplan
-from footplan.result import sample_at
+from footplan.results.records import sample_at
 
 from .scenarios import feasible_scenario
 

@@ -10,9 +10,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import footplan
-from footplan import contact_forces, kernels, phase_map
-from footplan.generate import rough_blocks
-from footplan.moving_pivot import BasisCache, prepare_caches
+from footplan import kernels
+from footplan.contact import forces as contact_forces
+from footplan.dynamics import dual_phase_map as phase_map
+from footplan.dynamics.moving_pivot import BasisCache, prepare_caches
+from footplan.scenario.generators import rough_blocks
 
 from .scenarios import dual_phase_caches, feasible_scenario
 
@@ -167,8 +169,8 @@ def test_a_plan_is_the_same_with_and_without_numba(monkeypatch):
 def test_a_height_error_names_the_same_transition_as_numpy():
     """Bases solved on demand can fail the height check; the compiled path then reports the
     transition and segment the reference (numpy) order meets first."""
+    from footplan.dynamics.surface import PiecewiseLinearSurface
     from footplan.errors import PendulumHeightError
-    from footplan.surface import PiecewiseLinearSurface
 
     rng = np.random.default_rng(0)
     for _ in range(5):

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import footplan
-from footplan.paper_curve import integrate_paper_curve
-from footplan.surface import PiecewiseLinearSurface
+from footplan.dynamics.paper_curve import integrate_paper_curve
+from footplan.dynamics.surface import PiecewiseLinearSurface
 
 from .scenarios import feasible_scenario
 

@@ -1,4 +1,5 @@
-"""The batched dual-support phase map (footplan.phase_map): batching changes nothing, the
+"""The batched dual-support phase map (footplan.dynamics.dual_phase_map): batching changes nothing,
+the
 Jacobian is the derivative of the map, the recorded node states are the pieces' motion."""
 
 from __future__ import annotations
@@ -7,10 +8,10 @@ import numpy as np
 import pytest
 
 import footplan
-from footplan.generate import rough_blocks
-from footplan.moving_pivot import DualPhaseMotion, PivotPiece, prepare_caches
-from footplan.phase_map import phase_map
-from footplan.phases import DualPhase
+from footplan.dynamics.dual_phase_map import phase_map
+from footplan.dynamics.moving_pivot import DualPhaseMotion, PivotPiece, prepare_caches
+from footplan.motion.schedule import DualPhase
+from footplan.scenario.generators import rough_blocks
 
 from .scenarios import dual_phase_caches, feasible_scenario
 

@@ -1,4 +1,5 @@
-"""The scenario validator (``footplan.schema``) and the file loader (``footplan.io.scenario_file``).
+"""The scenario validator (``footplan.scenario.schema``) and the file loader
+(``footplan.io.scenario_file``).
 
 Every invalid input must raise one :class:`footplan.ScenarioError` (exit code 2) whose message
 names the file and the offending field; no other exception type may escape.
@@ -22,8 +23,8 @@ import footplan
 from footplan import Scenario, ScenarioError, StepSpec, load_scenario, scenario_from_dict
 from footplan.errors import FootplanError
 from footplan.io.toml_writer import to_toml
-from footplan.scenario import AutoSurface, DualSupportSettings, LateralSettings, SurfacePoints
-from footplan.schema import DEFAULT_SCENARIO, default_scenario
+from footplan.scenario.model import AutoSurface, DualSupportSettings, LateralSettings, SurfacePoints
+from footplan.scenario.schema import DEFAULT_SCENARIO, default_scenario
 
 # A valid scenario that uses every section of the schema.
 BASE: dict[str, Any] = {

@@ -13,9 +13,9 @@ import pytest
 
 import footplan
 from footplan.errors import LegLengthError, ScenarioError, SwingError, TerrainClearanceError
-from footplan.generate import KINDS, generate, lateral_slope
 from footplan.io.toml_writer import to_toml
-from footplan.terrain import Block, HeightGrid, Ramp, Terrain
+from footplan.scenario.generators import KINDS, generate, lateral_slope
+from footplan.terrain.terrain import Block, HeightGrid, Ramp, Terrain
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 

@@ -21,7 +21,7 @@ import typer
 from typer.testing import CliRunner
 
 import footplan
-from footplan.cli_figures import register
+from footplan.cli.figures import register
 from footplan.viz import FIGURES, save_all
 from footplan.viz._data import foot_steps, schedule, swing_paths, terrain_of
 from footplan.viz.report import REPORT_NAME, write_report
@@ -52,7 +52,7 @@ def flat_file(tmp_path) -> Path:
 
 @pytest.fixture
 def rough_file(tmp_path) -> Path:
-    from footplan.schema import DEFAULT_SCENARIO
+    from footplan.scenario.schema import DEFAULT_SCENARIO
 
     path = tmp_path / "rough.json"
     path.write_text(json.dumps(DEFAULT_SCENARIO))
@@ -161,8 +161,9 @@ def test_schedule_and_feet_in_contact():
 
 def test_matplotlib_is_not_imported_by_footplan():
     code = (
-        "import sys, footplan, footplan.gait_metrics, footplan.human_gait, footplan.viz, "
-        "footplan.cli_figures; assert 'matplotlib' not in sys.modules, 'imported'"
+        "import sys, footplan, footplan.analysis.gait_metrics, footplan.analysis.human_gait, "
+        "footplan.viz, "
+        "footplan.cli.figures; assert 'matplotlib' not in sys.modules, 'imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -253,7 +254,7 @@ def test_cli_plan_directory_is_replanned(app, tmp_path, flat_file):
 
 
 def test_cli_plan_directory_written_by_plan_command(app, tmp_path, rough_file):
-    from footplan.cli import app as main_app
+    from footplan.cli.app import app as main_app
 
     plan_dir = tmp_path / "run"
     made = runner.invoke(

@@ -21,11 +21,11 @@ from footplan.errors import (
     TransitionError,
 )
 from footplan.io.scenario_file import load_scenario
-from footplan.planner import plan
-from footplan.result import Plan, StepResult, TransitionResult
-from footplan.scenario import Scenario, StepSpec
-from footplan.schema import default_scenario, scenario_from_dict
-from footplan.trajectory import Trajectory
+from footplan.planning.pipeline import plan
+from footplan.results.records import Plan, StepResult, TransitionResult
+from footplan.results.trajectory import Trajectory
+from footplan.scenario.model import Scenario, StepSpec
+from footplan.scenario.schema import default_scenario, scenario_from_dict
 
 __all__ = [
     "FootplanError",

@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from footplan.errors import OutputError
-from footplan.result import Plan
-from footplan.trajectory import CSV_COLUMNS, Trajectory
+from footplan.results.records import Plan
+from footplan.results.trajectory import CSV_COLUMNS, Trajectory
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -94,7 +94,7 @@ def write_plan(
         scenario_path = out_dir / f"scenario{scenario_source.suffix.lower()}"
         scenario_text = scenario_source.read_text(encoding="utf-8")
     else:
-        from footplan.schema import DEFAULT_SCENARIO
+        from footplan.scenario.schema import DEFAULT_SCENARIO
 
         scenario_path = out_dir / "scenario.json"
         scenario_text = json.dumps(DEFAULT_SCENARIO, indent=2) + "\n"

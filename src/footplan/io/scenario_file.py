@@ -11,8 +11,8 @@ import numpy as np
 import yaml
 
 from footplan.errors import ScenarioError
-from footplan.scenario import Scenario
-from footplan.schema import scenario_from_dict
+from footplan.scenario.model import Scenario
+from footplan.scenario.schema import scenario_from_dict
 
 SUFFIXES = {".toml": "toml", ".yaml": "yaml", ".yml": "yaml", ".json": "json"}
 

@@ -9,7 +9,8 @@ inf/NaN instead of raising, and clamp a few intermediate values, so in degenerat
 exactly flat chord, a subnormal velocity — they may return a finite result where numpy would
 raise). The tests compare the two.
 
-* :mod:`footplan.kernels.phase_map` — the dual-support phase map (:mod:`footplan.phase_map`).
+* :mod:`footplan.kernels.phase_map` — the dual-support phase map
+(:mod:`footplan.dynamics.dual_phase_map`).
 * :mod:`footplan.kernels.split_dual` — the internal-force optimum of two contacts
   (:func:`footplan.contact_forces.split_dual`).
 

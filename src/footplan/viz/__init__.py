@@ -35,8 +35,8 @@ from footplan.viz.figures import (
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from footplan.result import Plan
-    from footplan.trajectory import Trajectory
+    from footplan.results.records import Plan
+    from footplan.results.trajectory import Trajectory
 
 __all__ = [
     "DEFAULT_DPI",

@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from footplan.result import Plan
-    from footplan.trajectory import Trajectory
+    from footplan.results.records import Plan
+    from footplan.results.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -214,7 +214,7 @@ def instant_switch_curves(
     when they cannot be built (e.g. the curves do not cross).
     """
     try:
-        from footplan.exact_curve import build_exact_curve
+        from footplan.dynamics.exact_curve import build_exact_curve
 
         g = plan.scenario.gravity
         sa, sb = plan.steps[k], plan.steps[k + 1]

@@ -36,9 +36,9 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from footplan.human_gait import ComparisonRow
-    from footplan.result import Plan
-    from footplan.trajectory import Trajectory
+    from footplan.analysis.human_gait import ComparisonRow
+    from footplan.results.records import Plan
+    from footplan.results.trajectory import Trajectory
 
 LEFT_COLOUR = "#1f5fbf"
 RIGHT_COLOUR = "#d62728"
@@ -897,8 +897,8 @@ def human_comparison(rows: Sequence[ComparisonRow], *, surface: str | None = Non
     sets exactly are summarised in the last panel with their largest difference, next to the
     sources. Y axes start at 0 so that differences are not magnified.
     """
-    from footplan.gait_metrics import METRIC_LABELS
-    from footplan.human_gait import CITATION, HUMAN_REFERENCES
+    from footplan.analysis.gait_metrics import METRIC_LABELS
+    from footplan.analysis.human_gait import CITATION, HUMAN_REFERENCES
 
     metrics = list(dict.fromkeys(r.metric for r in rows))
     plotted = [

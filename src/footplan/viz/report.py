@@ -17,14 +17,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from footplan._version import __version__
-from footplan.gait_metrics import METRIC_LABELS, GaitMetrics, gait_metrics
+from footplan.analysis.gait_metrics import METRIC_LABELS, GaitMetrics, gait_metrics
 from footplan.viz import DEFAULT_DPI, atomic_write_bytes, figure_bytes
 from footplan.viz._data import DEFAULT_RATE_HZ, foot_forces
 from footplan.viz.figures import FIGURES
 
 if TYPE_CHECKING:
-    from footplan.result import Plan
-    from footplan.trajectory import Trajectory
+    from footplan.results.records import Plan
+    from footplan.results.trajectory import Trajectory
 
 REPORT_NAME = "report.html"
 

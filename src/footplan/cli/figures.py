@@ -1,0 +1,366 @@
+"""Figure, report and gait-metric commands of the ``footplan`` command line.
+
+:func:`register` adds to a Typer app:
+
+* ``plot PLAN_DIR_OR_SCENARIO --out DIR [--svg]`` — every figure as PNG (and SVG);
+* ``report PLAN_DIR_OR_SCENARIO --out DIR`` — one self-contained HTML page;
+* ``gait-metrics PLAN_DIR_OR_SCENARIO`` — the gait metrics as a table (or ``--json``);
+* ``compare-human [--out DIR]`` — flat-ground walks against human figures, with the source.
+
+PLAN_DIR_OR_SCENARIO is either a scenario file (.toml, .yaml/.yml, .json), planned with
+``--method`` (default exact), or a directory written by ``footplan plan``: plan.json holds
+results, not the plan object, so the directory must also hold the scenario copied there as
+``scenario.<ext>``; it is re-planned with the method and time step recorded in plan.json
+(``--method`` overrides them).
+
+Exit codes as everywhere in footplan: 0 ok, 1 infeasible plan, 2 invalid input; errors are one
+message (and a fix) on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+from rich.table import Table
+
+from footplan.cli.console import err_console, fail, out_console
+from footplan.errors import FootplanError, ScenarioError
+
+if TYPE_CHECKING:
+    from footplan.analysis.human_gait import ComparisonRow
+    from footplan.results.records import Plan
+
+SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml", ".json")
+
+PlanArg = Annotated[
+    Path,
+    typer.Argument(
+        help="A scenario file (.toml, .yaml, .json), or a directory written by 'footplan plan' "
+        "that holds plan.json and the scenario copied as scenario.<ext>.",
+        show_default=False,
+        metavar="PLAN_DIR_OR_SCENARIO",
+    ),
+]
+OutOpt = Annotated[Path, typer.Option("--out", help="Output directory.")]
+MethodOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--method",
+        help="'exact' or 'paper'. Default: the method in plan.json for a plan directory, "
+        "else exact.",
+        show_default=False,
+    ),
+]
+DpiOpt = Annotated[int, typer.Option("--dpi", help="Resolution of the PNG figures, dots/inch.")]
+
+
+def _usage(message: str) -> typer.Exit:
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False)
+    return typer.Exit(2)
+
+
+def find_scenario_file(directory: Path) -> Path:
+    """The single ``scenario.<ext>`` file of a plan directory (:class:`ScenarioError` if none)."""
+    found = sorted(
+        p
+        for p in directory.iterdir()
+        if p.is_file() and p.stem == "scenario" and p.suffix.lower() in SCENARIO_SUFFIXES
+    )
+    if not found:
+        raise ScenarioError(
+            "is a directory without a scenario file (scenario.toml, scenario.yaml, "
+            "scenario.yml or scenario.json); plan.json alone cannot be re-planned",
+            location=str(directory),
+            remedy="pass the scenario file itself, or re-run 'footplan plan SCENARIO --out "
+            f"{directory}' so that the scenario is copied there",
+        )
+    if len(found) > 1:
+        names = ", ".join(p.name for p in found)
+        raise ScenarioError(
+            f"holds several scenario files ({names})",
+            location=str(directory),
+            remedy="keep exactly one scenario.<ext> in the directory",
+        )
+    return found[0]
+
+
+def _recorded_method(directory: Path) -> tuple[str | None, float | None]:
+    """(method, time step) recorded in ``directory/plan.json``, if it is there."""
+    path = directory / "plan.json"
+    if not path.is_file():
+        return None, None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ScenarioError(f"cannot read plan.json: {err}", location=str(path)) from None
+    if not isinstance(data, dict):
+        raise ScenarioError("plan.json is not a JSON object", location=str(path))
+    method = data.get("method")
+    step = data.get("time_step_s")
+    return (
+        method if isinstance(method, str) else None,
+        float(step) if isinstance(step, int | float) and not isinstance(step, bool) else None,
+    )
+
+
+def load_plan(path: Path, method: str | None = None) -> Plan:
+    """Plan a scenario file, or re-plan the scenario copied into a plan directory.
+
+    For a directory the method and time step recorded in its plan.json are used unless
+    ``method`` is given. Raises :class:`ScenarioError` (exit 2) for a missing path or a
+    directory without its scenario, :class:`~footplan.errors.InfeasiblePlanError` (exit 1)
+    when the scenario has no solution.
+    """
+    from footplan.io.scenario_file import load_scenario
+    from footplan.planning.pipeline import DEFAULT_TIME_STEP, METHODS, plan
+
+    if not path.exists():
+        raise ScenarioError("no such file or directory", location=str(path))
+    time_step = DEFAULT_TIME_STEP
+    if path.is_dir():
+        scenario_path = find_scenario_file(path)
+        recorded, recorded_step = _recorded_method(path)
+        if method is None:
+            method = recorded or "exact"
+            if recorded_step is not None:
+                time_step = recorded_step
+    else:
+        scenario_path = path
+    method = method or "exact"
+    if method not in METHODS:
+        raise ScenarioError(
+            f"unknown method {method!r}",
+            location="--method",
+            remedy=f"use one of {', '.join(METHODS)}",
+        )
+    return plan(load_scenario(scenario_path), method=method, time_step=time_step)
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise ScenarioError("exists and is not a directory", location=f"--out {out}")
+
+
+def _check_dpi(dpi: int) -> None:
+    if not 20 <= dpi <= 600:
+        raise _usage("--dpi must be within [20, 600]")
+
+
+def _fmt(value: float, digits: int) -> str:
+    if not math.isfinite(value):
+        return "—"
+    if abs(value) < 0.5 * 10.0**-digits:
+        value = 0.0  # no "-0.000"
+    return f"{value:.{digits}f}"
+
+
+SHORT_LABELS = {
+    "vertical_excursion_m": "vertical excursion",
+    "lateral_excursion_m": "lateral excursion",
+    "double_support_fraction": "double support",
+    "cadence_steps_per_min": "cadence",
+    "step_length_m": "step length",
+    "step_width_m": "step width",
+    "mean_forward_speed_m_s": "mean speed",
+}
+
+
+def metrics_table(result: Plan, steady: tuple[int, int]) -> tuple[Table, list[str]]:
+    """The gait metrics of ``result`` as a rich table, and the metrics' notes."""
+    from footplan.analysis.gait_metrics import METRIC_LABELS, gait_metrics
+
+    m = gait_metrics(result, steady=steady)
+    values = m.as_dict()
+    table = Table(
+        title=f"gait metrics — {result.scenario.name} "
+        f"(steady footholds {m.steady_steps[0] if m.steady_steps else '-'}–"
+        f"{m.steady_steps[-1] if m.steady_steps else '-'}, "
+        f"{m.stride_count} strides)"
+    )
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    for name, (label, unit, factor) in METRIC_LABELS.items():
+        v = values[name]
+        assert isinstance(v, int | float)
+        table.add_row(label, _fmt(float(v) * factor, 2 if unit != "m" else 3), unit)
+    return table, list(m.notes)
+
+
+def comparison_table(rows: list[ComparisonRow], surface: str) -> Table:
+    """The human comparison as a rich table (metric-major), citing its sources."""
+    from footplan.analysis.gait_metrics import METRIC_LABELS
+    from footplan.analysis.human_gait import CITATION
+
+    table = Table(title=f"footplan (flat ground, {surface} CoM surface) vs human walking")
+    for col in ("metric", "unit", "v (m/s)", "footplan", "human", "diff.", "human figure"):
+        table.add_column(
+            col, justify="left" if col in ("metric", "unit", "human figure") else "right"
+        )
+    metrics = list(dict.fromkeys(r.metric for r in rows))
+    for metric in metrics:
+        _, unit, factor = METRIC_LABELS[metric]
+        digits = 3 if unit == "m" else 2
+        sel = sorted((r for r in rows if r.metric == metric), key=lambda r: r.speed_m_s)
+        for i, r in enumerate(sel):
+            basis = r.human_basis + (" (set)" if r.controlled else "")
+            table.add_row(
+                SHORT_LABELS.get(metric, metric) if i == 0 else "",
+                unit if i == 0 else "",
+                f"{r.speed_m_s:.2f}",
+                _fmt(r.footplan * factor, digits),
+                _fmt(r.human * factor, digits),
+                _fmt(r.difference * factor, digits),
+                basis,
+                end_section=i == len(sel) - 1,
+            )
+    table.caption = (
+        CITATION + " Human excursions between 0.7 and 1.6 m/s are linear interpolations of the "
+        "published end points. diff. = footplan − human. (set): the comparison walk is built "
+        "to match this figure, so its difference only shows how well that was achieved."
+    )
+    return table
+
+
+def _write_comparison_csv(rows: list[ComparisonRow], path: Path) -> None:
+    from footplan.viz import atomic_write_bytes
+
+    lines = ["speed_m_s,metric,footplan,human,difference,controlled,human_basis"]
+    lines += [
+        f"{r.speed_m_s:g},{r.metric},{r.footplan:.9g},{r.human:.9g},{r.difference:.9g},"
+        f"{str(r.controlled).lower()},{r.human_basis}"
+        for r in rows
+    ]
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode("utf-8"))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``plot``, ``report``, ``gait-metrics`` and ``compare-human`` commands."""
+
+    @app.command("plot")
+    def plot_command(
+        plan_source: PlanArg,
+        out: OutOpt = Path("figures"),
+        svg: Annotated[bool, typer.Option("--svg", help="Also write SVG files.")] = False,
+        method: MethodOpt = None,
+        dpi: DpiOpt = 120,
+    ) -> None:
+        """Write every figure of a plan (phase portraits, paths, profiles, forces, 3D) to DIR."""
+        from footplan.viz import save_all
+
+        _check_dpi(dpi)
+        try:
+            _check_out(out)
+            result = load_plan(plan_source, method)
+            formats = ("png", "svg") if svg else ("png",)
+            paths = save_all(result, out, formats=formats, dpi=dpi)
+        except FootplanError as err:
+            raise fail(err) from None
+        out_console.print(
+            f"wrote {len(paths)} figures to {out}: " + ", ".join(p.name for p in paths),
+            highlight=False,
+        )
+
+    @app.command("report")
+    def report_command(
+        plan_source: PlanArg,
+        out: OutOpt = Path("report"),
+        method: MethodOpt = None,
+        dpi: DpiOpt = 110,
+    ) -> None:
+        """Write DIR/report.html: tables, margins, gait metrics and figures in one page."""
+        from footplan.viz.report import write_report
+
+        _check_dpi(dpi)
+        try:
+            _check_out(out)
+            result = load_plan(plan_source, method)
+            path = write_report(result, out, dpi=dpi)
+        except FootplanError as err:
+            raise fail(err) from None
+        out_console.print(f"wrote {path}", highlight=False)
+
+    @app.command("gait-metrics")
+    def gait_metrics_command(
+        plan_source: PlanArg,
+        method: MethodOpt = None,
+        skip_first: Annotated[
+            int, typer.Option("--skip-first", help="Footholds excluded at the start.")
+        ] = 2,
+        skip_last: Annotated[
+            int, typer.Option("--skip-last", help="Footholds excluded at the end.")
+        ] = 2,
+        as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead.")] = False,
+    ) -> None:
+        """Print the gait metrics (excursions, cadence, step length/width, double support...)."""
+        from footplan.analysis.gait_metrics import gait_metrics
+
+        if skip_first < 0 or skip_last < 0:
+            raise _usage("--skip-first and --skip-last must be non-negative")
+        try:
+            result = load_plan(plan_source, method)
+        except FootplanError as err:
+            raise fail(err) from None
+        steady = (skip_first, skip_last)
+        if as_json:
+            values: dict[str, Any] = gait_metrics(result, steady=steady).as_dict()
+            clean = {
+                k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in values.items()
+            }
+            typer.echo(json.dumps(clean, indent=2))
+            return
+        table, notes = metrics_table(result, steady)
+        out_console.print(table)
+        for note in notes:
+            out_console.print(f"note: {note}", highlight=False)
+
+    @app.command("compare-human")
+    def compare_human_command(
+        out: Annotated[
+            Path | None,
+            typer.Option("--out", help="Also write human_comparison.png and .csv here."),
+        ] = None,
+        surface: Annotated[
+            str, typer.Option("--surface", help="CoM surface: 'auto' (with a dip) or 'constant'.")
+        ] = "auto",
+        speeds: Annotated[
+            str, typer.Option("--speeds", help="Comma-separated walking speeds, m/s.")
+        ] = "0.7,0.9,1.1,1.3,1.6",
+        dpi: DpiOpt = 120,
+    ) -> None:
+        """Plan flat walks at human speeds and compare their gait metrics with human data."""
+        from footplan.analysis.human_gait import compare_human
+
+        if surface not in ("auto", "constant"):
+            raise _usage("--surface must be 'auto' or 'constant'")
+        try:
+            speed_list = [float(s) for s in speeds.split(",") if s.strip()]
+        except ValueError:
+            raise _usage(f"--speeds must be comma-separated numbers, not {speeds!r}") from None
+        if not speed_list or not all(0.2 <= v <= 3.0 for v in speed_list):
+            raise _usage("--speeds must be one or more speeds within [0.2, 3.0] m/s")
+        _check_dpi(dpi)
+        try:
+            if out is not None:
+                _check_out(out)
+            rows = compare_human(speed_list, surface=surface)  # type: ignore[arg-type]
+            if out is not None:
+                from footplan.viz import human_comparison, save_figure
+
+                save_figure(
+                    human_comparison(rows, surface=surface), out / "human_comparison.png", dpi
+                )
+                _write_comparison_csv(rows, out / "human_comparison.csv")
+        except FootplanError as err:
+            raise fail(err) from None
+        out_console.print(comparison_table(rows, surface))
+        if out is not None:
+            out_console.print(
+                f"wrote {out / 'human_comparison.png'} and {out / 'human_comparison.csv'}",
+                highlight=False,
+            )

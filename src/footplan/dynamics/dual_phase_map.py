@@ -1,0 +1,339 @@
+"""The dual-support phase map, for many transitions at once (SPEC §6).
+
+For transition j the phase map takes the state (x₀, ẋ₀) at the start of its dual phase to the
+state (x_e, ẋ_e) after its length T_j, with the Jacobian J = ∂(x_e, ẋ_e)/∂(x₀, ẋ₀) that the
+shooting's Newton steps need. On one surface segment the motion is
+
+    x(t) = c₁ h₁(t) + c₂ h₂(t) + x_k p₁(t) + x_{k+1} p₂(t)
+
+(:mod:`footplan.dynamics.moving_pivot`); x is monotone within a piece (ẋ > 0 is checked
+afterwards), so
+the CoM leaves the segment before T iff x(T) on it lies past the segment's end x_b. All
+transitions advance together, one segment per round: those that cross find the crossing time by
+Newton's method on the Chebyshev interpolant of x (from the chord of the node interval that
+brackets it; quadratic, the last step below 1e-7 T), are matched in (x, ẋ) onto the next
+segment's solutions, and go on; the others are done. At a crossing the state is continuous but
+the vector field jumps, so J gains the saltation matrix
+
+    S = [[1, 0], [(λ⁺ − λ⁻)(x_b − x_q)/ẋ, 1]],     x_q = x_k + s (x_{k+1} − x_k).
+
+Batching the transitions turns about a hundred small numpy calls per transition into the same
+number per round for all of them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
+from footplan.dynamics.moving_pivot import (
+    CHEBYSHEV_ORDER,
+    NODE_LOAD_RATIO,
+    BasisCache,
+    Boundary,
+    DualPhaseMotion,
+    PivotBasis,
+    PivotPiece,
+    Quad,
+    load_ratio,
+    match_coefficients,
+)
+from footplan.errors import PendulumHeightError
+from footplan.kernels import compiled
+
+FloatArray = NDArray[np.float64]
+_NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
+CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
+CROSSING_ITERATIONS = 12
+
+# (t_from, t_to, segment, coefficients, boundary at t_from)
+Piece = tuple[float, float, int, Quad, Boundary | None]
+
+
+@dataclass(frozen=True)
+class PhaseMap:
+    """End states (n,), Jacobians (n, 4) row-major, and each transition's pieces."""
+
+    x_end: FloatArray
+    v_end: FloatArray
+    jacobian: FloatArray
+    pieces: list[list[Piece]]
+    node_states: FloatArray  # (n, 3, M+1): x, ẋ and λ at the Chebyshev nodes (if recorded)
+
+
+def phase_map(
+    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True,
+    bank: BasisBank | None = None,
+) -> PhaseMap:  # fmt: skip
+    """The phase map of transition ``caches[j]`` from (x0[j], v0[j]), for every j; with
+    ``record=False`` the pieces are not kept (Newton iterations need only the end states).
+    ``bank`` (of these caches) saves rebuilding it, when the caller maps them repeatedly.
+
+    Runs the compiled loop of :mod:`footplan.kernels.phase_map` when numba is installed (the
+    ``fast`` extra) and not disabled with ``FOOTPLAN_NUMBA=0``, else the batched numpy code
+    (:func:`phase_map_numpy`), which also takes over if a compiled result is not finite; the
+    two agree to rounding.
+    """
+    kernel = compiled("phase_map")
+    if kernel is None or not caches or any(c.surface is not caches[0].surface for c in caches):
+        return phase_map_numpy(caches, x0, v0, record=record)  # (the bank holds one surface)
+    if bank is None or bank.caches != list(caches):
+        bank = BasisBank(caches)
+    try:
+        result = _phase_map_compiled(kernel, bank, x0, v0, record)
+    except PendulumHeightError:  # report the transition the reference order meets first
+        return phase_map_numpy(caches, x0, v0, record=record)
+    if not (np.isfinite(result.x_end).all() and np.isfinite(result.v_end).all()
+            and np.isfinite(result.jacobian).all()):  # fmt: skip
+        return phase_map_numpy(caches, x0, v0, record=record)  # raises what went wrong
+    return result
+
+
+def phase_map_numpy(
+    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True
+) -> PhaseMap:
+    """:func:`phase_map` in batched numpy: all transitions advance together, one segment per
+    round (the module docstring)."""
+    n = len(caches)
+    x0 = np.asarray(x0, dtype=float)
+    v0 = np.asarray(v0, dtype=float)
+    seg = [c.surface.segment_index_at(x, side="right")
+           for c, x in zip(caches, x0.tolist(), strict=True)]  # fmt: skip
+    last = [c.surface.segment_count - 1 for c in caches]
+    duration = np.array([c.duration for c in caches])
+    feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(n, 2)
+    coef = np.column_stack((x0, v0, feet))
+    t_from = np.zeros(n)
+    jac = np.tile((1.0, 0.0, 0.0, 1.0), (n, 1))  # ∂(c₁, c₂)/∂(x₀, ẋ₀) of the current piece
+    boundary: list[Boundary | None] = [None] * n
+    pieces: list[list[Piece]] = [[] for _ in range(n)]
+    x_end, v_end, jac_end = np.empty(n), np.empty(n), np.empty((n, 4))
+    node_times = _NODES[None, :] * duration[:, None]
+    nodes = np.full((n, 3, _NODES.size), np.nan)
+    active = np.arange(n)
+    while active.size:
+        members = active.tolist()
+        bases = [caches[j].get(seg[j]) for j in members]
+        ends = np.array([(*b.end[0], *b.end[1]) for b in bases])  # (m, 8): h, p at T, rates
+        ca = coef[active]
+        xe = np.einsum("ik,ik->i", ends[:, :4], ca)
+        x_b = np.array([b.segment.x_end for b in bases])
+        done = (xe <= x_b) | np.array([seg[j] == last[j] for j in members])
+        if done.any():
+            fin = active[done]
+            x_end[fin] = xe[done]
+            v_end[fin] = np.einsum("ik,ik->i", ends[done, 4:], ca[done])
+            jac_end[fin] = _mul(ends[done][:, [0, 1, 4, 5]], jac[fin])
+            for j, c in zip(fin.tolist(), ca[done].tolist(), strict=True) if record else ():
+                pieces[j].append((float(t_from[j]), float(duration[j]), seg[j], _quad(c),
+                                  boundary[j]))  # fmt: skip
+        cross = np.flatnonzero(~done)
+        t_c = np.empty(0)
+        if cross.size:
+            idx = active[cross]
+            prev = [bases[i] for i in cross.tolist()]
+            nxt = [caches[j].get(seg[j] + 1) for j in idx.tolist()]
+            t_c, v_c, old, new = _crossings(prev, nxt, coef[idx], x_b[cross], t_from[idx],
+                                            duration[idx])  # fmt: skip
+        if record:  # the nodes in [t_from, t_to) belong to this piece ([t_from, T] if last)
+            t_to = np.full(active.size, np.inf)
+            t_to[cross] = t_c
+            here = (node_times[active] >= t_from[active, None]) & (
+                node_times[active] < t_to[:, None]
+            )
+            stacked = np.stack([b.stacked for b in bases]).reshape(len(bases), 2, 4, -1)
+            states = np.einsum("mk,mrkn->mrn", ca, stacked)
+            lam = np.array([b.lam_nodes for b in bases])
+            values = np.concatenate((states, lam[:, None, :]), axis=1)
+            nodes[active] = np.where(here[:, None, :], values, nodes[active])
+        if not cross.size:
+            break
+        # saltation at the crossing, then the change of basis onto the next segment's solutions
+        s = load_ratio(t_c / duration[idx])
+        pivot = feet[idx, 0] + s * (feet[idx, 1] - feet[idx, 0])
+        jump = _lam(nxt, s) - _lam(prev, s)
+        salt = np.column_stack((np.ones(idx.size), np.zeros(idx.size),
+                                jump * (x_b[cross] - pivot) / v_c, np.ones(idx.size)))  # fmt: skip
+        h_old = old[:, [0, 1, 4, 5]]
+        m_new = new[:, [0, 1, 4, 5]]
+        jac[idx] = _mul(_inverse(m_new), _mul(salt, _mul(h_old, jac[idx])))
+        if record:
+            for j, c, o, w, t in zip(idx.tolist(), coef[idx].tolist(), old.tolist(),
+                                     new.tolist(), t_c.tolist(), strict=True):  # fmt: skip
+                pieces[j].append((float(t_from[j]), t, seg[j], _quad(c), boundary[j]))
+                boundary[j] = (_quad(o[:4]), _quad(o[4:]), _quad(w[:4]), _quad(w[4:]))
+        for j in idx.tolist():
+            seg[j] += 1
+        c1, c2 = match_coefficients(new[:, :4].T, new[:, 4:].T, x_b[cross], v_c,
+                                    feet[idx, 0], feet[idx, 1])  # fmt: skip
+        coef[idx] = np.column_stack((c1, c2, feet[idx]))
+        t_from[idx] = t_c
+        active = idx
+    return PhaseMap(x_end, v_end, jac_end, pieces, nodes)
+
+
+def _crossings(
+    prev: list[PivotBasis], nxt: list[PivotBasis], coef: FloatArray, x_b: FloatArray,
+    t_from: FloatArray, duration: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """(t, ẋ, old, new) where x(t) = x_b after t_from, x(T) > x_b being known; old and new are
+    (values, rates) of the previous and next segments' solutions at t, rows of 8."""
+    m = len(prev)
+    stacked = np.stack([b.stacked for b in prev])  # (m, 8, M+1)
+    nodes_xv = np.einsum("mk,mrkn->mrn", coef, stacked.reshape(m, 2, 4, -1))  # x, ẋ at nodes
+    times = _NODES[None, :] * duration[:, None]
+    past = (nodes_xv[:, 0] >= x_b[:, None]) & (times > t_from[:, None])
+    j = np.argmax(past, axis=1)  # the first node past the crossing (≥ 1: node 0 is t = 0)
+    rows = np.arange(m)
+    ta, tb = times[rows, j - 1], times[rows, j]
+    xa, xb = nodes_xv[rows, 0, j - 1], nodes_xv[rows, 0, j]
+    lo = np.maximum(ta, t_from)
+    t = np.clip(ta + (x_b - xa) / (xb - xa) * (tb - ta), lo, tb)  # the chord's root
+    for _ in range(CROSSING_ITERATIONS):
+        x_t, v_t = np.einsum("mrn,mn->rm", nodes_xv, interpolation_matrix(
+            chebyshev_grid(CHEBYSHEV_ORDER), t / duration))  # fmt: skip
+        dt = np.where(v_t > 0.0, (x_b - x_t) / np.where(v_t > 0.0, v_t, 1.0), 0.0)
+        t = np.clip(t + dt, lo, tb)
+        if np.all(np.abs(dt) <= CROSSING_TOLERANCE * duration):
+            break
+    weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t / duration)
+    old = np.einsum("mrn,mn->mr", stacked, weights)
+    new = np.einsum("mrn,mn->mr", np.stack([b.stacked for b in nxt]), weights)
+    v_c = np.einsum("mk,mk->m", old[:, 4:], coef)
+    return t, v_c, old, new
+
+
+def _lam(bases: list[PivotBasis], s: FloatArray) -> FloatArray:
+    """λ = g / (h_k + s (h_{k+1} − h_k)) of each basis at its load ratio s."""
+    h_k = np.array([b.height_trailing for b in bases])
+    h_k1 = np.array([b.height_leading for b in bases])
+    g = np.array([b.gravity for b in bases])
+    return np.asarray(g / (h_k + s * (h_k1 - h_k)))
+
+
+def _mul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise products of 2 × 2 matrices stored row-major in rows of 4."""
+    return np.column_stack((a[:, 0] * b[:, 0] + a[:, 1] * b[:, 2],
+                            a[:, 0] * b[:, 1] + a[:, 1] * b[:, 3],
+                            a[:, 2] * b[:, 0] + a[:, 3] * b[:, 2],
+                            a[:, 2] * b[:, 1] + a[:, 3] * b[:, 3]))  # fmt: skip
+
+
+def _inverse(a: FloatArray) -> FloatArray:
+    det = a[:, 0] * a[:, 3] - a[:, 1] * a[:, 2]
+    return np.column_stack((a[:, 3], -a[:, 1], -a[:, 2], a[:, 0])) / det[:, None]
+
+
+def _quad(values: Sequence[float]) -> Quad:
+    return (float(values[0]), float(values[1]), float(values[2]), float(values[3]))
+
+
+def dual_motions(
+    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *,
+    bank: BasisBank | None = None,
+) -> list[DualPhaseMotion]:  # fmt: skip
+    """The dual phases from (x0[j], v0[j]), crossing breakpoints as the CoM reaches them; their
+    node states (x, ẋ, ẍ = λ (x − x_q(s)), λ) come from the phase map, for all at once."""
+    result = phase_map(caches, x0, v0, bank=bank)
+    x, vx, lam = result.node_states[:, 0], result.node_states[:, 1], result.node_states[:, 2]
+    feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(-1, 2)
+    s = NODE_LOAD_RATIO
+    ax = lam * (x - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
+    return [
+        DualPhaseMotion(c.step, c.duration, c.trailing, c.leading,
+                        tuple(PivotPiece(a, b, c.get(i), co, bd) for a, b, i, co, bd in raw),
+                        (x[j], vx[j], ax[j], lam[j]))
+        for j, (c, raw) in enumerate(zip(caches, result.pieces, strict=True))
+    ]  # fmt: skip
+
+
+class BasisBank:
+    """The bases held by the caches of several transitions, as the arrays the compiled loop
+    reads: ``stacked`` (B, 8, M+1), λ at the nodes (B, M+1), segment ends (B,), (h_k, h_{k+1},
+    g) (B, 3), and ``rows`` (n, S): the bank row of each (transition, segment), −1 where that
+    basis is not solved yet. Built once per shooting, :meth:`select`-ed per Newton round."""
+
+    def __init__(self, caches: Sequence[BasisCache]) -> None:
+        self.caches = list(caches)
+        surface = self.caches[0].surface
+        if any(c.surface is not surface for c in self.caches):
+            raise ValueError("a basis bank holds the transitions of one surface")
+        self.breakpoints_x = np.asarray(surface.breakpoints_x, dtype=float)
+        self.duration = np.array([c.duration for c in self.caches])
+        self.feet = np.array([(c.trailing[0], c.leading[0]) for c in self.caches]).reshape(-1, 2)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Rebuild the arrays from the caches (after bases were solved on demand)."""
+        rows = np.full((len(self.caches), self.breakpoints_x.size - 1), -1, dtype=np.int64)
+        bases: list[PivotBasis] = []
+        for j, cache in enumerate(self.caches):
+            for seg, basis in cache._bases.items():
+                rows[j, seg] = len(bases)
+                bases.append(basis)
+        self.rows = rows
+        if bases:
+            self.stacked = np.stack([b.stacked for b in bases])
+            self.lam = np.stack([b.lam_nodes for b in bases])
+        else:
+            self.stacked = np.empty((0, 8, _NODES.size))
+            self.lam = np.empty((0, _NODES.size))
+        self.x_b = np.array([b.segment.x_end for b in bases], dtype=float)
+        self.height = np.array([(b.height_trailing, b.height_leading, b.gravity) for b in bases],
+                               dtype=float).reshape(-1, 3)  # fmt: skip
+
+    def select(self, indices: Sequence[int]) -> BasisBank:
+        """The bank of the transitions ``indices`` (arrays shared, rows taken)."""
+        out = object.__new__(BasisBank)
+        idx = np.asarray(indices, dtype=np.int64)
+        out.caches = [self.caches[i] for i in idx.tolist()]
+        out.breakpoints_x = self.breakpoints_x
+        out.duration, out.feet, out.rows = self.duration[idx], self.feet[idx], self.rows[idx]
+        out.stacked, out.lam, out.x_b, out.height = self.stacked, self.lam, self.x_b, self.height
+        return out
+
+
+def _phase_map_compiled(
+    kernel: Any, bank: BasisBank, x0: FloatArray, v0: FloatArray, record: bool
+) -> PhaseMap:
+    """:func:`phase_map` by the compiled loop; segments missing from the caches are solved
+    (with :meth:`BasisCache.get`'s height check) as the loop asks for them."""
+    n = len(bank.caches)
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    v0 = np.ascontiguousarray(v0, dtype=float)
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    x_end, v_end, jac, status = np.empty(n), np.empty(n), np.empty((n, 4)), np.empty(n, np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    p = bank.rows.shape[1] if record else 1  # pieces: at most one per segment
+    times, seg = np.empty((n, p, 2)), np.empty((n, p), dtype=np.int64)
+    coef, bound = np.empty((n, p, 4)), np.empty((n, p, 16))
+    nodes = np.full((n, 3, _NODES.size), np.nan)
+    todo = np.arange(n)
+    while True:
+        kernel(bank.stacked, bank.lam, bank.x_b, bank.height, bank.rows, bank.breakpoints_x,
+               grid.nodes, grid.weights, x0, v0, bank.feet, bank.duration, todo, record,
+               CROSSING_TOLERANCE, CROSSING_ITERATIONS, x_end, v_end, jac, status, count, times,
+               seg, coef, bound, nodes)  # fmt: skip
+        todo = todo[status[todo] >= 0]
+        if not todo.size:
+            break
+        for j in todo.tolist():
+            bank.caches[j].get(int(status[j]))  # solves it, or raises PendulumHeightError
+        bank.refresh()
+    pieces: list[list[Piece]] = [[] for _ in range(n)]
+    if record:
+        k = int(count.max())
+        ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
+        cs, bs = coef[:, :k].tolist(), bound[:, :k].tolist()
+        for j, c in enumerate(count.tolist()):
+            pieces[j] = [(ts[j][0][0], ts[j][0][1], ss[j][0], _quad(cs[j][0]), None)]
+            for i in range(1, c):
+                b = bs[j][i]
+                edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
+                pieces[j].append((ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge))
+    return PhaseMap(x_end, v_end, jac, pieces, nodes)

@@ -1,0 +1,450 @@
+"""Dual-support dynamics: the prismatic pendulum with a moving pivot (SPEC §6).
+
+During dual support both feet touch. With zero moment about the point mass, the total force
+F = M(p̈ + g e_z) passes through the CoM and through the virtual CoP
+
+    q(s) = (1 − s) q_k + s q_{k+1},     s(u) = 3u² − 2u³,  u = (t − t_start)/T,
+
+so F = M λ (p − q(s)) and, on a surface segment z = a x + b,
+
+    ẍ = λ (x − x_q(s)),    ÿ = λ (y − y_q(s)),    λ = g / (a·x_q(s) + b − z_q(s)).
+
+On one segment λ depends on time only (the denominator is h_k + s (h_{k+1} − h_k), with h_j the
+height of the segment's line over foot j), so both axes obey the *linear* ODE
+ÿ = λ(t) y − λ(t)(1 − s) c_k − λ(t) s c_{k+1}. Its fundamental solutions h₁, h₂ and the two
+particular solutions p₁ (forcing −λ(1 − s)), p₂ (forcing −λ s) are computed once per segment by
+Chebyshev collocation (:mod:`footplan.dynamics.chebyshev`, error ~1e-13); then
+
+    x(t) = h₁(t) x₀ + h₂(t) ẋ₀ + p₁(t) x_k + p₂(t) x_{k+1}     (the same for y)
+
+for any start state, which makes the shooting of :mod:`footplan.planning.dual_transition` cheap.
+When the
+CoM crosses a surface breakpoint during the phase, the crossing time is found on the
+interpolant (:mod:`footplan.dynamics.dual_phase_map`) and the motion continues with the next
+segment's
+solutions, matched in position and velocity (ẋ continuous, ż jumps by Δa·ẋ as in single
+support); :class:`DualPhaseMotion` keeps the pieces and the basis values at each crossing.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplan.dynamics.chebyshev import (
+    chebyshev_grid,
+    interpolation_matrix,
+    solve_linear_ivp_batch,
+)
+from footplan.dynamics.pendulum import pendulum_height
+from footplan.dynamics.surface import PiecewiseLinearSurface, Segment
+from footplan.errors import InfeasiblePlanError, PendulumHeightError
+
+FloatArray = NDArray[np.float64]
+CHEBYSHEV_ORDER = 20  # 1e-13 on the phase (measured against DOP853); 16 gives 1e-11
+_NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
+NODE_LOAD_RATIO = _NODES * _NODES * (3.0 - 2.0 * _NODES)  # s at the nodes
+
+
+def load_ratio(u: FloatArray) -> FloatArray:
+    """s(u) = 3u² − 2u³: 0 → 1 with zero slope at both ends (SPEC §6)."""
+    u = np.clip(u, 0.0, 1.0)
+    return np.asarray(u * u * (3.0 - 2.0 * u), dtype=float)
+
+
+@dataclass(frozen=True)
+class PivotBasis:
+    """h₁, h₂, p₁, p₂ and their time derivatives at the Chebyshev nodes, on one segment."""
+
+    segment: Segment
+    duration: float
+    height_trailing: float
+    height_leading: float
+    gravity: float
+    stacked: FloatArray  # (8, M+1): values of h₁, h₂, p₁, p₂, then their time derivatives
+    lam_nodes: FloatArray  # (M+1,): λ at the nodes
+
+    @property
+    def values(self) -> FloatArray:
+        """h₁, h₂, p₁, p₂ at the nodes, (4, M+1)."""
+        return self.stacked[:4]
+
+    @property
+    def rates(self) -> FloatArray:
+        """Their time derivatives at the nodes, (4, M+1)."""
+        return self.stacked[4:]
+
+    @cached_property
+    def end(self) -> tuple[Quad, Quad]:
+        """(values, rates) at t = T (the last node), as plain floats for fast shooting."""
+        e = self.stacked[:, -1].tolist()
+        return (e[0], e[1], e[2], e[3]), (e[4], e[5], e[6], e[7])
+
+    def lam(self, t: FloatArray) -> FloatArray:
+        """λ(t) = g / (h_k + s (h_{k+1} − h_k))."""
+        s = load_ratio(np.asarray(t, dtype=float) / self.duration)
+        h = self.height_trailing + s * (self.height_leading - self.height_trailing)
+        return np.asarray(self.gravity / h, dtype=np.float64)
+
+    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(values, rates) of the four solutions at times t: arrays (n, 4)."""
+        mat = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), np.asarray(t) / self.duration)
+        return mat @ self.values.T, mat @ self.rates.T
+
+
+def _heights(
+    segment: Segment, trailing: tuple[float, float, float], leading: tuple[float, float, float]
+) -> tuple[float, float]:
+    """Heights of the segment's line over the trailing and leading feet."""
+    return (pendulum_height(segment, trailing[0], trailing[2]),
+            pendulum_height(segment, leading[0], leading[2]))  # fmt: skip
+
+
+def solve_bases(jobs: Sequence[tuple[Segment, float, float, float, float]]) -> list[PivotBasis]:
+    """The bases of several (segment, T, h_k, h_{k+1}, g) in one stacked collocation solve.
+
+    λ at the nodes is g / (h_k + s (h_{k+1} − h_k)); the forcings are −λ(1 − s) and −λ s.
+    Heights must be positive (:meth:`BasisCache.get` checks and reports them).
+    """
+    if not jobs:
+        return []
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    s = NODE_LOAD_RATIO
+    durations = np.array([job[1] for job in jobs])
+    h_k = np.array([job[2] for job in jobs])[:, None]
+    h_k1 = np.array([job[3] for job in jobs])[:, None]
+    gravity = np.array([job[4] for job in jobs])[:, None]
+    lam = gravity / (h_k + s * (h_k1 - h_k))
+    forcings = np.stack((-lam * (1.0 - s), -lam * s), axis=1)
+    values = solve_linear_ivp_batch(grid, durations, lam, forcings)
+    stacked = np.concatenate((values, values @ grid.diff.T / durations[:, None, None]), axis=1)
+    stacked.setflags(write=False)
+    lam.setflags(write=False)
+    return [
+        PivotBasis(seg, duration, hk, hk1, g, stacked[i], lam[i])
+        for i, (seg, duration, hk, hk1, g) in enumerate(jobs)
+    ]
+
+
+Quad = tuple[float, float, float, float]
+# (values, rates) of the previous piece's solutions and of this piece's, at a crossing
+Boundary = tuple[Quad, Quad, Quad, Quad]
+
+
+def _dot4(a: Quad, b: Quad) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
+@dataclass(frozen=True)
+class PivotPiece:
+    """The phase on one segment, t in [time_start, time_end] (relative to the phase start).
+
+    The motion on it is basis(t) · (c₁, c₂, c_k, c_{k+1}); ``sagittal`` holds those four
+    coefficients for x.
+    """
+
+    time_start: float
+    time_end: float
+    basis: PivotBasis
+    sagittal: tuple[float, float, float, float]
+    boundary: Boundary | None = None  # at time_start, from the previous piece (None: first)
+
+
+@dataclass(frozen=True)
+class DualPhaseMotion:
+    """The CoM during one dual-support phase; times relative to its start.
+
+    ``trailing`` and ``leading`` are the feet (x, ·, z): the sagittal motion does not depend on
+    their y, which the lateral methods take as arguments (the lateral solve chooses y_{k+1}).
+    """
+
+    step: int
+    duration: float
+    trailing: tuple[float, float, float]
+    leading: tuple[float, float, float]
+    pieces: tuple[PivotPiece, ...]
+    # (x, ẋ, ẍ, λ) at the Chebyshev nodes when the phase map already has them (else computed)
+    node_sagittal: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = field(
+        default=None, compare=False, repr=False
+    )
+    _node_cache: dict[tuple[float, ...], tuple[FloatArray, tuple[FloatArray, ...]]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
+
+    @property
+    def _boundaries(self) -> list[Boundary]:
+        """At each breakpoint crossing: (values, rates) of the solutions of the piece before
+        and of the piece after, as found by the shooting."""
+        return [p.boundary for p in self.pieces[1:] if p.boundary is not None]
+
+    @property
+    def start_x(self) -> float:
+        return float(self.pieces[0].sagittal[0])
+
+    @property
+    def end_state(self) -> tuple[float, float]:
+        values, rates = self.pieces[-1].basis.end
+        c = self.pieces[-1].sagittal
+        return (float(sum(a * b for a, b in zip(values, c, strict=True))),
+                float(sum(a * b for a, b in zip(rates, c, strict=True))))  # fmt: skip
+
+    @cached_property
+    def _starts(self) -> FloatArray:
+        return np.array([p.time_start for p in self.pieces])
+
+    @cached_property
+    def _node_slices(self) -> tuple[slice, ...]:
+        """The Chebyshev nodes of each piece (contiguous: the pieces follow each other)."""
+        times = _NODES * self.duration
+        cuts = [0, *(int(np.searchsorted(times, p.time_start)) for p in self.pieces[1:])]
+        cuts.append(times.size)
+        return tuple(slice(a, b) for a, b in itertools.pairwise(cuts))
+
+    def _piece_index(self, t: FloatArray) -> NDArray[np.intp]:
+        idx = np.searchsorted(self._starts, t, side="right") - 1
+        return np.clip(idx, 0, len(self.pieces) - 1)
+
+    def load_ratio(self, t: FloatArray) -> FloatArray:
+        return load_ratio(np.asarray(t, dtype=float) / self.duration)
+
+    def _evaluate(
+        self,
+        t: FloatArray,
+        coefficients: list[tuple[float, float, float, float]],
+        pivot_ends: tuple[float, float],
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(position, velocity, acceleration) of one axis; ``pivot_ends`` are that axis's
+        coordinates of the trailing and leading feet (ẍ = λ (x − x_q(s)))."""
+        t = np.asarray(t, dtype=float)
+        pos = np.empty_like(t)
+        vel = np.empty_like(t)
+        acc = np.empty_like(t)
+        idx = self._piece_index(t)
+        for i, piece in enumerate(self.pieces):
+            mask = idx == i
+            if not mask.any():
+                continue
+            val, rate = piece.basis.at(t[mask])
+            c = np.asarray(coefficients[i])
+            pos[mask] = val @ c
+            vel[mask] = rate @ c
+            s = self.load_ratio(t[mask])
+            pivot = (1.0 - s) * pivot_ends[0] + s * pivot_ends[1]
+            acc[mask] = piece.basis.lam(t[mask]) * (pos[mask] - pivot)
+        return pos, vel, acc
+
+    def sagittal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(x, ẋ, ẍ) at times t."""
+        return self._evaluate(
+            t, [p.sagittal for p in self.pieces], (self.trailing[0], self.leading[0])
+        )
+
+    def lateral_coefficients(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float
+    ) -> list[Quad]:
+        """Coefficients of y on every piece, matched in (y, ẏ) at each breakpoint crossing."""
+        coefs: list[Quad] = [(y0, vy0, y_trailing, y_leading)]
+        for vp, rp, vn, rn in self._boundaries:
+            c = coefs[-1]
+            c1, c2 = match_coefficients(vn, rn, _dot4(vp, c), _dot4(rp, c), y_trailing, y_leading)
+            coefs.append((c1, c2, y_trailing, y_leading))
+        return coefs
+
+    @cached_property
+    def _node_bases(self) -> FloatArray:
+        """(8, M+1): the solutions' values and rates at each node, from the piece holding it."""
+        if len(self.pieces) == 1:
+            return self.pieces[0].basis.stacked
+        pairs = zip(self.pieces, self._node_slices, strict=True)
+        return np.concatenate([p.basis.stacked[:, sl] for p, sl in pairs], axis=1)
+
+    def node_states(self, coefficients: list[Quad]) -> tuple[FloatArray, FloatArray]:
+        """(position, velocity) at the Chebyshev nodes — no interpolation needed there."""
+        if len(self.pieces) == 1:
+            c = np.asarray(coefficients[0])
+            return c @ self.pieces[0].basis.values, c @ self.pieces[0].basis.rates
+        parts = [
+            (np.asarray(c) @ p.basis.values[:, sl], np.asarray(c) @ p.basis.rates[:, sl])
+            for c, p, sl in zip(coefficients, self.pieces, self._node_slices, strict=True)
+        ]
+        return np.concatenate([a for a, _ in parts]), np.concatenate([b for _, b in parts])
+
+    def node_kinematics(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float
+    ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+        """Times (relative) and (x, ẋ, ẍ, y, ẏ, ÿ) at the Chebyshev nodes."""
+        key = (y0, vy0, y_trailing, y_leading)
+        if key not in self._node_cache:
+            fill_node_kinematics([(self, *key)])
+        return self._node_cache[key]
+
+    @cached_property
+    def _sagittal_nodes(self) -> tuple[FloatArray, tuple[FloatArray, ...], FloatArray, FloatArray]:
+        times = _NODES * self.duration
+        s = NODE_LOAD_RATIO
+        if self.node_sagittal is not None:
+            x, vx, ax, lam = self.node_sagittal
+            return times, (x, vx, ax), s, lam
+        x, vx = self.node_states([p.sagittal for p in self.pieces])
+        if len(self.pieces) == 1:
+            lam = self.pieces[0].basis.lam_nodes
+        else:
+            pairs = zip(self.pieces, self._node_slices, strict=True)
+            lam = np.concatenate([p.basis.lam_nodes[sl] for p, sl in pairs])
+        ax = lam * (x - ((1.0 - s) * self.trailing[0] + s * self.leading[0]))
+        return times, (x, vx, ax), s, lam
+
+    def lateral(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float, t: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(y, ẏ, ÿ) at times t from (y0, ẏ0) at the phase start."""
+        return self._evaluate(
+            t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading), (y_trailing, y_leading)
+        )
+
+    def lateral_end_affine(self, y0: float, vy0: float, y_trailing: float) -> Quad:
+        """(A, B, C, D): the end state is (A + B y_{k+1}, C + D y_{k+1}) — the lateral motion is
+        linear in the leading foot's y, which the lateral rule then chooses."""
+        if len(self.pieces) == 1:  # no breakpoint crossed: two dot products with the end values
+            (h1, h2, p1, p2), (r1, r2, q1, q2) = self.pieces[0].basis.end
+            return (h1 * y0 + h2 * vy0 + p1 * y_trailing, p2,
+                    r1 * y0 + r2 * vy0 + q1 * y_trailing, q2)  # fmt: skip
+        a, c = self.lateral_end(y0, vy0, y_trailing, 0.0)
+        b, d = self.lateral_end(0.0, 0.0, 0.0, 1.0)
+        return a, b, c, d
+
+    def lateral_end(
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float
+    ) -> tuple[float, float]:
+        """(y, ẏ) at the end of the phase."""
+        c = self.lateral_coefficients(y0, vy0, y_trailing, y_leading)[-1]
+        values, rates = self.pieces[-1].basis.end
+        return _dot4(values, c), _dot4(rates, c)
+
+
+def fill_node_kinematics(
+    requests: Sequence[tuple[DualPhaseMotion, float, float, float, float]],
+) -> None:
+    """:meth:`DualPhaseMotion.node_kinematics` of many phases (motion, y₀, ẏ₀, y_k, y_{k+1})
+    in a few array operations, left in each motion's cache.
+
+    y at node n is c_p · (h₁, h₂, p₁, p₂)(t_n) with c_p the lateral coefficients of the piece p
+    holding the node (:meth:`DualPhaseMotion.lateral_coefficients`), ẏ the same with the rates,
+    and ÿ = λ (y − ((1 − s) y_k + s y_{k+1})).
+    """
+    todo = [r for r in requests if r[1:] not in r[0]._node_cache]
+    if not todo:
+        return
+    m = _NODES.size
+    coefs: list[Quad] = []
+    counts: list[int] = []
+    for motion, y0, vy0, y_t, y_l in todo:
+        coefs.extend(motion.lateral_coefficients(y0, vy0, y_t, y_l))
+        counts.extend(sl.stop - sl.start for sl in motion._node_slices)
+    per_node = np.repeat(np.array(coefs), counts, axis=0).reshape(len(todo), m, 4)
+    bases = np.array([motion._node_bases for motion, *_ in todo])  # (n, 8, M+1)
+    y = np.einsum("nmk,nkm->nm", per_node, bases[:, :4])
+    vy = np.einsum("nmk,nkm->nm", per_node, bases[:, 4:])
+    feet = np.array([(r[3], r[4]) for r in todo])
+    lam = np.array([motion._sagittal_nodes[3] for motion, *_ in todo])
+    s = NODE_LOAD_RATIO
+    ay = lam * (y - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
+    for i, (motion, *key) in enumerate(todo):
+        times, (x, vx, ax), _, _ = motion._sagittal_nodes
+        motion._node_cache[tuple(key)] = (times, (x, vx, ax, y[i], vy[i], ay[i]))
+
+
+def match_coefficients(v: Any, r: Any, position: Any, velocity: Any, c_k: Any, c_k1: Any
+                       ) -> tuple[Any, Any]:  # fmt: skip
+    """(c₁, c₂) solving [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts at one time.
+
+    ``v`` and ``r`` index as (h₁, h₂, p₁, p₂) values and rates there: floats (one phase) or
+    columns of arrays (many phases at once, :mod:`footplan.dynamics.dual_phase_map`).
+    """
+    rhs_p = position - v[2] * c_k - v[3] * c_k1
+    rhs_v = velocity - r[2] * c_k - r[3] * c_k1
+    det = v[0] * r[1] - v[1] * r[0]
+    return (rhs_p * r[1] - v[1] * rhs_v) / det, (v[0] * rhs_v - r[0] * rhs_p) / det
+
+
+class BasisCache:
+    """Pivot bases of one transition, computed once per surface segment."""
+
+    def __init__(
+        self,
+        surface: PiecewiseLinearSurface,
+        duration: float,
+        trailing: tuple[float, float, float],
+        leading: tuple[float, float, float],
+        gravity: float,
+        step: int,
+    ) -> None:
+        self.surface = surface
+        self.duration = duration
+        self.trailing = trailing
+        self.leading = leading
+        self.gravity = gravity
+        self.step = step
+        self._bases: dict[int, PivotBasis] = {}
+
+    def likely_segments(self) -> list[tuple[int, Segment, float, float]]:
+        """(index, segment, h_k, h_{k+1}) of the segments between the two feet with positive
+        heights: those a phase from apex k to apex k+1 can cross (others are solved on demand,
+        with the height check of :meth:`get`)."""
+        first = self.surface.segment_index_at(self.trailing[0], side="right")
+        last = self.surface.segment_index_at(self.leading[0], side="left")
+        out = []
+        for i in range(first, last + 1):
+            seg = self.surface.segment(i)
+            h_k, h_k1 = _heights(seg, self.trailing, self.leading)
+            if h_k > 0.0 and h_k1 > 0.0:
+                out.append((i, seg, h_k, h_k1))
+        return out
+
+    def get(self, index: int) -> PivotBasis:
+        """The bases on segment ``index``, solved on first use (with the height check)."""
+        if index not in self._bases:
+            segment = self.surface.segment(index)
+            heights = _heights(segment, self.trailing, self.leading)
+            step = self.step
+            for j, h in zip((step, step + 1), heights, strict=True):
+                if h <= 0.0:
+                    raise PendulumHeightError(
+                        f"transition {step} → {step + 1}: during dual support the CoM surface "
+                        f"segment {segment.number} is {h:.4f} m above foot {j}; the pendulum "
+                        "height must be positive",
+                        step=step, segment=segment.number, height=h,
+                        remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
+                    )  # fmt: skip
+            job = (segment, self.duration, heights[0], heights[1], self.gravity)
+            self._bases[index] = solve_bases([job])[0]
+        return self._bases[index]
+
+
+def prepare_caches(caches: Sequence[BasisCache]) -> None:
+    """Fill the caches of several transitions with the bases of their likely segments, in one
+    stacked solve (:func:`solve_bases`): the shooting then finds them ready."""
+    requests = [(c, i, (seg, c.duration, hk, hk1, c.gravity))
+                for c in caches for i, seg, hk, hk1 in c.likely_segments()]  # fmt: skip
+    bases = solve_bases([job for _, _, job in requests])
+    for (cache, index, _), basis in zip(requests, bases, strict=True):
+        cache._bases[index] = basis
+
+
+def check_moving_forward(motion: DualPhaseMotion) -> None:
+    """ẋ > 0 throughout: checked at the Chebyshev nodes (each on the piece holding it)."""
+    times, (_, v, _), _, _ = motion._sagittal_nodes
+    i = int(np.argmin(v))
+    if v[i] <= 0.0:
+        raise InfeasiblePlanError(
+            f"transition {motion.step} → {motion.step + 1}: during dual support the CoM stops "
+            f"(ẋ = {v[i]:.4f} m/s at {times[i]:.4f} s into the phase) and falls back",
+            step=motion.step,
+            remedy="shorten the dual-support phase or raise the apex velocities around it",
+        )

@@ -1,0 +1,268 @@
+"""The paper's constant-acceleration phase-space integration (paper Eqs. 14–16, SPEC §4).
+
+ẍ = f(x) is held constant over a time increment ε and
+
+    ẋ_{n+1} = ẋ_n + ẍ_n ε,        x_{n+1} = x_n + ẋ_n ε + ½ ẍ_n ε²          (Eqs. 15–16)
+
+forward in time from apex k (ε > 0) and backward from apex k+1 (ε < 0). Between two nodes the
+motion is therefore exactly a parabola with the acceleration of the node it was stepped from;
+:class:`PaperCurve` stores the nodes and that per-interval acceleration, so sampling reproduces
+the scheme without further error. The lateral motion is stepped with the same scheme on the
+same nodes (ÿ = ω²(x_n)(y − y_f)). The scheme is first order in ε (measured in the tests).
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from footplan.dynamics.exact_curve import IDENTITY, compose
+from footplan.dynamics.pendulum import omega_squared
+from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.errors import InfeasiblePlanError
+
+FloatArray = NDArray[np.float64]
+
+MAX_NODES = 20_000_000
+
+
+@dataclass(frozen=True)
+class PaperCurve:
+    """Nodes of the scheme over one stance foot, sorted by time (time 0 at the anchor).
+
+    ``interval_acceleration[i]`` and ``interval_omega2[i]`` hold on [times[i], times[i+1]].
+    """
+
+    step: int
+    foot_x: float
+    foot_z: float
+    times: FloatArray
+    x: FloatArray
+    velocity: FloatArray
+    interval_acceleration: FloatArray
+    interval_omega2: FloatArray
+
+    @property
+    def x_low(self) -> float:
+        return float(self.x[0])
+
+    @property
+    def x_high(self) -> float:
+        return float(self.x[-1])
+
+    @property
+    def time_low(self) -> float:
+        return float(self.times[0])
+
+    @property
+    def time_high(self) -> float:
+        return float(self.times[-1])
+
+    def velocity_at(self, x: float) -> float:
+        """ẋ at x, linear interpolation between nodes (as the demo's crossing search does)."""
+        return float(np.interp(x, self.x, self.velocity))
+
+    def acceleration_at(self, x: float) -> float:
+        """ẍ of the scheme's interval containing x."""
+        i = int(
+            np.clip(
+                np.searchsorted(self.x, x, side="right") - 1, 0, len(self.interval_acceleration) - 1
+            )
+        )
+        return float(self.interval_acceleration[i])
+
+    def time_at(self, x: float) -> float:
+        return float(np.interp(x, self.x, self.times))
+
+    def _interval(self, times: FloatArray) -> NDArray[np.intp]:
+        n = len(self.interval_acceleration)
+        return np.clip(np.searchsorted(self.times, times, side="right") - 1, 0, n - 1)
+
+    def state_at_time(self, t: float) -> tuple[float, float]:
+        """(x, ẋ) at one time, on the scheme's parabola."""
+        x, v, _ = self.state_at(np.array([t]))
+        return float(x[0]), float(v[0])
+
+    def state_at(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(x, ẋ, ẍ) at ``times``: the scheme's parabola on each interval."""
+        times = np.asarray(times, dtype=float)
+        i = self._interval(times)
+        tau = times - self.times[i]
+        a = self.interval_acceleration[i]
+        v = self.velocity[i] + a * tau
+        x = self.x[i] + self.velocity[i] * tau + 0.5 * a * tau * tau
+        return x, v, a.copy()
+
+    def omega_at(self, times: FloatArray) -> FloatArray:
+        return np.sqrt(self.interval_omega2[self._interval(np.asarray(times, dtype=float))])
+
+    def cut(
+        self, t_low: float, t_high: float, x_low: float, x_high: float, v_low: float, v_high: float
+    ) -> PaperCurve:
+        """The curve restricted to [t_low, t_high], with end nodes set to the given states."""
+        inner = (self.times > t_low) & (self.times < t_high)
+        idx = np.flatnonzero(inner)
+        times = np.concatenate(([t_low], self.times[idx], [t_high]))
+        x = np.concatenate(([x_low], self.x[idx], [x_high]))
+        v = np.concatenate(([v_low], self.velocity[idx], [v_high]))
+        mids = 0.5 * (times[:-1] + times[1:])
+        j = self._interval(mids)
+        return PaperCurve(
+            self.step,
+            self.foot_x,
+            self.foot_z,
+            times,
+            x,
+            v,
+            self.interval_acceleration[j],
+            self.interval_omega2[j],
+        )
+
+    def _steps(self, t_from: float, t_to: float) -> list[tuple[float, float]]:
+        lo = bisect.bisect_left(self.times.tolist(), t_from)
+        out = []
+        ts = self.times
+        for i in range(max(lo - 1, 0), len(ts) - 1):
+            a, b = max(ts[i], t_from), min(ts[i + 1], t_to)
+            if b > a:
+                out.append((float(self.interval_omega2[i]), float(b - a)))
+            if ts[i + 1] >= t_to:
+                break
+        return out
+
+    def lateral_transfer(self, t_from: float, t_to: float) -> tuple[float, float, float, float]:
+        """Product of the scheme's one-step matrices [[1 + ½ω²ε², ε], [ω²ε, 1]]."""
+        phi = IDENTITY
+        for w2, dt in self._steps(t_from, t_to):
+            phi = compose((1.0 + 0.5 * w2 * dt * dt, dt, w2 * dt, 1.0), phi)
+        return phi
+
+    def _lateral_nodes(
+        self, e0: float, ve0: float, t_from: float, t_to: float
+    ) -> tuple[list[float], list[float], list[float], list[float]]:
+        ts, es, ves, aes = [t_from], [e0], [ve0], []
+        e, ve, t = e0, ve0, t_from
+        for w2, dt in self._steps(t_from, t_to):
+            ae = w2 * e
+            e, ve = e + ve * dt + 0.5 * ae * dt * dt, ve + ae * dt
+            t += dt
+            ts.append(t)
+            es.append(e)
+            ves.append(ve)
+            aes.append(ae)
+        return ts, es, ves, aes
+
+    def lateral_state_at(
+        self, e0: float, ve0: float, t_from: float, times: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        times = np.asarray(times, dtype=float)
+        t_to = float(times.max()) if times.size else t_from
+        ts, es, ves, aes = self._lateral_nodes(e0, ve0, t_from, max(t_to, t_from))
+        if not aes:
+            return np.full_like(times, e0), np.full_like(times, ve0), np.zeros_like(times)
+        tn = np.asarray(ts)
+        i = np.clip(np.searchsorted(tn, times, side="right") - 1, 0, len(aes) - 1)
+        tau = times - tn[i]
+        a = np.asarray(aes)[i]
+        v = np.asarray(ves)[i] + a * tau
+        e = np.asarray(es)[i] + np.asarray(ves)[i] * tau + 0.5 * a * tau * tau
+        return e, v, a
+
+    def lateral_speed_peak(
+        self, e0: float, ve0: float, t_from: float, t_to: float
+    ) -> tuple[float, float]:
+        ts, _, ves, _ = self._lateral_nodes(e0, ve0, t_from, t_to)
+        speeds = np.abs(np.asarray(ves))
+        i = int(np.argmax(speeds))
+        return float(speeds[i]), ts[i]
+
+
+def integrate_paper_curve(
+    surface: PiecewiseLinearSurface,
+    *,
+    step: int,
+    foot_x: float,
+    foot_z: float,
+    gravity: float,
+    anchor_x: float,
+    anchor_velocity: float,
+    x_limit: float,
+    time_step: float,
+) -> PaperCurve:
+    """Step Eqs. 15–16 from the anchor until x passes ``x_limit``.
+
+    Forward (x_limit > anchor_x) uses ε = +time_step, backward uses ε = −time_step. The last
+    node lies beyond ``x_limit`` so that every x of [anchor, limit] can be interpolated.
+    """
+    forward = x_limit > anchor_x
+    eps = time_step if forward else -time_step
+    lo, hi = (anchor_x, x_limit) if forward else (x_limit, anchor_x)
+    segs = surface.segments_between(lo, hi)
+    w2s = [omega_squared(s, foot_x, foot_z, gravity, step=step) for s in segs]
+    bounds = [s.x_end for s in segs] if forward else [s.x_start for s in segs]
+    j = 0 if forward else len(segs) - 1
+    x, v, t = anchor_x, anchor_velocity, 0.0
+    xs, vs, ts, accs, w2n = [x], [v], [t], [], []
+    n = 0
+    while (x <= x_limit) if forward else (x >= x_limit):
+        if forward:
+            while j < len(segs) - 1 and x >= bounds[j]:
+                j += 1
+        else:
+            while j > 0 and x <= bounds[j]:
+                j -= 1
+        w2 = w2s[j]
+        acc = w2 * (x - foot_x)
+        x, v, t = x + v * eps + 0.5 * acc * eps * eps, v + acc * eps, t + eps
+        if v <= 0.0:
+            raise InfeasiblePlanError(
+                f"step {step}: the paper integration stops at x = {x:.4f} m (ẋ reaches 0) "
+                f"and the CoM falls back over foot {step}",
+                step=step,
+                remedy="raise the apex velocity of this step or flatten the CoM surface near it",
+            )
+        xs.append(x)
+        vs.append(v)
+        ts.append(t)
+        accs.append(acc)
+        w2n.append(w2)
+        n += 1
+        if n > MAX_NODES:
+            raise InfeasiblePlanError(
+                f"step {step}: the paper integration needs more than {MAX_NODES} steps",
+                step=step,
+                remedy="use a larger --time-step or the exact method",
+            )
+    if not forward:
+        xs.reverse()
+        vs.reverse()
+        ts.reverse()
+        accs.reverse()
+        w2n.reverse()
+    return PaperCurve(
+        step,
+        foot_x,
+        foot_z,
+        np.asarray(ts),
+        np.asarray(xs),
+        np.asarray(vs),
+        np.asarray(accs),
+        np.asarray(w2n),
+    )
+
+
+def join_paper_curves(left: PaperCurve, right: PaperCurve) -> PaperCurve:
+    """Join two curves of one foot that share a node (left's last is right's first)."""
+    return PaperCurve(
+        left.step,
+        left.foot_x,
+        left.foot_z,
+        np.concatenate((left.times, right.times[1:])),
+        np.concatenate((left.x, right.x[1:])),
+        np.concatenate((left.velocity, right.velocity[1:])),
+        np.concatenate((left.interval_acceleration, right.interval_acceleration)),
+        np.concatenate((left.interval_omega2, right.interval_omega2)),
+    )

@@ -1,0 +1,223 @@
+"""Sagittal step transitions: where and when the stance foot switches (SPEC §5).
+
+The forward phase curve of foot k leaves apex k with speed v_k; the backward curve of foot k+1
+arrives at apex k+1 with v_{k+1}. Without dual support the foot switches where they cross,
+x_k < x_sw < x_{k+1}:
+
+    D(x) = ẋ_k(x)² − ẋ_{k+1}(x)² = σ_k + ω_k²(x − x_k)² − σ_{k+1} − ω_{k+1}²(x − x_{k+1})² = 0,
+
+a quadratic on every interval where neither curve crosses a surface breakpoint. D is strictly
+increasing in x (see :func:`d_range`), so the crossing is unique when it exists.
+
+Remedies. Along each curve ẋ² = v² + (a function of the geometry only), because σ shifts by
+(ω_i² − ω_{i+1}²) d_b² at each breakpoint independently of v. So D(x) = v_k² − v_{k+1}² + H(x)
+with H fixed by footholds and surface, and a crossing exists iff v_{k+1}² − v_k² lies inside
+(H(x_k), H(x_{k+1})). This gives the exact apex-velocity intervals reported when it does not:
+
+    v_k² − (ẋ_{k+1}(x_k)² − v_{k+1}²)  <  v_{k+1}²  <  ẋ_k(x_{k+1})².
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+from footplan.dynamics.exact_curve import CurvePiece, ExactCurve
+from footplan.dynamics.paper_curve import PaperCurve
+from footplan.errors import Interval, TransitionError
+
+
+@dataclass(frozen=True)
+class Switch:
+    """Where the foot switches: position, speed, and the times along both curves.
+
+    ``time_after_apex`` is the time from apex k to the switch (> 0); ``time_before_apex`` the
+    time from the switch to apex k+1 (> 0).
+    """
+
+    x: float
+    velocity: float
+    time_after_apex: float
+    time_before_apex: float
+
+
+def _piece_at(curve: ExactCurve, x: float) -> CurvePiece:
+    for p in curve.pieces:
+        if p.x_start <= x <= p.x_end:
+            return p
+    return curve.pieces[-1] if x > curve.pieces[-1].x_end else curve.pieces[0]
+
+
+def _crossing_intervals(
+    forward: ExactCurve, backward: ExactCurve, x_low: float, x_high: float
+) -> list[tuple[float, float, CurvePiece, CurvePiece]]:
+    cuts = {x_low, x_high}
+    for p in forward.pieces + backward.pieces:
+        for xb in (p.x_start, p.x_end):
+            if x_low < xb < x_high:
+                cuts.add(xb)
+    xs = sorted(cuts)
+    out = []
+    for lo, hi in itertools.pairwise(xs):
+        mid = 0.5 * (lo + hi)
+        out.append((lo, hi, _piece_at(forward, mid), _piece_at(backward, mid)))
+    return out
+
+
+def _d(x: float, pf: CurvePiece, xf: float, pb: CurvePiece, xb: float) -> float:
+    df, db = x - xf, x - xb
+    return pf.orbital_energy + pf.omega**2 * df * df - pb.orbital_energy - pb.omega**2 * db * db
+
+
+def _d_slope(x: float, pf: CurvePiece, xf: float, pb: CurvePiece, xb: float) -> float:
+    return 2.0 * pf.omega**2 * (x - xf) - 2.0 * pb.omega**2 * (x - xb)
+
+
+def _bracketed_root(gamma: float, beta: float, alpha: float, width: float) -> float:
+    """The root u in [0, width] of α u² + β u + γ, given a sign change γ ≤ 0 ≤ D(width)."""
+    if abs(alpha) * width <= 1e-12 * abs(beta):
+        u = -gamma / beta if beta != 0.0 else 0.0
+    else:
+        disc = max(beta * beta - 4.0 * alpha * gamma, 0.0)
+        q = -0.5 * (beta + math.copysign(math.sqrt(disc), beta))
+        candidates = [q / alpha] + ([gamma / q] if q != 0.0 else [])
+        u = min(candidates, key=lambda c: abs(c - min(max(c, 0.0), width)))
+    return min(max(u, 0.0), width)
+
+
+def d_range(forward: ExactCurve, backward: ExactCurve) -> tuple[float, float]:
+    """(min, max) of D over [x_k, x_{k+1}]: D(x_k) and D(x_{k+1}).
+
+    D is strictly increasing: ẋ_k² grows with x − x_k > 0 and ẋ_{k+1}² shrinks as x approaches
+    x_{k+1} (dẋ²/dx = 2ω²(x − x_f) on every piece, ω² > 0). So the crossing, when it exists,
+    is unique, and the extremes of D are at the two apexes.
+    """
+    xf, xb = forward.foot_x, backward.foot_x
+    return (
+        forward.anchor_velocity**2 - backward.velocity_at(xf) ** 2,
+        forward.velocity_at(xb) ** 2 - backward.anchor_velocity**2,
+    )
+
+
+def find_switch_exact(
+    forward: ExactCurve, backward: ExactCurve, *, step: int, next_apex_velocity: float
+) -> Switch:
+    """The crossing of D(x) = 0 in (x_k, x_{k+1}), solved in closed form (SPEC §5.2).
+
+    D is evaluated at every breakpoint of either curve to find the interval holding the sign
+    change, where D is one quadratic; its root is polished by a bracketed Newton step.
+    """
+    d_low, d_high = d_range(forward, backward)
+    if not d_low < 0.0 < d_high:
+        raise transition_error(forward, backward, step=step, next_apex_velocity=next_apex_velocity)
+    xf, xb = forward.foot_x, backward.foot_x
+    intervals = _crossing_intervals(forward, backward, xf, xb)
+    d_prev = d_low
+    for i, (lo, hi, pf, pb) in enumerate(intervals):
+        d_next = d_high if i == len(intervals) - 1 else _d2(forward, backward, hi)
+        if d_next < 0.0:
+            d_prev = d_next
+            continue
+        u = _bracketed_root(
+            d_prev, _d_slope(lo, pf, xf, pb, xb), pf.omega**2 - pb.omega**2, hi - lo
+        )
+        x = lo + u
+        for _ in range(2):  # Newton polish on the exact D, kept inside the bracket
+            slope = _d_slope(x, pf, xf, pb, xb)
+            if slope <= 0.0:
+                break
+            x = min(max(x - _d(x, pf, xf, pb, xb) / slope, lo), hi)
+        return Switch(x, forward.velocity_at(x), forward.time_at(x), -backward.time_at(x))
+    raise AssertionError("unreachable: D(x_k) < 0 < D(x_{k+1}) brackets a root")
+
+
+def _d2(forward: ExactCurve, backward: ExactCurve, x: float) -> float:
+    return forward.velocity_at(x) ** 2 - backward.velocity_at(x) ** 2
+
+
+def find_switch_paper(
+    forward: PaperCurve,
+    backward: PaperCurve,
+    x_low: float,
+    x_high: float,
+) -> Switch | None:
+    """First crossing of two sampled curves, by linear interpolation between nodes.
+
+    This is how a phase-space integrator finds the switch: evaluate ẋ_k − ẋ_{k+1} on the forward
+    curve's nodes, take the first sign change and interpolate linearly. Returns ``None`` when
+    the sampled curves do not cross inside (x_low, x_high).
+    """
+    import numpy as np
+
+    inside = (forward.x > x_low) & (forward.x < x_high)
+    xs = np.concatenate(([x_low], forward.x[inside], [x_high]))
+    diff = np.interp(xs, forward.x, forward.velocity) - np.interp(xs, backward.x, backward.velocity)
+    sign_change = np.flatnonzero(np.signbit(diff[:-1]) != np.signbit(diff[1:]))
+    if sign_change.size == 0:
+        return None
+    i = int(sign_change[0])
+    x0, x1, d0, d1 = xs[i], xs[i + 1], diff[i], diff[i + 1]
+    x = float(x0 - d0 * (x1 - x0) / (d1 - d0)) if d1 != d0 else float(x0)
+    if not x_low < x < x_high:
+        return None
+    return Switch(x, forward.velocity_at(x), forward.time_at(x), -backward.time_at(x))
+
+
+def transition_error(
+    forward: ExactCurve, backward: ExactCurve, *, step: int, next_apex_velocity: float
+) -> TransitionError:
+    """Explain why curves k and k+1 do not cross, with the apex-velocity intervals that work."""
+    x_low, x_high = forward.foot_x, backward.foot_x
+    v_k, v_n = forward.anchor_velocity, next_apex_velocity
+    d_min, d_max = d_range(forward, backward)
+    c = v_k * v_k - v_n * v_n
+    h_min, h_max = d_min - c, d_max - c
+    # crossing iff v_{k+1}² − v_k² ∈ (h_min, h_max), and v > 0
+    next_range = _sqrt_interval(v_k * v_k + h_min, v_k * v_k + h_max)
+    this_range = _sqrt_interval(v_n * v_n - h_max, v_n * v_n - h_min)
+    too_slow = d_max <= 0.0
+    reason = "too_slow" if too_slow else "too_fast"
+    if too_slow:
+        why = (
+            f"the CoM leaving apex {step} at {v_k:.4f} m/s is slower, everywhere between "
+            f"x = {x_low:.4f} and {x_high:.4f} m, than it must be to reach apex {step + 1} at "
+            f"{v_n:.4f} m/s: it would stop and fall back before foot {step + 1}"
+        )
+    else:
+        why = (
+            f"the CoM leaving apex {step} at {v_k:.4f} m/s is faster, everywhere between "
+            f"x = {x_low:.4f} and {x_high:.4f} m, than the curve through apex {step + 1} at "
+            f"{v_n:.4f} m/s: it would pass foot {step + 1} too fast wherever it switched"
+        )
+    fixes = []
+    if next_range is not None:
+        fixes.append(
+            f"steps[{step + 1}].apex_velocity in ({next_range.low:.4f}, {next_range.high:.4f}) "
+            f"m/s, e.g. {_suggest(v_k, h_min, h_max):.4f}"
+        )
+    if this_range is not None:
+        fixes.append(
+            f"steps[{step}].apex_velocity in ({this_range.low:.4f}, {this_range.high:.4f}) m/s"
+        )
+    remedy = " or ".join(fixes) if fixes else "move the footholds or reshape the CoM surface"
+    return TransitionError(
+        f"transition {step} → {step + 1}: the phase curves do not cross: {why}",
+        step=step,
+        reason=reason,
+        next_apex_velocity_range=next_range,
+        apex_velocity_range=this_range,
+        remedy=remedy,
+    )
+
+
+def _sqrt_interval(low_sq: float, high_sq: float) -> Interval | None:
+    if high_sq <= 0.0 or high_sq <= low_sq:
+        return None
+    return Interval(math.sqrt(max(low_sq, 0.0)), math.sqrt(high_sq))
+
+
+def _suggest(v_k: float, h_min: float, h_max: float) -> float:
+    """A v_{k+1} whose crossing lies well inside the step: the middle of the v² interval."""
+    low = max(v_k * v_k + h_min, 0.0)
+    return math.sqrt(0.5 * (low + v_k * v_k + h_max))

@@ -1,0 +1,181 @@
+"""The scenario: what the designer gives (SPEC §2), as frozen dataclasses.
+
+A :class:`Scenario` is built from a file or a dictionary by :mod:`footplan.scenario.schema`, which
+validates it once; the solvers trust it. Units are SI (m, s, kg, m/s²).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from footplan.terrain.terrain import Terrain
+
+Side = Literal["left", "right"]
+
+
+@dataclass(frozen=True)
+class StepSpec:
+    """One foothold and its apex keyframe.
+
+    ``x`` and ``z`` are the sagittal position and height of the foothold (its CoP) in the world
+    frame; ``y`` its lateral position, ``None`` when the planner solves it (SPEC §7);
+    ``apex_velocity`` the forward CoM speed v_k > 0 when the CoM passes over the foot (x = x_k).
+    ``z`` is ``None`` when it is read from the terrain at (x, y) — at the solved y for later
+    steps. ``friction`` (μ) and ``normal`` (unit contact normal) default to the terrain's at the
+    foothold, else the scenario's;
+    ``dual_support`` overrides the dual-support phase of the transition *into* this step.
+    """
+
+    x: float
+    z: float | None
+    apex_velocity: float
+    y: float | None = None
+    friction: float | None = None
+    normal: tuple[float, float, float] | None = None
+    dual_support: DualSupportOverride | None = None
+
+    @property
+    def foot_z(self) -> float:
+        """z of the foothold; the planner resolves omitted ones from the terrain first."""
+        if self.z is None:
+            raise ValueError("this step's z comes from the terrain: resolve_footholds() first")
+        return self.z
+
+
+@dataclass(frozen=True)
+class SurfacePoints:
+    """A piecewise-linear CoM surface z = h(x) through ``points`` (x strictly increasing)."""
+
+    points: tuple[tuple[float, float], ...]
+
+
+@dataclass(frozen=True)
+class AutoSurface:
+    """The authors' automatic surface (SPEC §2.3).
+
+    Apex height over foot k is z_k + ``height``; between two apexes two straight lines through a
+    kink at the sagittal mid-point, lowered by ``dip`` below the mean of the two apex heights.
+    """
+
+    height: float = 1.1
+    dip: float = 0.03
+
+
+SurfaceSpec = SurfacePoints | AutoSurface
+
+
+@dataclass(frozen=True)
+class LateralSettings:
+    """Initial lateral state at apex 0 and the bounds of the lateral solve (SPEC §7).
+
+    Step width is the signed lateral distance y_left − y_right between consecutive feet; it must
+    lie in [``min_step_width``, ``max_step_width``]. ``max_com_speed_y`` bounds |ẏ| of the CoM.
+    ``first_side`` is the side of step 0; ``None`` infers it from y_0 relative to ``com_y``.
+    """
+
+    com_y: float = 0.0
+    com_vy: float = 0.0
+    min_step_width: float = 0.0
+    max_step_width: float = 0.6
+    max_com_speed_y: float = 1.0
+    first_side: Side | None = None
+
+
+@dataclass(frozen=True)
+class DualSupportOverride:
+    """Per-transition dual-support settings; ``None`` fields keep the scenario's."""
+
+    enabled: bool | None = None
+    fraction: float | None = None
+    duration_s: float | None = None
+
+
+@dataclass(frozen=True)
+class DualSupportSettings:
+    """Dual-support (multi-contact) transitions, SPEC §6.
+
+    The phase lasts ``duration_s`` when given, else ``fraction`` of the step's duration with an
+    instant switch (apex to apex). ``model`` is ``"dynamic"`` (the moving-pivot pendulum, forces
+    realisable by the two feet) or ``"quintic"`` (the demo code's kinematic blend, for
+    comparison). ``quintic_window`` is the blend window on each side of the switch, as a
+    fraction of the single-support time on that side (the demo: 0.4).
+    """
+
+    enabled: bool = True
+    fraction: float = 0.2
+    duration_s: float | None = None
+    model: Literal["dynamic", "quintic"] = "dynamic"
+    quintic_window: float = 0.4
+
+
+@dataclass(frozen=True)
+class SwingSettings:
+    """Swing-foot trajectories (SPEC §8): clearance over the terrain between the footholds (m),
+    maximum foot speed (m/s), and the radius around each foothold where the foot is taking off
+    or landing and the clearance does not apply (m)."""
+
+    clearance: float = 0.1
+    max_speed: float = 10.0
+    contact_radius: float = 0.05
+
+
+@dataclass(frozen=True)
+class LegSettings:
+    """Leg-length bounds (m; ``None``: not checked) and the hip: CoM + ``hip_offset`` (world
+    frame, m), each hip ±``hip_width``/2 laterally towards its side."""
+
+    max_length: float | None = None
+    min_length: float | None = None
+    hip_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hip_width: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole planning request."""
+
+    steps: tuple[StepSpec, ...]
+    name: str = "scenario"
+    gravity: float = 9.81
+    mass: float = 60.0
+    friction: float = 0.6
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    com_surface: SurfaceSpec = field(default_factory=AutoSurface)
+    lateral: LateralSettings = field(default_factory=LateralSettings)
+    dual_support: DualSupportSettings = field(default_factory=DualSupportSettings)
+    terrain: Terrain | None = None
+    swing: SwingSettings = field(default_factory=SwingSettings)
+    legs: LegSettings = field(default_factory=LegSettings)
+    com_clearance: float = 0.3
+
+    def friction_of(self, k: int) -> float:
+        """μ of step k (its own, else the scenario's; terrain values are filled in by
+        :func:`footplan.footholds.resolve_footholds`)."""
+        mu = self.steps[k].friction
+        return self.friction if mu is None else mu
+
+    def normal_of(self, k: int) -> tuple[float, float, float]:
+        """Unit contact normal of step k (its own, else the scenario's)."""
+        n = self.steps[k].normal or self.normal
+        norm = (n[0] ** 2 + n[1] ** 2 + n[2] ** 2) ** 0.5
+        return (n[0] / norm, n[1] / norm, n[2] / norm)
+
+    def dual_support_of(self, k: int) -> DualSupportSettings:
+        """Settings of the transition k → k+1 (the override on step k+1 applied)."""
+        base = self.dual_support
+        o = self.steps[k + 1].dual_support
+        if o is None:
+            return base
+        duration = (
+            o.duration_s
+            if o.duration_s is not None
+            else (None if o.fraction is not None else base.duration_s)
+        )
+        return DualSupportSettings(
+            enabled=base.enabled if o.enabled is None else o.enabled,
+            fraction=base.fraction if o.fraction is None else o.fraction,
+            duration_s=duration,
+            model=base.model,
+            quintic_window=base.quintic_window,
+        )

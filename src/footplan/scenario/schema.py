@@ -1,0 +1,370 @@
+"""The scenario schema (pydantic), validated once at the boundary (SPEC §2).
+
+``scenario_from_dict`` turns a mapping (parsed TOML, YAML or JSON) into a frozen
+:class:`~footplan.scenario.Scenario`, or raises one :class:`ScenarioError` that lists every
+problem as ``field: what is wrong``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from footplan.errors import ScenarioError
+from footplan.scenario.generators import rough_blocks
+from footplan.scenario.model import (
+    AutoSurface,
+    DualSupportOverride,
+    DualSupportSettings,
+    LateralSettings,
+    LegSettings,
+    Scenario,
+    StepSpec,
+    SurfacePoints,
+    SwingSettings,
+)
+from footplan.terrain.terrain import Block, HeightGrid, Ramp, Terrain
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+# Coordinates beyond ±10 km are a unit mistake, not a walk; bounding them keeps cosh/sinh finite.
+Coordinate = Annotated[float, Field(ge=-1e4, le=1e4)]
+
+
+Friction = Annotated[float, Field(gt=0.0, le=10.0)]
+
+
+class DualOverrideModel(_Model):
+    enabled: bool | None = None
+    fraction: float | None = Field(default=None, gt=0.0, lt=1.0)
+    duration: float | None = Field(default=None, gt=0.0, le=10.0)
+
+    @model_validator(mode="after")
+    def _one_length(self) -> DualOverrideModel:
+        if self.fraction is not None and self.duration is not None:
+            raise ValueError("give 'fraction' or 'duration', not both")
+        return self
+
+
+def _unit_normal(v: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
+    if v is None:
+        return v
+    norm = math.sqrt(sum(c * c for c in v))
+    if norm < 1e-9:
+        raise ValueError("the contact normal must be a non-zero vector")
+    if v[2] / norm <= 0.0:
+        raise ValueError("the contact normal must point up (positive z component)")
+    return (v[0] / norm, v[1] / norm, v[2] / norm)
+
+
+class StepModel(_Model):
+    x: Coordinate
+    z: Coordinate | None = None
+    apex_velocity: float = Field(ge=1e-3, le=20.0)
+    y: Coordinate | None = None
+    friction: Friction | None = None
+    normal: tuple[float, float, float] | None = None
+    dual_support: DualOverrideModel | None = None
+
+    _normal = field_validator("normal")(_unit_normal)
+
+
+class AutoSurfaceModel(_Model):
+    height: float = Field(default=1.1, ge=0.05, le=10.0)
+    dip: float = Field(default=0.03, ge=-1.0, le=1.0)
+
+
+class ComSurfaceModel(_Model):
+    points: list[tuple[Coordinate, Coordinate]] | None = None
+    auto: AutoSurfaceModel | None = None
+    min_clearance: float = Field(default=0.3, ge=0.0, le=5.0)
+
+    @field_validator("points")
+    @classmethod
+    def _increasing(cls, v: list[tuple[float, float]] | None) -> list[tuple[float, float]] | None:
+        if v is None:
+            return v
+        if len(v) < 2:
+            raise ValueError("needs at least two [x, z] points")
+        for i in range(1, len(v)):
+            if not v[i][0] > v[i - 1][0]:
+                raise ValueError(
+                    f"x must increase strictly: point {i} has x = {v[i][0]} after {v[i - 1][0]}"
+                )
+        return v
+
+    @model_validator(mode="after")
+    def _one_form(self) -> ComSurfaceModel:
+        if self.points is not None and self.auto is not None:
+            raise ValueError("give one of 'points' or 'auto', not both")
+        return self
+
+
+class LateralModel(_Model):
+    com_y: Coordinate = 0.0
+    com_vy: float = Field(default=0.0, ge=-10.0, le=10.0)
+    min_step_width: float = Field(default=0.0, ge=-1.0, le=5.0)
+    max_step_width: float = Field(default=0.6, gt=0.0, le=5.0)
+    max_com_speed_y: float = Field(default=1.0, gt=0.0)
+    first_side: Literal["left", "right"] | None = None
+
+    @model_validator(mode="after")
+    def _bounds(self) -> LateralModel:
+        if self.min_step_width > self.max_step_width:
+            raise ValueError(
+                f"min_step_width ({self.min_step_width}) must not exceed "
+                f"max_step_width ({self.max_step_width})"
+            )
+        return self
+
+
+class DualSupportModel(_Model):
+    enabled: bool = True
+    fraction: float = Field(default=0.2, gt=0.0, lt=1.0)
+    duration: float | None = Field(default=None, gt=0.0, le=10.0)
+    model: Literal["dynamic", "quintic"] = "dynamic"
+    quintic_window: float = Field(default=0.4, gt=0.0, lt=1.0)
+
+
+Interval2 = tuple[Coordinate, Coordinate]
+
+
+def _ordered(v: tuple[float, float]) -> tuple[float, float]:
+    if not v[1] > v[0]:
+        raise ValueError(f"the interval [{v[0]}, {v[1]}] must have its end after its start")
+    return v
+
+
+class BlockModel(_Model):
+    x: Interval2
+    top: Coordinate
+    y: Interval2 | None = None
+    friction: Friction | None = None
+
+    _x = field_validator("x")(_ordered)
+
+
+class RampModel(_Model):
+    x: Interval2
+    z: Interval2
+    y: Interval2 | None = None
+    friction: Friction | None = None
+
+    @field_validator("x")
+    @classmethod
+    def _x_order(cls, v: tuple[float, float]) -> tuple[float, float]:
+        return _ordered(v)
+
+
+class GridModel(_Model):
+    x0: Coordinate
+    y0: Coordinate
+    dx: float = Field(gt=0.0, le=100.0)
+    dy: float = Field(gt=0.0, le=100.0)
+    heights: list[list[Coordinate]] | None = None
+    file: str | None = None
+    friction: Friction | None = None
+
+    @model_validator(mode="after")
+    def _shape(self) -> GridModel:
+        if self.heights is None:
+            raise ValueError(
+                "give 'heights' (rows along x, columns along y) or a 'file' (.csv or .npy) "
+                "in a scenario file"
+            )
+        if len(self.heights) < 2 or any(len(r) != len(self.heights[0]) for r in self.heights):
+            raise ValueError("'heights' must be a rectangular array of at least 2 × 2")
+        if len(self.heights[0]) < 2:
+            raise ValueError("'heights' must be a rectangular array of at least 2 × 2")
+        return self
+
+
+class TerrainModel(_Model):
+    base_height: Coordinate = 0.0
+    lateral_slope: float = Field(default=0.0, ge=-5.0, le=5.0)
+    friction: Friction | None = None
+    blocks: list[BlockModel] = []
+    ramps: list[RampModel] = []
+    grid: GridModel | None = None
+
+    def to_terrain(self) -> Terrain:
+        inf = math.inf
+        return Terrain(
+            base_height=self.base_height,
+            lateral_slope=self.lateral_slope,
+            friction=self.friction,
+            blocks=tuple(Block(b.x, b.top, b.y or (-inf, inf), b.friction) for b in self.blocks),
+            ramps=tuple(Ramp(r.x, r.z, r.y or (-inf, inf), r.friction) for r in self.ramps),
+            grid=None if self.grid is None or self.grid.heights is None else HeightGrid(
+                self.grid.x0, self.grid.y0, self.grid.dx, self.grid.dy,
+                tuple(tuple(row) for row in self.grid.heights), self.grid.friction,
+            ),
+        )  # fmt: skip
+
+
+class SwingModel(_Model):
+    clearance: float = Field(default=0.1, ge=0.0, le=2.0)
+    max_speed: float = Field(default=10.0, gt=0.0, le=50.0)
+    contact_radius: float = Field(default=0.05, ge=0.0, le=1.0)
+
+
+class LegsModel(_Model):
+    max_length: float | None = Field(default=None, gt=0.0, le=10.0)
+    min_length: float | None = Field(default=None, ge=0.0, le=10.0)
+    hip_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hip_width: float = Field(default=0.0, ge=0.0, le=2.0)
+
+    @model_validator(mode="after")
+    def _bounds(self) -> LegsModel:
+        if (
+            self.max_length is not None
+            and self.min_length is not None
+            and self.min_length >= self.max_length
+        ):
+            raise ValueError("min_length must be below max_length")
+        return self
+
+
+class ScenarioModel(_Model):
+    name: str = "scenario"
+    generator: dict[str, Any] | None = None  # provenance of generated files; not used
+    gravity: float = Field(default=9.81, gt=0.0, le=100.0)
+    mass: float = Field(default=60.0, gt=0.0, le=1e5)
+    friction: Friction = 0.6
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    steps: list[StepModel] = Field(min_length=2)
+    com_surface: ComSurfaceModel | None = None
+    lateral: LateralModel = LateralModel()
+    dual_support: DualSupportModel = DualSupportModel()
+    terrain: TerrainModel | None = None
+    swing: SwingModel = SwingModel()
+    legs: LegsModel = LegsModel()
+
+    _normal = field_validator("normal")(_unit_normal)
+
+    @model_validator(mode="after")
+    def _steps(self) -> ScenarioModel:
+        if self.steps[0].y is None:
+            raise ValueError("steps[0].y is required (the lateral position of the first foot)")
+        if self.terrain is None:
+            missing = [k for k, st in enumerate(self.steps) if st.z is None]
+            if missing:
+                raise ValueError(
+                    f"steps{missing}: z is missing and there is no [terrain] to read it from"
+                )
+        for k in range(1, len(self.steps)):
+            if self.steps[k].x - self.steps[k - 1].x > 100.0:
+                raise ValueError(
+                    f"steps[{k}].x is {self.steps[k].x - self.steps[k - 1].x:.1f} m after "
+                    f"steps[{k - 1}].x; a step longer than 100 m is not a walk"
+                )
+            if not self.steps[k].x > self.steps[k - 1].x:
+                raise ValueError(
+                    f"steps[{k}].x = {self.steps[k].x} must be greater than "
+                    f"steps[{k - 1}].x = {self.steps[k - 1].x} (footholds go forward)"
+                )
+        return self
+
+    def to_scenario(self) -> Scenario:
+        surface: SurfacePoints | AutoSurface
+        cs = self.com_surface
+        if cs is not None and cs.points is not None:
+            surface = SurfacePoints(tuple((float(x), float(z)) for x, z in cs.points))
+        elif cs is not None and cs.auto is not None:
+            surface = AutoSurface(cs.auto.height, cs.auto.dip)
+        else:
+            surface = AutoSurface()
+        sw, legs = self.swing, self.legs
+        lat = self.lateral
+        ds = self.dual_support
+        return Scenario(
+            steps=tuple(
+                StepSpec(
+                    s.x,
+                    s.z,
+                    s.apex_velocity,
+                    s.y,
+                    s.friction,
+                    s.normal,
+                    None
+                    if s.dual_support is None
+                    else DualSupportOverride(
+                        s.dual_support.enabled, s.dual_support.fraction, s.dual_support.duration
+                    ),
+                )
+                for s in self.steps
+            ),
+            name=self.name,
+            gravity=self.gravity,
+            mass=self.mass,
+            friction=self.friction,
+            normal=self.normal,
+            com_surface=surface,
+            lateral=LateralSettings(
+                lat.com_y,
+                lat.com_vy,
+                lat.min_step_width,
+                lat.max_step_width,
+                lat.max_com_speed_y,
+                lat.first_side,
+            ),
+            dual_support=DualSupportSettings(
+                ds.enabled, ds.fraction, ds.duration, ds.model, ds.quintic_window
+            ),
+            terrain=None if self.terrain is None else self.terrain.to_terrain(),
+            swing=SwingSettings(sw.clearance, sw.max_speed, sw.contact_radius),
+            legs=LegSettings(legs.max_length, legs.min_length, legs.hip_offset, legs.hip_width),
+            com_clearance=0.3 if cs is None else cs.min_clearance,
+        )
+
+
+def _field_path(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + part
+    return out or "(top level)"
+
+
+def format_validation_error(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors(include_url=False):
+        msg = e["msg"].removeprefix("Value error, ")
+        lines.append(f"{_field_path(tuple(e['loc']))}: {msg}")
+    return "\n  ".join(lines)
+
+
+def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
+    """Validate a parsed scenario mapping; raise :class:`ScenarioError` naming source and fields."""
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            f"the scenario must be a table/mapping at the top level, not {type(data).__name__}",
+            location=source,
+        )
+    try:
+        model = ScenarioModel.model_validate(data)
+    except ValidationError as err:
+        n = err.error_count()
+        raise ScenarioError(
+            f"{n} invalid field{'s' if n > 1 else ''}:\n  {format_validation_error(err)}",
+            location=source,
+            remedy="see the scenario schema in README.md",
+        ) from None
+    return model.to_scenario()
+
+
+# The built-in default: the authors' very rough random blocks (SPEC §9), 8 steps, seed 2012 —
+# the same scenario as examples/rough_blocks_random.toml.
+DEFAULT_SCENARIO: dict[str, Any] = rough_blocks(8, 2012)
+
+
+def default_scenario() -> Scenario:
+    """The built-in scenario used when no file is given."""
+    return scenario_from_dict(DEFAULT_SCENARIO, source="<built-in default>")
