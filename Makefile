@@ -28,7 +28,8 @@ demo: $(VENV)/.installed
 	MPLBACKEND=Agg $(BIN)/footplan report $(OUT) --out $(OUT)
 
 test: $(VENV)/.installed-dev
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
 

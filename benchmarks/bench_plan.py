@@ -329,9 +329,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def alternate(
-    fns: Sequence[Callable[[], object]], rounds: int, *, warmup: int = 1,
+    fns: Sequence[Callable[[], object]],
+    rounds: int,
+    *,
+    warmup: int = 1,
     collect_each: bool = False,
-) -> list[list[float]]:  # fmt: skip
+) -> list[list[float]]:
     """Wall times (s) of ``fns`` called in turn, ``rounds`` times after ``warmup`` untimed
     rounds, so that the VM's drifting speed affects them alike. The garbage collector is
     disabled for the whole loop, as ``timeit`` does; ``collect_each`` runs a full

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 import footplan
-from footplan.scenario.generators import lateral_slope, rough_blocks, stairs
 from footplan.io.toml_writer import to_toml
+from footplan.scenario.generators import lateral_slope, rough_blocks, stairs
 
 HERE = Path(__file__).parent
 

@@ -85,8 +85,16 @@ def dual_phase_caches(result: footplan.Plan) -> tuple[list[Any], np.ndarray, np.
     for ph in result.phases:
         if isinstance(ph, DualPhase):
             m = ph.motion
-            caches.append(BasisCache(result.surface, m.duration, m.trailing, m.leading,
-                                     result.scenario.gravity, m.step))  # fmt: skip
+            caches.append(
+                BasisCache(
+                    result.surface,
+                    m.duration,
+                    m.trailing,
+                    m.leading,
+                    result.scenario.gravity,
+                    m.step,
+                )
+            )
             x0.append(m.pieces[0].sagittal[0])
             v0.append(m.pieces[0].sagittal[1])
     return caches, np.array(x0), np.array(v0)

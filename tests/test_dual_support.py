@@ -376,10 +376,14 @@ def test_batched_node_kinematics_equal_each_phase_on_its_own(seed):
     result = footplan.plan(feasible_scenario(seed, steps=6, dual=True))
     duals = [ph for ph in result.phases if ph.kind == "dual"]
     assert any(len(ph.motion.pieces) > 1 for ph in duals)  # breakpoints crossed
-    fresh = [DualPhaseMotion(m.step, m.duration, m.trailing, m.leading, m.pieces)
-             for m in (ph.motion for ph in duals)]  # fmt: skip
-    keys = [(ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading)
-            for ph in duals]  # fmt: skip
+    fresh = [
+        DualPhaseMotion(m.step, m.duration, m.trailing, m.leading, m.pieces)
+        for m in (ph.motion for ph in duals)
+    ]
+    keys = [
+        (ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading)
+        for ph in duals
+    ]
     fill_node_kinematics([(m, *key) for m, key in zip(fresh, keys, strict=True)])
     for ph, m in zip(duals, fresh, strict=True):  # the phase map's node states, batched
         _, planned, _, lam_planned = ph.motion._sagittal_nodes

@@ -209,8 +209,9 @@ def test_lateral_errors_come_in_transition_order(dual):
     """A lateral speed error at transition 0 comes before a step-width error at step 3, and a
     width error at step 1 before the speed checks of transition 0 (dual speeds are computed
     together after the placement, but checked in this order)."""
-    data = flat([0.5, 0.5, 0.5, 0.5, 0.5], lateral={"max_com_speed_y": 0.01},
-                dual_support={"enabled": dual})  # fmt: skip
+    data = flat(
+        [0.5, 0.5, 0.5, 0.5, 0.5], lateral={"max_com_speed_y": 0.01}, dual_support={"enabled": dual}
+    )
     data["steps"][3]["y"] = 3.0
     with pytest.raises(LateralSpeedError) as speed:
         plan_dict(data)
@@ -224,8 +225,11 @@ def test_lateral_errors_come_in_transition_order(dual):
 def test_dual_phase_lateral_speed_is_checked_at_its_nodes():
     """With a bound just under the plan's peak lateral speed, and that peak inside a dual
     phase, the error names that transition, a time inside its phase and the peak speed."""
-    data = flat([0.5, 0.5, 0.5, 0.5], dual_support={"enabled": True, "fraction": 0.5},
-                lateral={"com_vy": 0.3})  # fmt: skip
+    data = flat(
+        [0.5, 0.5, 0.5, 0.5],
+        dual_support={"enabled": True, "fraction": 0.5},
+        lateral={"com_vy": 0.3},
+    )
     result = plan_dict(data)
     traj = result.sample(4000.0)
     dual = traj.phase == "dual"

@@ -21,10 +21,9 @@ def mirrored(sc: footplan.Scenario, fwd: footplan.Plan) -> footplan.Scenario:
     state of the last apex as the first (ẏ reversed), the feet where the forward plan put them."""
     last = fwd.steps[-1]
     steps = [
-        {"x": -s.x, "z": s.z, "apex_velocity": s.apex_velocity,
-         "y": r.foot_position_world[1]}
+        {"x": -s.x, "z": s.z, "apex_velocity": s.apex_velocity, "y": r.foot_position_world[1]}
         for s, r in zip(reversed(sc.steps), reversed(fwd.steps), strict=True)
-    ]  # fmt: skip
+    ]
     points = [[-x, z] for x, z in reversed(sc.com_surface.points)]
     return footplan.scenario_from_dict(
         {

@@ -70,8 +70,9 @@ def test_a_shared_bank_gives_the_same_map_as_a_fresh_one():
     caches, x0, v0 = dual_phase_caches(result)
     prepare_caches(caches)
     bank = phase_map.BasisBank(caches)
-    _assert_same_map(phase_map.phase_map(caches, x0, v0, bank=bank),
-                     phase_map.phase_map(caches, x0, v0))  # fmt: skip
+    _assert_same_map(
+        phase_map.phase_map(caches, x0, v0, bank=bank), phase_map.phase_map(caches, x0, v0)
+    )
     pick = [2, 0]
     sub = bank.select(pick)
     _assert_same_map(
@@ -138,8 +139,16 @@ def test_compiled_split_equals_numpy(seed, mu_t, mu_l, tilt_t, tilt_l):
         err = np.abs(a - b).reshape(n, -1).max(axis=1)
         assert np.all(err <= 1e-9 * scale), err.max()
     # per-row normals and friction give the same as the shared ones
-    rows = contact_forces.split_dual(net, s, q_t, q_l, np.tile(n_t, (n, 1)), np.full(n, mu_t),
-                                     np.tile(n_l, (n, 1)), np.full(n, mu_l))  # fmt: skip
+    rows = contact_forces.split_dual(
+        net,
+        s,
+        q_t,
+        q_l,
+        np.tile(n_t, (n, 1)),
+        np.full(n, mu_t),
+        np.tile(n_l, (n, 1)),
+        np.full(n, mu_l),
+    )
     for a, b in zip(rows, fast, strict=True):
         np.testing.assert_array_equal(a, b)
 
@@ -185,8 +194,10 @@ def test_a_height_error_names_the_same_transition_as_numpy():
         v0 = np.array([s[4] for s in spec])
         errors = []
         for fn in (phase_map.phase_map_numpy, phase_map.phase_map):
-            caches = [BasisCache(surface, d, (xt, 0.0, 0.0), (xl, 0.0, 0.0), 9.81, j)
-                      for j, (d, xt, xl, _, _) in enumerate(spec)]  # fmt: skip
+            caches = [
+                BasisCache(surface, d, (xt, 0.0, 0.0), (xl, 0.0, 0.0), 9.81, j)
+                for j, (d, xt, xl, _, _) in enumerate(spec)
+            ]
             prepare_caches(caches)
             with pytest.raises(PendulumHeightError) as err:
                 fn(caches, x0, v0)

@@ -175,9 +175,14 @@ class DualSupportTooLongError(InfeasiblePlanError):
     """
 
     def __init__(
-        self, message: str, *, step: int, duration_s: float, longest_duration_s: float,
+        self,
+        message: str,
+        *,
+        step: int,
+        duration_s: float,
+        longest_duration_s: float,
         remedy: str | None = None,
-    ) -> None:  # fmt: skip
+    ) -> None:
         super().__init__(message, step=step, remedy=remedy)
         self.duration_s = duration_s
         self.longest_duration_s = longest_duration_s
@@ -191,9 +196,15 @@ class FrictionError(InfeasiblePlanError):
     """
 
     def __init__(
-        self, message: str, *, step: int, time_s: float, margin_n: float,
-        required_friction: float, remedy: str | None = None,
-    ) -> None:  # fmt: skip
+        self,
+        message: str,
+        *,
+        step: int,
+        time_s: float,
+        margin_n: float,
+        required_friction: float,
+        remedy: str | None = None,
+    ) -> None:
         super().__init__(message, step=step, remedy=remedy)
         self.time_s = time_s
         self.margin_n = margin_n
@@ -217,9 +228,15 @@ class LegLengthError(InfeasiblePlanError):
     """A leg in contact would be longer (or shorter) than ``legs.max_length`` (min_length)."""
 
     def __init__(
-        self, message: str, *, step: int, time_s: float, length: float, bound: float,
+        self,
+        message: str,
+        *,
+        step: int,
+        time_s: float,
+        length: float,
+        bound: float,
         remedy: str | None = None,
-    ) -> None:  # fmt: skip
+    ) -> None:
         super().__init__(message, step=step, remedy=remedy)
         self.time_s = time_s
         self.length = length

@@ -74,8 +74,16 @@ def summary_tables(result: Plan) -> list[Table]:
         "switch: curve crossing (instant) or mid dual phase; x in m, t in s, v in m/s; "
         "|τ| max: internal force between the feet, N"
     )
-    for col in ("from → to", "switch x", "switch t", "peak vx", "instant vx", "dual t",
-                "dual x", "|τ| max"):  # fmt: skip
+    for col in (
+        "from → to",
+        "switch x",
+        "switch t",
+        "peak vx",
+        "instant vx",
+        "dual t",
+        "dual x",
+        "|τ| max",
+    ):
         trans.add_column(col, justify="right")
     for t in result.transitions:
         ds = t.dual_support

@@ -82,20 +82,44 @@ def split_dual(
             return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape))
 
         out = (np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n))
-        kernel(rows(net, 3), rows(s, 0), rows(q_trailing, 3), rows(q_leading, 3),
-               rows(normal_trailing, 3), rows(mu_trailing, 0), rows(normal_leading, 3),
-               rows(mu_leading, 0), iterations, *out)  # fmt: skip
+        kernel(
+            rows(net, 3),
+            rows(s, 0),
+            rows(q_trailing, 3),
+            rows(q_leading, 3),
+            rows(normal_trailing, 3),
+            rows(mu_trailing, 0),
+            rows(normal_leading, 3),
+            rows(mu_leading, 0),
+            iterations,
+            *out,
+        )
         if all(np.isfinite(a).all() for a in out):
             return out
-    return _split_dual_numpy(net, s, q_trailing, q_leading, normal_trailing, mu_trailing,
-                             normal_leading, mu_leading, iterations)  # fmt: skip
+    return _split_dual_numpy(
+        net,
+        s,
+        q_trailing,
+        q_leading,
+        normal_trailing,
+        mu_trailing,
+        normal_leading,
+        mu_leading,
+        iterations,
+    )
 
 
 def _split_dual_numpy(
-    net: FloatArray, s: FloatArray, q_trailing: FloatArray, q_leading: FloatArray,
-    normal_trailing: FloatArray, mu_trailing: float | FloatArray, normal_leading: FloatArray,
-    mu_leading: float | FloatArray, iterations: int,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    net: FloatArray,
+    s: FloatArray,
+    q_trailing: FloatArray,
+    q_leading: FloatArray,
+    normal_trailing: FloatArray,
+    mu_trailing: float | FloatArray,
+    normal_leading: FloatArray,
+    mu_leading: float | FloatArray,
+    iterations: int,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """:func:`split_dual` in batched numpy."""
     e = np.asarray(q_leading, dtype=float) - np.asarray(q_trailing, dtype=float)
     e = e / np.linalg.norm(e, axis=-1, keepdims=True)
@@ -162,8 +186,13 @@ def _margin_coefficients(
     beta = np.einsum("ij,ij->i", d, n)
     ta = a - alpha[:, None] * n
     td = d - beta[:, None] * n
-    return (mu * alpha, mu * beta, np.einsum("ij,ij->i", ta, ta),
-            np.einsum("ij,ij->i", ta, td), np.einsum("ij,ij->i", td, td))  # fmt: skip
+    return (
+        mu * alpha,
+        mu * beta,
+        np.einsum("ij,ij->i", ta, ta),
+        np.einsum("ij,ij->i", ta, td),
+        np.einsum("ij,ij->i", td, td),
+    )
 
 
 def _argmax(c: tuple[FloatArray, ...], bound: FloatArray) -> FloatArray:
@@ -196,9 +225,13 @@ def _margin(c: tuple[FloatArray, ...], tau: FloatArray) -> FloatArray:
 
 
 def required_friction_dual(
-    net: FloatArray, s: FloatArray, q_trailing: FloatArray, q_leading: FloatArray,
-    normal_trailing: FloatArray, normal_leading: FloatArray,
-) -> FloatArray:  # fmt: skip
+    net: FloatArray,
+    s: FloatArray,
+    q_trailing: FloatArray,
+    q_leading: FloatArray,
+    normal_trailing: FloatArray,
+    normal_leading: FloatArray,
+) -> FloatArray:
     """The smallest common μ for which some τ puts both forces in their cones, per sample.
 
     Bisection on μ (to 1e-6): the best worst margin max_τ min(m_k, m_{k+1}) is increasing in μ,
@@ -211,8 +244,9 @@ def required_friction_dual(
     hi = np.full(net.shape[0], 20.0)
     while np.max(hi - lo) > 1e-6:
         mid = 0.5 * (lo + hi)
-        *_, m_t, m_l = split_dual(net, np.atleast_1d(s), q_trailing, q_leading, normal_trailing,
-                                  mid, normal_leading, mid)  # fmt: skip
+        *_, m_t, m_l = split_dual(
+            net, np.atleast_1d(s), q_trailing, q_leading, normal_trailing, mid, normal_leading, mid
+        )
         ok = np.minimum(m_t, m_l) >= tol
         hi = np.where(ok, mid, hi)
         lo = np.where(ok, lo, mid)

@@ -54,8 +54,9 @@ def check_samples(plan: Plan) -> Trajectory:
         t = (start[:, None] + (end - start)[:, None] * u).ravel()
         x, vx, ax, y, vy, ay = table.evaluate(t)
         steps = np.repeat([p.step for p in singles], SINGLE_POINTS)
-        chunks.append(_on_surface(plan, t, x, vx, ax, y, vy, ay, steps, "single",
-                                  np.full(t.size, np.nan)))  # fmt: skip
+        chunks.append(
+            _on_surface(plan, t, x, vx, ax, y, vy, ay, steps, "single", np.full(t.size, np.nan))
+        )
     else:
         rest = [*singles, *rest]
     if duals:
@@ -75,25 +76,52 @@ def check_samples(plan: Plan) -> Trajectory:
         count = SINGLE_POINTS if isinstance(other, SinglePhase) else 33
         t = np.linspace(other.start_time_s, other.end_time_s, count)
         pos, vel, acc = _phase_kinematics(plan, other, t)
-        load = (np.full(t.size, np.nan) if isinstance(other, SinglePhase)
-                else other.load_ratio(t))  # fmt: skip
-        chunks.append((t, pos, vel, acc, np.full(t.size, other.step),
-                       np.full(t.size, other.kind), load))  # fmt: skip
+        load = np.full(t.size, np.nan) if isinstance(other, SinglePhase) else other.load_ratio(t)
+        chunks.append(
+            (t, pos, vel, acc, np.full(t.size, other.step), np.full(t.size, other.kind), load)
+        )
     merged = [np.concatenate([c[i] for c in chunks]) for i in range(7)]
     order = np.argsort(merged[0], kind="stable")
     t, pos, vel, acc, steps, kinds, load = (m[order] for m in merged)
-    return with_contacts(plan, 0.0, t, pos, vel, acc, steps.astype(np.int64), kinds, load,
-                         iterations=36, swing_feet=False)  # fmt: skip
+    return with_contacts(
+        plan,
+        0.0,
+        t,
+        pos,
+        vel,
+        acc,
+        steps.astype(np.int64),
+        kinds,
+        load,
+        iterations=36,
+        swing_feet=False,
+    )
 
 
 def _on_surface(
-    plan: Plan, t: np.ndarray, x: np.ndarray, vx: np.ndarray, ax: np.ndarray, y: np.ndarray,
-    vy: np.ndarray, ay: np.ndarray, steps: np.ndarray, kind: str, load: np.ndarray,
-) -> tuple[np.ndarray, ...]:  # fmt: skip
+    plan: Plan,
+    t: np.ndarray,
+    x: np.ndarray,
+    vx: np.ndarray,
+    ax: np.ndarray,
+    y: np.ndarray,
+    vy: np.ndarray,
+    ay: np.ndarray,
+    steps: np.ndarray,
+    kind: str,
+    load: np.ndarray,
+) -> tuple[np.ndarray, ...]:
     """(t, pos, vel, acc, step, phase, load) with z from the surface: ż = h'ẋ, z̈ = h'ẍ."""
     z, slope = surface_arrays(plan.surface, x)
-    return (t, np.column_stack((x, y, z)), np.column_stack((vx, vy, slope * vx)),
-            np.column_stack((ax, ay, slope * ax)), steps, np.full(t.size, kind), load)  # fmt: skip
+    return (
+        t,
+        np.column_stack((x, y, z)),
+        np.column_stack((vx, vy, slope * vx)),
+        np.column_stack((ax, ay, slope * ax)),
+        steps,
+        np.full(t.size, kind),
+        load,
+    )
 
 
 def check_friction(plan: Plan, traj: Trajectory | None = None) -> FrictionSummary:
@@ -108,8 +136,9 @@ def check_friction(plan: Plan, traj: Trajectory | None = None) -> FrictionSummar
         bad = np.flatnonzero(enforced)
         needs = _required(plan, traj, bad)
         first = traj.stance_step[bad[0]], traj.phase[bad[0]]
-        same = [j for j in range(bad.size)
-                if (traj.stance_step[bad[j]], traj.phase[bad[j]]) == first]  # fmt: skip
+        same = [
+            j for j in range(bad.size) if (traj.stance_step[bad[j]], traj.phase[bad[j]]) == first
+        ]
         worst = same[int(np.argmin(margin[bad[same]]))]
         raise _friction_error(plan, traj, int(bad[worst]), needs[worst], max(needs))
     two = traj.phase != "single"
@@ -165,8 +194,13 @@ def _friction_error(
         f"{where} at t = {t:.4f} s: the contact force leaves its friction cone by "
         f"{-margin:.2f} N even with the best internal force ({mus}); it needs μ ≥ {need:.3f} "
         f"there, and the whole plan needs μ ≥ {need_all:.3f}",
-        step=k, time_s=t, margin_n=margin, required_friction=need_all,
-        remedy=(f"set friction (or steps[].friction where it fails) to at least "
-                f"{need_all:.3f}, or soften the motion there (lower apex speeds, a flatter CoM "
-                "surface, a longer dual-support phase)"),
-    )  # fmt: skip
+        step=k,
+        time_s=t,
+        margin_n=margin,
+        required_friction=need_all,
+        remedy=(
+            f"set friction (or steps[].friction where it fails) to at least "
+            f"{need_all:.3f}, or soften the motion there (lower apex speeds, a flatter CoM "
+            "surface, a longer dual-support phase)"
+        ),
+    )

@@ -33,9 +33,13 @@ def hip_positions(plan: Plan, com: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def leg_lengths(
-    plan: Plan, com: FloatArray, left_foot: FloatArray, right_foot: FloatArray,
-    left_contact: NDArray[np.bool_], right_contact: NDArray[np.bool_],
-) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    plan: Plan,
+    com: FloatArray,
+    left_foot: FloatArray,
+    right_foot: FloatArray,
+    left_contact: NDArray[np.bool_],
+    right_contact: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray]:
     """Leg lengths (m) of the feet in contact; NaN for a foot in the air."""
     hip_l, hip_r = hip_positions(plan, com)
     ll = np.where(left_contact, np.linalg.norm(hip_l - left_foot, axis=1), np.nan)
@@ -67,12 +71,17 @@ def check_legs(plan: Plan, traj: Trajectory) -> tuple[float, float]:
             f"step {step}: at t = {t:.4f} s the {sides[i]} leg (foot of step {step}) is "
             f"{both[i]:.4f} m, {word} than legs.{'max' if word == 'longer' else 'min'}_length "
             f"= {bound:.4f} m (extreme over the plan: {worst:.4f} m)",
-            step=step, time_s=t, length=float(both[i]), bound=bound,
-            remedy=(f"set legs.{'max' if word == 'longer' else 'min'}_length to "
-                    f"{worst:.4f} m or {'more' if word == 'longer' else 'less'}, or "
-                    f"{'lower' if word == 'longer' else 'raise'} the CoM surface near step "
-                    f"{step} by {abs(worst - bound):.4f} m"),
-        )  # fmt: skip
+            step=step,
+            time_s=t,
+            length=float(both[i]),
+            bound=bound,
+            remedy=(
+                f"set legs.{'max' if word == 'longer' else 'min'}_length to "
+                f"{worst:.4f} m or {'more' if word == 'longer' else 'less'}, or "
+                f"{'lower' if word == 'longer' else 'raise'} the CoM surface near step "
+                f"{step} by {abs(worst - bound):.4f} m"
+            ),
+        )
     return lo, hi
 
 
@@ -98,7 +107,9 @@ def check_com_clearance(plan: Plan, traj: Trajectory) -> float:
             f"{gap[i]:.4f} m above the terrain, less than com_surface.min_clearance = "
             f"{need:.4f} m",
             step=k,
-            remedy=(f"raise the CoM surface there by at least {need - gap[i]:.4f} m (e.g. a "
-                    "larger com_surface.auto.height), or lower com_surface.min_clearance"),
-        )  # fmt: skip
+            remedy=(
+                f"raise the CoM surface there by at least {need - gap[i]:.4f} m (e.g. a "
+                "larger com_surface.auto.height), or lower com_surface.min_clearance"
+            ),
+        )
     return float(gap[i])

@@ -67,9 +67,13 @@ class PhaseMap:
 
 
 def phase_map(
-    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True,
+    caches: Sequence[BasisCache],
+    x0: FloatArray,
+    v0: FloatArray,
+    *,
+    record: bool = True,
     bank: BasisBank | None = None,
-) -> PhaseMap:  # fmt: skip
+) -> PhaseMap:
     """The phase map of transition ``caches[j]`` from (x0[j], v0[j]), for every j; with
     ``record=False`` the pieces are not kept (Newton iterations need only the end states).
     ``bank`` (of these caches) saves rebuilding it, when the caller maps them repeatedly.
@@ -88,8 +92,11 @@ def phase_map(
         result = _phase_map_compiled(kernel, bank, x0, v0, record)
     except PendulumHeightError:  # report the transition the reference order meets first
         return phase_map_numpy(caches, x0, v0, record=record)
-    if not (np.isfinite(result.x_end).all() and np.isfinite(result.v_end).all()
-            and np.isfinite(result.jacobian).all()):  # fmt: skip
+    if not (
+        np.isfinite(result.x_end).all()
+        and np.isfinite(result.v_end).all()
+        and np.isfinite(result.jacobian).all()
+    ):
         return phase_map_numpy(caches, x0, v0, record=record)  # raises what went wrong
     return result
 
@@ -102,8 +109,10 @@ def phase_map_numpy(
     n = len(caches)
     x0 = np.asarray(x0, dtype=float)
     v0 = np.asarray(v0, dtype=float)
-    seg = [c.surface.segment_index_at(x, side="right")
-           for c, x in zip(caches, x0.tolist(), strict=True)]  # fmt: skip
+    seg = [
+        c.surface.segment_index_at(x, side="right")
+        for c, x in zip(caches, x0.tolist(), strict=True)
+    ]
     last = [c.surface.segment_count - 1 for c in caches]
     duration = np.array([c.duration for c in caches])
     feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(n, 2)
@@ -130,16 +139,18 @@ def phase_map_numpy(
             v_end[fin] = np.einsum("ik,ik->i", ends[done, 4:], ca[done])
             jac_end[fin] = _mul(ends[done][:, [0, 1, 4, 5]], jac[fin])
             for j, c in zip(fin.tolist(), ca[done].tolist(), strict=True) if record else ():
-                pieces[j].append((float(t_from[j]), float(duration[j]), seg[j], _quad(c),
-                                  boundary[j]))  # fmt: skip
+                pieces[j].append(
+                    (float(t_from[j]), float(duration[j]), seg[j], _quad(c), boundary[j])
+                )
         cross = np.flatnonzero(~done)
         t_c = np.empty(0)
         if cross.size:
             idx = active[cross]
             prev = [bases[i] for i in cross.tolist()]
             nxt = [caches[j].get(seg[j] + 1) for j in idx.tolist()]
-            t_c, v_c, old, new = _crossings(prev, nxt, coef[idx], x_b[cross], t_from[idx],
-                                            duration[idx])  # fmt: skip
+            t_c, v_c, old, new = _crossings(
+                prev, nxt, coef[idx], x_b[cross], t_from[idx], duration[idx]
+            )
         if record:  # the nodes in [t_from, t_to) belong to this piece ([t_from, T] if last)
             t_to = np.full(active.size, np.inf)
             t_to[cross] = t_c
@@ -157,20 +168,33 @@ def phase_map_numpy(
         s = load_ratio(t_c / duration[idx])
         pivot = feet[idx, 0] + s * (feet[idx, 1] - feet[idx, 0])
         jump = _lam(nxt, s) - _lam(prev, s)
-        salt = np.column_stack((np.ones(idx.size), np.zeros(idx.size),
-                                jump * (x_b[cross] - pivot) / v_c, np.ones(idx.size)))  # fmt: skip
+        salt = np.column_stack(
+            (
+                np.ones(idx.size),
+                np.zeros(idx.size),
+                jump * (x_b[cross] - pivot) / v_c,
+                np.ones(idx.size),
+            )
+        )
         h_old = old[:, [0, 1, 4, 5]]
         m_new = new[:, [0, 1, 4, 5]]
         jac[idx] = _mul(_inverse(m_new), _mul(salt, _mul(h_old, jac[idx])))
         if record:
-            for j, c, o, w, t in zip(idx.tolist(), coef[idx].tolist(), old.tolist(),
-                                     new.tolist(), t_c.tolist(), strict=True):  # fmt: skip
+            for j, c, o, w, t in zip(
+                idx.tolist(),
+                coef[idx].tolist(),
+                old.tolist(),
+                new.tolist(),
+                t_c.tolist(),
+                strict=True,
+            ):
                 pieces[j].append((float(t_from[j]), t, seg[j], _quad(c), boundary[j]))
                 boundary[j] = (_quad(o[:4]), _quad(o[4:]), _quad(w[:4]), _quad(w[4:]))
         for j in idx.tolist():
             seg[j] += 1
-        c1, c2 = match_coefficients(new[:, :4].T, new[:, 4:].T, x_b[cross], v_c,
-                                    feet[idx, 0], feet[idx, 1])  # fmt: skip
+        c1, c2 = match_coefficients(
+            new[:, :4].T, new[:, 4:].T, x_b[cross], v_c, feet[idx, 0], feet[idx, 1]
+        )
         coef[idx] = np.column_stack((c1, c2, feet[idx]))
         t_from[idx] = t_c
         active = idx
@@ -178,9 +202,13 @@ def phase_map_numpy(
 
 
 def _crossings(
-    prev: list[PivotBasis], nxt: list[PivotBasis], coef: FloatArray, x_b: FloatArray,
-    t_from: FloatArray, duration: FloatArray,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    prev: list[PivotBasis],
+    nxt: list[PivotBasis],
+    coef: FloatArray,
+    x_b: FloatArray,
+    t_from: FloatArray,
+    duration: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """(t, ẋ, old, new) where x(t) = x_b after t_from, x(T) > x_b being known; old and new are
     (values, rates) of the previous and next segments' solutions at t, rows of 8."""
     m = len(prev)
@@ -195,8 +223,11 @@ def _crossings(
     lo = np.maximum(ta, t_from)
     t = np.clip(ta + (x_b - xa) / (xb - xa) * (tb - ta), lo, tb)  # the chord's root
     for _ in range(CROSSING_ITERATIONS):
-        x_t, v_t = np.einsum("mrn,mn->rm", nodes_xv, interpolation_matrix(
-            chebyshev_grid(CHEBYSHEV_ORDER), t / duration))  # fmt: skip
+        x_t, v_t = np.einsum(
+            "mrn,mn->rm",
+            nodes_xv,
+            interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t / duration),
+        )
         dt = np.where(v_t > 0.0, (x_b - x_t) / np.where(v_t > 0.0, v_t, 1.0), 0.0)
         t = np.clip(t + dt, lo, tb)
         if np.all(np.abs(dt) <= CROSSING_TOLERANCE * duration):
@@ -218,10 +249,14 @@ def _lam(bases: list[PivotBasis], s: FloatArray) -> FloatArray:
 
 def _mul(a: FloatArray, b: FloatArray) -> FloatArray:
     """Row-wise products of 2 × 2 matrices stored row-major in rows of 4."""
-    return np.column_stack((a[:, 0] * b[:, 0] + a[:, 1] * b[:, 2],
-                            a[:, 0] * b[:, 1] + a[:, 1] * b[:, 3],
-                            a[:, 2] * b[:, 0] + a[:, 3] * b[:, 2],
-                            a[:, 2] * b[:, 1] + a[:, 3] * b[:, 3]))  # fmt: skip
+    return np.column_stack(
+        (
+            a[:, 0] * b[:, 0] + a[:, 1] * b[:, 2],
+            a[:, 0] * b[:, 1] + a[:, 1] * b[:, 3],
+            a[:, 2] * b[:, 0] + a[:, 3] * b[:, 2],
+            a[:, 2] * b[:, 1] + a[:, 3] * b[:, 3],
+        )
+    )
 
 
 def _inverse(a: FloatArray) -> FloatArray:
@@ -234,9 +269,12 @@ def _quad(values: Sequence[float]) -> Quad:
 
 
 def dual_motions(
-    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *,
+    caches: Sequence[BasisCache],
+    x0: FloatArray,
+    v0: FloatArray,
+    *,
     bank: BasisBank | None = None,
-) -> list[DualPhaseMotion]:  # fmt: skip
+) -> list[DualPhaseMotion]:
     """The dual phases from (x0[j], v0[j]), crossing breakpoints as the CoM reaches them; their
     node states (x, ẋ, ẍ = λ (x − x_q(s)), λ) come from the phase map, for all at once."""
     result = phase_map(caches, x0, v0, bank=bank)
@@ -245,11 +283,16 @@ def dual_motions(
     s = NODE_LOAD_RATIO
     ax = lam * (x - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
     return [
-        DualPhaseMotion(c.step, c.duration, c.trailing, c.leading,
-                        tuple(PivotPiece(a, b, c.get(i), co, bd) for a, b, i, co, bd in raw),
-                        (x[j], vx[j], ax[j], lam[j]))
+        DualPhaseMotion(
+            c.step,
+            c.duration,
+            c.trailing,
+            c.leading,
+            tuple(PivotPiece(a, b, c.get(i), co, bd) for a, b, i, co, bd in raw),
+            (x[j], vx[j], ax[j], lam[j]),
+        )
         for j, (c, raw) in enumerate(zip(caches, result.pieces, strict=True))
-    ]  # fmt: skip
+    ]
 
 
 class BasisBank:
@@ -284,8 +327,9 @@ class BasisBank:
             self.stacked = np.empty((0, 8, _NODES.size))
             self.lam = np.empty((0, _NODES.size))
         self.x_b = np.array([b.segment.x_end for b in bases], dtype=float)
-        self.height = np.array([(b.height_trailing, b.height_leading, b.gravity) for b in bases],
-                               dtype=float).reshape(-1, 3)  # fmt: skip
+        self.height = np.array(
+            [(b.height_trailing, b.height_leading, b.gravity) for b in bases], dtype=float
+        ).reshape(-1, 3)
 
     def select(self, indices: Sequence[int]) -> BasisBank:
         """The bank of the transitions ``indices`` (arrays shared, rows taken)."""
@@ -315,10 +359,34 @@ def _phase_map_compiled(
     nodes = np.full((n, 3, _NODES.size), np.nan)
     todo = np.arange(n)
     while True:
-        kernel(bank.stacked, bank.lam, bank.x_b, bank.height, bank.rows, bank.breakpoints_x,
-               grid.nodes, grid.weights, x0, v0, bank.feet, bank.duration, todo, record,
-               CROSSING_TOLERANCE, CROSSING_ITERATIONS, x_end, v_end, jac, status, count, times,
-               seg, coef, bound, nodes)  # fmt: skip
+        kernel(
+            bank.stacked,
+            bank.lam,
+            bank.x_b,
+            bank.height,
+            bank.rows,
+            bank.breakpoints_x,
+            grid.nodes,
+            grid.weights,
+            x0,
+            v0,
+            bank.feet,
+            bank.duration,
+            todo,
+            record,
+            CROSSING_TOLERANCE,
+            CROSSING_ITERATIONS,
+            x_end,
+            v_end,
+            jac,
+            status,
+            count,
+            times,
+            seg,
+            coef,
+            bound,
+            nodes,
+        )
         todo = todo[status[todo] >= 0]
         if not todo.size:
             break

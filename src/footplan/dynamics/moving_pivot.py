@@ -102,8 +102,10 @@ def _heights(
     segment: Segment, trailing: tuple[float, float, float], leading: tuple[float, float, float]
 ) -> tuple[float, float]:
     """Heights of the segment's line over the trailing and leading feet."""
-    return (pendulum_height(segment, trailing[0], trailing[2]),
-            pendulum_height(segment, leading[0], leading[2]))  # fmt: skip
+    return (
+        pendulum_height(segment, trailing[0], trailing[2]),
+        pendulum_height(segment, leading[0], leading[2]),
+    )
 
 
 def solve_bases(jobs: Sequence[tuple[Segment, float, float, float, float]]) -> list[PivotBasis]:
@@ -191,8 +193,10 @@ class DualPhaseMotion:
     def end_state(self) -> tuple[float, float]:
         values, rates = self.pieces[-1].basis.end
         c = self.pieces[-1].sagittal
-        return (float(sum(a * b for a, b in zip(values, c, strict=True))),
-                float(sum(a * b for a, b in zip(rates, c, strict=True))))  # fmt: skip
+        return (
+            float(sum(a * b for a, b in zip(values, c, strict=True))),
+            float(sum(a * b for a, b in zip(rates, c, strict=True))),
+        )
 
     @cached_property
     def _starts(self) -> FloatArray:
@@ -313,8 +317,12 @@ class DualPhaseMotion:
         linear in the leading foot's y, which the lateral rule then chooses."""
         if len(self.pieces) == 1:  # no breakpoint crossed: two dot products with the end values
             (h1, h2, p1, p2), (r1, r2, q1, q2) = self.pieces[0].basis.end
-            return (h1 * y0 + h2 * vy0 + p1 * y_trailing, p2,
-                    r1 * y0 + r2 * vy0 + q1 * y_trailing, q2)  # fmt: skip
+            return (
+                h1 * y0 + h2 * vy0 + p1 * y_trailing,
+                p2,
+                r1 * y0 + r2 * vy0 + q1 * y_trailing,
+                q2,
+            )
         a, c = self.lateral_end(y0, vy0, y_trailing, 0.0)
         b, d = self.lateral_end(0.0, 0.0, 0.0, 1.0)
         return a, b, c, d
@@ -360,8 +368,9 @@ def fill_node_kinematics(
         motion._node_cache[tuple(key)] = (times, (x, vx, ax, y[i], vy[i], ay[i]))
 
 
-def match_coefficients(v: Any, r: Any, position: Any, velocity: Any, c_k: Any, c_k1: Any
-                       ) -> tuple[Any, Any]:  # fmt: skip
+def match_coefficients(
+    v: Any, r: Any, position: Any, velocity: Any, c_k: Any, c_k1: Any
+) -> tuple[Any, Any]:
     """(c₁, c₂) solving [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts at one time.
 
     ``v`` and ``r`` index as (h₁, h₂, p₁, p₂) values and rates there: floats (one phase) or
@@ -419,9 +428,11 @@ class BasisCache:
                         f"transition {step} → {step + 1}: during dual support the CoM surface "
                         f"segment {segment.number} is {h:.4f} m above foot {j}; the pendulum "
                         "height must be positive",
-                        step=step, segment=segment.number, height=h,
+                        step=step,
+                        segment=segment.number,
+                        height=h,
                         remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
-                    )  # fmt: skip
+                    )
             job = (segment, self.duration, heights[0], heights[1], self.gravity)
             self._bases[index] = solve_bases([job])[0]
         return self._bases[index]
@@ -430,8 +441,11 @@ class BasisCache:
 def prepare_caches(caches: Sequence[BasisCache]) -> None:
     """Fill the caches of several transitions with the bases of their likely segments, in one
     stacked solve (:func:`solve_bases`): the shooting then finds them ready."""
-    requests = [(c, i, (seg, c.duration, hk, hk1, c.gravity))
-                for c in caches for i, seg, hk, hk1 in c.likely_segments()]  # fmt: skip
+    requests = [
+        (c, i, (seg, c.duration, hk, hk1, c.gravity))
+        for c in caches
+        for i, seg, hk, hk1 in c.likely_segments()
+    ]
     bases = solve_bases([job for _, _, job in requests])
     for (cache, index, _), basis in zip(requests, bases, strict=True):
         cache._bases[index] = basis

@@ -42,8 +42,9 @@ def compiled(name: str) -> Any | None:
             if err.name != "numba":  # installed but unusable (e.g. its numpy version check)
                 warnings.warn(
                     f"numba cannot be imported ({err}); footplan uses its numpy code",
-                    RuntimeWarning, stacklevel=2,
-                )  # fmt: skip
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
             _LOADED[name] = None
         else:
             _LOADED[name] = getattr(module, name)

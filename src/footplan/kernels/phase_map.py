@@ -60,14 +60,33 @@ def _row_at(stacked: FloatArray, row: int, w: FloatArray, out: FloatArray) -> No
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def phase_map(
-    stacked: FloatArray, lam_nodes: FloatArray, x_b: FloatArray, height: FloatArray,
-    rows: IntArray, breakpoints_x: FloatArray, nodes: FloatArray, weights: FloatArray,
-    x0: FloatArray, v0: FloatArray, feet: FloatArray, duration: FloatArray, todo: IntArray,
-    record: bool, tolerance: float, iterations: int,
-    x_end: FloatArray, v_end: FloatArray, jac_end: FloatArray, status: IntArray,
-    n_pieces: IntArray, piece_time: FloatArray, piece_seg: IntArray, piece_coef: FloatArray,
-    piece_bound: FloatArray, node_states: FloatArray,
-) -> None:  # fmt: skip
+    stacked: FloatArray,
+    lam_nodes: FloatArray,
+    x_b: FloatArray,
+    height: FloatArray,
+    rows: IntArray,
+    breakpoints_x: FloatArray,
+    nodes: FloatArray,
+    weights: FloatArray,
+    x0: FloatArray,
+    v0: FloatArray,
+    feet: FloatArray,
+    duration: FloatArray,
+    todo: IntArray,
+    record: bool,
+    tolerance: float,
+    iterations: int,
+    x_end: FloatArray,
+    v_end: FloatArray,
+    jac_end: FloatArray,
+    status: IntArray,
+    n_pieces: IntArray,
+    piece_time: FloatArray,
+    piece_seg: IntArray,
+    piece_coef: FloatArray,
+    piece_bound: FloatArray,
+    node_states: FloatArray,
+) -> None:
     """Phase maps of the transitions listed in ``todo``; see the module docstring.
 
     stacked (B, 8, M+1), lam_nodes (B, M+1), x_b (B,), height (B, 3) = (h_k, h_{k+1}, g) are the
@@ -102,13 +121,25 @@ def phase_map(
             if row < 0:
                 status[j] = seg
                 break
-            xe = (stacked[row, 0, m - 1] * c1 + stacked[row, 1, m - 1] * c2
-                  + stacked[row, 2, m - 1] * xk + stacked[row, 3, m - 1] * xk1)  # fmt: skip
+            xe = (
+                stacked[row, 0, m - 1] * c1
+                + stacked[row, 1, m - 1] * c2
+                + stacked[row, 2, m - 1] * xk
+                + stacked[row, 3, m - 1] * xk1
+            )
             for k in range(m):
-                node_x[k] = (stacked[row, 0, k] * c1 + stacked[row, 1, k] * c2
-                             + stacked[row, 2, k] * xk + stacked[row, 3, k] * xk1)  # fmt: skip
-                node_v[k] = (stacked[row, 4, k] * c1 + stacked[row, 5, k] * c2
-                             + stacked[row, 6, k] * xk + stacked[row, 7, k] * xk1)  # fmt: skip
+                node_x[k] = (
+                    stacked[row, 0, k] * c1
+                    + stacked[row, 1, k] * c2
+                    + stacked[row, 2, k] * xk
+                    + stacked[row, 3, k] * xk1
+                )
+                node_v[k] = (
+                    stacked[row, 4, k] * c1
+                    + stacked[row, 5, k] * c2
+                    + stacked[row, 6, k] * xk
+                    + stacked[row, 7, k] * xk1
+                )
             finished = xe <= x_b[row] or seg == last
             t_to = big_t
             nxt = -1

@@ -20,8 +20,7 @@ FloatArray = NDArray[np.float64]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _coefficients(a: FloatArray, d: FloatArray, n: FloatArray, mu: float, out: FloatArray
-                  ) -> None:  # fmt: skip
+def _coefficients(a: FloatArray, d: FloatArray, n: FloatArray, mu: float, out: FloatArray) -> None:
     """(μα, μβ, AA, AB, BB) of f(τ) = a + τ d against the cone of normal n, into ``out``."""
     alpha = a[0] * n[0] + a[1] * n[1] + a[2] * n[2]
     beta = d[0] * n[0] + d[1] * n[1] + d[2] * n[2]
@@ -67,10 +66,21 @@ def _cone_margin(f: FloatArray, n: FloatArray, mu: float) -> float:
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def split_dual(
-    net: FloatArray, s: FloatArray, q_t: FloatArray, q_l: FloatArray, n_t: FloatArray,
-    mu_t: FloatArray, n_l: FloatArray, mu_l: FloatArray, iterations: int, f_t: FloatArray,
-    f_l: FloatArray, tau_out: FloatArray, m_t: FloatArray, m_l: FloatArray,
-) -> None:  # fmt: skip
+    net: FloatArray,
+    s: FloatArray,
+    q_t: FloatArray,
+    q_l: FloatArray,
+    n_t: FloatArray,
+    mu_t: FloatArray,
+    n_l: FloatArray,
+    mu_l: FloatArray,
+    iterations: int,
+    f_t: FloatArray,
+    f_l: FloatArray,
+    tau_out: FloatArray,
+    m_t: FloatArray,
+    m_l: FloatArray,
+) -> None:
     """Per row i: the τ maximising min(m_k, m_{k+1}), the two forces and their margins.
 
     All inputs are per row (n, 3) or (n,); the outputs f_t, f_l (n, 3), τ, m_t, m_l (n,) are

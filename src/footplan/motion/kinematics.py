@@ -79,10 +79,19 @@ def sample_at(plan: Plan, times: Sequence[float] | np.ndarray, rate_hz: float) -
 
 
 def with_contacts(
-    plan: Plan, rate_hz: float, t: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-    acc: np.ndarray, stance: np.ndarray, phase_name: np.ndarray, load: np.ndarray,
-    *, iterations: int = 44, swing_feet: bool = True,
-) -> Trajectory:  # fmt: skip
+    plan: Plan,
+    rate_hz: float,
+    t: np.ndarray,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
+    stance: np.ndarray,
+    phase_name: np.ndarray,
+    load: np.ndarray,
+    *,
+    iterations: int = 44,
+    swing_feet: bool = True,
+) -> Trajectory:
     """Add the contact forces, CoP, internal force, margins and feet to sampled kinematics
     (``swing_feet=False``: feet in the air are left NaN, for checks that need only contacts)."""
     sc = plan.scenario
@@ -108,9 +117,17 @@ def with_contacts(
         s = load[two]
         q_t, q_l = feet[k], feet[k + 1]
         cop[two] = (1.0 - s)[:, None] * q_t + s[:, None] * q_l
-        f_t, f_l, tau, m_t, m_l = split_dual(force[two], s, q_t, q_l, normals[k], mus[k],
-                                             normals[k + 1], mus[k + 1],
-                                             iterations=iterations)  # fmt: skip
+        f_t, f_l, tau, m_t, m_l = split_dual(
+            force[two],
+            s,
+            q_t,
+            q_l,
+            normals[k],
+            mus[k],
+            normals[k + 1],
+            mus[k + 1],
+            iterations=iterations,
+        )
         _assign(left[k], two, f_t, m_t, f_left, f_right, m_left, m_right)
         _assign(left[k + 1], two, f_l, m_l, f_left, f_right, m_left, m_right)
         internal[two] = tau
@@ -119,9 +136,29 @@ def with_contacts(
         residual[two] = np.abs(np.einsum("ij,ij->i", _cross(q_t - pos[two], force[two]), d))
     lp, lv, rp, rv, lc, rc = feet_at(plan, t, swing_feet=swing_feet)
     ll, lr = leg_lengths(plan, pos, lp, rp, lc, rc)
-    return Trajectory(rate_hz, t, pos, vel, acc, stance, phase_name, cop, load, f_left,
-                      f_right, internal, m_left, m_right, residual, lp, lv, rp, rv, ll,
-                      lr)  # fmt: skip
+    return Trajectory(
+        rate_hz,
+        t,
+        pos,
+        vel,
+        acc,
+        stance,
+        phase_name,
+        cop,
+        load,
+        f_left,
+        f_right,
+        internal,
+        m_left,
+        m_right,
+        residual,
+        lp,
+        lv,
+        rp,
+        rv,
+        ll,
+        lr,
+    )
 
 
 def feet_at(plan: Plan, t: np.ndarray, *, swing_feet: bool = True) -> tuple[np.ndarray, ...]:
@@ -129,8 +166,10 @@ def feet_at(plan: Plan, t: np.ndarray, *, swing_feet: bool = True) -> tuple[np.n
     in contact): each foot stands on its foothold during its contact and follows its swing
     otherwise."""
     n = t.size
-    out = {s: (np.full((n, 3), np.nan), np.zeros((n, 3)), np.zeros(n, dtype=bool))
-           for s in ("left", "right")}  # fmt: skip
+    out = {
+        s: (np.full((n, 3), np.nan), np.zeros((n, 3)), np.zeros(n, dtype=bool))
+        for s in ("left", "right")
+    }
     for side, (pos, _, contact) in out.items():
         # one foot's contacts follow each other in time: the last to start before t holds it
         own = [st for st in plan.steps if st.side == side]
@@ -153,9 +192,15 @@ def feet_at(plan: Plan, t: np.ndarray, *, swing_feet: bool = True) -> tuple[np.n
 
 
 def _assign(
-    is_left: np.ndarray, mask: np.ndarray, force: np.ndarray, margin: np.ndarray,
-    f_left: np.ndarray, f_right: np.ndarray, m_left: np.ndarray, m_right: np.ndarray,
-) -> None:  # fmt: skip
+    is_left: np.ndarray,
+    mask: np.ndarray,
+    force: np.ndarray,
+    margin: np.ndarray,
+    f_left: np.ndarray,
+    f_right: np.ndarray,
+    m_left: np.ndarray,
+    m_right: np.ndarray,
+) -> None:
     """Write the rows selected by ``mask`` into the left or right arrays, per sample."""
     rows = np.flatnonzero(mask)
     lr, rr = rows[is_left], rows[~is_left]
@@ -165,6 +210,10 @@ def _assign(
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise a × b (np.cross costs more than the arithmetic on short arrays)."""
-    return np.column_stack((a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-                            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))  # fmt: skip
+    return np.column_stack(
+        (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        )
+    )

@@ -130,10 +130,12 @@ def quintic_coefficients(
     m = np.array(
         [[t**3, t**4, t**5], [3 * t**2, 4 * t**3, 5 * t**4], [6 * t, 12 * t**2, 20 * t**3]]
     )
-    rhs = np.array([
-        p1 - (c0 + c1 * t + c2 * t * t),
-        v1 - (c1 + 2 * c2 * t),
-        a1 - 2 * c2,
-    ])  # fmt: skip
+    rhs = np.array(
+        [
+            p1 - (c0 + c1 * t + c2 * t * t),
+            v1 - (c1 + 2 * c2 * t),
+            a1 - 2 * c2,
+        ]
+    )
     c3, c4, c5 = np.linalg.solve(m, rhs)
     return np.array([c0, c1, c2, c3, c4, c5])

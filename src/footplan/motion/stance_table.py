@@ -34,8 +34,9 @@ class StanceTable:
 
     def evaluate(self, times: FloatArray) -> tuple[FloatArray, ...]:
         """(x, ẋ, ẍ, y, ẏ, ÿ) at ``times``, which must lie in single-support phases."""
-        i = np.clip(np.searchsorted(self.start_time, times, side="right") - 1, 0,
-                    self.start_time.size - 1)  # fmt: skip
+        i = np.clip(
+            np.searchsorted(self.start_time, times, side="right") - 1, 0, self.start_time.size - 1
+        )
         w = self.omega[i]
         tau = times - self.start_time[i]
         c, s = np.cosh(w * tau), np.sinh(w * tau)
@@ -61,8 +62,9 @@ def stance_table(phases: Sequence[Phase]) -> StanceTable | None:
             if p.time_end <= tau0 and p is not stance.pieces[-1]:
                 continue
             lo = max(p.time_start, tau0)
-            d, v = propagate(p.omega, p.x_start - stance.foot_x, p.velocity_start,
-                             lo - p.time_start)  # fmt: skip
+            d, v = propagate(
+                p.omega, p.x_start - stance.foot_x, p.velocity_start, lo - p.time_start
+            )
             rows.append((ph.apex_time_s + lo, d, v, e, ve, p.omega, stance.foot_x, ph.foot_y))
             hi = min(p.time_end, tau_end)
             if hi > lo:

@@ -50,9 +50,14 @@ class DualSwitch:
 
 
 def _slope(
-    forward: StanceMotion, backward: StanceMotion, x0: float, v0: float, x_end: float,
-    v_end: float, jac: list[float],
-) -> tuple[float, float] | None:  # fmt: skip
+    forward: StanceMotion,
+    backward: StanceMotion,
+    x0: float,
+    v0: float,
+    x_end: float,
+    v_end: float,
+    jac: list[float],
+) -> tuple[float, float] | None:
     """(r, dr/dτ) from one phase-map evaluation (``None`` past apex k+1).
 
     dr/dτ = (∂ẋ_e − (dẋ_{k+1}/dx) ∂x_e) · (ẋ₀, ẍ₀), with ∂(x_e, ẋ_e)/∂(x₀, ẋ₀) the phase's
@@ -73,8 +78,15 @@ def _residual(
     """r(τ); ``None`` when the phase would end at or past apex k+1."""
     x0, v0 = forward.state_at_time(tau)
     result = phase_map([cache], np.array([x0]), np.array([v0]), record=False)
-    out = _slope(forward, backward, x0, v0, float(result.x_end[0]), float(result.v_end[0]),
-                 result.jacobian[0].tolist())  # fmt: skip
+    out = _slope(
+        forward,
+        backward,
+        x0,
+        v0,
+        float(result.x_end[0]),
+        float(result.v_end[0]),
+        result.jacobian[0].tolist(),
+    )
     return None if out is None else out[0]
 
 
@@ -145,27 +157,32 @@ def solve_dual_transitions(jobs: Sequence[Job]) -> list[DualSwitch]:
         return []
     caches = [job[3] for job in jobs]
     bank = BasisBank(caches) if compiled("phase_map") is not None else None  # arrays for numba
-    taus = [tau if tau is not None else _fallback(*job)
-            for tau, job in zip(_newton(jobs, bank), jobs, strict=True)]  # fmt: skip
+    taus = [
+        tau if tau is not None else _fallback(*job)
+        for tau, job in zip(_newton(jobs, bank), jobs, strict=True)
+    ]
     starts = [job[0].state_at_time(tau) for job, tau in zip(jobs, taus, strict=True)]
-    motions = dual_motions(caches, np.array([s[0] for s in starts]),
-                           np.array([s[1] for s in starts]), bank=bank)  # fmt: skip
+    motions = dual_motions(
+        caches, np.array([s[0] for s in starts]), np.array([s[1] for s in starts]), bank=bank
+    )
     out = []
     for (_, backward, _, cache), tau, (x0, v0), motion in zip(
         jobs, taus, starts, motions, strict=True
     ):
         check_moving_forward(motion)
         x_end, v_end = motion.end_state
-        out.append(DualSwitch(
-            start_after_apex=tau,
-            duration=cache.duration,
-            end_before_apex=-backward.time_at(x_end),
-            start_x=x0,
-            start_velocity=v0,
-            end_x=x_end,
-            end_velocity=v_end,
-            motion=motion,
-        ))  # fmt: skip
+        out.append(
+            DualSwitch(
+                start_after_apex=tau,
+                duration=cache.duration,
+                end_before_apex=-backward.time_at(x_end),
+                start_x=x0,
+                start_velocity=v0,
+                end_x=x_end,
+                end_velocity=v_end,
+                motion=motion,
+            )
+        )
     return out
 
 
@@ -175,8 +192,7 @@ def _newton(jobs: Sequence[Job], bank: BasisBank | None) -> list[float | None]:
     for a transition whose iterates leave the valid range or do not converge in 10 (the caller
     then brackets its root and uses Brent's method)."""
     taus: list[float | None] = [None] * len(jobs)
-    tau = [min(max(i.time_after_apex - 0.5 * c.duration, 0.0), f.time_high)
-           for f, _, i, c in jobs]  # fmt: skip
+    tau = [min(max(i.time_after_apex - 0.5 * c.duration, 0.0), f.time_high) for f, _, i, c in jobs]
     last_step = [float("inf")] * len(jobs)
     active = list(range(len(jobs)))
     for _ in range(10):
@@ -184,10 +200,16 @@ def _newton(jobs: Sequence[Job], bank: BasisBank | None) -> list[float | None]:
             break
         starts = [jobs[j][0].state_at_time(tau[j]) for j in active]
         subset = bank.select(active) if bank and len(active) < len(jobs) else bank
-        result = phase_map([jobs[j][3] for j in active], np.array([s[0] for s in starts]),
-                           np.array([s[1] for s in starts]), record=False, bank=subset)  # fmt: skip
-        ends = zip(result.x_end.tolist(), result.v_end.tolist(), result.jacobian.tolist(),
-                   strict=True)  # fmt: skip
+        result = phase_map(
+            [jobs[j][3] for j in active],
+            np.array([s[0] for s in starts]),
+            np.array([s[1] for s in starts]),
+            record=False,
+            bank=subset,
+        )
+        ends = zip(
+            result.x_end.tolist(), result.v_end.tolist(), result.jacobian.tolist(), strict=True
+        )
         still = []
         for j, (x0, v0), (x_end, v_end, jac) in zip(active, starts, ends, strict=True):
             forward, backward = jobs[j][0], jobs[j][1]
@@ -222,16 +244,23 @@ def _fallback(
     if bracket is None:
         longest = _longest_phase(
             lambda length: BasisCache(surface, length, trailing, leading, gravity, step),
-            forward, backward, instant, duration,
-        )  # fmt: skip
+            forward,
+            backward,
+            instant,
+            duration,
+        )
         raise DualSupportTooLongError(
             f"transition {step} → {step + 1}: a dual-support phase of {duration:.4f} s does not "
             f"fit: no start on the curve of foot {step} ends on the curve through apex "
             f"{step + 1}; the longest phase that fits is {longest:.4f} s",
-            step=step, duration_s=duration, longest_duration_s=longest,
-            remedy=(f"set steps[{step + 1}].dual_support.duration (or [dual_support].duration) "
-                    f"to at most {longest:.4f} s, or a smaller fraction"),
-        )  # fmt: skip
+            step=step,
+            duration_s=duration,
+            longest_duration_s=longest,
+            remedy=(
+                f"set steps[{step + 1}].dual_support.duration (or [dual_support].duration) "
+                f"to at most {longest:.4f} s, or a smaller fraction"
+            ),
+        )
     lo, hi = bracket
 
     def r(t: float) -> float:

@@ -91,11 +91,15 @@ def plan(
     motion satisfies the scenario.
     """
     if method not in METHODS:
-        raise ScenarioError(f"unknown method {method!r}", location="method",
-                            remedy="use 'exact' or 'paper'")  # fmt: skip
+        raise ScenarioError(
+            f"unknown method {method!r}", location="method", remedy="use 'exact' or 'paper'"
+        )
     if method == "paper" and not 1e-7 <= time_step <= 0.05:
-        raise ScenarioError(f"time step {time_step!r} s is outside [1e-7, 0.05] s",
-                            location="time_step", remedy="the paper used 1e-4 s")  # fmt: skip
+        raise ScenarioError(
+            f"time step {time_step!r} s is outside [1e-7, 0.05] s",
+            location="time_step",
+            remedy="the paper used 1e-4 s",
+        )
     try:
         with np.errstate(over="raise", invalid="raise", divide="raise"):
             return _plan_with_terrain(scenario, method, time_step, contacts)
@@ -120,8 +124,11 @@ def _plan_with_terrain(scenario: Scenario, method: str, time_step: float, contac
         # heights, normals and friction that do not vary with y are right at the first pass
         gap = foothold_gap(resolved, scenario, foot_y) if scenario.terrain.depends_on_y else 0.0
         if gap <= FOOTHOLD_TOLERANCE_M:
-            diagnostics = replace(result.diagnostics, foothold_iterations=iteration,
-                                  compute_time_s=time.perf_counter() - t_start)  # fmt: skip
+            diagnostics = replace(
+                result.diagnostics,
+                foothold_iterations=iteration,
+                compute_time_s=time.perf_counter() - t_start,
+            )
             return replace(result, diagnostics=diagnostics)
     raise InfeasiblePlanError(
         f"the footholds read from the terrain at the solved lateral positions did not settle in "
@@ -175,10 +182,13 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: 
     tic = time.perf_counter()
     step_sides = sides(steps, scenario.lateral)
     lateral = solve_lateral(
-        steps, stances,
+        steps,
+        stances,
         [Handover(h.out_time, -h.in_time, h.dual.motion if h.dual else None) for h in handovers],
-        scenario.lateral, step_sides, apex_times,
-    )  # fmt: skip
+        scenario.lateral,
+        step_sides,
+        apex_times,
+    )
     timings["lateral"] = time.perf_counter() - tic
 
     step_results = tuple(
@@ -202,22 +212,45 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: 
     # stage 6: phases, comparison blend, swings, friction and leg checks
     tic = time.perf_counter()
     phases = _phases(step_results, stances, handovers, lateral)
-    draft = Plan(scenario, surface, step_results, (), _diagnostics(method, time_step, 0.0, timings,
-                 (), lateral, 0.0), tuple(stances), tuple(phases))  # fmt: skip
+    draft = Plan(
+        scenario,
+        surface,
+        step_results,
+        (),
+        _diagnostics(method, time_step, 0.0, timings, (), lateral, 0.0),
+        tuple(stances),
+        tuple(phases),
+    )
     phases, quintic = blend_transitions(draft, switches)
     step_results = _with_contacts(step_results, handovers, quintic)
-    draft = Plan(scenario, surface, step_results, (), draft.diagnostics, tuple(stances),
-                 tuple(phases))  # fmt: skip
+    draft = Plan(
+        scenario, surface, step_results, (), draft.diagnostics, tuple(stances), tuple(phases)
+    )
     if not contacts:
-        return _finish(draft, switches, handovers, lateral, FrictionSummary(float("nan")),
-                       quintic, (), (float("nan"), float("nan")), float("nan"), t_start,
-                       timings, method, time_step)  # fmt: skip
+        return _finish(
+            draft,
+            switches,
+            handovers,
+            lateral,
+            FrictionSummary(float("nan")),
+            quintic,
+            (),
+            (float("nan"), float("nan")),
+            float("nan"),
+            t_start,
+            timings,
+            method,
+            time_step,
+        )
     swings = plan_swings(
-        [s.foot_position_world for s in step_results], step_sides,
+        [s.foot_position_world for s in step_results],
+        step_sides,
         [s.contact_start_time_s for s in step_results],
         [s.contact_end_time_s for s in step_results],
-        step_results[-1].apex_time_s, scenario.terrain, scenario.swing,
-    )  # fmt: skip
+        step_results[-1].apex_time_s,
+        scenario.terrain,
+        scenario.swing,
+    )
     draft = replace(draft, swings=swings)
     timings["swings"] = time.perf_counter() - tic
     tic = time.perf_counter()
@@ -226,16 +259,38 @@ def _plan_resolved(scenario: Scenario, method: str, time_step: float, contacts: 
     legs = check_legs(draft, checked)
     clearance = check_com_clearance(draft, checked)
     timings["contact_forces"] = time.perf_counter() - tic
-    return _finish(draft, switches, handovers, lateral, friction, quintic, swings, legs,
-                   clearance, t_start, timings, method, time_step)  # fmt: skip
+    return _finish(
+        draft,
+        switches,
+        handovers,
+        lateral,
+        friction,
+        quintic,
+        swings,
+        legs,
+        clearance,
+        t_start,
+        timings,
+        method,
+        time_step,
+    )
 
 
 def _finish(
-    draft: Plan, switches: list[Switch], handovers: list[_Handover], lateral: LateralSolution,
-    friction: FrictionSummary, quintic: dict[int, QuinticResult], swings: tuple[Swing, ...],
-    legs: tuple[float, float], clearance: float, t_start: float, timings: dict[str, float],
-    method: str, time_step: float,
-) -> Plan:  # fmt: skip
+    draft: Plan,
+    switches: list[Switch],
+    handovers: list[_Handover],
+    lateral: LateralSolution,
+    friction: FrictionSummary,
+    quintic: dict[int, QuinticResult],
+    swings: tuple[Swing, ...],
+    legs: tuple[float, float],
+    clearance: float,
+    t_start: float,
+    timings: dict[str, float],
+    method: str,
+    time_step: float,
+) -> Plan:
     """Assemble the transition results and diagnostics of a solved plan."""
     n = len(draft.steps)
     transitions = tuple(
@@ -243,8 +298,15 @@ def _finish(
         for k in range(n - 1)
     )
     jumps = _velocity_jumps(draft.surface, list(draft.stances), draft.steps)
-    diagnostics = _diagnostics(method, time_step, time.perf_counter() - t_start, timings, jumps,
-                               lateral, friction.min_margin)  # fmt: skip
+    diagnostics = _diagnostics(
+        method,
+        time_step,
+        time.perf_counter() - t_start,
+        timings,
+        jumps,
+        lateral,
+        friction.min_margin,
+    )
     diagnostics = replace(diagnostics, leg_length_range=legs, min_com_terrain_clearance=clearance)
     return replace(draft, transitions=transitions, diagnostics=diagnostics, swings=swings)
 
@@ -278,9 +340,14 @@ def _with_contacts(
 
 
 def _diagnostics(
-    method: str, time_step: float, compute: float, timings: dict[str, float],
-    jumps: tuple[VelocityJump, ...], lateral: LateralSolution, min_margin: float,
-) -> PlanDiagnostics:  # fmt: skip
+    method: str,
+    time_step: float,
+    compute: float,
+    timings: dict[str, float],
+    jumps: tuple[VelocityJump, ...],
+    lateral: LateralSolution,
+    min_margin: float,
+) -> PlanDiagnostics:
     return PlanDiagnostics(
         method=method,
         time_step_s=time_step if method == "paper" else None,
@@ -301,13 +368,25 @@ def _curves_and_switch(
         return fwd, bwd, find_switch_exact(fwd, bwd, step=k, next_apex_velocity=b.apex_velocity)
     common = {"gravity": scenario.gravity, "time_step": time_step}
     pf = integrate_paper_curve(
-        surface, step=k, foot_x=a.x, foot_z=a.foot_z, anchor_x=a.x,
-        anchor_velocity=a.apex_velocity, x_limit=b.x, **common,
-    )  # fmt: skip
+        surface,
+        step=k,
+        foot_x=a.x,
+        foot_z=a.foot_z,
+        anchor_x=a.x,
+        anchor_velocity=a.apex_velocity,
+        x_limit=b.x,
+        **common,
+    )
     pb = integrate_paper_curve(
-        surface, step=k + 1, foot_x=b.x, foot_z=b.foot_z, anchor_x=b.x,
-        anchor_velocity=b.apex_velocity, x_limit=a.x, **common,
-    )  # fmt: skip
+        surface,
+        step=k + 1,
+        foot_x=b.x,
+        foot_z=b.foot_z,
+        anchor_x=b.x,
+        anchor_velocity=b.apex_velocity,
+        x_limit=a.x,
+        **common,
+    )
     sw = find_switch_paper(pf, pb, a.x, b.x)
     if sw is None:
         raise _paper_no_crossing(surface, scenario, k, time_step)
@@ -325,23 +404,34 @@ def _dual_cache(
     if duration is None:
         duration = settings.fraction * (sw.time_after_apex + sw.time_before_apex)
     a, b = scenario.steps[k], scenario.steps[k + 1]
-    return BasisCache(surface, duration, (a.x, 0.0, a.foot_z), (b.x, 0.0, b.foot_z),
-                      scenario.gravity, k)  # fmt: skip
+    return BasisCache(
+        surface, duration, (a.x, 0.0, a.foot_z), (b.x, 0.0, b.foot_z), scenario.gravity, k
+    )
 
 
 def _handover(backward: StanceMotion, sw: Switch, ds: DualSwitch | None) -> _Handover:
     """The hand-over of a transition: its dual phase's ends, or the instant switch."""
     if ds is None:
-        return _Handover(sw.time_after_apex, sw.x, sw.velocity, sw.time_before_apex, sw.x,
-                         sw.velocity, None)  # fmt: skip
-    return _Handover(ds.start_after_apex, ds.start_x, ds.start_velocity, ds.end_before_apex,
-                     ds.end_x, backward.velocity_at(ds.end_x), ds)  # fmt: skip
+        return _Handover(
+            sw.time_after_apex, sw.x, sw.velocity, sw.time_before_apex, sw.x, sw.velocity, None
+        )
+    return _Handover(
+        ds.start_after_apex,
+        ds.start_x,
+        ds.start_velocity,
+        ds.end_before_apex,
+        ds.end_x,
+        backward.velocity_at(ds.end_x),
+        ds,
+    )
 
 
 def _stance(
-    k: int, method: str, curves: list[tuple[StanceMotion, StanceMotion]],
+    k: int,
+    method: str,
+    curves: list[tuple[StanceMotion, StanceMotion]],
     handovers: list[_Handover],
-) -> StanceMotion:  # fmt: skip
+) -> StanceMotion:
     """Foot k's single support: from hand-over k−1 (on the curve through apex k from behind)
     to hand-over k (on the curve leaving apex k)."""
     h_in = handovers[k - 1] if k > 0 else None
@@ -380,9 +470,11 @@ def _stance(
 
 
 def _phases(
-    steps: tuple[StepResult, ...], stances: list[StanceMotion], handovers: list[_Handover],
+    steps: tuple[StepResult, ...],
+    stances: list[StanceMotion],
+    handovers: list[_Handover],
     lateral: LateralSolution,
-) -> list[Phase]:  # fmt: skip
+) -> list[Phase]:
     phases: list[Phase] = []
     for k, st in enumerate(steps):
         foot_y = st.foot_position_world[1]
@@ -391,22 +483,44 @@ def _phases(
         else:
             y_in, vy_in = lateral.in_state[k - 1]
             lat = (y_in - foot_y, vy_in, -handovers[k - 1].in_time)
-        phases.append(SinglePhase(k, st.stance_start_time_s, st.stance_end_time_s,
-                                  st.apex_time_s, stances[k], foot_y, lat))  # fmt: skip
+        phases.append(
+            SinglePhase(
+                k,
+                st.stance_start_time_s,
+                st.stance_end_time_s,
+                st.apex_time_s,
+                stances[k],
+                foot_y,
+                lat,
+            )
+        )
         if k < len(handovers) and handovers[k].dual is not None:
             ds = handovers[k].dual
             assert ds is not None
             start = st.stance_end_time_s
-            phases.append(DualPhase(k, start, start + ds.duration, ds.motion, foot_y,
-                                    steps[k + 1].foot_position_world[1],
-                                    lateral.out_state[k]))  # fmt: skip
+            phases.append(
+                DualPhase(
+                    k,
+                    start,
+                    start + ds.duration,
+                    ds.motion,
+                    foot_y,
+                    steps[k + 1].foot_position_world[1],
+                    lateral.out_state[k],
+                )
+            )
     return phases
 
 
 def _transition_result(
-    plan_: Plan, k: int, sw: Switch, h: _Handover, lateral: LateralSolution,
-    friction: FrictionSummary, quintic: QuinticResult | None,
-) -> TransitionResult:  # fmt: skip
+    plan_: Plan,
+    k: int,
+    sw: Switch,
+    h: _Handover,
+    lateral: LateralSolution,
+    friction: FrictionSummary,
+    quintic: QuinticResult | None,
+) -> TransitionResult:
     a, b = plan_.steps[k], plan_.steps[k + 1]
     dual = None
     peak = max(h.out_velocity, h.in_velocity)
@@ -476,13 +590,27 @@ def _exact_pair(
     a, b = scenario.steps[k], scenario.steps[k + 1]
     g = scenario.gravity
     fwd = build_exact_curve(
-        surface, step=k, foot_x=a.x, foot_z=a.foot_z, gravity=g, anchor_x=a.x,
-        anchor_velocity=a.apex_velocity, x_low=a.x, x_high=b.x,
-    )  # fmt: skip
+        surface,
+        step=k,
+        foot_x=a.x,
+        foot_z=a.foot_z,
+        gravity=g,
+        anchor_x=a.x,
+        anchor_velocity=a.apex_velocity,
+        x_low=a.x,
+        x_high=b.x,
+    )
     bwd = build_exact_curve(
-        surface, step=k + 1, foot_x=b.x, foot_z=b.foot_z, gravity=g, anchor_x=b.x,
-        anchor_velocity=b.apex_velocity, x_low=a.x, x_high=b.x,
-    )  # fmt: skip
+        surface,
+        step=k + 1,
+        foot_x=b.x,
+        foot_z=b.foot_z,
+        gravity=g,
+        anchor_x=b.x,
+        anchor_velocity=b.apex_velocity,
+        x_low=a.x,
+        x_high=b.x,
+    )
     return fwd, bwd
 
 

@@ -48,11 +48,14 @@ def blend_transitions(
     blends: dict[int, BlendPhase] = {}
     for k, (t0, t1) in windows.items():
         pos, vel, acc = kinematics_at(plan, [t0, t1])
-        coef = np.vstack([
-            quintic_coefficients(t1 - t0, (pos[0, a], vel[0, a], acc[0, a]),
-                                 (pos[1, a], vel[1, a], acc[1, a]))
-            for a in range(3)
-        ])  # fmt: skip
+        coef = np.vstack(
+            [
+                quintic_coefficients(
+                    t1 - t0, (pos[0, a], vel[0, a], acc[0, a]), (pos[1, a], vel[1, a], acc[1, a])
+                )
+                for a in range(3)
+            ]
+        )
         blends[k] = BlendPhase(k, t0, t1, coef)
     out: list[Phase] = []
     for ph in phases:
@@ -60,8 +63,9 @@ def blend_transitions(
         k = ph.step
         start = windows[k - 1][1] if k - 1 in windows else ph.start_time_s
         end = windows[k][0] if k in windows else ph.end_time_s
-        out.append(SinglePhase(k, start, end, ph.apex_time_s, ph.stance, ph.foot_y,
-                               ph.lateral_start))  # fmt: skip
+        out.append(
+            SinglePhase(k, start, end, ph.apex_time_s, ph.stance, ph.foot_y, ph.lateral_start)
+        )
         if k in blends:
             out.append(blends[k])
     from dataclasses import replace

@@ -41,8 +41,11 @@ def _mj(u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Minimum-jerk σ(u), σ'(u), σ''(u) on [0, 1] (clipped outside)."""
     u = np.clip(u, 0.0, 1.0)
     u2, w = u * u, 1.0 - u  # products, not powers: numpy's ** 3 is a slow general pow
-    return (u2 * u * (10.0 - 15.0 * u + 6.0 * u2), 30.0 * u2 * w * w,
-            60.0 * u * w * (1.0 - 2.0 * u))  # fmt: skip
+    return (
+        u2 * u * (10.0 - 15.0 * u + 6.0 * u2),
+        30.0 * u2 * w * w,
+        60.0 * u * w * (1.0 - 2.0 * u),
+    )
 
 
 def _bump(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -157,8 +160,7 @@ def plan_swings(
         last = feet[n - 1]
         y = feet[n - 2][1]
         z = float(terrain.height(last[0], y)) if terrain is not None else last[2]
-        specs.append((n, sides[n - 2], contact_end[n - 2], end_time, feet[n - 2],
-                      (last[0], y, z)))  # fmt: skip
+        specs.append((n, sides[n - 2], contact_end[n - 2], end_time, feet[n - 2], (last[0], y, z)))
     return _plan_batch(specs, terrain, settings)
 
 
@@ -166,8 +168,9 @@ Point = tuple[float, float, float]
 Spec = tuple[int, Side, float, float, Point, Point]
 
 
-def _plan_batch(specs: Sequence[Spec], terrain: Terrain | None, settings: SwingSettings
-                ) -> tuple[Swing, ...]:  # fmt: skip
+def _plan_batch(
+    specs: Sequence[Spec], terrain: Terrain | None, settings: SwingSettings
+) -> tuple[Swing, ...]:
     """Plan swings (step, side, lift-off, touch-down, start, end) together, in arrays of
     swings × check points."""
     for step, side, t0, t1, _, _ in specs:
@@ -175,9 +178,10 @@ def _plan_batch(specs: Sequence[Spec], terrain: Terrain | None, settings: SwingS
             raise SwingError(
                 f"step {step}: the {side} foot has no time to swing (lift-off at {t0:.4f} s, "
                 f"touch-down at {t1:.4f} s)",
-                step=step, shortfall_s=t0 - t1,
+                step=step,
+                shortfall_s=t0 - t1,
                 remedy="shorten the dual-support phases or lengthen the steps around it",
-            )  # fmt: skip
+            )
     if not specs:
         return ()
     p0 = np.array([sp[4] for sp in specs], dtype=float)
@@ -216,8 +220,17 @@ def _plan_batch(specs: Sequence[Spec], terrain: Terrain | None, settings: SwingS
     for i, (step, side, t0, t1, a, b) in enumerate(specs):
         if peak[i] > settings.max_speed:
             worst_x = float(x[i, worst[i]]) if raised[i] else float("nan")
-            raise _too_fast(step, side, t1 - t0, np.asarray(a), np.asarray(b), float(lift[i]),
-                            worst_x, float(peak[i]), settings)  # fmt: skip
+            raise _too_fast(
+                step,
+                side,
+                t1 - t0,
+                np.asarray(a),
+                np.asarray(b),
+                float(lift[i]),
+                worst_x,
+                float(peak[i]),
+                settings,
+            )
     return tuple(
         Swing(
             step,
@@ -243,8 +256,9 @@ def _batch_grid(
     safe = np.where(length > 0.0, length, 1.0)
     marks = [radius / safe, 1.0 - radius / safe]
     if terrain is not None:
-        edges = np.array([e for b in terrain.blocks for e in b.x]
-                         + [e for r in terrain.ramps for e in r.x])  # fmt: skip
+        edges = np.array(
+            [e for b in terrain.blocks for e in b.x] + [e for r in terrain.ramps for e in r.x]
+        )
         if edges.size:
             dx = p1[:, 0] - p0[:, 0]
             r = (edges[None, :] - p0[:, 0:1]) / np.where(dx != 0.0, dx, np.inf)[:, None]
@@ -266,9 +280,16 @@ def _batch_grid(
 
 
 def _too_fast(
-    step: int, side: Side, duration: float, p0: FloatArray, p1: FloatArray, lift: float,
-    worst_x: float, peak: float, settings: SwingSettings,
-) -> SwingError:  # fmt: skip
+    step: int,
+    side: Side,
+    duration: float,
+    p0: FloatArray,
+    p1: FloatArray,
+    lift: float,
+    worst_x: float,
+    peak: float,
+    settings: SwingSettings,
+) -> SwingError:
     shortfall = duration * (peak / settings.max_speed - 1.0)
     what = (
         f"to clear the terrain at x = {worst_x:.3f} m it must rise {lift:.3f} m"
@@ -280,8 +301,11 @@ def _too_fast(
         f"({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) to ({p1[0]:.3f}, {p1[1]:.3f}, "
         f"{p1[2]:.3f}) and {what}, needing a foot speed of {peak:.2f} m/s above "
         f"swing.max_speed = {settings.max_speed:.2f} m/s: {shortfall:.4f} s too short",
-        step=step, shortfall_s=shortfall,
-        remedy=(f"allow swing.max_speed ≥ {peak:.2f} m/s, lower swing.clearance, or slow "
-                f"the steps around step {step} (lower apex velocities) to give the swing "
-                f"{shortfall:.4f} s more"),
-    )  # fmt: skip
+        step=step,
+        shortfall_s=shortfall,
+        remedy=(
+            f"allow swing.max_speed ≥ {peak:.2f} m/s, lower swing.clearance, or slow "
+            f"the steps around step {step} (lower apex velocities) to give the swing "
+            f"{shortfall:.4f} s more"
+        ),
+    )

@@ -40,8 +40,9 @@ def _block_heights(steps: int, rng: np.random.Generator) -> list[float]:
     return z
 
 
-def rough_blocks(steps: int = 8, seed: int = 2012, *, step_length: float = 0.6,
-                 cruise: float = 0.6) -> dict[str, Any]:  # fmt: skip
+def rough_blocks(
+    steps: int = 8, seed: int = 2012, *, step_length: float = 0.6, cruise: float = 0.6
+) -> dict[str, Any]:
     """The authors' very rough random blocks (see the module docstring)."""
     rng = np.random.default_rng(seed)
     xs = [round(-0.11 + step_length * k, 4) for k in range(steps)]
@@ -65,8 +66,15 @@ def rough_blocks(steps: int = 8, seed: int = 2012, *, step_length: float = 0.6,
     }
 
 
-def stairs(steps: int = 8, seed: int = 0, *, riser: float = 0.18, tread: float = 0.30,
-           up: bool = True, cruise: float = 0.4) -> dict[str, Any]:  # fmt: skip
+def stairs(
+    steps: int = 8,
+    seed: int = 0,
+    *,
+    riser: float = 0.18,
+    tread: float = 0.30,
+    up: bool = True,
+    cruise: float = 0.4,
+) -> dict[str, Any]:
     """A flight of ``steps − 2`` stairs between two landings, one foothold per tread."""
     del seed  # deterministic
     sign = 1.0 if up else -1.0
@@ -110,8 +118,9 @@ def lateral_slope(steps: int = 8, seed: int = 2012, *, slope: float = 0.15) -> d
     for k, (x, top) in enumerate(zip(xs, tops, strict=True)):
         points.append([x, round(top + 1.1, 4)])
         if k + 1 < len(xs):
-            points.append([round(0.5 * (x + xs[k + 1]), 4),
-                           round(0.5 * (top + tops[k + 1]) + 1.1 - 0.03, 4)])  # fmt: skip
+            points.append(
+                [round(0.5 * (x + xs[k + 1]), 4), round(0.5 * (top + tops[k + 1]) + 1.1 - 0.03, 4)]
+            )
     data["com_surface"] = {"points": points}
     return data
 

@@ -200,11 +200,17 @@ class TerrainModel(_Model):
             friction=self.friction,
             blocks=tuple(Block(b.x, b.top, b.y or (-inf, inf), b.friction) for b in self.blocks),
             ramps=tuple(Ramp(r.x, r.z, r.y or (-inf, inf), r.friction) for r in self.ramps),
-            grid=None if self.grid is None or self.grid.heights is None else HeightGrid(
-                self.grid.x0, self.grid.y0, self.grid.dx, self.grid.dy,
-                tuple(tuple(row) for row in self.grid.heights), self.grid.friction,
+            grid=None
+            if self.grid is None or self.grid.heights is None
+            else HeightGrid(
+                self.grid.x0,
+                self.grid.y0,
+                self.grid.dx,
+                self.grid.dy,
+                tuple(tuple(row) for row in self.grid.heights),
+                self.grid.friction,
             ),
-        )  # fmt: skip
+        )
 
 
 class SwingModel(_Model):

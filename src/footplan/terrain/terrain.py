@@ -107,8 +107,9 @@ class Terrain:
             best, fid = np.full(points.size, -np.inf), np.full(points.size, -1)
         return knots, best, fid.astype(np.int64), np.flatnonzero(~spans)
 
-    def _highest_block(self, x: FloatArray, y: FloatArray, x_lo: float, x_hi: float
-                       ) -> tuple[FloatArray, NDArray[np.int64]]:  # fmt: skip
+    def _highest_block(
+        self, x: FloatArray, y: FloatArray, x_lo: float, x_hi: float
+    ) -> tuple[FloatArray, NDArray[np.int64]]:
         """(top, id) of the highest block covering each point (the first of equal ones;
         −inf, −1 where none does): y-spanning blocks by lookup, the others tested directly."""
         knots, cell_top, cell_id, bounded = self._strips
