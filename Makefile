@@ -34,7 +34,7 @@ test: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest -q
 
 bench: $(VENV)/.installed-fast
-	$(BIN)/python benchmarks/bench_plan.py
+	FOOTPLAN_NUMBA=1 $(BIN)/python benchmarks/bench_plan.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache .hypothesis

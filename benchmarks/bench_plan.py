@@ -365,11 +365,15 @@ def without_kernels(fn: Callable[[], object]) -> Callable[[], object]:
     """``fn`` run with ``FOOTPLAN_NUMBA=0``: the numpy code instead of the compiled kernels."""
 
     def run() -> object:
+        before = os.environ.get("FOOTPLAN_NUMBA")
         os.environ["FOOTPLAN_NUMBA"] = "0"
         try:
             return fn()
         finally:
-            del os.environ["FOOTPLAN_NUMBA"]
+            if before is None:
+                del os.environ["FOOTPLAN_NUMBA"]
+            else:
+                os.environ["FOOTPLAN_NUMBA"] = before
 
     return run
 

@@ -78,7 +78,7 @@ def feasible_scenario(
 def dual_phase_caches(result: footplan.Plan) -> tuple[list[Any], np.ndarray, np.ndarray]:
     """(caches, x0, v0) of every dual phase of a planned ``result``: fresh basis caches of its
     transitions and the sagittal state at each phase start."""
-    from footplan.dynamics.moving_pivot import BasisCache
+    from footplan.dynamics.pivot_bases import BasisCache
     from footplan.motion.schedule import DualPhase
 
     caches, x0, v0 = [], [], []
@@ -87,12 +87,12 @@ def dual_phase_caches(result: footplan.Plan) -> tuple[list[Any], np.ndarray, np.
             m = ph.motion
             caches.append(
                 BasisCache(
-                    result.surface,
-                    m.duration,
-                    m.trailing,
-                    m.leading,
-                    result.scenario.gravity,
-                    m.step,
+                    surface=result.surface,
+                    duration=m.duration,
+                    trailing=m.trailing,
+                    leading=m.leading,
+                    gravity=result.scenario.gravity,
+                    step=m.step,
                 )
             )
             x0.append(m.pieces[0].sagittal[0])

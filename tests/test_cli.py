@@ -26,6 +26,7 @@ from typer.testing import CliRunner, Result
 
 import footplan
 from footplan.cli.app import app
+from footplan.io.plan_json import plan_to_dict
 from footplan.io.toml_writer import to_toml
 from footplan.scenario.schema import default_scenario
 
@@ -59,7 +60,8 @@ z = 0.0
 apex_velocity = 0.4
 """
 
-# Flat ground: leaving apex 0 at 0.5 m/s the CoM cannot reach apex 1 at 3 m/s (SPEC: too slow).
+# Flat ground: leaving apex 0 at 0.5 m/s the CoM cannot reach apex 1 at 3 m/s (docs/method.md §5:
+# too slow).
 INFEASIBLE_TOML = """\
 name = "too-slow"
 
@@ -183,7 +185,7 @@ def test_plan_json_content(default_plan: tuple[Result, Path]) -> None:
 
     sides = []
     for k, (step, given_step) in enumerate(zip(data["steps"], spec, strict=True)):
-        foot = step["foot"]
+        foot = step["foot_position_world"]
         assert len(foot) == 3
         assert all(isinstance(c, float) and math.isfinite(c) for c in foot)
         assert foot[0] == pytest.approx(given_step.x)
@@ -193,10 +195,10 @@ def test_plan_json_content(default_plan: tuple[Result, Path]) -> None:
         sides.append(step["side"])
         assert step["apex_velocity"] == pytest.approx(given_step.apex_velocity)
         assert step["index"] == k
-    assert data["steps"][0]["foot"][1] == pytest.approx(spec[0].y)
+    assert data["steps"][0]["foot_position_world"][1] == pytest.approx(spec[0].y)
     assert all(a != b for a, b in itertools.pairwise(sides)), sides
 
-    apex = [s["apex_time"] for s in data["steps"]]
+    apex = [s["apex_time_s"] for s in data["steps"]]
     assert apex[0] == 0.0
     assert all(b > a for a, b in itertools.pairwise(apex))
     assert data["duration_s"] == pytest.approx(apex[-1])
@@ -206,15 +208,15 @@ def test_plan_json_content(default_plan: tuple[Result, Path]) -> None:
         assert tr["to_step"] == k + 1
         # the switch lies between the two footholds and the two apex times
         assert spec[k].x < tr["switch_x"] < spec[k + 1].x
-        assert apex[k] < tr["switch_time"] < apex[k + 1]
+        assert apex[k] < tr["switch_time_s"] < apex[k + 1]
         assert tr["switch_velocity"] > 0.0
-        assert tr["duration"] == pytest.approx(apex[k + 1] - apex[k])
+        assert tr["duration_s"] == pytest.approx(apex[k + 1] - apex[k])
 
     # the CLI writes what the library computes for the same scenario
-    ref = footplan.plan(DEFAULT).to_dict()
-    assert apex == pytest.approx([s["apex_time"] for s in ref["steps"]], abs=1e-9)
-    assert [s["foot"] for s in data["steps"]] == [
-        pytest.approx(s["foot"], abs=1e-9) for s in ref["steps"]
+    ref = plan_to_dict(footplan.plan(DEFAULT))
+    assert apex == pytest.approx([s["apex_time_s"] for s in ref["steps"]], abs=1e-9)
+    assert [s["foot_position_world"] for s in data["steps"]] == [
+        pytest.approx(s["foot_position_world"], abs=1e-9) for s in ref["steps"]
     ]
     assert [t["switch_x"] for t in data["transitions"]] == pytest.approx(
         [t["switch_x"] for t in ref["transitions"]], abs=1e-9
@@ -275,9 +277,9 @@ def test_plan_from_file(tmp_path: Path) -> None:
     result = invoke("plan", scenario, "--out", out, "-q")
     assert result.exit_code == 0, result.output
     data = json.loads((out / "plan.json").read_text(encoding="utf-8"))
-    assert data["scenario"] == "two-blocks"
-    assert [s["foot"][0] for s in data["steps"]] == pytest.approx([0.0, 0.5, 1.0])
-    assert [s["foot"][2] for s in data["steps"]] == pytest.approx([0.0, 0.1, 0.0])
+    assert data["scenario_name"] == "two-blocks"
+    assert [s["foot_position_world"][0] for s in data["steps"]] == pytest.approx([0.0, 0.5, 1.0])
+    assert [s["foot_position_world"][2] for s in data["steps"]] == pytest.approx([0.0, 0.1, 0.0])
 
 
 def test_plan_overwrites_previous_output(tmp_path: Path) -> None:
@@ -301,8 +303,8 @@ def test_paper_method_close_to_exact(tmp_path: Path) -> None:
     assert p["method"] == "paper"
     assert p["time_step_s"] == pytest.approx(1e-3)
     assert e["time_step_s"] is None
-    te = [s["apex_time"] for s in e["steps"]]
-    tp = [s["apex_time"] for s in p["steps"]]
+    te = [s["apex_time_s"] for s in e["steps"]]
+    tp = [s["apex_time_s"] for s in p["steps"]]
     assert len(te) == len(tp) == len(DEFAULT.steps)
     assert tp == pytest.approx(te, abs=1e-2)
     for a, b in zip(e["transitions"], p["transitions"], strict=True):

@@ -1,4 +1,5 @@
-"""The exact method against closed forms (SPEC §3) and an independent ODE reference."""
+"""The exact method against closed forms (``docs/method.md`` §3) and an independent ODE
+reference."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Dual-support transitions (SPEC §6): dynamics, forces, friction, shooting, reporting."""
+"""Dual-support transitions (``docs/method.md`` §6): dynamics, forces, friction, shooting,
+reporting."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from hypothesis import strategies as st
 
 import footplan
 from footplan.errors import DualSupportTooLongError, FrictionError, SwingError
-from footplan.motion.kinematics import sample_at
+from footplan.io.plan_json import plan_to_dict
 
 from .reference import integrate, integrate_dual
 from .scenarios import feasible_scenario
@@ -83,12 +84,12 @@ def test_dual_phase_matches_independent_ode():
     for tr in result.transitions:
         ds = tr.dual_support
         a, b = result.steps[tr.from_step], result.steps[tr.to_step]
-        start = sample_at(result, [ds.start_time_s + 1e-12], 1.0)
+        start = result.sample_times([ds.start_time_s + 1e-12])
         state0 = (start.com_x[0], start.com_velocity_x[0], start.com_y[0], start.com_velocity_y[0])
         end = integrate_dual(
             points, a.foot_position_world, b.foot_position_world, state0, ds.duration_s
         )
-        plan_end = sample_at(result, [ds.end_time_s - 1e-12], 1.0)
+        plan_end = result.sample_times([ds.end_time_s - 1e-12])
         np.testing.assert_allclose(
             end,
             [
@@ -112,7 +113,7 @@ def test_continuity_at_every_phase_boundary():
     result = footplan.plan(sc)
     for ph in result.phases[1:]:
         t0 = ph.start_time_s
-        near = sample_at(result, [t0 - 1e-9, t0 + 1e-9], 1.0)
+        near = result.sample_times([t0 - 1e-9, t0 + 1e-9])
         assert np.max(np.abs(np.diff(near.com_position, axis=0))) < 1e-8
         assert np.max(np.abs(np.diff(near.com_velocity[:, :2], axis=0))) < 1e-7
         # ẍ and ÿ are continuous at both ends of a dual phase (s = 0 or 1 there)
@@ -135,7 +136,7 @@ def test_peak_speed_lower_than_instant_switch_and_load_ratio_monotone():
 
 def test_apex_velocities_and_lateral_rule_met():
     result = footplan.plan(feasible_scenario(8, steps=6, dual=True))
-    apex = sample_at(result, [s.apex_time_s for s in result.steps], 1.0)
+    apex = result.sample_times([s.apex_time_s for s in result.steps])
     np.testing.assert_allclose(
         apex.com_velocity_x, [s.apex_velocity for s in result.steps], atol=1e-9
     )
@@ -197,20 +198,20 @@ def test_tilted_normals_are_used():
 
 
 def test_phase_too_long_reports_the_longest_that_fits():
-    data = flat([0.6, 0.6, 0.6], dual_support={"duration": 1.5})
+    data = flat([0.6, 0.6, 0.6], dual_support={"duration_s": 1.5})
     with pytest.raises(DualSupportTooLongError) as info:
         plan_dict(data)
     err = info.value
     assert err.step == 0 and 0.0 < err.longest_duration_s < 1.5
     assert f"{err.longest_duration_s:.4f} s" in str(err)
     ok = copy.deepcopy(data)
-    ok["dual_support"]["duration"] = err.longest_duration_s * 0.99
+    ok["dual_support"]["duration_s"] = err.longest_duration_s * 0.99
     try:
         plan_dict(ok)  # the phase fits; so long a phase leaves the swing foot little time
     except SwingError as swing:
         assert swing.step == 1
     bad = copy.deepcopy(data)
-    bad["dual_support"]["duration"] = err.longest_duration_s * 1.02
+    bad["dual_support"]["duration_s"] = err.longest_duration_s * 1.02
     with pytest.raises(DualSupportTooLongError):
         plan_dict(bad)
 
@@ -218,7 +219,7 @@ def test_phase_too_long_reports_the_longest_that_fits():
 def test_per_transition_overrides():
     data = flat([0.6, 0.7, 0.7, 0.6], dual_support={"fraction": 0.2})
     data["steps"][2]["dual_support"] = {"enabled": False}
-    data["steps"][3]["dual_support"] = {"duration": 0.1}
+    data["steps"][3]["dual_support"] = {"duration_s": 0.1}
     result = plan_dict(data)
     assert result.transitions[1].dual_support is None
     assert result.transitions[2].dual_support.duration_s == pytest.approx(0.1, abs=1e-12)
@@ -239,7 +240,7 @@ def test_disabled_dual_support_gives_instant_switches():
     result = plan_dict(data)
     assert all(t.dual_support is None for t in result.transitions)
     assert set(result.sample(200.0).phase) == {"single"}
-    assert result.to_dict()["transitions"][0]["dual_support"] is None
+    assert plan_to_dict(result)["transitions"][0]["dual_support"] is None
 
 
 def test_quintic_model_is_reported_not_realisable():
@@ -255,7 +256,7 @@ def test_quintic_model_is_reported_not_realisable():
     traj = result.sample(1000.0)
     assert "blend" in set(traj.phase)
     for ph in result.phases[1:]:
-        near = sample_at(result, [ph.start_time_s - 1e-9, ph.start_time_s + 1e-9], 1.0)
+        near = result.sample_times([ph.start_time_s - 1e-9, ph.start_time_s + 1e-9])
         assert np.max(np.abs(np.diff(near.com_acceleration, axis=0))) < 1e-5
     rough = copy.deepcopy(footplan.scenario.schema.DEFAULT_SCENARIO)
     rough["dual_support"] = {"model": "quintic"}
@@ -276,10 +277,10 @@ def test_paper_method_with_dual_support_agrees():
 
 
 def test_plan_json_reports_dual_support():
-    d = footplan.plan(footplan.default_scenario()).to_dict()
+    d = plan_to_dict(footplan.plan(footplan.default_scenario()))
     ds = d["transitions"][0]["dual_support"]
-    assert set(ds) >= {"start_time", "end_time", "start_x", "end_x"}
-    assert ds["start_time"] < d["transitions"][0]["switch_time"] < ds["end_time"]
+    assert set(ds) >= {"start_time_s", "end_time_s", "start_x", "end_x", "duration_s"}
+    assert ds["start_time_s"] < d["transitions"][0]["switch_time_s"] < ds["end_time_s"]
     assert ds["start_x"] < d["transitions"][0]["switch_x"] < ds["end_x"]
 
 
@@ -329,7 +330,9 @@ def test_internal_force_maximises_the_worst_margin(implementation):
     q_l = q_t + np.array([0.6, 0.15, 0.25])
     n_t = np.array([0.1, 0.0, 1.0]) / np.linalg.norm([0.1, 0.0, 1.0])
     n_l = np.array([-0.2, 0.1, 1.0]) / np.linalg.norm([-0.2, 0.1, 1.0])
-    *_, m_t, m_l = split_dual(net, s, q_t, q_l, n_t, 0.5, n_l, 0.7)
+    *_, m_t, m_l = split_dual(
+        net, s, q_t, q_l, normal_trailing=n_t, mu_trailing=0.5, normal_leading=n_l, mu_leading=0.7
+    )
     best = np.minimum(m_t, m_l)
     taus = np.linspace(-1500.0, 1500.0, 20001)
     for i in range(n):
@@ -347,22 +350,26 @@ def test_friction_summary_per_transition_matches_a_loop_and_keeps_nan_quiet():
     planner's errstate, as np.max does."""
     import dataclasses
 
-    from footplan.contact.friction import check_friction, check_samples
+    from footplan.contact.check_grid import check_kinematics
+    from footplan.contact.friction import check_friction
+    from footplan.contact.loads import contact_loads
 
     result = footplan.plan(feasible_scenario(7, steps=5, dual=True))
-    traj = check_samples(result)
-    summary = check_friction(result, traj)
-    two = traj.phase != "single"
-    for k in np.unique(traj.stance_step[two]).tolist():
-        mask = two & (traj.stance_step == k)
-        assert summary.dual_min_margin[k] == np.nanmin(traj.friction_margin_min[mask])
-        assert summary.dual_max_internal[k] == np.max(np.abs(traj.internal_force[mask]))
-    internal = traj.internal_force.copy()
+    kin = check_kinematics(result.motion)
+    loads = contact_loads(result.motion, kin)
+    summary = check_friction(result.motion, kin, loads)
+    two = kin.phase != "single"
+    for k in np.unique(kin.stance_step[two]).tolist():
+        mask = two & (kin.stance_step == k)
+        assert summary.dual_min_margin[k] == np.nanmin(loads.friction_margin_min[mask])
+        assert summary.dual_max_internal[k] == np.max(np.abs(loads.internal_force[mask]))
+    internal = loads.internal_force.copy()
     first = int(np.flatnonzero(two)[0])
     internal[first] = np.nan
     with np.errstate(over="raise", invalid="raise", divide="raise"):
-        quiet = check_friction(result, dataclasses.replace(traj, internal_force=internal))
-    k = int(traj.stance_step[first])
+        nan_loads = dataclasses.replace(loads, internal_force=internal)
+        quiet = check_friction(result.motion, kin, nan_loads)
+    k = int(kin.stance_step[first])
     assert math.isnan(quiet.dual_max_internal[k])
 
 
@@ -377,7 +384,13 @@ def test_batched_node_kinematics_equal_each_phase_on_its_own(seed):
     duals = [ph for ph in result.phases if ph.kind == "dual"]
     assert any(len(ph.motion.pieces) > 1 for ph in duals)  # breakpoints crossed
     fresh = [
-        DualPhaseMotion(m.step, m.duration, m.trailing, m.leading, m.pieces)
+        DualPhaseMotion(
+            step=m.step,
+            duration=m.duration,
+            trailing=m.trailing,
+            leading=m.leading,
+            pieces=m.pieces,
+        )
         for m in (ph.motion for ph in duals)
     ]
     keys = [
@@ -386,13 +399,13 @@ def test_batched_node_kinematics_equal_each_phase_on_its_own(seed):
     ]
     fill_node_kinematics([(m, *key) for m, key in zip(fresh, keys, strict=True)])
     for ph, m in zip(duals, fresh, strict=True):  # the phase map's node states, batched
-        _, planned, _, lam_planned = ph.motion._sagittal_nodes
-        _, own, _, lam_own = m._sagittal_nodes
+        _, planned, _, lam_planned = ph.motion.sagittal_nodes
+        _, own, _, lam_own = m.sagittal_nodes
         for a, b in zip((*planned, lam_planned), (*own, lam_own), strict=True):
             np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-12)
     for m, key in zip(fresh, keys, strict=True):
-        times, (x, vx, ax, y, vy, ay) = m._node_cache[key]
-        y_ref, vy_ref, ay_ref = m.lateral(*key, times)
+        times, (x, vx, ax, y, vy, ay) = m.node_kinematics(*key)
+        y_ref, vy_ref, ay_ref = m.lateral(*key, times=times)
         np.testing.assert_allclose(y, y_ref, rtol=0, atol=1e-12)
         np.testing.assert_allclose(vy, vy_ref, rtol=0, atol=1e-11)
         np.testing.assert_allclose(ay, ay_ref, rtol=0, atol=1e-9)
@@ -412,7 +425,7 @@ def test_dual_lateral_speed_peak_is_never_above_the_true_peak(seed):
     breakpoints between nodes included (phases of 45 % of the step)."""
     import dataclasses
 
-    from footplan.planning.lateral import _dual_speed_peaks
+    from footplan.planning.lateral import DualSpeedCheck, dual_speed_peaks
 
     scenario = feasible_scenario(seed, steps=6, dual=True)
     scenario = dataclasses.replace(
@@ -423,13 +436,36 @@ def test_dual_lateral_speed_peak_is_never_above_the_true_peak(seed):
     assert any(len(ph.motion.pieces) > 1 for ph in duals)
     for ph in duals:
         key = (ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading)
-        ((speed, t_peak),) = _dual_speed_peaks([(0.0, ph.motion, *key)])
-        assert abs(ph.motion.lateral(*key, np.array([t_peak]))[1][0]) == pytest.approx(
+        ((speed, t_peak),) = dual_speed_peaks([DualSpeedCheck(0.0, ph.motion, *key)])
+        assert abs(ph.motion.lateral(*key, times=np.array([t_peak]))[1][0]) == pytest.approx(
             speed, abs=1e-13
         )
         t = np.linspace(0.0, ph.motion.duration, 4001)
-        i = int(np.argmax(np.abs(ph.motion.lateral(*key, t)[1])))
+        i = int(np.argmax(np.abs(ph.motion.lateral(*key, times=t)[1])))
         near = np.linspace(t[max(i - 1, 0)], t[min(i + 1, t.size - 1)], 4001)
-        true = float(np.max(np.abs(ph.motion.lateral(*key, near)[1])))
+        true = float(np.max(np.abs(ph.motion.lateral(*key, times=near)[1])))
         assert speed <= true + 1e-12
         assert speed >= true - 1e-6
+
+
+def test_every_kink_crossed_is_a_reported_jump_in_dual_support_too():
+    """plan.json's vertical_velocity_jumps hold one jump per surface kink the CoM crosses, in
+    single and in dual support (the kinks crossed during dual support used to be missing: 7 of
+    13 on the built-in default), each equal to the step of ż in the sampled trajectory."""
+    result = footplan.plan(footplan.default_scenario())
+    jumps = plan_to_dict(result)["vertical_velocity_jumps"]
+    xs = result.surface.breakpoints_x
+    x_first, x_last = (
+        result.steps[0].foot_position_world[0],
+        result.steps[-1].foot_position_world[0],
+    )
+    crossed = [x for x in xs[1:-1] if x_first < x < x_last]
+    assert sorted(j["x"] for j in jumps) == pytest.approx(crossed, abs=1e-12)
+    assert {j["phase"] for j in jumps} == {"single", "dual"}
+    assert sum(j["phase"] == "dual" for j in jumps) >= 7
+    for j in jumps:
+        near = result.sample_times([j["time_s"] - 1e-9, j["time_s"] + 1e-9])
+        assert near.com_position[:, 0] == pytest.approx([j["x"], j["x"]], abs=1e-8)
+        step = near.com_velocity[1, 2] - near.com_velocity[0, 2]
+        assert step == pytest.approx(j["jump_vz"], abs=1e-6)
+        assert j["step"] == int(near.stance_step[0])

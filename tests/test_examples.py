@@ -59,3 +59,30 @@ def test_flat_example_is_symmetric_lipm():
     assert np.ptp(durations) < 1e-12
     widths = [s.step_width for s in result.steps[2:6]]
     assert np.ptp(widths) < 1e-9  # a periodic lateral sway
+
+
+SCRIPTS = sorted(
+    p
+    for p in (Path(__file__).parent.parent / "examples").glob("*.py")
+    if p.name != "make_examples.py"  # (regenerates the example files: not run by the suite)
+)
+
+
+def test_api_examples_exist():
+    assert {p.name for p in SCRIPTS} >= {"plan_in_code.py", "fix_with_remedy.py"}
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
+def test_api_example_runs_from_any_directory(script, tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr
+    assert "Traceback" not in out.stderr
+    assert out.stdout.strip()
+    if script.name == "fix_with_remedy.py":
+        assert out.stdout.count("infeasible:") == 2 and "planned" in out.stdout
+    assert list(tmp_path.iterdir()) == []  # nothing written where it was run

@@ -8,7 +8,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import footplan
-from footplan.results.records import sample_at
 
 from .scenarios import feasible_scenario
 
@@ -81,7 +80,7 @@ def test_continuity_at_switches_and_energy_at_apex(seed, n):
         )
         assert before[0][0] == pytest.approx(after[0][0], abs=1e-12)  # x
         assert before[1][0] == pytest.approx(after[1][0], abs=1e-12)  # ẋ
-        near = sample_at(result, [tr.switch_time_s - 1e-9, tr.switch_time_s + 1e-9], 1.0)
+        near = result.sample_times([tr.switch_time_s - 1e-9, tr.switch_time_s + 1e-9])
         assert np.all(np.abs(np.diff(near.com_position, axis=0)) < 1e-8)
         assert abs(near.com_velocity[1, 1] - near.com_velocity[0, 1]) < 1e-8  # ẏ
     for s in result.steps:
@@ -100,7 +99,7 @@ def test_lateral_rule_exact(seed, n):
         assert s.y_solved
         assert abs(s.apex_com_velocity_y) <= 1e-12
     # the sampled trajectory agrees: ẏ = 0 at every apex time, and x = x_k there
-    at_apex = sample_at(result, [s.apex_time_s for s in result.steps], 1.0)
+    at_apex = result.sample_times([s.apex_time_s for s in result.steps])
     assert np.all(np.abs(at_apex.com_velocity[1:, 1]) < 1e-12)
     np.testing.assert_allclose(at_apex.com_x, [s.x for s in sc.steps], atol=1e-12)
 
@@ -144,6 +143,6 @@ def test_sampling_one_ulp_around_every_phase_boundary():
         for ph in result.phases[1:]:
             t0 = ph.start_time_s
             ts = [np.nextafter(t0, -np.inf), t0, np.nextafter(t0, np.inf)]
-            near = sample_at(result, ts, 1.0)
+            near = result.sample_times(ts)
             assert np.max(np.abs(np.diff(near.com_position, axis=0))) < 1e-9
             assert np.max(np.abs(np.diff(near.com_velocity[:, :2], axis=0))) < 1e-8

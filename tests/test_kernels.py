@@ -13,7 +13,7 @@ import footplan
 from footplan import kernels
 from footplan.contact import forces as contact_forces
 from footplan.dynamics import dual_phase_map as phase_map
-from footplan.dynamics.moving_pivot import BasisCache, prepare_caches
+from footplan.dynamics.pivot_bases import BasisBank, BasisCache, prepare_caches
 from footplan.scenario.generators import rough_blocks
 
 from .scenarios import dual_phase_caches, feasible_scenario
@@ -45,7 +45,7 @@ def test_compiled_phase_map_equals_numpy(seed):
     result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, seed)))
     caches, x0, v0 = dual_phase_caches(result)
     prepare_caches(caches)
-    assert sum(len(c._bases) for c in caches) > len(caches)  # several segments per phase
+    assert sum(len(c.solved) for c in caches) > len(caches)  # several segments per phase
     for record in (True, False):
         fast = phase_map.phase_map(caches, x0, v0, record=record)
         slow = phase_map.phase_map_numpy(caches, x0, v0, record=record)
@@ -61,7 +61,7 @@ def test_compiled_phase_map_solves_missing_bases_on_demand():
     warm, _, _ = dual_phase_caches(result)
     prepare_caches(warm)
     fast = phase_map.phase_map(cold, x0, v0)
-    assert all(c._bases for c in cold)  # solved on demand
+    assert all(c.solved for c in cold)  # solved on demand
     _assert_same_map(fast, phase_map.phase_map_numpy(warm, x0, v0))
 
 
@@ -69,7 +69,7 @@ def test_a_shared_bank_gives_the_same_map_as_a_fresh_one():
     result = footplan.plan(feasible_scenario(11, steps=5, dual=True))
     caches, x0, v0 = dual_phase_caches(result)
     prepare_caches(caches)
-    bank = phase_map.BasisBank(caches)
+    bank = BasisBank(caches)
     _assert_same_map(
         phase_map.phase_map(caches, x0, v0, bank=bank), phase_map.phase_map(caches, x0, v0)
     )
@@ -111,6 +111,29 @@ def test_without_numba_the_kernels_are_none(monkeypatch):
     assert kernels.compiled("phase_map") is None
 
 
+def test_required_kernels_without_numba_name_the_extra(monkeypatch, tmp_path):
+    """FOOTPLAN_NUMBA=1 requires the kernels: without numba, one MissingDependencyError (exit
+    code 2) with the install command, from the planner and from the command line."""
+    import sys
+
+    from typer.testing import CliRunner
+
+    from footplan.cli import app
+
+    monkeypatch.setattr(kernels, "_LOADED", {})
+    monkeypatch.setitem(sys.modules, "numba", None)
+    for name in ("phase_map", "split_dual"):
+        monkeypatch.delitem(sys.modules, f"footplan.kernels.{name}", raising=False)
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "1")
+    with pytest.raises(footplan.MissingDependencyError) as err:
+        footplan.plan(footplan.default_scenario())
+    assert err.value.exit_code == 2 and "pip install 'footplan[fast]'" in str(err.value)
+    result = CliRunner().invoke(app, ["plan", "--out", str(tmp_path / "o"), "-q"])
+    assert result.exit_code == 2, result.output
+    assert not (tmp_path / "o").exists()
+    assert "footplan[fast]" in result.output and "Traceback" not in result.output
+
+
 unit = st.floats(-1.0, 1.0)
 
 
@@ -132,8 +155,14 @@ def test_compiled_split_equals_numpy(seed, mu_t, mu_l, tilt_t, tilt_l):
     n_t = np.array([0.4 * tilt_t[0], 0.4 * tilt_t[1], 1.0])
     n_l = np.array([0.4 * tilt_l[0], 0.4 * tilt_l[1], 1.0])
     n_t, n_l = n_t / np.linalg.norm(n_t), n_l / np.linalg.norm(n_l)
-    fast = contact_forces.split_dual(net, s, q_t, q_l, n_t, mu_t, n_l, mu_l)
-    slow = contact_forces._split_dual_numpy(net, s, q_t, q_l, n_t, mu_t, n_l, mu_l, 44)
+    cones = {
+        "normal_trailing": n_t,
+        "mu_trailing": mu_t,
+        "normal_leading": n_l,
+        "mu_leading": mu_l,
+    }
+    fast = contact_forces.split_dual(net, s, q_t, q_l, **cones)
+    slow = contact_forces.split_dual_numpy(net, s, q_t, q_l, **cones, iterations=44)
     scale = np.linalg.norm(net, axis=1)
     for a, b in zip(fast, slow, strict=True):
         err = np.abs(a - b).reshape(n, -1).max(axis=1)
@@ -144,10 +173,10 @@ def test_compiled_split_equals_numpy(seed, mu_t, mu_l, tilt_t, tilt_l):
         s,
         q_t,
         q_l,
-        np.tile(n_t, (n, 1)),
-        np.full(n, mu_t),
-        np.tile(n_l, (n, 1)),
-        np.full(n, mu_l),
+        normal_trailing=np.tile(n_t, (n, 1)),
+        mu_trailing=np.full(n, mu_t),
+        normal_leading=np.tile(n_l, (n, 1)),
+        mu_leading=np.full(n, mu_l),
     )
     for a, b in zip(rows, fast, strict=True):
         np.testing.assert_array_equal(a, b)
@@ -195,7 +224,14 @@ def test_a_height_error_names_the_same_transition_as_numpy():
         errors = []
         for fn in (phase_map.phase_map_numpy, phase_map.phase_map):
             caches = [
-                BasisCache(surface, d, (xt, 0.0, 0.0), (xl, 0.0, 0.0), 9.81, j)
+                BasisCache(
+                    surface=surface,
+                    duration=d,
+                    trailing=(xt, 0.0, 0.0),
+                    leading=(xl, 0.0, 0.0),
+                    gravity=9.81,
+                    step=j,
+                )
                 for j, (d, xt, xl, _, _) in enumerate(spec)
             ]
             prepare_caches(caches)
@@ -213,7 +249,7 @@ def test_caches_of_different_surfaces_and_no_caches_use_numpy():
     x0, v0 = np.array([xa[0], xb[0]]), np.array([va[0], vb[0]])
     _assert_same_map(phase_map.phase_map(mixed, x0, v0), phase_map.phase_map_numpy(mixed, x0, v0))
     with pytest.raises(ValueError, match="one surface"):
-        phase_map.BasisBank(mixed)
+        BasisBank(mixed)
     empty = phase_map.phase_map([], np.empty(0), np.empty(0))
     assert empty.x_end.size == 0 and empty.pieces == []
 

@@ -1,6 +1,6 @@
-"""The batched dual-support phase map (footplan.dynamics.dual_phase_map): batching changes nothing,
-the
-Jacobian is the derivative of the map, the recorded node states are the pieces' motion."""
+"""The batched dual-support phase map (footplan.dynamics.dual_phase_map): batching changes
+nothing, the Jacobian is the derivative of the map, the recorded node states are the pieces'
+motion."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import pytest
 
 import footplan
 from footplan.dynamics.dual_phase_map import phase_map
-from footplan.dynamics.moving_pivot import DualPhaseMotion, PivotPiece, prepare_caches
+from footplan.dynamics.moving_pivot import DualPhaseMotion, PivotPiece
+from footplan.dynamics.pivot_bases import prepare_caches
 from footplan.motion.schedule import DualPhase
 from footplan.scenario.generators import rough_blocks
 
@@ -71,8 +72,23 @@ def test_recorded_node_states_match_the_pieces(seed, implementation):
     caches, x0, v0, _ = _dual_starts(scenario)
     mapped = phase_map(caches, x0, v0)
     for j, cache in enumerate(caches):
-        pieces = tuple(PivotPiece(a, b, cache.get(i), c, bd) for a, b, i, c, bd in mapped.pieces[j])
-        fresh = DualPhaseMotion(cache.step, cache.duration, cache.trailing, cache.leading, pieces)
+        pieces = tuple(
+            PivotPiece(
+                time_start=p.time_from,
+                time_end=p.time_to,
+                basis=cache.get(p.segment),
+                sagittal=p.coefficients,
+                boundary=p.boundary,
+            )
+            for p in mapped.pieces[j]
+        )
+        fresh = DualPhaseMotion(
+            step=cache.step,
+            duration=cache.duration,
+            trailing=cache.trailing,
+            leading=cache.leading,
+            pieces=pieces,
+        )
         x, v = fresh.node_states([p.sagittal for p in pieces])
         np.testing.assert_allclose(mapped.node_states[j, 0], x, atol=1e-13)
         np.testing.assert_allclose(mapped.node_states[j, 1], v, atol=1e-13)

@@ -23,7 +23,12 @@ import footplan
 from footplan import Scenario, ScenarioError, StepSpec, load_scenario, scenario_from_dict
 from footplan.errors import FootplanError
 from footplan.io.toml_writer import to_toml
-from footplan.scenario.model import AutoSurface, DualSupportSettings, LateralSettings, SurfacePoints
+from footplan.scenario.model import (
+    AutoSurface,
+    ComSurfaceSettings,
+    DualSupportSettings,
+    LateralSettings,
+)
 from footplan.scenario.schema import DEFAULT_SCENARIO, default_scenario
 
 # A valid scenario that uses every section of the schema.
@@ -45,7 +50,7 @@ BASE: dict[str, Any] = {
         "max_com_speed_y": 0.9,
         "first_side": "right",
     },
-    "dual_support": {"enabled": False, "fraction": 0.3, "duration": 0.1},
+    "dual_support": {"enabled": False, "fraction": 0.3, "duration_s": 0.1},
 }
 
 # The same content written by hand in TOML (not generated, so the test checks the parser path).
@@ -86,21 +91,28 @@ first_side = "right"
 [dual_support]
 enabled = false
 fraction = 0.3
-duration = 0.1
+duration_s = 0.1
 """
 
 EXPECTED = Scenario(
     steps=(
-        StepSpec(0.0, 0.0, 0.5, -0.1),
-        StepSpec(0.5, 0.1, 0.6, None),
-        StepSpec(1.0, 0.2, 0.4, -0.05),
+        StepSpec(x=0.0, z=0.0, apex_velocity=0.5, y=-0.1),
+        StepSpec(x=0.5, z=0.1, apex_velocity=0.6, y=None),
+        StepSpec(x=1.0, z=0.2, apex_velocity=0.4, y=-0.05),
     ),
     name="three-blocks",
     gravity=9.8,
     mass=45.0,
-    com_surface=AutoSurface(1.05, 0.02),
-    lateral=LateralSettings(0.01, 0.02, 0.05, 0.5, 0.9, "right"),
-    dual_support=DualSupportSettings(False, 0.3, 0.1),
+    com_surface=ComSurfaceSettings(auto=AutoSurface(height=1.05, dip=0.02)),
+    lateral=LateralSettings(
+        com_y=0.01,
+        com_vy=0.02,
+        min_step_width=0.05,
+        max_step_width=0.5,
+        max_com_speed_y=0.9,
+        first_side="right",
+    ),
+    dual_support=DualSupportSettings(enabled=False, fraction=0.3, duration_s=0.1),
 )
 
 
@@ -176,9 +188,12 @@ def test_points_surface_and_defaults(tmp_path: Path) -> None:
     }
     for fmt in ("toml", "yaml", "json"):
         sc = load_scenario(write(tmp_path, data, fmt))
-        assert sc.com_surface == SurfacePoints(((-1.0, 1.0), (0.5, 1.05), (2.0, 1.0)))
+        assert sc.com_surface.points == ((-1.0, 1.0), (0.5, 1.05), (2.0, 1.0))
         assert all(isinstance(c, float) for p in sc.com_surface.points for c in p)
-        assert sc.steps == (StepSpec(0.0, 0.0, 1.0, 0.1), StepSpec(1.0, 0.0, 1.0, None))
+        assert sc.steps == (
+            StepSpec(x=0.0, z=0.0, apex_velocity=1.0, y=0.1),
+            StepSpec(x=1.0, z=0.0, apex_velocity=1.0, y=None),
+        )
         assert sc.name == "scenario"
         assert sc.gravity == 9.81
         assert sc.mass == 60.0
@@ -189,14 +204,14 @@ def test_points_surface_and_defaults(tmp_path: Path) -> None:
 def test_no_com_surface_means_auto_defaults() -> None:
     data = base()
     del data["com_surface"]
-    assert scenario_from_dict(data).com_surface == AutoSurface(1.1, 0.03)
+    assert scenario_from_dict(data).com_surface.auto == AutoSurface(height=1.1, dip=0.03)
 
 
 def test_empty_com_surface_means_auto_defaults() -> None:
     # neither 'points' nor 'auto': the automatic surface with its defaults
     data = base()
     data["com_surface"] = {}
-    assert scenario_from_dict(data).com_surface == AutoSurface(1.1, 0.03)
+    assert scenario_from_dict(data).com_surface.auto == AutoSurface(height=1.1, dip=0.03)
 
 
 def test_default_scenario() -> None:
@@ -226,7 +241,7 @@ def test_default_scenario() -> None:
         ),
         (
             lambda d: d.update(com_surface={"points": [[-1, 1], [2, 1]]}),
-            lambda s: s.com_surface == SurfacePoints(((-1.0, 1.0), (2.0, 1.0))),
+            lambda s: s.com_surface.points == ((-1.0, 1.0), (2.0, 1.0)),
         ),
         (
             lambda d: d["lateral"].update(first_side="left"),
@@ -494,8 +509,8 @@ FIELD_ERRORS: list[tuple[str, Any, tuple[str, ...]]] = [
     ),
     (
         "duration-negative",
-        _set(("dual_support", "duration"), -0.1),
-        ("dual_support.duration", "greater than"),
+        _set(("dual_support", "duration_s"), -0.1),
+        ("dual_support.duration_s", "greater than"),
     ),
     ("x-string", _set(("steps", 1, "x"), "half a metre"), ("steps[1].x", "valid number")),
     ("step-not-table", _set(("steps", 1), 0.5), ("steps[1]", "dictionary")),
@@ -689,13 +704,14 @@ def _check_valid(sc: Scenario) -> None:
     assert lat.min_step_width <= lat.max_step_width
     assert lat.first_side in (None, "left", "right")
     assert 0.0 < sc.dual_support.fraction < 1.0
-    if isinstance(sc.com_surface, SurfacePoints):
+    if sc.com_surface.points is not None:
         xs = [p[0] for p in sc.com_surface.points]
         assert len(xs) >= 2
         assert all(b > a for a, b in itertools.pairwise(xs))
+        assert sc.com_surface.auto is None
     else:
-        assert isinstance(sc.com_surface, AutoSurface)
-        assert sc.com_surface.height > 0.0
+        assert isinstance(sc.com_surface.auto, AutoSurface)
+        assert sc.com_surface.auto.height > 0.0
 
 
 @settings(max_examples=200, deadline=None)
@@ -771,3 +787,31 @@ def test_garbage_file_gives_scenario_error(tmp_path: Path, content: bytes, suffi
         assert err.exit_code == 2
         return
     _check_valid(sc)
+
+
+def test_renamed_duration_key_still_works_for_one_release(tmp_path: Path) -> None:
+    """``duration`` (the name before duration_s) is accepted with a deprecation warning, at the
+    top level and per step; both names at once are an error; the CLI shows one warning line."""
+    from typer.testing import CliRunner
+
+    from footplan.cli import app
+
+    data = base()
+    data["dual_support"] = {"duration": 0.1}
+    data["steps"][1]["dual_support"] = {"duration": 0.05}
+    with pytest.warns(footplan.FootplanDeprecationWarning, match="duration_s"):
+        sc = scenario_from_dict(data)
+    assert sc.dual_support.duration_s == 0.1
+    assert sc.steps[1].dual_support is not None and sc.steps[1].dual_support.duration_s == 0.05
+    data["dual_support"] = {"duration": 0.1, "duration_s": 0.1}
+    with (
+        pytest.raises(ScenarioError, match="give 'duration_s' only"),
+        pytest.warns(footplan.FootplanDeprecationWarning),
+    ):
+        scenario_from_dict(data)
+    data["dual_support"] = {"duration": 0.1}
+    path = write(tmp_path, data, "toml")
+    result = CliRunner().invoke(app, ["check", str(path)])
+    assert result.exit_code == 0, result.output
+    assert result.output.count("warning: ") == 2  # the top-level key and the step's
+    assert "dual_support.duration is deprecated" in result.output

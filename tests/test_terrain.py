@@ -15,13 +15,13 @@ import footplan
 from footplan.errors import LegLengthError, ScenarioError, SwingError, TerrainClearanceError
 from footplan.io.toml_writer import to_toml
 from footplan.scenario.generators import KINDS, generate, lateral_slope
-from footplan.terrain.terrain import Block, HeightGrid, Ramp, Terrain
+from footplan.terrain import Block, HeightGrid, Ramp, terrain_of
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
 
 def test_heights_blocks_ramps_slope_grid():
-    t = Terrain(
+    t = terrain_of(
         base_height=-0.1,
         lateral_slope=0.15,
         blocks=(Block((0.0, 1.0), 0.2), Block((0.5, 0.7), 0.5, y=(-0.1, 0.1))),
@@ -30,7 +30,7 @@ def test_heights_blocks_ramps_slope_grid():
     h = t.height([-1.0, 0.2, 0.6, 0.6, 2.5, 2.5], [0.0, 0.0, 0.0, 0.3, 0.0, -1.0])
     np.testing.assert_allclose(h, [-0.1, 0.2, 0.5, 0.2 + 0.045, 0.2, 0.2 - 0.15], atol=1e-15)
     g = HeightGrid(0.0, 0.0, 0.5, 0.5, ((0.0, 1.0), (2.0, 3.0)))
-    tg = Terrain(base_height=-5.0, grid=g)
+    tg = terrain_of(base_height=-5.0, grid=g)
     np.testing.assert_allclose(
         tg.height([0.0, 0.5, 0.25, 0.25], [0.0, 0.5, 0.25, 0.0]), [0.0, 3.0, 1.5, 1.0], atol=1e-15
     )
@@ -40,7 +40,7 @@ def _highest_by_brute_force(terrain, x, y):
     """Height and feature id of the highest block or base at each point, block by block."""
     h = np.full(x.size, terrain.base_height)
     fid = np.full(x.size, -1)
-    for i, b in enumerate(terrain.blocks):
+    for i, b in enumerate(terrain.features):
         inside = (x >= b.x[0]) & (x <= b.x[1]) & (y >= b.y[0]) & (y <= b.y[1])
         up = inside & (b.top > h)  # strictly higher: the first of equal blocks wins
         h, fid = np.where(up, b.top, h), np.where(up, i, fid)
@@ -63,13 +63,14 @@ def test_block_lookup_equals_testing_every_block(seed):
             y = (float(rng.uniform(-1, 0)), float(rng.uniform(0, 1)))
         top = float(rng.choice([rng.uniform(-0.5, 0.5), 0.1, 0.2]))
         blocks.append(Block((x0, x1), top, y, 0.3 if i % 3 else None))
-    terrain = Terrain(base_height=float(rng.uniform(-0.3, 0.1)), blocks=tuple(blocks))
+    terrain = terrain_of(base_height=float(rng.uniform(-0.3, 0.1)), blocks=tuple(blocks))
     edges = np.array([e for b in blocks for e in b.x if math.isfinite(e)])
     near = (edges, np.nextafter(edges, 9.0), np.nextafter(edges, -9.0))
     x = np.concatenate([rng.uniform(-3, 3, 400), *near])
     y = rng.uniform(-1.2, 1.2, x.size)
     h_ref, fid_ref = _highest_by_brute_force(terrain, x, y)
-    h, _, _, fid = terrain._layers(x, y)
+    s = terrain.surface_at(x, y)
+    h, fid = s.height, s.feature
     np.testing.assert_array_equal(h, h_ref)
     np.testing.assert_array_equal(fid, fid_ref)
     _, _, mus = terrain.contact(x, y)
@@ -79,32 +80,33 @@ def test_block_lookup_equals_testing_every_block(seed):
 def test_block_lookup_of_nan_points_and_huge_coordinates():
     """NaN points lie in no block (every comparison fails), as block by block; knots of 1e17 m,
     where knot − 1 rounds to the knot, still split the cells right."""
-    terrain = Terrain(
+    terrain = terrain_of(
         base_height=-0.1, blocks=(Block((0.0, math.inf), 0.2), Block((1e17, 2e17), 0.5))
     )
     x = np.array([np.nan, 0.5, 0.5, 2e17, 3e17, -1e17, 1e17])
     y = np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0, 0.0])
     h_ref, fid_ref = _highest_by_brute_force(terrain, x, y)
-    h, _, _, fid = terrain._layers(x, y)
+    s = terrain.surface_at(x, y)
+    h, fid = s.height, s.feature
     np.testing.assert_array_equal(h, h_ref)
     np.testing.assert_array_equal(fid, fid_ref)
     assert fid.tolist() == [-1, -1, 0, 1, 0, -1, 1]
     many = np.concatenate((np.linspace(-1.0, 3.0, 3000), [np.nan]))  # chunked: NaN sorts last
     ramps = tuple(Ramp((2.0 + 0.08 * i, 2.05 + 0.08 * i), (0.0, 0.3)) for i in range(12))
-    wide = Terrain(blocks=terrain.blocks, ramps=ramps)
+    wide = terrain_of(blocks=terrain.features, ramps=ramps)
     h_many = wide.height(many, np.zeros(many.size))
     for i in range(0, 3000, 7):
         assert h_many[i] == wide.height(many[i : i + 1], np.zeros(1))[0]
 
 
 def test_normals_of_ramps_and_lateral_slopes():
-    t = Terrain(lateral_slope=0.15, ramps=(Ramp((0.0, 1.0), (0.0, 0.3)),))
+    t = terrain_of(lateral_slope=0.15, ramps=(Ramp((0.0, 1.0), (0.0, 0.3)),))
     n = np.array(t.normal(0.5, 0.2))
     expected = np.array([-0.3, -0.15, 1.0]) / math.sqrt(0.09 + 0.0225 + 1.0)
     np.testing.assert_allclose(n, expected, atol=1e-15)
-    flat_top = Terrain(blocks=(Block((0.0, 1.0), 0.3),))
+    flat_top = terrain_of(blocks=(Block((0.0, 1.0), 0.3),))
     assert flat_top.normal(0.5, 0.0) == pytest.approx((0.0, 0.0, 1.0))
-    grid = Terrain(grid=HeightGrid(0.0, 0.0, 1.0, 1.0, ((0.0, 0.0), (0.2, 0.2))))
+    grid = terrain_of(grid=HeightGrid(0.0, 0.0, 1.0, 1.0, ((0.0, 0.0), (0.2, 0.2))))
     np.testing.assert_allclose(grid.normal(0.5, 0.5), np.array([-0.2, 0, 1]) / math.hypot(0.2, 1))
 
 
@@ -155,12 +157,13 @@ def test_swings_clear_terrain_and_start_end_at_rest():
         for w in result.swings:
             t = np.linspace(w.lift_off_time_s, w.touch_down_time_s, 2001)
             pos, vel, acc = w.state_at(t)
-            np.testing.assert_allclose(pos[0], w.start, atol=1e-12)
-            np.testing.assert_allclose(pos[-1], w.end, atol=1e-12)
+            np.testing.assert_allclose(pos[0], w.start_position_world, atol=1e-12)
+            np.testing.assert_allclose(pos[-1], w.end_position_world, atol=1e-12)
             for i in (0, -1):
                 assert np.max(np.abs(vel[i])) < 1e-9 and np.max(np.abs(acc[i])) < 1e-7
-            d0 = np.hypot(pos[:, 0] - w.start[0], pos[:, 1] - w.start[1])
-            d1 = np.hypot(pos[:, 0] - w.end[0], pos[:, 1] - w.end[1])
+            p0, p1 = w.start_position_world, w.end_position_world
+            d0 = np.hypot(pos[:, 0] - p0[0], pos[:, 1] - p0[1])
+            d1 = np.hypot(pos[:, 0] - p1[0], pos[:, 1] - p1[1])
             free = (d0 > sc.swing.contact_radius) & (d1 > sc.swing.contact_radius)
             ground = sc.terrain.height(pos[free, 0], pos[free, 1])
             assert np.all(pos[free, 2] - ground >= sc.swing.clearance - 1e-4), (name, w.step)
@@ -289,3 +292,139 @@ def test_plan_directory_keeps_the_grid_file(tmp_path):
     assert (tmp_path / "grid_measured_heights.csv").is_file()
     again = footplan.plan(footplan.load_scenario(paths["scenario"]))
     assert again.steps[-1].foot_position_world == result.steps[-1].foot_position_world
+
+
+def _walk(steps: int = 5, **extra):
+    data = {
+        "steps": [
+            {"x": 0.6 * k, "apex_velocity": 0.7} | ({"y": -0.07} if k == 0 else {})
+            for k in range(steps)
+        ],
+        "com_surface": {"auto": {"height": 1.0, "dip": 0.0}},
+        "terrain": {},
+    }
+    return data | extra
+
+
+def test_swings_name_the_footholds_they_join():
+    """Every swing lifts off a foothold of the plan (None: before the walk) and lands on one
+    (None: the closing swing, beside the last foothold) — plan.json never names step N."""
+    from footplan.io.plan_json import plan_to_dict
+
+    for scenario in (footplan.default_scenario(), footplan.scenario_from_dict(_walk())):
+        result = footplan.plan(scenario)
+        n = len(result.steps)
+        swings = plan_to_dict(result)["swings"]
+        assert [w["to_step"] for w in swings] == [*range(1, n), None]
+        assert [w["from_step"] for w in swings] == [None, *range(n - 2), n - 2]
+        for w in result.swings:
+            if w.to_step is not None:
+                assert w.end_position_world == result.steps[w.to_step].foot_position_world
+            if w.from_step is not None:
+                assert w.start_position_world == result.steps[w.from_step].foot_position_world
+
+
+def test_a_closing_swing_failure_names_the_last_step():
+    """A block beside the last foothold makes only the closing swing too fast: the error names
+    step N−1 (it used to name step N, which does not exist)."""
+    block = {"x": [2.0, 2.5], "y": [0.12, 0.3], "top": 0.5}
+    data = _walk(terrain={"blocks": [block]}, swing={"max_speed": 5.5})
+    with pytest.raises(SwingError) as err:
+        footplan.plan(footplan.scenario_from_dict(data))
+    assert err.value.step == 4
+    assert err.value.message.startswith("step 4: the closing swing of the left foot")
+    data["terrain"] = {}
+    assert all(w.peak_speed < 5.5 for w in footplan.plan(footplan.scenario_from_dict(data)).swings)
+
+
+class Kerb:
+    """A new kind of terrain feature, defined here and nowhere in footplan: a thin flat-topped
+    wall across the walk (a kerb), with its own friction. Only the TerrainFeature Protocol."""
+
+    def __init__(self, x0: float, width: float, top: float, friction: float, edges: bool = True):
+        self.x0, self.width, self.top, self.friction = x0, width, top, friction
+        self.edges = edges
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        return self.x0, self.x0 + self.width
+
+    @property
+    def x_edges(self) -> tuple[float, ...]:
+        return self.x_range if self.edges else ()  # edges=False: a feature that hides them
+
+    @property
+    def depends_on_y(self) -> bool:
+        return False
+
+    def surface(self, x, y):
+        from footplan.terrain import FeatureSurface
+
+        inside = (x >= self.x0) & (x <= self.x0 + self.width)
+        return FeatureSurface(
+            np.where(inside, self.top, -np.inf), np.zeros(x.size), np.zeros(x.size)
+        )
+
+
+class Tilt:
+    """A second new kind: a patch whose height rises laterally (∂h/∂y = 0.2) over an x range."""
+
+    friction = 0.45
+    x_range = (1.0, 1.4)
+    x_edges = (1.0, 1.4)
+    depends_on_y = True
+
+    def surface(self, x, y):
+        from footplan.terrain import FeatureSurface
+
+        inside = (x >= 1.0) & (x <= 1.4)
+        return FeatureSurface(
+            np.where(inside, 0.05 + 0.2 * y, -np.inf),
+            np.zeros(x.size),
+            np.where(inside, 0.2, 0.0),
+        )
+
+
+def _planned_on(features):
+    from footplan.scenario.model import ComSurfaceSettings, Scenario, StepSpec
+    from footplan.terrain import Terrain
+
+    steps = [StepSpec(x=0.6 * k, apex_velocity=0.7, y=-0.07 if k == 0 else None) for k in range(5)]
+    return footplan.plan(
+        Scenario(
+            steps=tuple(steps),
+            terrain=Terrain(base_height=0.0, features=tuple(features)),
+            com_surface=ComSurfaceSettings(auto=footplan.scenario.AutoSurface(height=1.0, dip=0.0)),
+        )
+    )
+
+
+def test_a_new_feature_kind_is_honoured_by_contacts_and_swing_clearance():
+    """A feature class written in this test file — no change to footplan — sets footholds'
+    height, normal and friction where it is highest, and the swing clearance check sees it: a
+    2 mm kerb between the check grid's points is cleared by swing.clearance, and is stepped
+    over too low when the feature hides its edges (so the edges are what makes it work)."""
+    kerb = Kerb(0.9, 0.002, 0.25, friction=0.9)
+    result = _planned_on([kerb, Tilt()])
+    foot = result.steps[2]  # x = 1.2 on the tilted patch, at its solved y
+    y = foot.foot_position_world[1]
+    assert foot.foot_position_world[2] == pytest.approx(0.05 + 0.2 * y, abs=1e-9)
+    np.testing.assert_allclose(foot.normal, np.array([0.0, -0.2, 1.0]) / math.hypot(0.2, 1.0))
+    assert foot.friction == 0.45
+    h, n, mu = result.terrain.contact(np.array([0.901]), np.array([0.3]))
+    assert (h[0], mu[0]) == (0.25, 0.9) and n[0].tolist() == [0.0, 0.0, 1.0]
+
+    def lowest_over_kerb(plan):
+        low = np.inf
+        for w in plan.swings:
+            t = np.linspace(w.lift_off_time_s, w.touch_down_time_s, 200_001)
+            pos, _, _ = w.state_at(t)
+            over = (pos[:, 0] >= kerb.x0) & (pos[:, 0] <= kerb.x0 + kerb.width)
+            if over.any():
+                low = min(low, float(pos[over, 2].min()))
+        return low
+
+    clearance = result.scenario.swing.clearance
+    assert lowest_over_kerb(result) >= kerb.top + clearance - 1e-6
+    hidden = _planned_on([Kerb(0.9, 0.002, 0.25, friction=0.9, edges=False), Tilt()])
+    assert lowest_over_kerb(hidden) < kerb.top + clearance - 1e-3

@@ -23,7 +23,7 @@ from typer.testing import CliRunner
 import footplan
 from footplan.cli.figures import register
 from footplan.viz import FIGURES, save_all
-from footplan.viz._data import foot_steps, schedule, swing_paths, terrain_of
+from footplan.viz.plot_data import foot_steps, schedule, swing_paths, terrain_of
 from footplan.viz.report import REPORT_NAME, write_report
 
 ROOT = Path(__file__).parent.parent

@@ -1,44 +1,74 @@
 """footplan — 3D foot placement and CoM planning over very rough terrain.
 
 The method is the prismatic-inverted-pendulum phase-space planner of Zhao & Sentis (Humanoids
-2012); see ``SPEC.md`` in the docs for the equations. Typical use::
+2012); ``docs/method.md`` gives the equations. Typical use::
 
     import footplan
-    scenario = footplan.load_scenario("examples/rough_blocks.toml")
+    scenario = footplan.load_scenario("examples/rough_blocks_random.toml")
     result = footplan.plan(scenario)            # method="exact" | "paper"
-    trajectory = result.sample(1000.0)          # 1 kHz CoM samples
+    trajectory = result.sample(1000.0)          # 1 kHz CoM, forces and feet
+
+The package is a computing core (``scenario``, ``terrain``, ``dynamics``, ``motion``,
+``contact``, ``results``, ``planning``, ``analysis``, ``kernels``) and edges that talk to the
+world (``io``, ``viz``, ``cli``); this module is the public vocabulary.
 """
 
 from footplan._version import __version__
 from footplan.errors import (
+    DualSupportTooLongError,
+    FootplanDeprecationWarning,
     FootplanError,
+    FrictionError,
     InfeasiblePlanError,
+    Interval,
     LateralPlacementError,
     LateralSpeedError,
+    LegLengthError,
+    MissingDependencyError,
+    OutputError,
     PendulumHeightError,
     ScenarioError,
     SurfaceCoverageError,
+    SwingError,
+    TerrainClearanceError,
     TransitionError,
 )
 from footplan.io.scenario_file import load_scenario
 from footplan.planning.pipeline import plan
-from footplan.results.records import Plan, StepResult, TransitionResult
+from footplan.results.records import (
+    DualSupportResult,
+    Plan,
+    PlanDiagnostics,
+    StepResult,
+    TransitionResult,
+)
 from footplan.results.trajectory import Trajectory
 from footplan.scenario.model import Scenario, StepSpec
 from footplan.scenario.schema import default_scenario, scenario_from_dict
 
 __all__ = [
+    "DualSupportResult",
+    "DualSupportTooLongError",
+    "FootplanDeprecationWarning",
     "FootplanError",
+    "FrictionError",
     "InfeasiblePlanError",
+    "Interval",
     "LateralPlacementError",
     "LateralSpeedError",
+    "LegLengthError",
+    "MissingDependencyError",
+    "OutputError",
     "PendulumHeightError",
     "Plan",
+    "PlanDiagnostics",
     "Scenario",
     "ScenarioError",
     "StepResult",
     "StepSpec",
     "SurfaceCoverageError",
+    "SwingError",
+    "TerrainClearanceError",
     "Trajectory",
     "TransitionError",
     "TransitionResult",

@@ -35,6 +35,11 @@ class FootplanError(Exception):
         return self.message
 
 
+class FootplanDeprecationWarning(FutureWarning):
+    """A scenario uses a name that still works but will be removed (shown to users: the CLI
+    prints it as one ``warning:`` line)."""
+
+
 class ScenarioError(FootplanError):
     """The scenario (file or dictionary) is invalid. ``location`` names the file and field."""
 

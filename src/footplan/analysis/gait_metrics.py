@@ -4,11 +4,11 @@ Everything here is numpy only (no matplotlib), so it can run on a robot or in a 
 
 Events and windows
 ------------------
-A *step* runs from the apex of foothold k to the apex of foothold k+1 (SPEC §1: the CoM passes
-sagittally over the foot, x = x_k); a *stride*, one gait cycle, is two consecutive steps, from
-apex k to apex k+2. Apexes are used as gait events because footplan knows them exactly and they
-recur once per step; any event that recurs once per step gives the same per-stride averages on a
-periodic walk.
+A *step* runs from the apex of foothold k to the apex of foothold k+1 (``docs/method.md`` §1: the
+CoM passes sagittally over the foot, x = x_k); a *stride*, one gait cycle, is two consecutive
+steps, from apex k to apex k+2. Apexes are used as gait events because footplan knows them exactly
+and they recur once per step; any event that recurs once per step gives the same per-stride
+averages on a periodic walk.
 
 *Steady* steps. The first and last steps of a plan start and stop the walk (their apex speeds
 usually differ), so by default the metrics use only the footholds from index 2 to N−3, i.e. they

@@ -1,4 +1,5 @@
-"""Published human walking figures (SPEC §9) and a comparison of footplan walks with them.
+"""Published human walking figures (``docs/method.md`` §9) and a comparison of footplan walks with
+them.
 
 Sources
 -------
@@ -36,7 +37,7 @@ For each target speed v* a straight walk on flat ground is planned:
 * Lateral: foot 0 at y = −w/2 and the CoM at apex 0 offset laterally so that the steady step
   width equals ``step_width`` (default 0.10 m, the middle of the human range); the width is
   affine in that offset, so one secant step solves it. The lateral foot placement rule (zero
-  lateral speed at every apex, SPEC §7) then places every other foot.
+  lateral speed at every apex, ``docs/method.md`` §7) then places every other foot.
 
 Nothing is tuned to match the human excursions or double-support time. Step length, step width,
 cadence, mean speed and (through the fraction 0.2) double support are *set by the scenario* —

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import sys
+import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, TextIO
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from footplan._version import __version__
 from footplan.cli.console import err_console, fail, out_console
-from footplan.errors import FootplanError
+from footplan.errors import FootplanDeprecationWarning, FootplanError
 from footplan.planning.pipeline import DEFAULT_TIME_STEP, METHODS, plan
 from footplan.results.records import Plan
 from footplan.scenario.model import Scenario
@@ -190,6 +192,24 @@ def _version(value: bool) -> None:
         raise typer.Exit(0)
 
 
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """Deprecations of scenario names as one ``warning:`` line; others as Python shows them."""
+    if issubclass(category, FootplanDeprecationWarning):
+        err_console.print(f"[bold yellow]warning:[/] {escape(str(message))}", highlight=False)
+    else:
+        _PYTHON_SHOWWARNING(message, category, filename, lineno, file, line)
+
+
+_PYTHON_SHOWWARNING = warnings.showwarning
+
+
 @app.callback()
 def _root(
     version: Annotated[
@@ -197,6 +217,7 @@ def _root(
     ] = False,
 ) -> None:
     """footplan: 3D foot placement planning on very rough terrain."""
+    warnings.showwarning = _show_warning
 
 
 def _register_extras() -> None:

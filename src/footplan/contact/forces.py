@@ -1,4 +1,4 @@
-"""Contact forces, the internal force and friction margins (SPEC §6).
+"""Contact forces, the internal force and friction margins (``docs/method.md`` §6).
 
 The net contact force follows from the CoM motion: F = M (p̈ + g e_z). In single support the
 stance foot carries all of it. In dual support it is split
@@ -58,11 +58,11 @@ def split_dual(
     s: FloatArray,
     q_trailing: FloatArray,
     q_leading: FloatArray,
+    *,
     normal_trailing: FloatArray,
     mu_trailing: float | FloatArray,
     normal_leading: FloatArray,
     mu_leading: float | FloatArray,
-    *,
     iterations: int = 44,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """(f_trailing, f_leading, τ, m_trailing, m_leading) maximising the worst margin.
@@ -96,24 +96,25 @@ def split_dual(
         )
         if all(np.isfinite(a).all() for a in out):
             return out
-    return _split_dual_numpy(
+    return split_dual_numpy(
         net,
         s,
         q_trailing,
         q_leading,
-        normal_trailing,
-        mu_trailing,
-        normal_leading,
-        mu_leading,
-        iterations,
+        normal_trailing=normal_trailing,
+        mu_trailing=mu_trailing,
+        normal_leading=normal_leading,
+        mu_leading=mu_leading,
+        iterations=iterations,
     )
 
 
-def _split_dual_numpy(
+def split_dual_numpy(
     net: FloatArray,
     s: FloatArray,
     q_trailing: FloatArray,
     q_leading: FloatArray,
+    *,
     normal_trailing: FloatArray,
     mu_trailing: float | FloatArray,
     normal_leading: FloatArray,
@@ -229,6 +230,7 @@ def required_friction_dual(
     s: FloatArray,
     q_trailing: FloatArray,
     q_leading: FloatArray,
+    *,
     normal_trailing: FloatArray,
     normal_leading: FloatArray,
 ) -> FloatArray:
@@ -245,7 +247,14 @@ def required_friction_dual(
     while np.max(hi - lo) > 1e-6:
         mid = 0.5 * (lo + hi)
         *_, m_t, m_l = split_dual(
-            net, np.atleast_1d(s), q_trailing, q_leading, normal_trailing, mid, normal_leading, mid
+            net,
+            np.atleast_1d(s),
+            q_trailing,
+            q_leading,
+            normal_trailing=normal_trailing,
+            mu_trailing=mid,
+            normal_leading=normal_leading,
+            mu_leading=mid,
         )
         ok = np.minimum(m_t, m_l) >= tol
         hi = np.where(ok, mid, hi)

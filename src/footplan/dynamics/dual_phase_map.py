@@ -1,4 +1,4 @@
-"""The dual-support phase map, for many transitions at once (SPEC §6).
+"""The dual-support phase map, for many transitions at once (``docs/method.md`` §6).
 
 For transition j the phase map takes the state (x₀, ẋ₀) at the start of its dual phase to the
 state (x_e, ẋ_e) after its length T_j, with the Jacobian J = ∂(x_e, ẋ_e)/∂(x₀, ẋ₀) that the
@@ -25,23 +25,26 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.moving_pivot import (
-    CHEBYSHEV_ORDER,
-    NODE_LOAD_RATIO,
-    BasisCache,
     Boundary,
     DualPhaseMotion,
-    PivotBasis,
     PivotPiece,
+    match_coefficients,
+)
+from footplan.dynamics.pivot_bases import (
+    CHEBYSHEV_ORDER,
+    NODE_LOAD_RATIO,
+    BasisBank,
+    BasisCache,
+    PivotBasis,
     Quad,
     load_ratio,
-    match_coefficients,
 )
 from footplan.errors import PendulumHeightError
 from footplan.kernels import compiled
@@ -51,8 +54,17 @@ _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
 
-# (t_from, t_to, segment, coefficients, boundary at t_from)
-Piece = tuple[float, float, int, Quad, Boundary | None]
+
+class Piece(NamedTuple):
+    """One transition's phase on one segment, as the phase map recorded it: [time_from,
+    time_to] (relative to the phase start), the segment, the coefficients of x on its bases,
+    and the bases' values at time_from before and after the crossing (``None``: first)."""
+
+    time_from: float
+    time_to: float
+    segment: int
+    coefficients: Quad
+    boundary: Boundary | None
 
 
 @dataclass(frozen=True)
@@ -89,7 +101,7 @@ def phase_map(
     if bank is None or bank.caches != list(caches):
         bank = BasisBank(caches)
     try:
-        result = _phase_map_compiled(kernel, bank, x0, v0, record)
+        result = _phase_map_compiled(kernel, bank, (x0, v0), record=record)
     except PendulumHeightError:  # report the transition the reference order meets first
         return phase_map_numpy(caches, x0, v0, record=record)
     if not (
@@ -140,7 +152,7 @@ def phase_map_numpy(
             jac_end[fin] = _mul(ends[done][:, [0, 1, 4, 5]], jac[fin])
             for j, c in zip(fin.tolist(), ca[done].tolist(), strict=True) if record else ():
                 pieces[j].append(
-                    (float(t_from[j]), float(duration[j]), seg[j], _quad(c), boundary[j])
+                    Piece(float(t_from[j]), float(duration[j]), seg[j], _quad(c), boundary[j])
                 )
         cross = np.flatnonzero(~done)
         t_c = np.empty(0)
@@ -149,7 +161,7 @@ def phase_map_numpy(
             prev = [bases[i] for i in cross.tolist()]
             nxt = [caches[j].get(seg[j] + 1) for j in idx.tolist()]
             t_c, v_c, old, new = _crossings(
-                prev, nxt, coef[idx], x_b[cross], t_from[idx], duration[idx]
+                prev, nxt, coef[idx], x_b[cross], t_from=t_from[idx], duration=duration[idx]
             )
         if record:  # the nodes in [t_from, t_to) belong to this piece ([t_from, T] if last)
             t_to = np.full(active.size, np.inf)
@@ -188,12 +200,12 @@ def phase_map_numpy(
                 t_c.tolist(),
                 strict=True,
             ):
-                pieces[j].append((float(t_from[j]), t, seg[j], _quad(c), boundary[j]))
+                pieces[j].append(Piece(float(t_from[j]), t, seg[j], _quad(c), boundary[j]))
                 boundary[j] = (_quad(o[:4]), _quad(o[4:]), _quad(w[:4]), _quad(w[4:]))
         for j in idx.tolist():
             seg[j] += 1
         c1, c2 = match_coefficients(
-            new[:, :4].T, new[:, 4:].T, x_b[cross], v_c, feet[idx, 0], feet[idx, 1]
+            new[:, :4].T, new[:, 4:].T, (x_b[cross], v_c), (feet[idx, 0], feet[idx, 1])
         )
         coef[idx] = np.column_stack((c1, c2, feet[idx]))
         t_from[idx] = t_c
@@ -206,6 +218,7 @@ def _crossings(
     nxt: list[PivotBasis],
     coef: FloatArray,
     x_b: FloatArray,
+    *,
     t_from: FloatArray,
     duration: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -284,69 +297,32 @@ def dual_motions(
     ax = lam * (x - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
     return [
         DualPhaseMotion(
-            c.step,
-            c.duration,
-            c.trailing,
-            c.leading,
-            tuple(PivotPiece(a, b, c.get(i), co, bd) for a, b, i, co, bd in raw),
-            (x[j], vx[j], ax[j], lam[j]),
+            step=c.step,
+            duration=c.duration,
+            trailing=c.trailing,
+            leading=c.leading,
+            pieces=tuple(
+                PivotPiece(
+                    time_start=p.time_from,
+                    time_end=p.time_to,
+                    basis=c.get(p.segment),
+                    sagittal=p.coefficients,
+                    boundary=p.boundary,
+                )
+                for p in raw
+            ),
+            node_sagittal=(x[j], vx[j], ax[j], lam[j]),
         )
         for j, (c, raw) in enumerate(zip(caches, result.pieces, strict=True))
     ]
 
 
-class BasisBank:
-    """The bases held by the caches of several transitions, as the arrays the compiled loop
-    reads: ``stacked`` (B, 8, M+1), λ at the nodes (B, M+1), segment ends (B,), (h_k, h_{k+1},
-    g) (B, 3), and ``rows`` (n, S): the bank row of each (transition, segment), −1 where that
-    basis is not solved yet. Built once per shooting, :meth:`select`-ed per Newton round."""
-
-    def __init__(self, caches: Sequence[BasisCache]) -> None:
-        self.caches = list(caches)
-        surface = self.caches[0].surface
-        if any(c.surface is not surface for c in self.caches):
-            raise ValueError("a basis bank holds the transitions of one surface")
-        self.breakpoints_x = np.asarray(surface.breakpoints_x, dtype=float)
-        self.duration = np.array([c.duration for c in self.caches])
-        self.feet = np.array([(c.trailing[0], c.leading[0]) for c in self.caches]).reshape(-1, 2)
-        self.refresh()
-
-    def refresh(self) -> None:
-        """Rebuild the arrays from the caches (after bases were solved on demand)."""
-        rows = np.full((len(self.caches), self.breakpoints_x.size - 1), -1, dtype=np.int64)
-        bases: list[PivotBasis] = []
-        for j, cache in enumerate(self.caches):
-            for seg, basis in cache._bases.items():
-                rows[j, seg] = len(bases)
-                bases.append(basis)
-        self.rows = rows
-        if bases:
-            self.stacked = np.stack([b.stacked for b in bases])
-            self.lam = np.stack([b.lam_nodes for b in bases])
-        else:
-            self.stacked = np.empty((0, 8, _NODES.size))
-            self.lam = np.empty((0, _NODES.size))
-        self.x_b = np.array([b.segment.x_end for b in bases], dtype=float)
-        self.height = np.array(
-            [(b.height_trailing, b.height_leading, b.gravity) for b in bases], dtype=float
-        ).reshape(-1, 3)
-
-    def select(self, indices: Sequence[int]) -> BasisBank:
-        """The bank of the transitions ``indices`` (arrays shared, rows taken)."""
-        out = object.__new__(BasisBank)
-        idx = np.asarray(indices, dtype=np.int64)
-        out.caches = [self.caches[i] for i in idx.tolist()]
-        out.breakpoints_x = self.breakpoints_x
-        out.duration, out.feet, out.rows = self.duration[idx], self.feet[idx], self.rows[idx]
-        out.stacked, out.lam, out.x_b, out.height = self.stacked, self.lam, self.x_b, self.height
-        return out
-
-
 def _phase_map_compiled(
-    kernel: Any, bank: BasisBank, x0: FloatArray, v0: FloatArray, record: bool
+    kernel: Any, bank: BasisBank, start: tuple[FloatArray, FloatArray], *, record: bool
 ) -> PhaseMap:
     """:func:`phase_map` by the compiled loop; segments missing from the caches are solved
     (with :meth:`BasisCache.get`'s height check) as the loop asks for them."""
+    x0, v0 = start
     n = len(bank.caches)
     x0 = np.ascontiguousarray(x0, dtype=float)
     v0 = np.ascontiguousarray(v0, dtype=float)
@@ -399,9 +375,9 @@ def _phase_map_compiled(
         ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
         cs, bs = coef[:, :k].tolist(), bound[:, :k].tolist()
         for j, c in enumerate(count.tolist()):
-            pieces[j] = [(ts[j][0][0], ts[j][0][1], ss[j][0], _quad(cs[j][0]), None)]
+            pieces[j] = [Piece(ts[j][0][0], ts[j][0][1], ss[j][0], _quad(cs[j][0]), None)]
             for i in range(1, c):
                 b = bs[j][i]
                 edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
-                pieces[j].append((ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge))
+                pieces[j].append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge))
     return PhaseMap(x_end, v_end, jac, pieces, nodes)

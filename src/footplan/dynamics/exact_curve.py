@@ -1,4 +1,5 @@
-"""Exact phase curves: closed forms of the pendulum on each surface segment (SPEC §3–4).
+"""Exact phase curves: closed forms of the pendulum on each surface segment (``docs/method.md``
+§3–4).
 
 A curve is the motion of the CoM over one stance foot at x_f, anchored at a known state
 (x_a, ẋ_a) at time 0 and swept left and right over [x_low, x_high]. It is cut into pieces, one
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import NamedTuple
 
@@ -44,13 +45,15 @@ class CurvePiece(NamedTuple):
     orbital_energy: float
 
 
-def hyperbolic_time(omega: float, d0: float, v0: float, d1: float, v1: float) -> float:
-    """Time from (d0, v0) to (d1, v1) on ẍ = ω² d, d = x − x_f (SPEC §3).
+def hyperbolic_time(omega: float, start: tuple[float, float], end: tuple[float, float]) -> float:
+    """Time from ``start`` = (d0, v0) to ``end`` = (d1, v1) on ẍ = ω² d, d = x − x_f
+    (``docs/method.md`` §3).
 
     d(τ) = A e^{ωτ} + B e^{−ωτ}, so ωd + ẋ = 2ωA e^{ωτ} and ωd − ẋ = 2ωB e^{−ωτ}. The branch
     whose values are farther from zero is used, which keeps the log well conditioned both when
     the CoM moves away from the foot and when it approaches it.
     """
+    (d0, v0), (d1, v1) = start, end
     p0, p1 = omega * d0 + v0, omega * d1 + v1
     m0, m1 = omega * d0 - v0, omega * d1 - v1
     if min(abs(p0), abs(p1)) >= min(abs(m0), abs(m1)):
@@ -59,7 +62,7 @@ def hyperbolic_time(omega: float, d0: float, v0: float, d1: float, v1: float) ->
 
 
 def propagate(omega: float, d0: float, v0: float, tau: float) -> tuple[float, float]:
-    """State (d, ḋ) after τ on ẍ = ω² d: the cosh/sinh closed form of SPEC §3."""
+    """State (d, ḋ) after τ on ẍ = ω² d: the cosh/sinh closed form of ``docs/method.md`` §3."""
     c, s = math.cosh(omega * tau), math.sinh(omega * tau)
     return d0 * c + v0 / omega * s, d0 * omega * s + v0 * c
 
@@ -87,7 +90,7 @@ def compose(
 IDENTITY = (1.0, 0.0, 0.0, 1.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ExactCurve:
     """CoM motion over stance foot (foot_x, foot_z), piecewise closed form.
 
@@ -138,9 +141,7 @@ class ExactCurve:
             t0 = p.time_start if lo == p.x_start else self.time_at(lo)
             t1 = p.time_end if hi == p.x_end else self.time_at(hi)
             pieces.append(CurvePiece(p.segment, lo, hi, v0, v1, t0, t1, p.omega, p.orbital_energy))
-        return ExactCurve(
-            self.step, self.foot_x, self.foot_z, self.anchor_x, self.anchor_velocity, tuple(pieces)
-        )
+        return replace(self, pieces=tuple(pieces))
 
     def velocity_at(self, x: float) -> float:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on the piece containing x."""
@@ -157,8 +158,9 @@ class ExactCurve:
     def time_at(self, x: float) -> float:
         """Time (relative to the anchor) at which the CoM is at x."""
         p = self._piece_at_x(x)
+        start = (p.x_start - self.foot_x, p.velocity_start)
         return p.time_start + hyperbolic_time(
-            p.omega, p.x_start - self.foot_x, p.velocity_start, x - self.foot_x, self.velocity_at(x)
+            p.omega, start, (x - self.foot_x, self.velocity_at(x))
         )
 
     @cached_property
@@ -283,7 +285,7 @@ def build_exact_curve(
     x_low: float,
     x_high: float,
 ) -> ExactCurve:
-    """Sweep the closed forms from the anchor to x_low and to x_high (SPEC §3).
+    """Sweep the closed forms from the anchor to x_low and to x_high (``docs/method.md`` §3).
 
     Raises :class:`PendulumHeightError` for a segment whose line is not above the foot and
     :class:`InfeasiblePlanError` if ẋ would reach zero inside [x_low, x_high].
@@ -298,9 +300,9 @@ def build_exact_curve(
             d0, d1 = x0 - foot_x, x1 - foot_x
             sigma = v * v - w2 * d0 * d0
             if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
-                raise _stop_error(step, foot_x, x0, v, w2, sigma, forward=True)
+                raise _stop_error(step, foot_x, x0, v, w2=w2, sigma=sigma, forward=True)
             v1 = math.sqrt(sigma + w2 * d1 * d1)
-            dt = hyperbolic_time(w, d0, v, d1, v1)
+            dt = hyperbolic_time(w, (d0, v), (d1, v1))
             right.append(CurvePiece(seg.number, x0, x1, v, v1, t, t + dt, w, sigma))
             v, t = v1, t + dt
     if x_low < anchor_x:
@@ -311,27 +313,27 @@ def build_exact_curve(
             d0, d1 = x0 - foot_x, x1 - foot_x
             sigma = v * v - w2 * d1 * d1
             if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
-                raise _stop_error(step, foot_x, x1, v, w2, sigma, forward=False)
+                raise _stop_error(step, foot_x, x1, v, w2=w2, sigma=sigma, forward=False)
             v0 = math.sqrt(sigma + w2 * d0 * d0)
-            dt = hyperbolic_time(w, d0, v0, d1, v)
+            dt = hyperbolic_time(w, (d0, v0), (d1, v))
             left.append(CurvePiece(seg.number, x0, x1, v0, v, t - dt, t, w, sigma))
             v, t = v0, t - dt
     pieces = tuple(reversed(left)) + tuple(right)
     if not pieces:
         raise ValueError("a curve needs a non-empty x range")
-    return ExactCurve(step, foot_x, foot_z, anchor_x, anchor_velocity, pieces)
+    return ExactCurve(
+        step=step,
+        foot_x=foot_x,
+        foot_z=foot_z,
+        anchor_x=anchor_x,
+        anchor_velocity=anchor_velocity,
+        pieces=pieces,
+    )
 
 
 def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
     """Concatenate the curve of a foot up to its apex with the one after it (same anchor)."""
-    return ExactCurve(
-        left.step,
-        left.foot_x,
-        left.foot_z,
-        left.anchor_x,
-        left.anchor_velocity,
-        left.pieces + right.pieces,
-    )
+    return replace(left, pieces=left.pieces + right.pieces)
 
 
 def _closest_sq(d0: float, d1: float) -> float:
@@ -340,7 +342,7 @@ def _closest_sq(d0: float, d1: float) -> float:
 
 
 def _stop_error(
-    step: int, foot_x: float, x_from: float, v: float, w2: float, sigma: float, *, forward: bool
+    step: int, foot_x: float, x_from: float, v: float, *, w2: float, sigma: float, forward: bool
 ) -> InfeasiblePlanError:
     # σ < 0 here: ẋ = 0 where (x − x_f)² = −σ/ω².
     stop_x = foot_x + math.copysign(math.sqrt(-sigma / w2), x_from - foot_x)

@@ -1,4 +1,4 @@
-"""Dual-support dynamics: the prismatic pendulum with a moving pivot (SPEC §6).
+"""Dual-support dynamics: the prismatic pendulum with a moving pivot (``docs/method.md`` §6).
 
 During dual support both feet touch. With zero moment about the point mass, the total force
 F = M(p̈ + g e_z) passes through the CoM and through the virtual CoP
@@ -37,104 +37,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.dynamics.chebyshev import (
-    chebyshev_grid,
-    interpolation_matrix,
-    solve_linear_ivp_batch,
-)
-from footplan.dynamics.pendulum import pendulum_height
-from footplan.dynamics.surface import PiecewiseLinearSurface, Segment
-from footplan.errors import InfeasiblePlanError, PendulumHeightError
+from footplan.dynamics.pivot_bases import NODE_LOAD_RATIO, NODES, PivotBasis, Quad, load_ratio
+from footplan.errors import InfeasiblePlanError
 
 FloatArray = NDArray[np.float64]
-CHEBYSHEV_ORDER = 20  # 1e-13 on the phase (measured against DOP853); 16 gives 1e-11
-_NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
-NODE_LOAD_RATIO = _NODES * _NODES * (3.0 - 2.0 * _NODES)  # s at the nodes
+_NODES = NODES
 
 
-def load_ratio(u: FloatArray) -> FloatArray:
-    """s(u) = 3u² − 2u³: 0 → 1 with zero slope at both ends (SPEC §6)."""
-    u = np.clip(u, 0.0, 1.0)
-    return np.asarray(u * u * (3.0 - 2.0 * u), dtype=float)
-
-
-@dataclass(frozen=True)
-class PivotBasis:
-    """h₁, h₂, p₁, p₂ and their time derivatives at the Chebyshev nodes, on one segment."""
-
-    segment: Segment
-    duration: float
-    height_trailing: float
-    height_leading: float
-    gravity: float
-    stacked: FloatArray  # (8, M+1): values of h₁, h₂, p₁, p₂, then their time derivatives
-    lam_nodes: FloatArray  # (M+1,): λ at the nodes
-
-    @property
-    def values(self) -> FloatArray:
-        """h₁, h₂, p₁, p₂ at the nodes, (4, M+1)."""
-        return self.stacked[:4]
-
-    @property
-    def rates(self) -> FloatArray:
-        """Their time derivatives at the nodes, (4, M+1)."""
-        return self.stacked[4:]
-
-    @cached_property
-    def end(self) -> tuple[Quad, Quad]:
-        """(values, rates) at t = T (the last node), as plain floats for fast shooting."""
-        e = self.stacked[:, -1].tolist()
-        return (e[0], e[1], e[2], e[3]), (e[4], e[5], e[6], e[7])
-
-    def lam(self, t: FloatArray) -> FloatArray:
-        """λ(t) = g / (h_k + s (h_{k+1} − h_k))."""
-        s = load_ratio(np.asarray(t, dtype=float) / self.duration)
-        h = self.height_trailing + s * (self.height_leading - self.height_trailing)
-        return np.asarray(self.gravity / h, dtype=np.float64)
-
-    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(values, rates) of the four solutions at times t: arrays (n, 4)."""
-        mat = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), np.asarray(t) / self.duration)
-        return mat @ self.values.T, mat @ self.rates.T
-
-
-def _heights(
-    segment: Segment, trailing: tuple[float, float, float], leading: tuple[float, float, float]
-) -> tuple[float, float]:
-    """Heights of the segment's line over the trailing and leading feet."""
-    return (
-        pendulum_height(segment, trailing[0], trailing[2]),
-        pendulum_height(segment, leading[0], leading[2]),
-    )
-
-
-def solve_bases(jobs: Sequence[tuple[Segment, float, float, float, float]]) -> list[PivotBasis]:
-    """The bases of several (segment, T, h_k, h_{k+1}, g) in one stacked collocation solve.
-
-    λ at the nodes is g / (h_k + s (h_{k+1} − h_k)); the forcings are −λ(1 − s) and −λ s.
-    Heights must be positive (:meth:`BasisCache.get` checks and reports them).
-    """
-    if not jobs:
-        return []
-    grid = chebyshev_grid(CHEBYSHEV_ORDER)
-    s = NODE_LOAD_RATIO
-    durations = np.array([job[1] for job in jobs])
-    h_k = np.array([job[2] for job in jobs])[:, None]
-    h_k1 = np.array([job[3] for job in jobs])[:, None]
-    gravity = np.array([job[4] for job in jobs])[:, None]
-    lam = gravity / (h_k + s * (h_k1 - h_k))
-    forcings = np.stack((-lam * (1.0 - s), -lam * s), axis=1)
-    values = solve_linear_ivp_batch(grid, durations, lam, forcings)
-    stacked = np.concatenate((values, values @ grid.diff.T / durations[:, None, None]), axis=1)
-    stacked.setflags(write=False)
-    lam.setflags(write=False)
-    return [
-        PivotBasis(seg, duration, hk, hk1, g, stacked[i], lam[i])
-        for i, (seg, duration, hk, hk1, g) in enumerate(jobs)
-    ]
-
-
-Quad = tuple[float, float, float, float]
 # (values, rates) of the previous piece's solutions and of this piece's, at a crossing
 Boundary = tuple[Quad, Quad, Quad, Quad]
 
@@ -143,7 +52,7 @@ def _dot4(a: Quad, b: Quad) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PivotPiece:
     """The phase on one segment, t in [time_start, time_end] (relative to the phase start).
 
@@ -158,7 +67,7 @@ class PivotPiece:
     boundary: Boundary | None = None  # at time_start, from the previous piece (None: first)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DualPhaseMotion:
     """The CoM during one dual-support phase; times relative to its start.
 
@@ -256,7 +165,8 @@ class DualPhaseMotion:
         coefs: list[Quad] = [(y0, vy0, y_trailing, y_leading)]
         for vp, rp, vn, rn in self._boundaries:
             c = coefs[-1]
-            c1, c2 = match_coefficients(vn, rn, _dot4(vp, c), _dot4(rp, c), y_trailing, y_leading)
+            state = (_dot4(vp, c), _dot4(rp, c))
+            c1, c2 = match_coefficients(vn, rn, state, (y_trailing, y_leading))
             coefs.append((c1, c2, y_trailing, y_leading))
         return coefs
 
@@ -289,7 +199,7 @@ class DualPhaseMotion:
         return self._node_cache[key]
 
     @cached_property
-    def _sagittal_nodes(self) -> tuple[FloatArray, tuple[FloatArray, ...], FloatArray, FloatArray]:
+    def sagittal_nodes(self) -> tuple[FloatArray, tuple[FloatArray, ...], FloatArray, FloatArray]:
         times = _NODES * self.duration
         s = NODE_LOAD_RATIO
         if self.node_sagittal is not None:
@@ -305,12 +215,11 @@ class DualPhaseMotion:
         return times, (x, vx, ax), s, lam
 
     def lateral(
-        self, y0: float, vy0: float, y_trailing: float, y_leading: float, t: FloatArray
+        self, y0: float, vy0: float, y_trailing: float, y_leading: float, *, times: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(y, ẏ, ÿ) at times t from (y0, ẏ0) at the phase start."""
-        return self._evaluate(
-            t, self.lateral_coefficients(y0, vy0, y_trailing, y_leading), (y_trailing, y_leading)
-        )
+        """(y, ẏ, ÿ) at ``times`` from (y0, ẏ0) at the phase start."""
+        coefficients = self.lateral_coefficients(y0, vy0, y_trailing, y_leading)
+        return self._evaluate(times, coefficients, (y_trailing, y_leading))
 
     def lateral_end_affine(self, y0: float, vy0: float, y_trailing: float) -> Quad:
         """(A, B, C, D): the end state is (A + B y_{k+1}, C + D y_{k+1}) — the lateral motion is
@@ -360,100 +269,33 @@ def fill_node_kinematics(
     y = np.einsum("nmk,nkm->nm", per_node, bases[:, :4])
     vy = np.einsum("nmk,nkm->nm", per_node, bases[:, 4:])
     feet = np.array([(r[3], r[4]) for r in todo])
-    lam = np.array([motion._sagittal_nodes[3] for motion, *_ in todo])
+    lam = np.array([motion.sagittal_nodes[3] for motion, *_ in todo])
     s = NODE_LOAD_RATIO
     ay = lam * (y - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
     for i, (motion, *key) in enumerate(todo):
-        times, (x, vx, ax), _, _ = motion._sagittal_nodes
+        times, (x, vx, ax), _, _ = motion.sagittal_nodes
         motion._node_cache[tuple(key)] = (times, (x, vx, ax, y[i], vy[i], ay[i]))
 
 
 def match_coefficients(
-    v: Any, r: Any, position: Any, velocity: Any, c_k: Any, c_k1: Any
+    v: Any, r: Any, state: tuple[Any, Any], feet: tuple[Any, Any]
 ) -> tuple[Any, Any]:
     """(c₁, c₂) solving [[h₁, h₂], [ḣ₁, ḣ₂]] (c₁, c₂) = state − particular parts at one time.
 
-    ``v`` and ``r`` index as (h₁, h₂, p₁, p₂) values and rates there: floats (one phase) or
-    columns of arrays (many phases at once, :mod:`footplan.dynamics.dual_phase_map`).
+    ``v`` and ``r`` index as (h₁, h₂, p₁, p₂) values and rates there, ``state`` is (position,
+    velocity) and ``feet`` (c_k, c_{k+1}) the pivot ends: floats (one phase) or columns of
+    arrays (many phases at once, :mod:`footplan.dynamics.dual_phase_map`).
     """
+    (position, velocity), (c_k, c_k1) = state, feet
     rhs_p = position - v[2] * c_k - v[3] * c_k1
     rhs_v = velocity - r[2] * c_k - r[3] * c_k1
     det = v[0] * r[1] - v[1] * r[0]
     return (rhs_p * r[1] - v[1] * rhs_v) / det, (v[0] * rhs_v - r[0] * rhs_p) / det
 
 
-class BasisCache:
-    """Pivot bases of one transition, computed once per surface segment."""
-
-    def __init__(
-        self,
-        surface: PiecewiseLinearSurface,
-        duration: float,
-        trailing: tuple[float, float, float],
-        leading: tuple[float, float, float],
-        gravity: float,
-        step: int,
-    ) -> None:
-        self.surface = surface
-        self.duration = duration
-        self.trailing = trailing
-        self.leading = leading
-        self.gravity = gravity
-        self.step = step
-        self._bases: dict[int, PivotBasis] = {}
-
-    def likely_segments(self) -> list[tuple[int, Segment, float, float]]:
-        """(index, segment, h_k, h_{k+1}) of the segments between the two feet with positive
-        heights: those a phase from apex k to apex k+1 can cross (others are solved on demand,
-        with the height check of :meth:`get`)."""
-        first = self.surface.segment_index_at(self.trailing[0], side="right")
-        last = self.surface.segment_index_at(self.leading[0], side="left")
-        out = []
-        for i in range(first, last + 1):
-            seg = self.surface.segment(i)
-            h_k, h_k1 = _heights(seg, self.trailing, self.leading)
-            if h_k > 0.0 and h_k1 > 0.0:
-                out.append((i, seg, h_k, h_k1))
-        return out
-
-    def get(self, index: int) -> PivotBasis:
-        """The bases on segment ``index``, solved on first use (with the height check)."""
-        if index not in self._bases:
-            segment = self.surface.segment(index)
-            heights = _heights(segment, self.trailing, self.leading)
-            step = self.step
-            for j, h in zip((step, step + 1), heights, strict=True):
-                if h <= 0.0:
-                    raise PendulumHeightError(
-                        f"transition {step} → {step + 1}: during dual support the CoM surface "
-                        f"segment {segment.number} is {h:.4f} m above foot {j}; the pendulum "
-                        "height must be positive",
-                        step=step,
-                        segment=segment.number,
-                        height=h,
-                        remedy=f"raise that part of the CoM surface by at least {-h + 0.05:.4f} m",
-                    )
-            job = (segment, self.duration, heights[0], heights[1], self.gravity)
-            self._bases[index] = solve_bases([job])[0]
-        return self._bases[index]
-
-
-def prepare_caches(caches: Sequence[BasisCache]) -> None:
-    """Fill the caches of several transitions with the bases of their likely segments, in one
-    stacked solve (:func:`solve_bases`): the shooting then finds them ready."""
-    requests = [
-        (c, i, (seg, c.duration, hk, hk1, c.gravity))
-        for c in caches
-        for i, seg, hk, hk1 in c.likely_segments()
-    ]
-    bases = solve_bases([job for _, _, job in requests])
-    for (cache, index, _), basis in zip(requests, bases, strict=True):
-        cache._bases[index] = basis
-
-
 def check_moving_forward(motion: DualPhaseMotion) -> None:
     """ẋ > 0 throughout: checked at the Chebyshev nodes (each on the piece holding it)."""
-    times, (_, v, _), _, _ = motion._sagittal_nodes
+    times, (_, v, _), _, _ = motion.sagittal_nodes
     i = int(np.argmin(v))
     if v[i] <= 0.0:
         raise InfeasiblePlanError(

@@ -1,4 +1,5 @@
-"""The paper's constant-acceleration phase-space integration (paper Eqs. 14–16, SPEC §4).
+"""The paper's constant-acceleration phase-space integration (paper Eqs. 14–16, ``docs/method.md``
+§4).
 
 ẍ = f(x) is held constant over a time increment ε and
 
@@ -29,7 +30,7 @@ FloatArray = NDArray[np.float64]
 MAX_NODES = 20_000_000
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PaperCurve:
     """Nodes of the scheme over one stance foot, sorted by time (time 0 at the anchor).
 
@@ -100,7 +101,14 @@ class PaperCurve:
         return np.sqrt(self.interval_omega2[self._interval(np.asarray(times, dtype=float))])
 
     def cut(
-        self, t_low: float, t_high: float, x_low: float, x_high: float, v_low: float, v_high: float
+        self,
+        t_low: float,
+        t_high: float,
+        *,
+        x_low: float,
+        x_high: float,
+        v_low: float,
+        v_high: float,
     ) -> PaperCurve:
         """The curve restricted to [t_low, t_high], with end nodes set to the given states."""
         inner = (self.times > t_low) & (self.times < t_high)
@@ -111,14 +119,14 @@ class PaperCurve:
         mids = 0.5 * (times[:-1] + times[1:])
         j = self._interval(mids)
         return PaperCurve(
-            self.step,
-            self.foot_x,
-            self.foot_z,
-            times,
-            x,
-            v,
-            self.interval_acceleration[j],
-            self.interval_omega2[j],
+            step=self.step,
+            foot_x=self.foot_x,
+            foot_z=self.foot_z,
+            times=times,
+            x=x,
+            velocity=v,
+            interval_acceleration=self.interval_acceleration[j],
+            interval_omega2=self.interval_omega2[j],
         )
 
     def _steps(self, t_from: float, t_to: float) -> list[tuple[float, float]]:
@@ -243,26 +251,28 @@ def integrate_paper_curve(
         accs.reverse()
         w2n.reverse()
     return PaperCurve(
-        step,
-        foot_x,
-        foot_z,
-        np.asarray(ts),
-        np.asarray(xs),
-        np.asarray(vs),
-        np.asarray(accs),
-        np.asarray(w2n),
+        step=step,
+        foot_x=foot_x,
+        foot_z=foot_z,
+        times=np.asarray(ts),
+        x=np.asarray(xs),
+        velocity=np.asarray(vs),
+        interval_acceleration=np.asarray(accs),
+        interval_omega2=np.asarray(w2n),
     )
 
 
 def join_paper_curves(left: PaperCurve, right: PaperCurve) -> PaperCurve:
     """Join two curves of one foot that share a node (left's last is right's first)."""
     return PaperCurve(
-        left.step,
-        left.foot_x,
-        left.foot_z,
-        np.concatenate((left.times, right.times[1:])),
-        np.concatenate((left.x, right.x[1:])),
-        np.concatenate((left.velocity, right.velocity[1:])),
-        np.concatenate((left.interval_acceleration, right.interval_acceleration)),
-        np.concatenate((left.interval_omega2, right.interval_omega2)),
+        step=left.step,
+        foot_x=left.foot_x,
+        foot_z=left.foot_z,
+        times=np.concatenate((left.times, right.times[1:])),
+        x=np.concatenate((left.x, right.x[1:])),
+        velocity=np.concatenate((left.velocity, right.velocity[1:])),
+        interval_acceleration=np.concatenate(
+            (left.interval_acceleration, right.interval_acceleration)
+        ),
+        interval_omega2=np.concatenate((left.interval_omega2, right.interval_omega2)),
     )

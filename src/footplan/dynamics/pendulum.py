@@ -1,4 +1,5 @@
-"""Single-contact dynamics: the prismatic inverted pendulum (paper Eqs. 1–13, SPEC §3).
+"""Single-contact dynamics: the prismatic inverted pendulum (paper Eqs. 1–13, ``docs/method.md``
+§3).
 
 With a point mass, no moment about the CoM and stance CoP q = (x_f, y_f, z_f), the contact
 force points from q through the CoM: f = M λ (p − q), λ > 0. On a surface segment
@@ -17,7 +18,7 @@ from footplan.errors import PendulumHeightError
 
 
 def pendulum_height(segment: Segment, foot_x: float, foot_z: float) -> float:
-    """a·x_f + b − z_f: height of the segment's line over the foot (SPEC §3)."""
+    """a·x_f + b − z_f: height of the segment's line over the foot (``docs/method.md`` §3)."""
     return segment.slope * foot_x + segment.intercept - foot_z
 
 

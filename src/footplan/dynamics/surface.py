@@ -1,9 +1,9 @@
-"""The CoM surface of motion z = h(x) (paper Eq. 7, SPEC §2.3).
+"""The CoM surface of motion z = h(x) (paper Eq. 7, ``docs/method.md`` §2).
 
 footplan's surfaces are piecewise linear: straight segments z = a_i x + b_i between breakpoints
 X_0 < X_1 < … < X_n. On segment i, z̈ = a_i ẍ (paper Eq. 8), which is what makes the sagittal
-and lateral pendulum dynamics linear and decoupled (SPEC §3). The class exposes h and h'
-so that dynamics code written against it also serves smooth surfaces later.
+and lateral pendulum dynamics linear and decoupled (``docs/method.md`` §3). The class exposes h and
+h' so that dynamics code written against it also serves smooth surfaces later.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from footplan.scenario.model import AutoSurface, StepSpec, SurfacePoints, SurfaceSpec
+from footplan.scenario.model import AutoSurface, ComSurfaceSettings, StepSpec
 
 
 class Segment(NamedTuple):
@@ -124,7 +124,7 @@ class PiecewiseLinearSurface:
 def auto_surface_points(
     steps: Sequence[StepSpec], height: float, dip: float
 ) -> tuple[tuple[float, float], ...]:
-    """Points of the authors' automatic surface (SPEC §2.3).
+    """Points of the authors' automatic surface (``docs/method.md`` §2).
 
     Apex k at (x_k, z_k + height); kink at ((x_k + x_{k+1})/2, mean apex height − dip).
     """
@@ -138,13 +138,14 @@ def auto_surface_points(
     return tuple(points)
 
 
-def build_surface(spec: SurfaceSpec, steps: Sequence[StepSpec]) -> PiecewiseLinearSurface:
+def build_surface(
+    settings: ComSurfaceSettings, steps: Sequence[StepSpec]
+) -> PiecewiseLinearSurface:
     """The surface a scenario asks for: explicit points, or the automatic construction."""
-    if isinstance(spec, SurfacePoints):
-        return PiecewiseLinearSurface.from_points(spec.points)
-    if isinstance(spec, AutoSurface):
-        return PiecewiseLinearSurface.from_points(auto_surface_points(steps, spec.height, spec.dip))
-    raise TypeError(f"unknown surface specification {spec!r}")
+    if settings.points is not None:
+        return PiecewiseLinearSurface.from_points(settings.points)
+    auto = settings.auto or AutoSurface()  # (set by ComSurfaceSettings when no points)
+    return PiecewiseLinearSurface.from_points(auto_surface_points(steps, auto.height, auto.dip))
 
 
 def surface_arrays(

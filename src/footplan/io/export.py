@@ -6,11 +6,11 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from footplan.errors import OutputError
+from footplan.io.plan_json import plan_json
 from footplan.results.records import Plan
 from footplan.results.trajectory import CSV_COLUMNS, Trajectory
 
@@ -47,21 +47,6 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def plan_json(plan: Plan) -> str:
-    return json.dumps(_finite(plan.to_dict()), indent=2) + "\n"
-
-
-def _finite(obj: Any) -> Any:
-    """JSON has no NaN/inf: replace them by null."""
-    if isinstance(obj, float):
-        return obj if np.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def trajectory_csv(trajectory: Trajectory) -> str:

@@ -1,4 +1,4 @@
-"""Read a scenario file (TOML, YAML or JSON) and validate it once (SPEC §2)."""
+"""Read a scenario file (TOML, YAML or JSON) and validate it once (``docs/method.md`` §2)."""
 
 from __future__ import annotations
 

@@ -16,6 +16,11 @@ raise). The tests compare the two.
 
 numba is imported on first use only; each kernel is compiled on its first call, or loaded from
 numba's on-disk cache (``__pycache__`` next to the module, or ``NUMBA_CACHE_DIR``).
+
+``FOOTPLAN_NUMBA`` chooses: unset (or ``auto``) uses the kernels when numba is installed;
+``0`` never uses them; ``1`` requires them — without numba, the first plan raises
+:class:`~footplan.errors.MissingDependencyError` with the install command (``make bench``
+sets it, so that a benchmark never silently times the numpy code).
 """
 
 from __future__ import annotations
@@ -25,13 +30,16 @@ import os
 import warnings
 from typing import Any
 
+from footplan.errors import MissingDependencyError
+
 _LOADED: dict[str, Any] = {}
 
 
 def compiled(name: str) -> Any | None:
     """The compiled kernel ``name`` (a module of this package holding a function of the same
     name), or ``None`` when numba is missing or ``FOOTPLAN_NUMBA=0``."""
-    if os.environ.get("FOOTPLAN_NUMBA", "1") == "0":
+    setting = os.environ.get("FOOTPLAN_NUMBA", "auto")
+    if setting == "0":
         return None
     if name not in _LOADED:
         try:
@@ -48,4 +56,6 @@ def compiled(name: str) -> Any | None:
             _LOADED[name] = None
         else:
             _LOADED[name] = getattr(module, name)
+    if _LOADED[name] is None and setting == "1":
+        raise MissingDependencyError("numba", "fast", "FOOTPLAN_NUMBA=1 (the compiled kernels)")
     return _LOADED[name]

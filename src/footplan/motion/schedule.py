@@ -1,4 +1,4 @@
-"""The contact schedule of a plan as a sequence of phases, and how to evaluate each.
+"""The contact schedule of a plan: a sequence of phases in time, and how to evaluate each.
 
 * :class:`SinglePhase` — one foot on the ground, the motion of its stance curve.
 * :class:`DualPhase` — both feet, the moving-pivot motion of :mod:`footplan.dynamics.moving_pivot`.
@@ -17,12 +17,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.moving_pivot import DualPhaseMotion
+from footplan.dynamics.pivot_bases import load_ratio
 from footplan.dynamics.stance_motion import StanceMotion
 
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SinglePhase:
     """Foot ``step`` alone, from ``start_time_s`` to ``end_time_s`` (absolute).
 
@@ -48,7 +49,7 @@ class SinglePhase:
         return self.foot_y + e, ve, ae
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DualPhase:
     """Feet ``step`` (trailing) and ``step + 1`` (leading) together."""
 
@@ -68,16 +69,17 @@ class DualPhase:
     def lateral(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         y0, vy0 = self.lateral_start
         return self.motion.lateral(
-            y0, vy0, self.foot_y_trailing, self.foot_y_leading, t - self.start_time_s
+            y0, vy0, self.foot_y_trailing, self.foot_y_leading, times=t - self.start_time_s
         )
 
     def load_ratio(self, t: FloatArray) -> FloatArray:
         return self.motion.load_ratio(t - self.start_time_s)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class BlendPhase:
-    """A quintic per axis over [start, end], matching p, ṗ, p̈ at both ends (SPEC §6, demo).
+    """A quintic per axis over [start, end], matching p, ṗ, p̈ at both ends (the demo's blend,
+    ``docs/method.md`` §6).
 
     ``coefficients[axis]`` are c₀…c₅ of p(τ) = Σ c_i τ^i, τ = t − start.
     """
@@ -107,8 +109,6 @@ class BlendPhase:
         return self._axis(2, t)
 
     def load_ratio(self, t: FloatArray) -> FloatArray:
-        from footplan.dynamics.moving_pivot import load_ratio
-
         u = (np.asarray(t) - self.start_time_s) / (self.end_time_s - self.start_time_s)
         return load_ratio(u)
 

@@ -4,7 +4,7 @@ Evaluating stance by stance costs a few dozen numpy calls per phase; a plan has 
 Here every constant-ω piece of every single-support phase is one row — absolute start time,
 sagittal state (d₀ = x₀ − x_f, ẋ₀), lateral state (e₀ = y₀ − y_f, ė₀), ω and the foot — so
 that any set of times is evaluated with one ``searchsorted`` and the cosh/sinh closed forms of
-SPEC §3:  d(τ) = d₀ cosh ωτ + (ḋ₀/ω) sinh ωτ, the same for e.
+``docs/method.md`` §3:  d(τ) = d₀ cosh ωτ + (ḋ₀/ω) sinh ωτ, the same for e.
 """
 
 from __future__ import annotations

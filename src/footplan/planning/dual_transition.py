@@ -1,4 +1,4 @@
-"""Shooting solve of a dual-support transition (SPEC §6).
+"""Shooting solve of the dual-support transitions (``docs/method.md`` §6).
 
 The phase of length T starts on the forward phase curve of foot k at τ_s after apex k and must
 end on the backward curve of foot k+1 (the one through apex k+1), so every apex velocity is
@@ -8,7 +8,8 @@ still met. With T fixed, τ_s is the one unknown:
 
 Starting later means starting faster, so r increases with τ_s. Newton's method from the guess
 τ_sw − T/2 (the instant switch, centred), with the exact derivative of the phase map
-(:func:`footplan.phase_map.phase_map`), converges in about three evaluations; all transitions
+(:func:`footplan.dynamics.dual_phase_map.phase_map`), converges in about three evaluations; all
+transitions
 of a plan iterate together, each phase-map evaluation batched over those not yet converged.
 Should Newton fail for a transition, its root is bracketed by stepping out from the guess and
 found by Brent's method to 1e-14 s. When no start works, the longest T that fits is found by
@@ -17,45 +18,28 @@ bisection and reported.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
 
-from footplan.dynamics.dual_phase_map import BasisBank, dual_motions, phase_map
-from footplan.dynamics.moving_pivot import BasisCache, DualPhaseMotion, check_moving_forward
+from footplan.dynamics.dual_phase_map import dual_motions, phase_map
+from footplan.dynamics.moving_pivot import check_moving_forward
+from footplan.dynamics.pivot_bases import BasisBank, BasisCache, prepare_caches
 from footplan.dynamics.stance_motion import StanceMotion
+from footplan.dynamics.surface import PiecewiseLinearSurface
 from footplan.errors import DualSupportTooLongError
 from footplan.kernels import compiled
-from footplan.planning.transition import Switch
-
-
-@dataclass(frozen=True)
-class DualSwitch:
-    """A solved dual-support transition k → k+1.
-
-    ``start_after_apex`` is τ_s (from apex k to the phase start); ``end_before_apex`` the time
-    from the phase end to apex k+1; ``motion`` the CoM during the phase.
-    """
-
-    start_after_apex: float
-    duration: float
-    end_before_apex: float
-    start_x: float
-    start_velocity: float
-    end_x: float
-    end_velocity: float
-    motion: DualPhaseMotion
+from footplan.planning.curves import CurvePair
+from footplan.planning.transition import Handover, Switch
+from footplan.scenario.model import Scenario
 
 
 def _slope(
-    forward: StanceMotion,
-    backward: StanceMotion,
-    x0: float,
-    v0: float,
-    x_end: float,
-    v_end: float,
+    curves: CurvePair,
+    start: tuple[float, float],
+    end: tuple[float, float],
     jac: list[float],
 ) -> tuple[float, float] | None:
     """(r, dr/dτ) from one phase-map evaluation (``None`` past apex k+1).
@@ -63,6 +47,8 @@ def _slope(
     dr/dτ = (∂ẋ_e − (dẋ_{k+1}/dx) ∂x_e) · (ẋ₀, ẍ₀), with ∂(x_e, ẋ_e)/∂(x₀, ẋ₀) the phase's
     Jacobian and dẋ/dx = ẍ/ẋ along the backward curve.
     """
+    forward, backward = curves.forward, curves.backward
+    (x0, v0), (x_end, v_end) = start, end
     if x_end >= backward.foot_x:
         return None
     a0 = forward.acceleration_at(x0)
@@ -79,12 +65,9 @@ def _residual(
     x0, v0 = forward.state_at_time(tau)
     result = phase_map([cache], np.array([x0]), np.array([v0]), record=False)
     out = _slope(
-        forward,
-        backward,
-        x0,
-        v0,
-        float(result.x_end[0]),
-        float(result.v_end[0]),
+        CurvePair(forward, backward),
+        (x0, v0),
+        (float(result.x_end[0]), float(result.v_end[0])),
         result.jacobian[0].tolist(),
     )
     return None if out is None else out[0]
@@ -110,13 +93,13 @@ def _bracket(
                 return None
             hi, r_hi, step = lo, r_lo, 2.0 * step
         if r_hi is None:  # the boundary of validity, not a sign change: search inside
-            return _bracket_below_limit(forward, backward, cache, lo, hi)
+            return _bracket_below_limit(forward, backward, cache, (lo, hi))
         return lo, hi
     while True:
         hi = min(lo + step, tau_max)
         r_hi = _residual(hi, forward, backward, cache)
         if r_hi is None:
-            return _bracket_below_limit(forward, backward, cache, lo, hi)
+            return _bracket_below_limit(forward, backward, cache, (lo, hi))
         if r_hi >= 0.0:
             return lo, hi
         if hi == tau_max:
@@ -125,9 +108,11 @@ def _bracket(
 
 
 def _bracket_below_limit(
-    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, lo: float, hi: float
+    forward: StanceMotion, backward: StanceMotion, cache: BasisCache, interval: tuple[float, float]
 ) -> tuple[float, float] | None:
-    """r(lo) < 0 and the phase from ``hi`` overshoots apex k+1: look for r ≥ 0 in between."""
+    """r(lo) < 0 and the phase from ``hi`` overshoots apex k+1 (``interval`` = (lo, hi)):
+    look for r ≥ 0 in between."""
+    lo, hi = interval
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         r = _residual(mid, forward, backward, cache)
@@ -143,65 +128,108 @@ def _bracket_below_limit(
 
 
 NEWTON_TOLERANCE_S = 1e-11  # predicted error of τ_s left after the last Newton step
-Job = tuple[StanceMotion, StanceMotion, Switch, BasisCache]  # forward, backward, instant, phase
 
 
-def solve_dual_transitions(jobs: Sequence[Job]) -> list[DualSwitch]:
-    """Solve transitions k → k+1 (forward curve of k, backward curve through apex k+1, the
-    instant switch, and the phase's :class:`BasisCache`), all together.
+@dataclass(frozen=True)
+class DualJob:
+    """One dual transition to solve: its curves, its instant switch (for the first guess) and
+    the collocation bases of its phase (which fix its length)."""
 
-    :func:`footplan.moving_pivot.prepare_caches` can fill the caches in one solve beforehand.
-    Raises :class:`DualSupportTooLongError` for the first transition whose phase does not fit.
+    curves: CurvePair
+    instant: Switch
+    cache: BasisCache
+
+
+def dual_handovers(
+    surface: PiecewiseLinearSurface,
+    scenario: Scenario,
+    curves: Sequence[CurvePair],
+    switches: Sequence[Switch],
+) -> tuple[Handover, ...]:
+    """The hand-over of every transition: its dual phase where the scenario enables the dynamic
+    model (length ``duration_s``, or ``fraction`` of the instant-switch step), else the instant
+    switch. The bases of all phases are solved in one stacked call before the shooting."""
+    jobs: dict[int, DualJob] = {}
+    for k, (pair, switch) in enumerate(zip(curves, switches, strict=True)):
+        settings = scenario.dual_support_of(k)
+        if not settings.enabled or settings.model != "dynamic":
+            continue
+        duration = settings.duration_s
+        if duration is None:
+            duration = settings.fraction * switch.step_duration_s
+        a, b = scenario.steps[k], scenario.steps[k + 1]
+        cache = BasisCache(
+            surface=surface,
+            duration=duration,
+            trailing=(a.x, 0.0, a.foot_z),
+            leading=(b.x, 0.0, b.foot_z),
+            gravity=scenario.gravity,
+            step=k,
+        )
+        jobs[k] = DualJob(pair, switch, cache)
+    prepare_caches([job.cache for job in jobs.values()])
+    solved = dict(zip(jobs, solve_dual_transitions(list(jobs.values())), strict=True))
+    return tuple(solved.get(k, Handover.instant(sw)) for k, sw in enumerate(switches))
+
+
+def solve_dual_transitions(jobs: Sequence[DualJob]) -> list[Handover]:
+    """Solve the dual transitions ``jobs`` together: the phase of each starts on its forward
+    curve and ends on its backward curve.
+
+    :func:`footplan.dynamics.pivot_bases.prepare_caches` can fill the caches in one solve
+    beforehand. Raises :class:`DualSupportTooLongError` for the first transition whose phase
+    does not fit.
     """
     if not jobs:
         return []
-    caches = [job[3] for job in jobs]
+    caches = [job.cache for job in jobs]
     bank = BasisBank(caches) if compiled("phase_map") is not None else None  # arrays for numba
     taus = [
-        tau if tau is not None else _fallback(*job)
+        tau if tau is not None else _fallback(job)
         for tau, job in zip(_newton(jobs, bank), jobs, strict=True)
     ]
-    starts = [job[0].state_at_time(tau) for job, tau in zip(jobs, taus, strict=True)]
+    starts = [job.curves.forward.state_at_time(tau) for job, tau in zip(jobs, taus, strict=True)]
     motions = dual_motions(
         caches, np.array([s[0] for s in starts]), np.array([s[1] for s in starts]), bank=bank
     )
     out = []
-    for (_, backward, _, cache), tau, (x0, v0), motion in zip(
-        jobs, taus, starts, motions, strict=True
-    ):
+    for job, tau, (x0, v0), motion in zip(jobs, taus, starts, motions, strict=True):
         check_moving_forward(motion)
-        x_end, v_end = motion.end_state
+        x_end, _ = motion.end_state
+        backward = job.curves.backward
         out.append(
-            DualSwitch(
-                start_after_apex=tau,
-                duration=cache.duration,
-                end_before_apex=-backward.time_at(x_end),
-                start_x=x0,
-                start_velocity=v0,
-                end_x=x_end,
-                end_velocity=v_end,
-                motion=motion,
+            Handover(
+                out_time_s=tau,
+                out_x=x0,
+                out_velocity=v0,
+                in_time_s=backward.time_at(x_end),
+                in_x=x_end,
+                in_velocity=backward.velocity_at(x_end),
+                dual=motion,
             )
         )
     return out
 
 
-def _newton(jobs: Sequence[Job], bank: BasisBank | None) -> list[float | None]:
+def _newton(jobs: Sequence[DualJob], bank: BasisBank | None) -> list[float | None]:
     """Newton iterations on r(τ) from the centred guesses, every transition at once
     (quadratic: ~3 evaluations, stopping once the predicted error is below 1e-11 s); ``None``
     for a transition whose iterates leave the valid range or do not converge in 10 (the caller
     then brackets its root and uses Brent's method)."""
     taus: list[float | None] = [None] * len(jobs)
-    tau = [min(max(i.time_after_apex - 0.5 * c.duration, 0.0), f.time_high) for f, _, i, c in jobs]
+    tau = [
+        min(max(j.instant.out_time_s - 0.5 * j.cache.duration, 0.0), j.curves.forward.time_high)
+        for j in jobs
+    ]
     last_step = [float("inf")] * len(jobs)
     active = list(range(len(jobs)))
     for _ in range(10):
         if not active:
             break
-        starts = [jobs[j][0].state_at_time(tau[j]) for j in active]
+        starts = [jobs[j].curves.forward.state_at_time(tau[j]) for j in active]
         subset = bank.select(active) if bank and len(active) < len(jobs) else bank
         result = phase_map(
-            [jobs[j][3] for j in active],
+            [jobs[j].cache for j in active],
             np.array([s[0] for s in starts]),
             np.array([s[1] for s in starts]),
             record=False,
@@ -212,8 +240,8 @@ def _newton(jobs: Sequence[Job], bank: BasisBank | None) -> list[float | None]:
         )
         still = []
         for j, (x0, v0), (x_end, v_end, jac) in zip(active, starts, ends, strict=True):
-            forward, backward = jobs[j][0], jobs[j][1]
-            out = _slope(forward, backward, x0, v0, x_end, v_end, jac)
+            forward = jobs[j].curves.forward
+            out = _slope(jobs[j].curves, (x0, v0), (x_end, v_end), jac)
             if out is None or out[1] <= 0.0:
                 continue
             step = out[0] / out[1]
@@ -233,22 +261,14 @@ def _newton(jobs: Sequence[Job], bank: BasisBank | None) -> list[float | None]:
     return taus
 
 
-def _fallback(
-    forward: StanceMotion, backward: StanceMotion, instant: Switch, cache: BasisCache
-) -> float:
+def _fallback(job: DualJob) -> float:
     """τ_s by bracketing and Brent's method, or :class:`DualSupportTooLongError`."""
-    surface, duration, step = cache.surface, cache.duration, cache.step
-    trailing, leading, gravity = cache.trailing, cache.leading, cache.gravity
-    guess = instant.time_after_apex - 0.5 * duration
+    forward, backward, cache = job.curves.forward, job.curves.backward, job.cache
+    duration, step = cache.duration, cache.step
+    guess = job.instant.out_time_s - 0.5 * duration
     bracket = _bracket(forward, backward, cache, guess)
     if bracket is None:
-        longest = _longest_phase(
-            lambda length: BasisCache(surface, length, trailing, leading, gravity, step),
-            forward,
-            backward,
-            instant,
-            duration,
-        )
+        longest = _longest_phase(job)
         raise DualSupportTooLongError(
             f"transition {step} → {step + 1}: a dual-support phase of {duration:.4f} s does not "
             f"fit: no start on the curve of foot {step} ends on the curve through apex "
@@ -257,7 +277,7 @@ def _fallback(
             duration_s=duration,
             longest_duration_s=longest,
             remedy=(
-                f"set steps[{step + 1}].dual_support.duration (or [dual_support].duration) "
+                f"set steps[{step + 1}].dual_support.duration_s (or dual_support.duration_s) "
                 f"to at most {longest:.4f} s, or a smaller fraction"
             ),
         )
@@ -270,19 +290,22 @@ def _fallback(
     return float(brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200))
 
 
-def _longest_phase(
-    cache_for: Callable[[float], BasisCache],
-    forward: StanceMotion,
-    backward: StanceMotion,
-    instant: Switch,
-    duration: float,
-) -> float:
+def _longest_phase(job: DualJob) -> float:
     """The longest phase (s, to 0.1 ms) for which the shooting has a solution (bisection)."""
-    lo, hi = 0.0, duration
+    c = job.cache
+    lo, hi = 0.0, c.duration
     while hi - lo > 1e-4:
         mid = 0.5 * (lo + hi)
-        guess = instant.time_after_apex - 0.5 * mid
-        if _bracket(forward, backward, cache_for(mid), guess) is None:
+        guess = job.instant.out_time_s - 0.5 * mid
+        shorter = BasisCache(
+            surface=c.surface,
+            duration=mid,
+            trailing=c.trailing,
+            leading=c.leading,
+            gravity=c.gravity,
+            step=c.step,
+        )
+        if _bracket(job.curves.forward, job.curves.backward, shorter, guess) is None:
             hi = mid
         else:
             lo = mid

@@ -1,4 +1,4 @@
-"""Footholds read from the terrain (SPEC §7, last paragraph; SPEC §8).
+"""Footholds read from the terrain (``docs/method.md`` §7, last paragraph, and §9).
 
 A step whose ``z`` is omitted stands on the terrain at (x_k, y_k); its normal and friction come
 from the terrain there unless the step sets them. For steps after the first, y_k is solved by the
@@ -10,12 +10,49 @@ exactly, so the lateral apex speed is zero at the converged footholds).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import numpy as np
 
+from footplan.errors import InfeasiblePlanError
+from footplan.results.records import Plan
 from footplan.scenario.model import Scenario, StepSpec
+
+MAX_FOOTHOLD_ITERATIONS = 60
+FOOTHOLD_TOLERANCE_M = 1e-12
+
+
+def plan_on_terrain(scenario: Scenario, plan_resolved: Callable[[Scenario], Plan]) -> Plan:
+    """Plan with footholds on the terrain: ``plan_resolved`` plans a scenario whose footholds
+    all have their z; on laterally varying terrain it is repeated at the solved y until the
+    footholds move by at most 1e-12 m. Heights, normals and friction that do not vary with y
+    are right at the first pass."""
+    t_start = time.perf_counter()
+    terrain = scenario.terrain
+    foot_y = initial_foot_y(scenario)
+    gap = float("inf")
+    for iteration in range(1, MAX_FOOTHOLD_ITERATIONS + 1):
+        resolved = resolve_footholds(scenario, foot_y)
+        result = plan_resolved(resolved)
+        if terrain is None:
+            return result
+        foot_y = [s.foot_position_world[1] for s in result.steps]
+        gap = foothold_gap(resolved, scenario, foot_y) if terrain.depends_on_y else 0.0
+        if gap <= FOOTHOLD_TOLERANCE_M:
+            diagnostics = replace(
+                result.diagnostics,
+                foothold_iterations=iteration,
+                compute_time_s=time.perf_counter() - t_start,
+            )
+            return replace(result, diagnostics=diagnostics)
+    raise InfeasiblePlanError(
+        f"the footholds read from the terrain at the solved lateral positions did not settle in "
+        f"{MAX_FOOTHOLD_ITERATIONS} plans (last change {gap:.2e} m)",
+        step=None,
+        remedy="give the lateral position y or the height z of the steps on steep lateral terrain",
+    )
 
 
 def initial_foot_y(scenario: Scenario) -> list[float]:

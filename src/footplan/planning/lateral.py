@@ -1,4 +1,4 @@
-"""Lateral foot placement (SPEC §7, paper Eq. 13).
+"""Lateral foot placement (``docs/method.md`` §7, paper Eq. 13).
 
 The lateral motion follows the sagittal time profile: on stance foot j, ÿ = ω(t)² (y − y_j)
 with the ω of the segment the CoM is on. Over a stance interval the state e = y − y_j, ė = ẏ
@@ -19,17 +19,19 @@ would leave it is an error, never a clamp.
 from __future__ import annotations
 
 import bisect
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
-from footplan.dynamics.moving_pivot import CHEBYSHEV_ORDER, DualPhaseMotion, fill_node_kinematics
-from footplan.dynamics.stance_motion import Matrix2, StanceMotion
+from footplan.dynamics.moving_pivot import DualPhaseMotion, fill_node_kinematics
+from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER
+from footplan.dynamics.stance_motion import Matrix2
 from footplan.errors import Interval, LateralPlacementError, LateralSpeedError
-from footplan.scenario.model import LateralSettings, Side, StepSpec
+from footplan.planning.curves import Timeline
+from footplan.scenario.model import LateralSettings, Scenario, Side, StepSpec
 
 FloatArray = NDArray[np.float64]
 _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
@@ -76,41 +78,67 @@ def allowed_y(side_next: Side, y_prev: float, settings: LateralSettings) -> Inte
 
 
 @dataclass(frozen=True)
-class Handover:
-    """How support passes from foot k to foot k+1, as the lateral solve needs it.
-
-    ``time_out`` is when foot k's single support ends (relative to apex k), ``time_in`` when
-    foot k+1's begins (relative to apex k+1, ≤ 0); ``dual`` the dual-support motion between
-    them, ``None`` for an instant switch (then both are the switch time).
+class LateralSolution:
+    """The lateral result of every step, the sides, and the CoM lateral state (y, ẏ) where each
+    foot's single support ends (``out_state[k]``) and where foot k+1's begins (``in_state[k]``).
     """
 
-    time_out: float
-    time_in: float
-    dual: DualPhaseMotion | None = None
-
-
-@dataclass(frozen=True)
-class LateralSolution:
     steps: tuple[LateralStep, ...]
+    sides: tuple[Side, ...]
     out_state: tuple[tuple[float, float], ...]  # (y, ẏ) when foot k's single support ends
     in_state: tuple[tuple[float, float], ...]  # (y, ẏ) when foot k+1's single support begins
 
 
-def solve_lateral(
-    steps: Sequence[StepSpec],
-    stances: Sequence[StanceMotion],
-    handovers: Sequence[Handover],
-    settings: LateralSettings,
-    step_sides: Sequence[Side],
-    apex_times: Sequence[float],
-) -> LateralSolution:
-    """Solve y_1 … y_{N−1} step by step (SPEC §7), through dual phases where there are any.
+@dataclass(frozen=True)
+class LateralRule:
+    """The lateral state where foot k+1's single support begins, affine in its y:
+    (y_in, ẏ_in) = (a + b y, c + d y), and the map ``phi`` over foot k+1 to its apex."""
+
+    a: float
+    b: float
+    c: float
+    d: float
+    phi: Matrix2
+
+    def apex_speed(self, y: float) -> float:
+        """ẏ at apex k+1 with foot k+1 at ``y``: Φ21 (y_in − y) + Φ22 ẏ_in."""
+        phi = self.phi
+        return float(phi[2] * (self.a + self.b * y - y) + phi[3] * (self.c + self.d * y))
+
+    def zero_apex_speed_y(self) -> float:
+        """The y with ẏ = 0 at apex k+1: −(Φ21 a + Φ22 c) / (Φ21 (b − 1) + Φ22 d)."""
+        phi = self.phi
+        return -(phi[2] * self.a + phi[3] * self.c) / (phi[2] * (self.b - 1.0) + phi[3] * self.d)
+
+
+@dataclass(frozen=True)
+class DualSpeedCheck:
+    """A dual phase whose lateral speed peak is wanted: its start (absolute, s), motion, the
+    CoM lateral state (y₀, ẏ₀) at its start and the feet's y."""
+
+    start_time_s: float
+    motion: DualPhaseMotion
+    y0: float
+    vy0: float
+    y_trailing: float
+    y_leading: float
+
+    @property
+    def key(self) -> tuple[float, float, float, float]:
+        return (self.y0, self.vy0, self.y_trailing, self.y_leading)
+
+
+def solve_lateral(scenario: Scenario, timeline: Timeline) -> LateralSolution:
+    """Solve y_1 … y_{N−1} step by step, through dual phases where there are any.
 
     Across a handover the state where foot k+1's single support begins is affine in y_{k+1}:
     (y_in, ẏ_in) = (A + B y_{k+1}, C + D y_{k+1}) — B = D = 0 for an instant switch; for a dual
     phase, y_{k+1} enters through the moving CoP. Then ẏ_apex = Φ21 (y_in − y_{k+1}) + Φ22 ẏ_in
     = 0 gives y_{k+1} = −(Φ21 A + Φ22 C) / (Φ21 (B − 1) + Φ22 D).
     """
+    steps, settings = scenario.steps, scenario.lateral
+    step_sides = sides(steps, settings)
+    stances, handovers, apex_times = timeline.stances, timeline.handovers, timeline.apex_times_s
     y0 = steps[0].y
     assert y0 is not None, "step 0 needs y (validated by the schema)"
     n = len(steps)
@@ -121,12 +149,12 @@ def solve_lateral(
     in_states: list[tuple[float, float]] = []
     # speed checks wait until the dual phases' node speeds are computed together; they run in
     # the order of the transitions, before any later width error
-    pending: list[tuple[int, list[tuple[float, float]], _DualCheck | None]] = []
+    pending: list[tuple[int, list[tuple[float, float]], DualSpeedCheck | None]] = []
 
     def run_checks() -> None:
         duals = [dual for _, _, dual in pending if dual is not None]
-        fill_node_kinematics([dual[1:] for dual in duals])
-        dual_peaks = iter(_dual_speed_peaks(duals))
+        fill_node_kinematics([(dual.motion, *dual.key) for dual in duals])
+        dual_peaks = iter(dual_speed_peaks(duals))
         for k, parts, dual in pending:
             if dual is not None:
                 parts.append(next(dual_peaks))
@@ -139,49 +167,42 @@ def solve_lateral(
     for k in range(n - 1):
         h = handovers[k]
         e, vy = apex_y[k] - foot_y[k], apex_vy[k]
-        e_out, vy_out = _apply(stances[k].lateral_transfer(0.0, h.time_out), e, vy)
+        e_out, vy_out = _apply(stances[k].lateral_transfer(0.0, h.out_time_s), e, vy)
         y_out = foot_y[k] + e_out
         if h.dual is None:
             a, b, c, d = y_out, 0.0, vy_out, 0.0
         else:
             a, b, c, d = h.dual.lateral_end_affine(y_out, vy_out, foot_y[k])
-        phi = stances[k + 1].lateral_transfer(h.time_in, 0.0)
+        phi = stances[k + 1].lateral_transfer(h.in_time_s, 0.0)
+        rule = LateralRule(a, b, c, d, phi)
         given = steps[k + 1].y
-        if given is None:
-            y_next = -(phi[2] * a + phi[3] * c) / (phi[2] * (b - 1.0) + phi[3] * d)
-        else:
-            y_next = given
-
-        def apex_speed(
-            y: float, a: float = a, b: float = b, c: float = c, d: float = d, phi: Matrix2 = phi
-        ) -> float:
-            return float(phi[2] * (a + b * y - y) + phi[3] * (c + d * y))
-
+        y_next = rule.zero_apex_speed_y() if given is None else given
         width = signed_width(step_sides[k + 1], foot_y[k], y_next)
         if not settings.min_step_width <= width <= settings.max_step_width:
             run_checks()
             raise _width_error(
                 k + 1,
                 step_sides[k + 1],
-                foot_y[k],
-                y_next,
-                width,
-                given is None,
-                settings,
-                apex_speed,
+                y_prev=foot_y[k],
+                y_next=y_next,
+                solved=given is None,
+                settings=settings,
+                rule=rule,
             )
         y_in, vy_in = a + b * y_next, c + d * y_next
         e_apex, vy_apex = _apply(phi, y_in - y_next, vy_in)
         parts = [
-            _shift(stances[k].lateral_speed_peak(e, vy, 0.0, h.time_out), apex_times[k]),
+            _shift(stances[k].lateral_speed_peak(e, vy, 0.0, h.out_time_s), apex_times[k]),
             _shift(
-                stances[k + 1].lateral_speed_peak(y_in - y_next, vy_in, h.time_in, 0.0),
+                stances[k + 1].lateral_speed_peak(y_in - y_next, vy_in, h.in_time_s, 0.0),
                 apex_times[k + 1],
             ),
         ]
         dual = None
         if h.dual is not None:
-            dual = (apex_times[k] + h.time_out, h.dual, y_out, vy_out, foot_y[k], y_next)
+            dual = DualSpeedCheck(
+                apex_times[k] + h.out_time_s, h.dual, y_out, vy_out, foot_y[k], y_next
+            )
         pending.append((k, parts, dual))
         foot_y.append(y_next)
         out_states.append((y_out, vy_out))
@@ -201,14 +222,10 @@ def solve_lateral(
         )
         for k in range(n)
     )
-    return LateralSolution(out, tuple(out_states), tuple(in_states))
+    return LateralSolution(out, step_sides, tuple(out_states), tuple(in_states))
 
 
-# (phase start time, motion, y₀, ẏ₀, y_k, y_{k+1}) of a dual phase whose speed is checked
-_DualCheck = tuple[float, DualPhaseMotion, float, float, float, float]
-
-
-def _dual_speed_peaks(duals: Sequence[_DualCheck]) -> list[tuple[float, float]]:
+def dual_speed_peaks(duals: Sequence[DualSpeedCheck]) -> list[tuple[float, float]]:
     """(max |ẏ|, absolute time) over each dual phase.
 
     ẏ and ÿ are known at the collocation nodes. From the node where |ẏ| is largest, |ẏ| still
@@ -223,10 +240,10 @@ def _dual_speed_peaks(duals: Sequence[_DualCheck]) -> list[tuple[float, float]]:
     """
     if not duals:
         return []
-    kin = [dual[1].node_kinematics(*dual[2:])[1] for dual in duals]
+    kin = [dual.motion.node_kinematics(*dual.key)[1] for dual in duals]
     vy = np.array([k[4] for k in kin])
     ay = np.array([k[5] for k in kin])
-    times = np.array([dual[1].duration for dual in duals])[:, None] * _NODES
+    times = np.array([dual.motion.duration for dual in duals])[:, None] * _NODES
     rows = np.arange(len(duals))
     i = np.argmax(np.abs(vy), axis=1)
     best, at = np.abs(vy[rows, i]), times[rows, i]
@@ -254,21 +271,23 @@ def _dual_speed_peaks(duals: Sequence[_DualCheck]) -> list[tuple[float, float]]:
         higher = exact > best[refine]
         best[refine] = np.where(higher, exact, best[refine])
         at[refine] = np.where(higher, t_star[refine], at[refine])
-    return [(float(v), dual[0] + float(t)) for v, t, dual in zip(best, at, duals, strict=True)]
+    return [
+        (float(v), dual.start_time_s + float(t)) for v, t, dual in zip(best, at, duals, strict=True)
+    ]
 
 
-def _lateral_velocity_at(duals: Sequence[_DualCheck], t: FloatArray) -> FloatArray:
+def _lateral_velocity_at(duals: Sequence[DualSpeedCheck], t: FloatArray) -> FloatArray:
     """ẏ of each dual phase at one time (relative to its start): the coefficients of the piece
     holding it · the rates of its solutions there (barycentric interpolation, as
     :meth:`DualPhaseMotion.lateral` evaluates them)."""
     rates, coefs = [], []
     for dual, t_j in zip(duals, t.tolist(), strict=True):
-        motion = dual[1]
+        motion = dual.motion
         starts = [piece.time_start for piece in motion.pieces]
         p = max(bisect.bisect_right(starts, t_j) - 1, 0)
         rates.append(motion.pieces[p].basis.rates)
-        coefs.append(motion.lateral_coefficients(*dual[2:])[p])
-    durations = np.array([dual[1].duration for dual in duals])
+        coefs.append(motion.lateral_coefficients(*dual.key)[p])
+    durations = np.array([dual.motion.duration for dual in duals])
     weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t / durations)
     at_t = np.einsum("mkn,mn->mk", np.array(rates), weights)
     return np.asarray(np.einsum("mk,mk->m", at_t, np.array(coefs)), dtype=float)
@@ -296,13 +315,14 @@ def _check_speed(k: int, speed: float, t: float, settings: LateralSettings) -> N
 def _width_error(
     step: int,
     side: Side,
+    *,
     y_prev: float,
     y_next: float,
-    width: float,
     solved: bool,
     settings: LateralSettings,
-    apex_speed: Callable[[float], float],
+    rule: LateralRule,
 ) -> LateralPlacementError:
+    width = signed_width(side, y_prev, y_next)
     allowed = allowed_y(side, y_prev, settings)
     bound = "min_step_width" if width < settings.min_step_width else "max_step_width"
     limit = getattr(settings, bound)
@@ -317,7 +337,7 @@ def _width_error(
         remedy = (
             f"set lateral.{bound} to {width:.4f} m or {'less' if width < limit else 'more'}, "
             f"or fix steps[{step}].y = {nearest:.4f} (the nearest allowed) and accept a lateral "
-            f"apex speed of {apex_speed(nearest):.4f} m/s"
+            f"apex speed of {rule.apex_speed(nearest):.4f} m/s"
         )
     else:
         what = (

@@ -1,4 +1,4 @@
-"""Sagittal step transitions: where and when the stance foot switches (SPEC §5).
+"""Sagittal step transitions: where and when the stance foot switches (``docs/method.md`` §5).
 
 The forward phase curve of foot k leaves apex k with speed v_k; the backward curve of foot k+1
 arrives at apex k+1 with v_{k+1}. Without dual support the foot switches where they cross,
@@ -23,23 +23,69 @@ import itertools
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from footplan.dynamics.exact_curve import CurvePiece, ExactCurve
+from footplan.dynamics.moving_pivot import DualPhaseMotion
 from footplan.dynamics.paper_curve import PaperCurve
+from footplan.dynamics.stance_motion import StanceMotion
 from footplan.errors import Interval, TransitionError
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Switch:
-    """Where the foot switches: position, speed, and the times along both curves.
-
-    ``time_after_apex`` is the time from apex k to the switch (> 0); ``time_before_apex`` the
-    time from the switch to apex k+1 (> 0).
-    """
+    """Where the foot switches instantly: the crossing of the two phase curves at ``x`` with
+    speed ``velocity``; ``out_time_s`` is its time relative to apex k (> 0), ``in_time_s`` its
+    time relative to apex k+1 (< 0). Times relative to an apex are signed throughout footplan:
+    positive after it, negative before."""
 
     x: float
     velocity: float
-    time_after_apex: float
-    time_before_apex: float
+    out_time_s: float
+    in_time_s: float
+
+    @property
+    def step_duration_s(self) -> float:
+        """Apex k to apex k+1 with this switch."""
+        return self.out_time_s - self.in_time_s
+
+
+@dataclass(frozen=True, kw_only=True)
+class Handover:
+    """How support passes from foot k to foot k+1: foot k's single support ends at
+    ``out_time_s`` (relative to apex k, > 0) in the state (``out_x``, ``out_velocity``); foot
+    k+1's begins at ``in_time_s`` (relative to apex k+1, < 0) in (``in_x``, ``in_velocity``).
+    ``dual`` is the dual-support motion between them (``None``: an instant switch, where the two
+    states are the switch's)."""
+
+    out_time_s: float
+    out_x: float
+    out_velocity: float
+    in_time_s: float
+    in_x: float
+    in_velocity: float
+    dual: DualPhaseMotion | None = None
+
+    @classmethod
+    def instant(cls, switch: Switch) -> Handover:
+        return cls(
+            out_time_s=switch.out_time_s,
+            out_x=switch.x,
+            out_velocity=switch.velocity,
+            in_time_s=switch.in_time_s,
+            in_x=switch.x,
+            in_velocity=switch.velocity,
+        )
+
+    @property
+    def dual_duration_s(self) -> float:
+        """The length of the dual phase (0 for an instant switch)."""
+        return 0.0 if self.dual is None else self.dual.duration
+
+    @property
+    def step_duration_s(self) -> float:
+        """Apex k to apex k+1."""
+        return self.out_time_s + self.dual_duration_s - self.in_time_s
 
 
 def _piece_at(curve: ExactCurve, x: float) -> CurvePiece:
@@ -65,13 +111,15 @@ def _crossing_intervals(
     return out
 
 
-def _d(x: float, pf: CurvePiece, xf: float, pb: CurvePiece, xb: float) -> float:
-    df, db = x - xf, x - xb
+def _d(x: float, pf: CurvePiece, pb: CurvePiece, feet: tuple[float, float]) -> float:
+    """D(x) on one interval: pieces ``pf`` (foot x_k) and ``pb`` (foot x_{k+1}) = ``feet``."""
+    df, db = x - feet[0], x - feet[1]
     return pf.orbital_energy + pf.omega**2 * df * df - pb.orbital_energy - pb.omega**2 * db * db
 
 
-def _d_slope(x: float, pf: CurvePiece, xf: float, pb: CurvePiece, xb: float) -> float:
-    return 2.0 * pf.omega**2 * (x - xf) - 2.0 * pb.omega**2 * (x - xb)
+def _d_slope(x: float, pf: CurvePiece, pb: CurvePiece, feet: tuple[float, float]) -> float:
+    """dD/dx on one interval (see :func:`_d`)."""
+    return 2.0 * pf.omega**2 * (x - feet[0]) - 2.0 * pb.omega**2 * (x - feet[1])
 
 
 def _bracketed_root(gamma: float, beta: float, alpha: float, width: float) -> float:
@@ -103,7 +151,7 @@ def d_range(forward: ExactCurve, backward: ExactCurve) -> tuple[float, float]:
 def find_switch_exact(
     forward: ExactCurve, backward: ExactCurve, *, step: int, next_apex_velocity: float
 ) -> Switch:
-    """The crossing of D(x) = 0 in (x_k, x_{k+1}), solved in closed form (SPEC §5.2).
+    """The crossing of D(x) = 0 in (x_k, x_{k+1}), solved in closed form (``docs/method.md`` §5).
 
     D is evaluated at every breakpoint of either curve to find the interval holding the sign
     change, where D is one quadratic; its root is polished by a bracketed Newton step.
@@ -120,16 +168,25 @@ def find_switch_exact(
             d_prev = d_next
             continue
         u = _bracketed_root(
-            d_prev, _d_slope(lo, pf, xf, pb, xb), pf.omega**2 - pb.omega**2, hi - lo
+            d_prev, _d_slope(lo, pf, pb, (xf, xb)), pf.omega**2 - pb.omega**2, hi - lo
         )
         x = lo + u
         for _ in range(2):  # Newton polish on the exact D, kept inside the bracket
-            slope = _d_slope(x, pf, xf, pb, xb)
+            slope = _d_slope(x, pf, pb, (xf, xb))
             if slope <= 0.0:
                 break
-            x = min(max(x - _d(x, pf, xf, pb, xb) / slope, lo), hi)
-        return Switch(x, forward.velocity_at(x), forward.time_at(x), -backward.time_at(x))
+            x = min(max(x - _d(x, pf, pb, (xf, xb)) / slope, lo), hi)
+        return _switch(forward, backward, x)
     raise AssertionError("unreachable: D(x_k) < 0 < D(x_{k+1}) brackets a root")
+
+
+def _switch(forward: StanceMotion, backward: StanceMotion, x: float) -> Switch:
+    return Switch(
+        x=x,
+        velocity=forward.velocity_at(x),
+        out_time_s=forward.time_at(x),
+        in_time_s=backward.time_at(x),
+    )
 
 
 def _d2(forward: ExactCurve, backward: ExactCurve, x: float) -> float:
@@ -148,8 +205,6 @@ def find_switch_paper(
     curve's nodes, take the first sign change and interpolate linearly. Returns ``None`` when
     the sampled curves do not cross inside (x_low, x_high).
     """
-    import numpy as np
-
     inside = (forward.x > x_low) & (forward.x < x_high)
     xs = np.concatenate(([x_low], forward.x[inside], [x_high]))
     diff = np.interp(xs, forward.x, forward.velocity) - np.interp(xs, backward.x, backward.velocity)
@@ -161,7 +216,7 @@ def find_switch_paper(
     x = float(x0 - d0 * (x1 - x0) / (d1 - d0)) if d1 != d0 else float(x0)
     if not x_low < x < x_high:
         return None
-    return Switch(x, forward.velocity_at(x), forward.time_at(x), -backward.time_at(x))
+    return _switch(forward, backward, x)
 
 
 def transition_error(

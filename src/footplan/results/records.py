@@ -1,47 +1,55 @@
-"""What :func:`footplan.plan` returns: per-step and per-transition data, diagnostics, samples."""
+"""What :func:`footplan.plan` returns: per-step and per-transition results, diagnostics, and the
+motion they come from (sampled by :meth:`Plan.sample`). ``plan.json`` uses these field names
+(:mod:`footplan.io.plan_json`)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from footplan._version import __version__
 from footplan.dynamics.stance_motion import StanceMotion
 from footplan.dynamics.surface import PiecewiseLinearSurface
-from footplan.motion.kinematics import sample_at
+from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import Phase
-from footplan.planning.swing import Swing
+from footplan.motion.swing_path import Swing
+from footplan.results.sampling import sample_motion, sample_times
 from footplan.results.trajectory import Trajectory
 from footplan.scenario.model import Scenario, Side
-from footplan.terrain.terrain import Terrain
+from footplan.terrain import Terrain
+
+Point = tuple[float, float, float]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class StepResult:
-    """Step k: its foothold (world frame, m), side, apex keyframe and stance interval."""
+    """Step k: its foothold (world frame, m) with its contact normal and μ, its side, the apex
+    keyframe, and the stance (single support) and contact intervals (absolute times, s)."""
 
     index: int
     side: Side
-    foot_position_world: tuple[float, float, float]
+    foot_position_world: Point
+    normal: Point
+    friction: float
     y_solved: bool
     apex_time_s: float
     apex_velocity: float
-    apex_com_position: tuple[float, float, float]
+    apex_com_position: Point
     apex_com_velocity_y: float
     step_width: float | None
     stance_start_time_s: float
     stance_end_time_s: float
+    contact_start_time_s: float
+    contact_end_time_s: float
     peak_com_speed_y: float
-    contact_start_time_s: float = 0.0
-    contact_end_time_s: float = 0.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DualSupportResult:
-    """The dual-support phase of a transition (times absolute, x of the CoM)."""
+    """The dual-support phase of a transition (times absolute, x of the CoM), its least friction
+    margin (N) and largest |internal force| (N) at the checked samples."""
 
     start_time_s: float
     end_time_s: float
@@ -55,7 +63,7 @@ class DualSupportResult:
         return self.end_time_s - self.start_time_s
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class QuinticResult:
     """The demo code's quintic blend over [window_start, window_end] (comparison model).
 
@@ -69,14 +77,15 @@ class QuinticResult:
     realisable: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TransitionResult:
     """The hand-over from step k to step k+1.
 
     For an instant switch, ``switch_*`` is where the two phase curves cross; with dual support
     it is the middle of the dual phase (load ratio s = 0.5). ``peak_velocity`` is the largest
     forward CoM speed between the two apexes; ``instant_switch_velocity`` the speed at the
-    crossing of the two curves, the peak an instant switch would have.
+    crossing of the two curves, the peak an instant switch would have. ``duration_s`` runs from
+    apex k to apex k+1.
     """
 
     from_step: int
@@ -84,7 +93,7 @@ class TransitionResult:
     switch_x: float
     switch_time_s: float
     switch_velocity: float
-    switch_com_position: tuple[float, float, float]
+    switch_com_position: Point
     switch_com_velocity_y: float
     duration_s: float
     peak_velocity: float
@@ -93,18 +102,26 @@ class TransitionResult:
     quintic: QuinticResult | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class VelocityJump:
-    """ż jumps by (a₂ − a₁)·ẋ where the CoM crosses a surface kink (an impulsive vertical force)."""
+    """ż jumps by (a₂ − a₁)·ẋ where the CoM crosses a surface kink at ``x`` (an impulsive
+    vertical force), at ``time_s`` during the ``phase`` ("single" or "dual") of ``step`` (the
+    trailing step in dual support)."""
 
     step: int
+    phase: str
     time_s: float
     x: float
     jump_vz: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PlanDiagnostics:
+    """How the plan was made and what it checked: method and time step, compute time and stage
+    timings (s), the vertical-velocity jumps at surface kinks, the largest lateral apex speed
+    (m/s), the least friction margin (N), the number of plans the terrain footholds took, the
+    leg-length range in contact (m) and the least CoM height above the terrain (m)."""
+
     method: str
     time_step_s: float | None
     compute_time_s: float
@@ -117,22 +134,32 @@ class PlanDiagnostics:
     min_com_terrain_clearance: float = float("nan")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Plan:
     """A solved plan.
 
     ``stances[k]`` is the single-support motion over foot k (time relative to apex k);
-    ``phases`` the contact schedule in time order, which :meth:`sample` evaluates.
+    ``motion`` the contact schedule, footholds and swings, which :meth:`sample` evaluates.
     """
 
     scenario: Scenario
-    surface: PiecewiseLinearSurface
     steps: tuple[StepResult, ...]
     transitions: tuple[TransitionResult, ...]
     diagnostics: PlanDiagnostics
+    motion: PlanMotion = field(repr=False)
     stances: tuple[StanceMotion, ...] = field(repr=False)
-    phases: tuple[Phase, ...] = field(repr=False)
-    swings: tuple[Swing, ...] = field(default=(), repr=False)
+
+    @property
+    def surface(self) -> PiecewiseLinearSurface:
+        return self.motion.surface
+
+    @property
+    def phases(self) -> tuple[Phase, ...]:
+        return self.motion.phases
+
+    @property
+    def swings(self) -> tuple[Swing, ...]:
+        return self.motion.swings
 
     @property
     def terrain(self) -> Terrain | None:
@@ -147,115 +174,9 @@ class Plan:
         return self.diagnostics.method
 
     def sample(self, rate_hz: float = 1000.0) -> Trajectory:
-        """CoM position, velocity, acceleration at ``rate_hz`` from apex 0 to the last apex."""
-        if not rate_hz > 0.0:
-            raise ValueError("rate_hz must be positive")
-        count = int(np.floor(self.duration_s * rate_hz + 1e-9)) + 1
-        times = np.arange(count) / rate_hz
-        if times[-1] < self.duration_s - 1e-12:
-            times = np.append(times, self.duration_s)
-        return sample_at(self, times, rate_hz)
+        """CoM, forces and feet at ``rate_hz`` from apex 0 to the last apex (included)."""
+        return sample_motion(self.motion, sample_times(self.duration_s, rate_hz), rate_hz)
 
-    def sample_times(self, times: Sequence[float] | np.ndarray) -> Trajectory:
+    def sample_times(self, times: Sequence[float] | NDArray[np.float64]) -> Trajectory:
         """Evaluate the plan at arbitrary times in [0, duration]."""
-        return sample_at(self, times, 0.0)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The content of ``plan.json``."""
-        d = self.diagnostics
-        return {
-            "footplan_version": __version__,
-            "scenario": self.scenario.name,
-            "method": d.method,
-            "time_step_s": d.time_step_s,
-            "compute_time_s": d.compute_time_s,
-            "timings_s": d.timings_s,
-            "gravity": self.scenario.gravity,
-            "mass": self.scenario.mass,
-            "duration_s": self.duration_s,
-            "steps": [
-                {
-                    "index": s.index,
-                    "side": s.side,
-                    "foot": list(s.foot_position_world),
-                    "y_solved": s.y_solved,
-                    "apex_time": s.apex_time_s,
-                    "apex_velocity": s.apex_velocity,
-                    "apex_com": list(s.apex_com_position),
-                    "apex_com_vy": s.apex_com_velocity_y,
-                    "step_width": s.step_width,
-                    "stance_start_time": s.stance_start_time_s,
-                    "stance_end_time": s.stance_end_time_s,
-                    "contact_start_time": s.contact_start_time_s,
-                    "contact_end_time": s.contact_end_time_s,
-                    "normal": list(self.scenario.normal_of(s.index)),
-                    "friction": self.scenario.friction_of(s.index),
-                    "peak_com_speed_y": s.peak_com_speed_y,
-                }
-                for s in self.steps
-            ],
-            "transitions": [
-                {
-                    "from_step": t.from_step,
-                    "to_step": t.to_step,
-                    "switch_x": t.switch_x,
-                    "switch_time": t.switch_time_s,
-                    "switch_velocity": t.switch_velocity,
-                    "switch_com": list(t.switch_com_position),
-                    "switch_com_vy": t.switch_com_velocity_y,
-                    "duration": t.duration_s,
-                    "peak_velocity": t.peak_velocity,
-                    "instant_switch_velocity": t.instant_switch_velocity,
-                    "dual_support": None
-                    if t.dual_support is None
-                    else {
-                        "start_time": t.dual_support.start_time_s,
-                        "end_time": t.dual_support.end_time_s,
-                        "start_x": t.dual_support.start_x,
-                        "end_x": t.dual_support.end_x,
-                        "duration": t.dual_support.duration_s,
-                        "min_friction_margin": t.dual_support.min_friction_margin,
-                        "max_internal_force": t.dual_support.max_internal_force,
-                    },
-                    "quintic": None
-                    if t.quintic is None
-                    else {
-                        "window_start": t.quintic.window_start_s,
-                        "window_end": t.quintic.window_end_s,
-                        "max_moment_residual": t.quintic.max_moment_residual,
-                        "realisable": t.quintic.realisable,
-                    },
-                }
-                for t in self.transitions
-            ],
-            "com_surface": {
-                "points": [
-                    [x, z]
-                    for x, z in zip(
-                        self.surface.breakpoints_x, self.surface.breakpoints_z, strict=True
-                    )
-                ]
-            },
-            "min_friction_margin": d.min_friction_margin,
-            "foothold_iterations": d.foothold_iterations,
-            "leg_length_range": list(d.leg_length_range),
-            "min_com_terrain_clearance": d.min_com_terrain_clearance,
-            "swings": [
-                {
-                    "step": w.step,
-                    "side": w.side,
-                    "lift_off_time": w.lift_off_time_s,
-                    "touch_down_time": w.touch_down_time_s,
-                    "start": list(w.start),
-                    "end": list(w.end),
-                    "lift_height": w.lift_height,
-                    "peak_speed": w.peak_speed,
-                    "min_clearance": w.min_clearance,
-                }
-                for w in self.swings
-            ],
-            "vertical_velocity_jumps": [
-                {"step": j.step, "time": j.time_s, "x": j.x, "jump_vz": j.jump_vz}
-                for j in d.vertical_velocity_jumps
-            ],
-        }
+        return sample_motion(self.motion, times, 0.0)

@@ -1,4 +1,5 @@
-"""Time-stamped samples of a plan (SPEC §8): CoM motion, contact schedule, CoP and forces.
+"""Time-stamped samples of a plan (``docs/method.md`` §8): CoM motion, contact schedule, CoP,
+forces, feet and legs.
 
 z comes from the surface: ż = h'(x) ẋ and z̈ = h'(x) ẍ + h''(x) ẋ² (the impulsive part at a
 breakpoint is reported in the plan's diagnostics, not sampled).
@@ -58,7 +59,7 @@ CSV_COLUMNS = (
 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Trajectory:
     """Samples at ``rate_hz`` (world frame; m, m/s, m/s², N, N·m).
 

@@ -1,4 +1,5 @@
-"""Scenario generators: the kinds of terrain the paper and its demo walked over (SPEC §9).
+"""Scenario generators: the kinds of terrain the paper and its demo walked over (``docs/method.md``
+§9).
 
 Each returns a scenario mapping (the schema of :mod:`footplan.scenario.schema`), reproducible from
 its

@@ -1,7 +1,9 @@
-"""The scenario: what the designer gives (SPEC §2), as frozen dataclasses.
+"""The scenario: what the designer gives (``docs/method.md`` §1), as frozen dataclasses.
 
-A :class:`Scenario` is built from a file or a dictionary by :mod:`footplan.scenario.schema`, which
-validates it once; the solvers trust it. Units are SI (m, s, kg, m/s²).
+A :class:`Scenario` is built from a file or a dictionary by :mod:`footplan.scenario.schema`,
+which validates it once; the solvers trust it. Units are SI (m, s, kg, m/s²). Every field has
+the name of the scenario file's key (``[com_surface] min_clearance`` is
+``scenario.com_surface.min_clearance``).
 """
 
 from __future__ import annotations
@@ -9,26 +11,35 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from footplan.terrain.terrain import Terrain
+from footplan.terrain import Terrain
 
 Side = Literal["left", "right"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
+class DualSupportOverride:
+    """Per-transition dual-support settings; ``None`` fields keep the scenario's."""
+
+    enabled: bool | None = None
+    fraction: float | None = None
+    duration_s: float | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
 class StepSpec:
     """One foothold and its apex keyframe.
 
     ``x`` and ``z`` are the sagittal position and height of the foothold (its CoP) in the world
-    frame; ``y`` its lateral position, ``None`` when the planner solves it (SPEC §7);
-    ``apex_velocity`` the forward CoM speed v_k > 0 when the CoM passes over the foot (x = x_k).
-    ``z`` is ``None`` when it is read from the terrain at (x, y) — at the solved y for later
-    steps. ``friction`` (μ) and ``normal`` (unit contact normal) default to the terrain's at the
-    foothold, else the scenario's;
-    ``dual_support`` overrides the dual-support phase of the transition *into* this step.
+    frame; ``y`` its lateral position, ``None`` when the planner solves it (``docs/method.md``
+    §5); ``apex_velocity`` the forward CoM speed v_k > 0 when the CoM passes over the foot
+    (x = x_k). ``z`` is ``None`` when it is read from the terrain at (x, y) — at the solved y
+    for later steps. ``friction`` (μ) and ``normal`` (unit contact normal) default to the
+    terrain's at the foothold, else the scenario's; ``dual_support`` overrides the dual-support
+    phase of the transition *into* this step.
     """
 
     x: float
-    z: float | None
+    z: float | None = None
     apex_velocity: float
     y: float | None = None
     friction: float | None = None
@@ -39,20 +50,13 @@ class StepSpec:
     def foot_z(self) -> float:
         """z of the foothold; the planner resolves omitted ones from the terrain first."""
         if self.z is None:
-            raise ValueError("this step's z comes from the terrain: resolve_footholds() first")
+            raise ValueError("this step's z comes from the terrain: resolve the footholds first")
         return self.z
 
 
-@dataclass(frozen=True)
-class SurfacePoints:
-    """A piecewise-linear CoM surface z = h(x) through ``points`` (x strictly increasing)."""
-
-    points: tuple[tuple[float, float], ...]
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class AutoSurface:
-    """The authors' automatic surface (SPEC §2.3).
+    """The authors' automatic surface (``docs/method.md`` §1).
 
     Apex height over foot k is z_k + ``height``; between two apexes two straight lines through a
     kink at the sagittal mid-point, lowered by ``dip`` below the mean of the two apex heights.
@@ -62,12 +66,27 @@ class AutoSurface:
     dip: float = 0.03
 
 
-SurfaceSpec = SurfacePoints | AutoSurface
+@dataclass(frozen=True, kw_only=True)
+class ComSurfaceSettings:
+    """The CoM surface of motion z = h(x) (paper Eq. 7): through ``points`` (x strictly
+    increasing), or the ``auto`` construction (the default when neither is given); and the
+    least height of the CoM above the terrain, ``min_clearance`` (m)."""
+
+    points: tuple[tuple[float, float], ...] | None = None
+    auto: AutoSurface | None = None
+    min_clearance: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.points is not None and self.auto is not None:
+            raise ValueError("a CoM surface has points or an auto construction, not both")
+        if self.points is None and self.auto is None:
+            object.__setattr__(self, "auto", AutoSurface())
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LateralSettings:
-    """Initial lateral state at apex 0 and the bounds of the lateral solve (SPEC §7).
+    """Initial lateral state at apex 0 and the bounds of the lateral solve (``docs/method.md``
+    §5).
 
     Step width is the signed lateral distance y_left − y_right between consecutive feet; it must
     lie in [``min_step_width``, ``max_step_width``]. ``max_com_speed_y`` bounds |ẏ| of the CoM.
@@ -82,18 +101,9 @@ class LateralSettings:
     first_side: Side | None = None
 
 
-@dataclass(frozen=True)
-class DualSupportOverride:
-    """Per-transition dual-support settings; ``None`` fields keep the scenario's."""
-
-    enabled: bool | None = None
-    fraction: float | None = None
-    duration_s: float | None = None
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DualSupportSettings:
-    """Dual-support (multi-contact) transitions, SPEC §6.
+    """Dual-support (multi-contact) transitions, ``docs/method.md`` §7.
 
     The phase lasts ``duration_s`` when given, else ``fraction`` of the step's duration with an
     instant switch (apex to apex). ``model`` is ``"dynamic"`` (the moving-pivot pendulum, forces
@@ -109,18 +119,18 @@ class DualSupportSettings:
     quintic_window: float = 0.4
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SwingSettings:
-    """Swing-foot trajectories (SPEC §8): clearance over the terrain between the footholds (m),
-    maximum foot speed (m/s), and the radius around each foothold where the foot is taking off
-    or landing and the clearance does not apply (m)."""
+    """Swing-foot trajectories (``docs/method.md`` §9): clearance over the terrain between the
+    footholds (m), maximum foot speed (m/s), and the radius around each foothold where the foot
+    is taking off or landing and the clearance does not apply (m)."""
 
     clearance: float = 0.1
     max_speed: float = 10.0
     contact_radius: float = 0.05
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LegSettings:
     """Leg-length bounds (m; ``None``: not checked) and the hip: CoM + ``hip_offset`` (world
     frame, m), each hip ±``hip_width``/2 laterally towards its side."""
@@ -131,7 +141,7 @@ class LegSettings:
     hip_width: float = 0.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
     """A whole planning request."""
 
@@ -141,17 +151,16 @@ class Scenario:
     mass: float = 60.0
     friction: float = 0.6
     normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    com_surface: SurfaceSpec = field(default_factory=AutoSurface)
+    com_surface: ComSurfaceSettings = field(default_factory=ComSurfaceSettings)
     lateral: LateralSettings = field(default_factory=LateralSettings)
     dual_support: DualSupportSettings = field(default_factory=DualSupportSettings)
     terrain: Terrain | None = None
     swing: SwingSettings = field(default_factory=SwingSettings)
     legs: LegSettings = field(default_factory=LegSettings)
-    com_clearance: float = 0.3
 
     def friction_of(self, k: int) -> float:
-        """μ of step k (its own, else the scenario's; terrain values are filled in by
-        :func:`footplan.footholds.resolve_footholds`)."""
+        """μ of step k (its own, else the scenario's; terrain values are filled in when the
+        footholds are resolved, :func:`footplan.planning.footholds.resolve_footholds`)."""
         mu = self.steps[k].friction
         return self.friction if mu is None else mu
 
@@ -167,11 +176,9 @@ class Scenario:
         o = self.steps[k + 1].dual_support
         if o is None:
             return base
-        duration = (
-            o.duration_s
-            if o.duration_s is not None
-            else (None if o.fraction is not None else base.duration_s)
-        )
+        duration: float | None = o.duration_s
+        if duration is None and o.fraction is None:
+            duration = base.duration_s
         return DualSupportSettings(
             enabled=base.enabled if o.enabled is None else o.enabled,
             fraction=base.fraction if o.fraction is None else o.fraction,

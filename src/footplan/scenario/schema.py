@@ -1,4 +1,4 @@
-"""The scenario schema (pydantic), validated once at the boundary (SPEC §2).
+"""The scenario schema (pydantic), validated once at the boundary (``docs/method.md`` §2).
 
 ``scenario_from_dict`` turns a mapping (parsed TOML, YAML or JSON) into a frozen
 :class:`~footplan.scenario.Scenario`, or raises one :class:`ScenarioError` that lists every
@@ -8,24 +8,25 @@ problem as ``field: what is wrong``.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from footplan.errors import ScenarioError
+from footplan.errors import FootplanDeprecationWarning, ScenarioError
 from footplan.scenario.generators import rough_blocks
 from footplan.scenario.model import (
     AutoSurface,
+    ComSurfaceSettings,
     DualSupportOverride,
     DualSupportSettings,
     LateralSettings,
     LegSettings,
     Scenario,
     StepSpec,
-    SurfacePoints,
     SwingSettings,
 )
-from footplan.terrain.terrain import Block, HeightGrid, Ramp, Terrain
+from footplan.terrain import Block, HeightGrid, Ramp, Terrain, terrain_of
 
 
 class _Model(BaseModel):
@@ -39,16 +40,39 @@ Coordinate = Annotated[float, Field(ge=-1e4, le=1e4)]
 Friction = Annotated[float, Field(gt=0.0, le=10.0)]
 
 
+def _renamed(data: Any, old: str, new: str, where: str) -> Any:
+    """Accept the key ``old`` (deprecated) as ``new``, with a deprecation warning."""
+    if isinstance(data, dict) and old in data:
+        if new in data:
+            raise ValueError(f"give '{new}' only ('{old}' is its deprecated name)")
+        warnings.warn(
+            f"{where}{old} is deprecated: name it {where}{new} (the old name is accepted until "
+            "the next release)",
+            FootplanDeprecationWarning,
+            stacklevel=2,
+        )
+        data = {(new if k == old else k): v for k, v in data.items()}
+    return data
+
+
 class DualOverrideModel(_Model):
     enabled: bool | None = None
     fraction: float | None = Field(default=None, gt=0.0, lt=1.0)
-    duration: float | None = Field(default=None, gt=0.0, le=10.0)
+    duration_s: float | None = Field(default=None, gt=0.0, le=10.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _old_duration(cls, data: Any) -> Any:
+        return _renamed(data, "duration", "duration_s", "steps[].dual_support.")
 
     @model_validator(mode="after")
     def _one_length(self) -> DualOverrideModel:
-        if self.fraction is not None and self.duration is not None:
-            raise ValueError("give 'fraction' or 'duration', not both")
+        if self.fraction is not None and self.duration_s is not None:
+            raise ValueError("give 'fraction' or 'duration_s', not both")
         return self
+
+    def to_override(self) -> DualSupportOverride:
+        return DualSupportOverride(**self.model_dump())
 
 
 def _unit_normal(v: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
@@ -72,6 +96,17 @@ class StepModel(_Model):
     dual_support: DualOverrideModel | None = None
 
     _normal = field_validator("normal")(_unit_normal)
+
+    def to_step(self) -> StepSpec:
+        return StepSpec(
+            x=self.x,
+            z=self.z,
+            apex_velocity=self.apex_velocity,
+            y=self.y,
+            friction=self.friction,
+            normal=self.normal,
+            dual_support=None if self.dual_support is None else self.dual_support.to_override(),
+        )
 
 
 class AutoSurfaceModel(_Model):
@@ -126,9 +161,14 @@ class LateralModel(_Model):
 class DualSupportModel(_Model):
     enabled: bool = True
     fraction: float = Field(default=0.2, gt=0.0, lt=1.0)
-    duration: float | None = Field(default=None, gt=0.0, le=10.0)
+    duration_s: float | None = Field(default=None, gt=0.0, le=10.0)
     model: Literal["dynamic", "quintic"] = "dynamic"
     quintic_window: float = Field(default=0.4, gt=0.0, lt=1.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _old_duration(cls, data: Any) -> Any:
+        return _renamed(data, "duration", "duration_s", "dual_support.")
 
 
 Interval2 = tuple[Coordinate, Coordinate]
@@ -194,7 +234,7 @@ class TerrainModel(_Model):
 
     def to_terrain(self) -> Terrain:
         inf = math.inf
-        return Terrain(
+        return terrain_of(
             base_height=self.base_height,
             lateral_slope=self.lateral_slope,
             friction=self.friction,
@@ -277,55 +317,25 @@ class ScenarioModel(_Model):
         return self
 
     def to_scenario(self) -> Scenario:
-        surface: SurfacePoints | AutoSurface
-        cs = self.com_surface
-        if cs is not None and cs.points is not None:
-            surface = SurfacePoints(tuple((float(x), float(z)) for x, z in cs.points))
-        elif cs is not None and cs.auto is not None:
-            surface = AutoSurface(cs.auto.height, cs.auto.dip)
-        else:
-            surface = AutoSurface()
-        sw, legs = self.swing, self.legs
-        lat = self.lateral
+        cs = self.com_surface or ComSurfaceModel()
         ds = self.dual_support
         return Scenario(
-            steps=tuple(
-                StepSpec(
-                    s.x,
-                    s.z,
-                    s.apex_velocity,
-                    s.y,
-                    s.friction,
-                    s.normal,
-                    None
-                    if s.dual_support is None
-                    else DualSupportOverride(
-                        s.dual_support.enabled, s.dual_support.fraction, s.dual_support.duration
-                    ),
-                )
-                for s in self.steps
-            ),
+            steps=tuple(s.to_step() for s in self.steps),
             name=self.name,
             gravity=self.gravity,
             mass=self.mass,
             friction=self.friction,
             normal=self.normal,
-            com_surface=surface,
-            lateral=LateralSettings(
-                lat.com_y,
-                lat.com_vy,
-                lat.min_step_width,
-                lat.max_step_width,
-                lat.max_com_speed_y,
-                lat.first_side,
+            com_surface=ComSurfaceSettings(
+                points=None if cs.points is None else tuple((x, z) for x, z in cs.points),
+                auto=None if cs.auto is None else AutoSurface(**cs.auto.model_dump()),
+                min_clearance=cs.min_clearance,
             ),
-            dual_support=DualSupportSettings(
-                ds.enabled, ds.fraction, ds.duration, ds.model, ds.quintic_window
-            ),
+            lateral=LateralSettings(**self.lateral.model_dump()),
+            dual_support=DualSupportSettings(**ds.model_dump()),
             terrain=None if self.terrain is None else self.terrain.to_terrain(),
-            swing=SwingSettings(sw.clearance, sw.max_speed, sw.contact_radius),
-            legs=LegSettings(legs.max_length, legs.min_length, legs.hip_offset, legs.hip_width),
-            com_clearance=0.3 if cs is None else cs.min_clearance,
+            swing=SwingSettings(**self.swing.model_dump()),
+            legs=LegSettings(**self.legs.model_dump()),
         )
 
 
@@ -366,8 +376,8 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
     return model.to_scenario()
 
 
-# The built-in default: the authors' very rough random blocks (SPEC §9), 8 steps, seed 2012 —
-# the same scenario as examples/rough_blocks_random.toml.
+# The built-in default: the authors' very rough random blocks (``docs/method.md`` §9), 8 steps,
+# seed 2012 — the same scenario as examples/rough_blocks_random.toml.
 DEFAULT_SCENARIO: dict[str, Any] = rough_blocks(8, 2012)
 
 

@@ -1,240 +1,146 @@
-"""Terrain the feet stand on (SPEC §8–9): height z = h_T(x, y), contact normal and friction.
+"""The terrain the feet stand on: height z = h_T(x, y), contact normal and friction.
 
-A terrain is a base plane plus features, combined by taking the highest feature covering a point
-(as stacked blocks would be), plus an optional lateral slope added everywhere:
+A terrain is a base plane plus features (:class:`~footplan.terrain.feature.TerrainFeature`),
+combined by taking the highest feature covering a point — as stacked blocks would be — plus an
+optional lateral slope added everywhere (``docs/method.md`` §9):
 
-    h_T(x, y) = max(base, blocks, ramps, grid)(x, y) + lateral_slope · y
+    h_T(x, y) = max(base, features)(x, y) + lateral_slope · y
 
-* a **block** (box) has a flat top at ``top`` over x ∈ [x₀, x₁] (and y ∈ [y₀, y₁], unbounded by
-  default) — stairs and the authors' random blocks are rows of blocks;
-* a **ramp** rises linearly from z₀ at x₀ to z₁ at x₁ (over y ∈ [y₀, y₁]);
-* a **grid** is a measured height map on a regular (x, y) lattice, bilinearly interpolated.
-
-The contact normal is n = (−∂h/∂x, −∂h/∂y, 1)/‖·‖, from the feature that sets the height (a
-block top is flat, a ramp has its slope, a grid its local bilinear gradient). A feature may carry
-its own friction coefficient; elsewhere the terrain's (or the scenario's) applies.
+The contact normal is n = (−∂h/∂x, −∂h/∂y, 1)/‖·‖ from the feature that sets the height; a
+feature may carry its own friction coefficient, elsewhere the terrain's (or the scenario's)
+applies. The features shipped are :class:`~footplan.terrain.block.Block`,
+:class:`~footplan.terrain.ramp.Ramp` and :class:`~footplan.terrain.grid.HeightGrid`; a new kind
+is a class implementing the Protocol, and everything that reads the terrain goes through this
+module's public methods.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from footplan.terrain.block import Block
+from footplan.terrain.block_rows import BlockRows
+from footplan.terrain.feature import FloatArray, TerrainFeature
+from footplan.terrain.grid import HeightGrid
+from footplan.terrain.ramp import Ramp
+
 INF = math.inf
 CHUNK = 1024  # points per chunk on long terrains
+CHUNKED_FEATURES = 8  # chunk when more features than this are tested point by point
 
 
 @dataclass(frozen=True)
-class Block:
-    x: tuple[float, float]
-    top: float
-    y: tuple[float, float] = (-INF, INF)
-    friction: float | None = None
+class TerrainSample:
+    """The terrain at n points: height (m, lateral slope included), gradient, and the index in
+    :attr:`Terrain.features` of the feature that sets it (−1: the base plane)."""
 
-
-@dataclass(frozen=True)
-class Ramp:
-    x: tuple[float, float]
-    z: tuple[float, float]
-    y: tuple[float, float] = (-INF, INF)
-    friction: float | None = None
-
-
-@dataclass(frozen=True)
-class HeightGrid:
-    """Heights ``heights[i, j]`` at x = x0 + i·dx, y = y0 + j·dy (outside: not covered)."""
-
-    x0: float
-    y0: float
-    dx: float
-    dy: float
-    heights: tuple[tuple[float, ...], ...]
-    friction: float | None = None
-
-    @property
-    def array(self) -> FloatArray:
-        return np.asarray(self.heights, dtype=float)
+    height: FloatArray
+    slope_x: FloatArray
+    slope_y: FloatArray
+    feature: NDArray[np.int64]
 
 
 @dataclass(frozen=True)
 class Terrain:
+    """Base plane at ``base_height``, the ``features`` on it, and ``lateral_slope`` (dz/dy)."""
+
     base_height: float = 0.0
     lateral_slope: float = 0.0
     friction: float | None = None
-    blocks: tuple[Block, ...] = ()
-    ramps: tuple[Ramp, ...] = ()
-    grid: HeightGrid | None = None
-
-    # -- evaluation -------------------------------------------------------------------------
-    @cached_property
-    def _blocks(self) -> FloatArray:
-        """Rows (x₀, x₁, y₀, y₁, top) of the blocks."""
-        return np.array([(*b.x, *b.y, b.top) for b in self.blocks], dtype=float).reshape(-1, 5)
+    features: tuple[TerrainFeature, ...] = ()
 
     @cached_property
-    def _strips(self) -> tuple[FloatArray, FloatArray, NDArray[np.int64], NDArray[np.int64]]:
-        """Blocks that span all y, as a step function of x, and the ids of the others.
+    def _rows(self) -> tuple[BlockRows | None, tuple[int, ...]]:
+        """The y-spanning blocks as one step function, and the indices of the other features
+        (tested point by point)."""
+        rows = [i for i, f in enumerate(self.features) if isinstance(f, Block) and f.spans_y]
+        others = tuple(i for i in range(len(self.features)) if i not in set(rows))
+        if not rows:
+            return None, others
+        blocks = [self.features[i] for i in rows]
+        return BlockRows.of([b for b in blocks if isinstance(b, Block)], rows), others
 
-        (knots, top per cell, block id per cell, ids of y-bounded blocks): the finite block
-        edges sorted, and cells alternating between the open intervals and the knots (cell
-        2i + 1 is knot i, cell 2i lies just before it). Within a cell the covering blocks do
-        not change, so each cell's highest block (the first of equal ones) is found once, at a
-        point inside it.
+    def surface_at(self, x: FloatArray | float, y: FloatArray | float) -> TerrainSample:
+        """Height, gradient and the deciding feature at the points (x, y) (broadcast).
+
+        Many points on a long terrain are taken in x-sorted chunks, each tested against the
+        features overlapping it, so that the cost stays linear in the terrain's length.
         """
-        b = self._blocks
-        spans = np.isneginf(b[:, 2]) & np.isposinf(b[:, 3])
-        ids = np.flatnonzero(spans)
-        edges = b[ids, :2].ravel()
-        knots = np.unique(edges[np.isfinite(edges)])
-        k = knots.size
-        points = np.zeros(2 * k + 1)
-        if k:
-            points[1::2] = knots
-            points[2:-1:2] = 0.5 * (knots[:-1] + knots[1:])
-            points[0], points[-1] = -np.inf, np.inf  # (knot ∓ 1 may round to the knot)
-        inside = (points[:, None] >= b[ids, 0]) & (points[:, None] <= b[ids, 1])
-        tops = np.where(inside, b[ids, 4], -np.inf)
-        if ids.size:
-            i = np.argmax(tops, axis=1)
-            best = tops[np.arange(points.size), i]
-            fid = np.where(np.isfinite(best), ids[i], -1)
-        else:
-            best, fid = np.full(points.size, -np.inf), np.full(points.size, -1)
-        return knots, best, fid.astype(np.int64), np.flatnonzero(~spans)
-
-    def _highest_block(
-        self, x: FloatArray, y: FloatArray, x_lo: float, x_hi: float
-    ) -> tuple[FloatArray, NDArray[np.int64]]:
-        """(top, id) of the highest block covering each point (the first of equal ones;
-        −inf, −1 where none does): y-spanning blocks by lookup, the others tested directly."""
-        knots, cell_top, cell_id, bounded = self._strips
-        i = np.searchsorted(knots, x, side="left")
-        if knots.size:
-            on_knot = (i < knots.size) & (knots[np.minimum(i, knots.size - 1)] == x)
-        else:
-            on_knot = np.zeros(x.size, dtype=bool)
-        cell = 2 * i + on_knot
-        nan = np.isnan(x) | np.isnan(y)  # inside nothing, as every comparison fails
-        top = np.where(nan, -np.inf, cell_top[cell])
-        fid = np.where(nan, -1, cell_id[cell])
-        b = self._blocks[bounded]
-        near = np.flatnonzero((b[:, 1] >= x_lo) & (b[:, 0] <= x_hi))
-        if near.size:
-            b = b[near]
-            xc, yc = x[:, None], y[:, None]
-            inside = (xc >= b[:, 0]) & (xc <= b[:, 1]) & (yc >= b[:, 2]) & (yc <= b[:, 3])
-            tops = np.where(inside, b[:, 4], -np.inf)
-            j = np.argmax(tops, axis=1)
-            other = tops[np.arange(x.size), j]
-            other_id = bounded[near[j]]
-            wins = (other > top) | ((other == top) & (other_id < fid) & np.isfinite(other))
-            top = np.where(wins, other, top)
-            fid = np.where(wins, other_id, fid)
-        return top, fid
-
-    @cached_property
-    def _ramps(self) -> FloatArray:
-        """Rows (x₀, x₁, y₀, y₁, z₀, slope) of the ramps."""
-        return np.array(
-            [(*r.x, *r.y, r.z[0], (r.z[1] - r.z[0]) / (r.x[1] - r.x[0])) for r in self.ramps],
-            dtype=float,
-        ).reshape(-1, 6)
-
-    def _layers(
-        self, x: FloatArray, y: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
-        """(profile height, ∂/∂x, ∂/∂y, feature id) of the highest feature at each point.
-
-        Feature ids: −1 base, 0… blocks, then ramps, then the grid; the first of equally high
-        features wins. Blocks spanning all y are looked up (:attr:`_strips`); the other
-        features are tested at once (points × features), and many points on a long terrain in
-        x-sorted chunks, each against the features overlapping it, so that the cost stays
-        linear in the terrain's length.
-        """
-        shape = x.shape
-        x, y = x.ravel(), y.ravel()
-        tested = self._strips[3].size + len(self.ramps)  # features tested point by point
-        if x.size > CHUNK and tested > 8:
-            order = np.argsort(x, kind="stable")
-            h, gx, gy = np.empty(x.size), np.empty(x.size), np.empty(x.size)
-            fid = np.empty(x.size, dtype=np.int64)
-            for lo in range(0, x.size, CHUNK):
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        shape = xa.shape
+        xr, yr = xa.ravel(), ya.ravel()
+        if xr.size > CHUNK and len(self._rows[1]) > CHUNKED_FEATURES:
+            order = np.argsort(xr, kind="stable")
+            h, gx, gy = np.empty(xr.size), np.empty(xr.size), np.empty(xr.size)
+            fid = np.empty(xr.size, dtype=np.int64)
+            for lo in range(0, xr.size, CHUNK):
                 idx = order[lo : lo + CHUNK]
-                x_lo, x_hi = float(x[idx[0]]), float(x[idx[-1]])  # NaN sorts last
+                x_lo, x_hi = float(xr[idx[0]]), float(xr[idx[-1]])  # NaN sorts last
                 x_lo = -INF if math.isnan(x_lo) else x_lo
                 x_hi = INF if math.isnan(x_hi) else x_hi
-                part = self._layers_in(x[idx], y[idx], x_lo, x_hi)
-                h[idx], gx[idx], gy[idx], fid[idx] = part
+                h[idx], gx[idx], gy[idx], fid[idx] = self._highest(xr[idx], yr[idx], x_lo, x_hi)
         else:
-            h, gx, gy, fid = self._layers_in(x, y, -INF, INF)
-        return h.reshape(shape), gx.reshape(shape), gy.reshape(shape), fid.reshape(shape)
+            h, gx, gy, fid = self._highest(xr, yr, -INF, INF)
+        if self.lateral_slope != 0.0:
+            h, gy = h + self.lateral_slope * yr, gy + self.lateral_slope
+        return TerrainSample(
+            h.reshape(shape),
+            gx.reshape(shape),
+            gy.reshape(shape),
+            fid.reshape(shape),
+        )
 
-    def _layers_in(
+    def _highest(
         self, x: FloatArray, y: FloatArray, x_lo: float, x_hi: float
     ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
-        """:meth:`_layers` for points with x in [x_lo, x_hi], against the features there."""
+        """(height, ∂/∂x, ∂/∂y, feature) of the highest feature at points with x in
+        [x_lo, x_hi] (the first of equally high ones; the base wins ties)."""
         h = np.full(x.shape, self.base_height, dtype=float)
-        gx = np.zeros(x.shape)
-        gy = np.zeros(x.shape)
+        gx, gy = np.zeros(x.shape), np.zeros(x.shape)
         fid = np.full(x.shape, -1, dtype=np.int64)
-        n_blocks = len(self.blocks)
-        if n_blocks:
-            best, block = self._highest_block(x, y, x_lo, x_hi)
-            up = best > h
-            h = np.where(up, best, h)
-            fid = np.where(up, block, fid)
-        if self.ramps:
-            r = self._ramps
-            near = np.flatnonzero((r[:, 1] >= x_lo) & (r[:, 0] <= x_hi))
-            r = r[near]
-            xc, yc = x[:, None], y[:, None]
-            inside = (xc >= r[:, 0]) & (xc <= r[:, 1]) & (yc >= r[:, 2]) & (yc <= r[:, 3])
-            z = np.where(inside, r[:, 4] + r[:, 5] * (xc - r[:, 0]), -np.inf)
-            if near.size:
-                i = np.argmax(z, axis=1)
-                best = z[np.arange(x.size), i]
-                up = best > h
-                h = np.where(up, best, h)
-                gx = np.where(up, r[i, 5], gx)
-                gy = np.where(up, 0.0, gy)
-                fid = np.where(up, n_blocks + near[i], fid)
-        if self.grid is not None:
-            zg, dzx, dzy, covered = _bilinear(self.grid, x, y)
-            up = covered & (zg > h)
-            h = np.where(up, zg, h)
-            gx = np.where(up, dzx, gx)
-            gy = np.where(up, dzy, gy)
-            fid = np.where(up, n_blocks + len(self.ramps), fid)
+        rows, others = self._rows
+        if rows is not None:
+            top, row_id = rows.lookup(x, y)
+            up = top > h
+            h, fid = np.where(up, top, h), np.where(up, row_id, fid)
+        for i in others:
+            feature = self.features[i]
+            lo, hi = feature.x_range
+            if hi < x_lo or lo > x_hi:
+                continue
+            s = feature.surface(x, y)
+            up = (s.height > h) | ((s.height == h) & (fid > i) & np.isfinite(s.height))
+            h = np.where(up, s.height, h)
+            gx = np.where(up, s.slope_x, gx)
+            gy = np.where(up, s.slope_y, gy)
+            fid = np.where(up, i, fid)
         return h, gx, gy, fid
 
     def height(self, x: FloatArray | float, y: FloatArray | float) -> FloatArray:
         """h_T(x, y), m (vectorised)."""
-        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        h, _, _, _ = self._layers(xa, ya)
-        return np.asarray(h + self.lateral_slope * ya, dtype=float)
+        return self.surface_at(x, y).height
 
     def contact(
         self, x: FloatArray, y: FloatArray
     ) -> tuple[FloatArray, FloatArray, list[float | None]]:
         """(heights, unit normals n × 3, friction per point) — footholds in one call."""
-        xa, ya = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
-        h, gx, gy, fid = self._layers(xa, ya)
-        n = np.column_stack((-gx, -(gy + self.lateral_slope), np.ones(xa.size)))
+        s = self.surface_at(np.ravel(x), np.ravel(y))
+        n = np.column_stack((-s.slope_x, -s.slope_y, np.ones(s.height.size)))
         n /= np.linalg.norm(n, axis=1)[:, None]
         n += 0.0  # no negative zeros in outputs
-        feats: list[Block | Ramp | HeightGrid] = [*self.blocks, *self.ramps]
-        if self.grid is not None:
-            feats.append(self.grid)
-        mus = [
-            feats[i].friction if i >= 0 and feats[i].friction is not None else self.friction
-            for i in fid.tolist()
-        ]
-        return h + self.lateral_slope * ya, n, mus
+        mus = [self.friction_of(i) for i in s.feature.tolist()]
+        return s.height, n, mus
+
+    def friction_of(self, feature: int) -> float | None:
+        """μ on feature ``feature`` (−1: the base plane): its own, else the terrain's."""
+        own = self.features[feature].friction if feature >= 0 else None
+        return self.friction if own is None else own
 
     def normal(self, x: float, y: float) -> tuple[float, float, float]:
         """Unit contact normal at (x, y)."""
@@ -242,28 +148,32 @@ class Terrain:
         return (float(n[0, 0]), float(n[0, 1]), float(n[0, 2]))
 
     @property
+    def x_edges(self) -> FloatArray:
+        """Every feature's edges (:attr:`TerrainFeature.x_edges`), for the swing check."""
+        return np.array([e for f in self.features for e in f.x_edges], dtype=float)
+
+    @property
     def depends_on_y(self) -> bool:
-        """Whether heights vary laterally at all (lateral slope, y-bounded features, a grid)."""
-        features: list[Block | Ramp] = [*self.blocks, *self.ramps]
-        bounded = any(f.y != (-INF, INF) for f in features)
-        return self.lateral_slope != 0.0 or bounded or self.grid is not None
+        """Whether heights vary laterally at all (lateral slope, or a feature that does)."""
+        return self.lateral_slope != 0.0 or any(f.depends_on_y for f in self.features)
+
+    def of_kind(self, kind: type) -> tuple[TerrainFeature, ...]:
+        """The features of one class (e.g. ``terrain.of_kind(Block)``)."""
+        return tuple(f for f in self.features if isinstance(f, kind))
 
 
-def _bilinear(
-    grid: HeightGrid, x: FloatArray, y: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
-    """Bilinear height, its gradient on the cell, and coverage."""
-    z = grid.array
-    nx, ny = z.shape
-    u = (x - grid.x0) / grid.dx
-    v = (y - grid.y0) / grid.dy
-    covered = (u >= 0) & (u <= nx - 1) & (v >= 0) & (v <= ny - 1)
-    i = np.clip(np.floor(u).astype(int), 0, nx - 2)
-    j = np.clip(np.floor(v).astype(int), 0, ny - 2)
-    fu = np.clip(u - i, 0.0, 1.0)
-    fv = np.clip(v - j, 0.0, 1.0)
-    z00, z10, z01, z11 = z[i, j], z[i + 1, j], z[i, j + 1], z[i + 1, j + 1]
-    h = (1 - fu) * (1 - fv) * z00 + fu * (1 - fv) * z10 + (1 - fu) * fv * z01 + fu * fv * z11
-    dzdu = (1 - fv) * (z10 - z00) + fv * (z11 - z01)
-    dzdv = (1 - fu) * (z01 - z00) + fu * (z11 - z10)
-    return h, dzdu / grid.dx, dzdv / grid.dy, covered
+def terrain_of(
+    *,
+    base_height: float = 0.0,
+    lateral_slope: float = 0.0,
+    friction: float | None = None,
+    blocks: Sequence[Block] = (),
+    ramps: Sequence[Ramp] = (),
+    grid: HeightGrid | None = None,
+) -> Terrain:
+    """A terrain of blocks, ramps and a grid, in that feature order (as the scenario schema
+    builds it)."""
+    features: list[TerrainFeature] = [*blocks, *ramps]
+    if grid is not None:
+        features.append(grid)
+    return Terrain(base_height, lateral_slope, friction, tuple(features))

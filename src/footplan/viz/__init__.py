@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING
 
 from footplan.errors import OutputError
 from footplan.io.export import atomic_write_bytes
-from footplan.viz._data import DEFAULT_RATE_HZ
 from footplan.viz.figures import (
     FIGURES,
     com_paths,
@@ -31,6 +30,7 @@ from footplan.viz.figures import (
     time_profiles,
     view_3d,
 )
+from footplan.viz.plot_data import DEFAULT_RATE_HZ
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

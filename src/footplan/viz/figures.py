@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from footplan.viz._data import (
+from footplan.viz.plot_data import (
     DEFAULT_RATE_HZ,
     FloatArray,
     foot_forces,
@@ -344,7 +344,10 @@ def _label_footholds_lateral(ax: Axes, plan: Plan) -> None:
 # geometric paths
 
 
-def _overlay_dual(ax: Axes, plan: Plan, traj: Trajectory, xs: FloatArray, ys: FloatArray) -> bool:
+def _overlay_dual(
+    ax: Axes, plan: Plan, traj: Trajectory, path: tuple[FloatArray, FloatArray]
+) -> bool:
+    xs, ys = path
     shown = False
     for r in runs(plan, traj):
         if r.kind != "single":
@@ -442,7 +445,7 @@ def com_paths(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
     for side, path in swings.items():
         ax.plot(path[:, 0], path[:, 2], color=side_colour(side), lw=1.1, alpha=0.9, zorder=3)
     ax.plot(pos[:, 0], pos[:, 2], color=COM_COLOUR, lw=1.8, zorder=4)
-    dual = _overlay_dual(ax, plan, traj, pos[:, 0], pos[:, 2])
+    dual = _overlay_dual(ax, plan, traj, (pos[:, 0], pos[:, 2]))
     for side, (fx, _, fz) in _final_feet(plan, swings).items():
         ax.plot(
             [fx - FOOT_LENGTH_M / 2, fx + FOOT_LENGTH_M / 2],
@@ -559,7 +562,7 @@ def com_paths(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
         )
     ax2.plot(traj.cop[:, 0], traj.cop[:, 1], color="0.45", lw=1.0, ls=":", zorder=3)
     ax2.plot(pos[:, 0], pos[:, 1], color=COM_COLOUR, lw=1.8, zorder=4)
-    _overlay_dual(ax2, plan, traj, pos[:, 0], pos[:, 1])
+    _overlay_dual(ax2, plan, traj, (pos[:, 0], pos[:, 1]))
     y_lo = min(float(feet[:, 1].min()), float(pos[:, 1].min())) - 0.1
     y_hi = max(float(feet[:, 1].max()), float(pos[:, 1].max())) + 0.1
     ax2.set_xlim(x_lo, x_hi)
@@ -807,7 +810,7 @@ def view_3d(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
             Poly3DCollection([top], facecolors=c, edgecolors=c, alpha=0.9, zorder=3)
         )
         if not drew_terrain:
-            faces = _block_faces(x, y, z, floor, half_l, half_w)
+            faces = _block_faces((x, y, z), floor, (half_l, half_w))
             ax.add_collection3d(
                 Poly3DCollection(
                     faces,
@@ -874,8 +877,9 @@ def view_3d(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
 
 
 def _block_faces(
-    x: float, y: float, z: float, floor: float, hl: float, hw: float
+    top: tuple[float, float, float], floor: float, half: tuple[float, float]
 ) -> list[list[tuple[float, float, float]]]:
+    (x, y, z), (hl, hw) = top, half
     xs, ys = (x - hl, x + hl), (y - hw, y + hw)
     return [
         [(xs[0], ys[0], floor), (xs[1], ys[0], floor), (xs[1], ys[0], z), (xs[0], ys[0], z)],

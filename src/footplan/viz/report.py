@@ -19,8 +19,8 @@ import numpy as np
 from footplan._version import __version__
 from footplan.analysis.gait_metrics import METRIC_LABELS, GaitMetrics, gait_metrics
 from footplan.viz import DEFAULT_DPI, atomic_write_bytes, figure_bytes
-from footplan.viz._data import DEFAULT_RATE_HZ, foot_forces
 from footplan.viz.figures import FIGURES
+from footplan.viz.plot_data import DEFAULT_RATE_HZ, foot_forces
 
 if TYPE_CHECKING:
     from footplan.results.records import Plan
@@ -88,10 +88,10 @@ def _side(side: str) -> str:
 def _summary(plan: Plan) -> str:
     sc = plan.scenario
     d = plan.diagnostics
-    surface = sc.com_surface
+    auto = sc.com_surface.auto
     surface_text = (
-        f"automatic: {surface.height:g} m over each foot, {surface.dip:g} m dip"  # type: ignore[union-attr]
-        if hasattr(surface, "dip")
+        f"automatic: {auto.height:g} m over each foot, {auto.dip:g} m dip"
+        if auto is not None
         else f"{len(plan.surface.breakpoints_x)} points (piecewise linear)"
     )
     ds = sc.dual_support

@@ -210,8 +210,8 @@ def instant_switch_curves(
     """What an instant switch k → k+1 would be: the two full phase curves and their crossing.
 
     Returns (x_fwd, v_fwd, x_bwd, v_bwd, x_cross, v_cross): foot k's curve from its apex to
-    the crossing and foot k+1's from the crossing to its apex (closed forms, SPEC §3); None
-    when they cannot be built (e.g. the curves do not cross).
+    the crossing and foot k+1's from the crossing to its apex (closed forms, ``docs/method.md``
+    §3); None when they cannot be built (e.g. the curves do not cross).
     """
     try:
         from footplan.dynamics.exact_curve import build_exact_curve

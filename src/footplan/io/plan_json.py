@@ -1,0 +1,73 @@
+"""A plan as the content of ``plan.json``: the fields of the result records under their Python
+names (:mod:`footplan.results.records`), strict JSON (NaN and inf become ``null``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from typing import Any
+
+from footplan._version import __version__
+from footplan.results.records import DualSupportResult, Plan
+
+FORMAT_VERSION = 2  # plan.json layout: 2 = field names as in Python (footplan 0.2)
+
+
+def record_dict(record: Any) -> dict[str, Any]:
+    """A frozen result record as a mapping of its fields (nested records and tuples too)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(record):
+        out[f.name] = _value(getattr(record, f.name))
+    if isinstance(record, DualSupportResult):
+        out["duration_s"] = record.duration_s
+    return out
+
+
+def _value(v: Any) -> Any:
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return record_dict(v)
+    if isinstance(v, tuple | list):
+        return [_value(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _value(x) for k, x in v.items()}
+    return v
+
+
+def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    """The content of ``plan.json``."""
+    d = plan.diagnostics
+    surface = plan.surface
+    return {
+        "footplan_version": __version__,
+        "format_version": FORMAT_VERSION,
+        "scenario_name": plan.scenario.name,
+        "gravity": plan.scenario.gravity,
+        "mass": plan.scenario.mass,
+        "duration_s": plan.duration_s,
+        **record_dict(d),
+        "steps": [record_dict(s) for s in plan.steps],
+        "transitions": [record_dict(t) for t in plan.transitions],
+        "com_surface": {
+            "points": [
+                [x, z] for x, z in zip(surface.breakpoints_x, surface.breakpoints_z, strict=True)
+            ]
+        },
+        "swings": [record_dict(w) for w in plan.swings],
+    }
+
+
+def finite(obj: Any) -> Any:
+    """JSON has no NaN/inf: replace them by null, everywhere in ``obj``."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [finite(v) for v in obj]
+    return obj
+
+
+def plan_json(plan: Plan) -> str:
+    """``plan.json`` text (indented, strict JSON)."""
+    return json.dumps(finite(plan_to_dict(plan)), indent=2, allow_nan=False) + "\n"

@@ -1,0 +1,33 @@
+"""Everything a plan's motion is made of, as one record: what sampling and the contact checks
+evaluate (the report-level results are in :mod:`footplan.results`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.motion.footholds import Footholds
+from footplan.motion.schedule import Phase
+from footplan.motion.swing_path import Swing
+from footplan.scenario.model import LegSettings
+from footplan.terrain import Terrain
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanMotion:
+    """The CoM surface, the contact schedule (``phases`` in time order), the footholds and the
+    swings of a plan, with the body's mass (kg), gravity (m/s²), hips (``legs``) and the
+    terrain (``None``: footholds given without one)."""
+
+    surface: PiecewiseLinearSurface
+    phases: tuple[Phase, ...]
+    footholds: Footholds
+    swings: tuple[Swing, ...]
+    mass: float
+    gravity: float
+    legs: LegSettings
+    terrain: Terrain | None
+
+    @property
+    def duration_s(self) -> float:
+        return self.phases[-1].end_time_s

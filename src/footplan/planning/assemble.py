@@ -1,0 +1,181 @@
+"""The last stage: the plan's transition results, diagnostics and vertical-velocity jumps
+(``docs/method.md`` §3, §6), assembled into a :class:`~footplan.results.records.Plan`."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from footplan.contact.friction import FrictionSummary
+from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER
+from footplan.motion.kinematics import kinematics_at
+from footplan.motion.plan_motion import PlanMotion
+from footplan.motion.schedule import DualPhase, SinglePhase
+from footplan.planning.curves import Timeline
+from footplan.planning.lateral import LateralSolution
+from footplan.planning.transition import Switch
+from footplan.results.records import (
+    DualSupportResult,
+    Plan,
+    PlanDiagnostics,
+    QuinticResult,
+    StepResult,
+    TransitionResult,
+    VelocityJump,
+)
+from footplan.scenario.model import Scenario
+
+QUINTIC_PEAK_POINTS = 65
+
+
+@dataclass(frozen=True)
+class ContactChecks:
+    """What the contact checks found: the friction summary, the leg-length range in contact
+    (m) and the least CoM height above the terrain (m); NaN where nothing was checked."""
+
+    friction: FrictionSummary
+    leg_length_range: tuple[float, float]
+    min_com_terrain_clearance: float
+
+    @classmethod
+    def skipped(cls) -> ContactChecks:
+        nan = float("nan")
+        return cls(FrictionSummary(nan), (nan, nan), nan)
+
+
+@dataclass(frozen=True)
+class SolvedStages:
+    """The records of the stages, as :func:`assemble_plan` needs them."""
+
+    scenario: Scenario
+    switches: tuple[Switch, ...]
+    timeline: Timeline
+    lateral: LateralSolution
+    steps: tuple[StepResult, ...]
+    motion: PlanMotion
+    quintic: dict[int, QuinticResult]
+    checks: ContactChecks
+
+
+def assemble_plan(
+    stages: SolvedStages, *, method: str, time_step_s: float, timings_s: dict[str, float]
+) -> Plan:
+    """The plan of the solved ``stages`` (its ``compute_time_s`` is the stages' sum: the
+    pipeline then sets the whole time)."""
+    n = len(stages.steps)
+    transitions = tuple(_transition_result(stages, k) for k in range(n - 1))
+    diagnostics = PlanDiagnostics(
+        method=method,
+        time_step_s=time_step_s if method == "paper" else None,
+        compute_time_s=sum(timings_s.values()),
+        timings_s=dict(timings_s),
+        vertical_velocity_jumps=velocity_jumps(stages.motion),
+        max_lateral_apex_speed=max(abs(s.apex_com_vy) for s in stages.lateral.steps[1:]),
+        min_friction_margin=stages.checks.friction.min_margin,
+        leg_length_range=stages.checks.leg_length_range,
+        min_com_terrain_clearance=stages.checks.min_com_terrain_clearance,
+    )
+    return Plan(
+        scenario=stages.scenario,
+        steps=stages.steps,
+        transitions=transitions,
+        diagnostics=diagnostics,
+        motion=stages.motion,
+        stances=stages.timeline.stances,
+    )
+
+
+def _transition_result(stages: SolvedStages, k: int) -> TransitionResult:
+    a, b = stages.steps[k], stages.steps[k + 1]
+    sw, h = stages.switches[k], stages.timeline.handovers[k]
+    lateral, friction = stages.lateral, stages.checks.friction
+    quintic = stages.quintic.get(k)
+    dual = None
+    peak = max(h.out_velocity, h.in_velocity)
+    if h.dual is None:
+        t_sw = a.apex_time_s + sw.out_time_s
+        y_sw, vy_sw = lateral.out_state[k]
+        state = (sw.x, sw.velocity, y_sw, vy_sw)
+    else:
+        t0 = a.stance_end_time_s
+        t_sw = t0 + 0.5 * h.dual.duration
+        y0, vy0 = lateral.out_state[k]
+        _, (x, vx, _, y, vy, _) = h.dual.node_kinematics(
+            y0, vy0, a.foot_position_world[1], b.foot_position_world[1]
+        )
+        mid = CHEBYSHEV_ORDER // 2  # u = 1/2 is a node for an even order
+        state = (float(x[mid]), float(vx[mid]), float(y[mid]), float(vy[mid]))
+        peak = max(peak, float(np.max(vx)))
+        dual = DualSupportResult(
+            start_time_s=t0,
+            end_time_s=t0 + h.dual.duration,
+            start_x=h.out_x,
+            end_x=h.in_x,
+            min_friction_margin=friction.dual_min_margin.get(k, float("nan")),
+            max_internal_force=friction.dual_max_internal.get(k, 0.0),
+        )
+    if quintic is not None:
+        motion = stages.motion
+        times = np.linspace(quintic.window_start_s, quintic.window_end_s, QUINTIC_PEAK_POINTS)
+        velocity = kinematics_at(motion.surface, motion.phases, times).velocity
+        peak = max(peak, float(np.max(velocity[:, 0])))
+    z_sw = stages.motion.surface.height(state[0])
+    return TransitionResult(
+        from_step=k,
+        to_step=k + 1,
+        switch_x=state[0],
+        switch_time_s=t_sw,
+        switch_velocity=state[1],
+        switch_com_position=(state[0], state[2], z_sw),
+        switch_com_velocity_y=state[3],
+        duration_s=b.apex_time_s - a.apex_time_s,
+        peak_velocity=peak,
+        instant_switch_velocity=sw.velocity,
+        dual_support=dual,
+        quintic=quintic,
+    )
+
+
+def velocity_jumps(motion: PlanMotion) -> tuple[VelocityJump, ...]:
+    """ż jumps (a_right − a_left)·ẋ at every surface kink the CoM crosses (``docs/method.md``
+    §3), in single support and during dual phases alike, in time order.
+
+    A single-support phase crosses the kinks within its x range; a dual phase crosses one where
+    each of its pieces after the first begins (the phase map found the crossing time there).
+    Stances are ordered in x and so are kinks: one merged sweep, linear in their number.
+    """
+    surface = motion.surface
+    xs = surface.breakpoints_x
+    slopes = [surface.segment(i).slope for i in range(surface.segment_count)]
+    singles = [p for p in motion.phases if isinstance(p, SinglePhase)]
+    jumps: list[VelocityJump] = []
+    k = 0
+    for i in range(1, len(xs) - 1):
+        xb = xs[i]
+        while k < len(singles) - 1 and xb >= singles[k].stance.x_high:
+            k += 1
+        stance = singles[k].stance
+        if not stance.x_low <= xb <= stance.x_high:
+            continue
+        v = stance.velocity_at(xb)
+        time_s = singles[k].apex_time_s + stance.time_at(xb)
+        jump = (slopes[i] - slopes[i - 1]) * v
+        jumps.append(
+            VelocityJump(step=singles[k].step, phase="single", time_s=time_s, x=xb, jump_vz=jump)
+        )
+    for ph in motion.phases:
+        if not isinstance(ph, DualPhase):
+            continue
+        for before, piece in itertools.pairwise(ph.motion.pieces):
+            assert piece.boundary is not None  # every piece after the first has its crossing
+            _, rates_before, _, _ = piece.boundary  # the solutions' rates there, before it
+            v = sum(r * c for r, c in zip(rates_before, before.sagittal, strict=True))
+            i = piece.basis.segment.number
+            time_s = ph.start_time_s + piece.time_start
+            jump = (slopes[i] - slopes[i - 1]) * v
+            jumps.append(
+                VelocityJump(step=ph.step, phase="dual", time_s=time_s, x=xs[i], jump_vz=jump)
+            )
+    return tuple(sorted(jumps, key=lambda j: j.time_s))
