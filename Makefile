@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test test-quick lint bench clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,9 @@ test: $(VENV)/.installed-dev
 	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
+
+test-quick: $(VENV)/.installed-dev
+	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(VENV)/.installed-fast
 	FOOTPLAN_NUMBA=1 $(BIN)/python benchmarks/bench_plan.py
