@@ -250,3 +250,18 @@ class LegLengthError(InfeasiblePlanError):
 
 class TerrainClearanceError(InfeasiblePlanError):
     """The CoM surface comes closer to the terrain than ``com_surface.min_clearance``."""
+
+
+class SweepError(FootplanError):
+    """A sweep cannot run as given: its sweep file (a field, a parameter path, a value), its
+    results directory or its scheduler. ``location`` names the file and field, the directory or
+    the option. Exit code 2."""
+
+    exit_code = 2
+
+    def __init__(
+        self, message: str, *, location: str | None = None, remedy: str | None = None
+    ) -> None:
+        full = f"{location}: {message}" if location else message
+        super().__init__(full, remedy=remedy)
+        self.location = location

@@ -53,9 +53,14 @@ def read_mapping(path: Path) -> Any:
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file (a terrain grid file is read relative to it)."""
     p = Path(path)
-    data = read_mapping(p)
-    _read_grid_file(data, p)
-    return scenario_from_dict(data, source=str(p))
+    return scenario_from_dict(read_scenario_mapping(p), source=str(p))
+
+
+def read_scenario_mapping(path: Path) -> Any:
+    """The parsed scenario file, a terrain grid file read into it (not yet validated)."""
+    data = read_mapping(path)
+    _read_grid_file(data, path)
+    return data
 
 
 def _read_grid_file(data: Any, scenario_path: Path) -> None:
