@@ -10,8 +10,10 @@ The method is the prismatic-inverted-pendulum phase-space planner of Zhao & Sent
 
 The package is a computing core (``scenario``, ``terrain``, ``dynamics``, ``motion``,
 ``contact``, ``results``, ``planning``, ``analysis``, ``kernels``) and edges that talk to the
-world (``io``, ``viz``, ``cli``); this module is the public vocabulary.
+world (``io``, ``viz``, ``batch``, ``cli``); this module is the public vocabulary.
 """
+
+from typing import TYPE_CHECKING, Any
 
 from footplan._version import __version__
 from footplan.errors import (
@@ -79,4 +81,18 @@ __all__ = [
     "load_scenario",
     "plan",
     "scenario_from_dict",
+    "sweep",
 ]
+
+if TYPE_CHECKING:
+    from footplan.batch import sweep
+
+
+def __getattr__(name: str) -> Any:
+    """``footplan.sweep`` (:func:`footplan.batch.sweep`: many plans, ``docs/batch.md``),
+    imported on first use so that ``import footplan`` stays light."""
+    if name == "sweep":
+        from footplan.batch import sweep
+
+        return sweep
+    raise AttributeError(f"module 'footplan' has no attribute {name!r}")
