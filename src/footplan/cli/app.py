@@ -221,9 +221,11 @@ def _root(
 
 
 def _register_extras() -> None:
+    from footplan.cli.batch import register as register_batch
     from footplan.cli.figures import register
 
     register(app)
+    register_batch(app)
 
 
 _register_extras()

@@ -200,15 +200,20 @@ def register(app: typer.Typer) -> None:
         out: OutOpt = Path("report"),
         method: MethodOpt = None,
         dpi: DpiOpt = 110,
+        sweep: Annotated[
+            Path | None, typer.Option("--sweep", help="Add the maps of this sweep's results.")
+        ] = None,
     ) -> None:
         """Write DIR/report.html: tables, margins, gait metrics and figures in one page."""
+        from footplan.cli.batch import report_section
         from footplan.viz.report import write_report
 
         _check_dpi(dpi)
         try:
             _check_out(out)
+            extra = [] if sweep is None else [("Sweep", report_section(sweep, dpi=dpi))]
             result = load_plan(plan_source, method)
-            path = write_report(result, out, dpi=dpi)
+            path = write_report(result, out, dpi=dpi, extra_sections=extra)
         except FootplanError as err:
             raise fail(err) from None
         out_console.print(f"wrote {path}", highlight=False)

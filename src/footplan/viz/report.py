@@ -365,9 +365,14 @@ def _figures(plan: Plan, traj: Trajectory, dpi: float) -> str:
 
 
 def report_html(
-    plan: Plan, *, trajectory: Trajectory | None = None, dpi: float = DEFAULT_DPI
+    plan: Plan,
+    *,
+    trajectory: Trajectory | None = None,
+    dpi: float = DEFAULT_DPI,
+    extra_sections: Sequence[tuple[str, str]] = (),
 ) -> str:
-    """The report page as a string (see :func:`write_report`)."""
+    """The report page as a string (see :func:`write_report`); ``extra_sections`` are
+    (title, HTML) appended at the end (``footplan report --sweep``)."""
     traj = trajectory if trajectory is not None else plan.sample(DEFAULT_RATE_HZ)
     metrics = gait_metrics(plan)
     name = html.escape(plan.scenario.name)
@@ -385,6 +390,8 @@ def report_html(
         "<h2>Figures</h2>",
         _figures(plan, traj, dpi),
     ]
+    for title, body in extra_sections:
+        sections += [f"<h2>{html.escape(title)}</h2>", body]
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>footplan report — {name}</title><style>{CSS}</style></head><body>"
@@ -403,6 +410,7 @@ def write_report(
     *,
     trajectory: Trajectory | None = None,
     dpi: float = DEFAULT_DPI,
+    extra_sections: Sequence[tuple[str, str]] = (),
 ) -> Path:
     """Write ``out_dir/report.html`` atomically and return its path.
 
@@ -417,5 +425,6 @@ def write_report(
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out} exists and is not a directory")
     path = out / REPORT_NAME
-    atomic_write_bytes(path, report_html(plan, trajectory=trajectory, dpi=dpi).encode("utf-8"))
+    page = report_html(plan, trajectory=trajectory, dpi=dpi, extra_sections=extra_sections)
+    atomic_write_bytes(path, page.encode("utf-8"))
     return path
