@@ -426,6 +426,18 @@ def test_a_worker_that_dies_once_loses_no_run(tmp_path: Path, monkeypatch: Any) 
     check_grid(table)
 
 
+def test_workers_start_with_single_threaded_libraries(monkeypatch: pytest.MonkeyPatch) -> None:
+    """n workers × n BLAS threads on n cores would contend; a user's own setting is kept."""
+    from footplan.batch import local_pool
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    with local_pool.single_threaded_libraries():
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
+        assert os.environ["OMP_NUM_THREADS"] == "3"
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
+
+
 def test_workers_that_cannot_start_are_one_error(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -728,6 +740,11 @@ def test_an_invalid_base_is_named(tmp_path: Path) -> None:
 def test_an_unknown_sweep_format_is_exit_2(tmp_path: Path) -> None:
     result = invoke("sweep", sweep_dir(tmp_path, GRID_TOML, "sweep.txt"), "--out", tmp_path / "o")
     assert result.exit_code == 2 and "unknown sweep file format '.txt'" in result.stderr
+
+
+def test_the_help_names_the_sweep_file_tables() -> None:
+    result = invoke("sweep", "--help")
+    assert "[base] scenario, [[vary]] parameters" in " ".join(result.stdout.split())
 
 
 def test_options_that_do_not_go_together_are_exit_2(tmp_path: Path) -> None:

@@ -7,7 +7,8 @@ process at once, so it knows which worker died and which task it held: that task
 retry rule of :mod:`footplan.batch.tasks`, and a new worker takes the dead one's place.
 
 Workers ignore Ctrl-C (the parent decides what to keep) and exit when their pipe closes, so
-none outlives the sweep, not even when the parent is killed.
+none outlives the sweep, not even when the parent is killed. They start with one thread per
+numerical library (``OMP_NUM_THREADS`` … = 1, unless set): the workers are the parallelism.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import multiprocessing
 import os
 import signal
 from collections import deque
-from collections.abc import Generator, Sequence
+from collections.abc import Generator, Iterator, Sequence
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
@@ -31,6 +32,7 @@ from footplan.errors import SweepError
 STOP_TIMEOUT_S = 5.0
 READY = "ready"
 MAX_START_FAILURES = 3  # workers in a row that die before they are ready: the pool gives up
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def default_workers() -> int:
@@ -150,9 +152,28 @@ class ProcessPool:
 def _start(ctx: Any, job: SweepJob) -> _Worker:
     parent, child = ctx.Pipe()
     process = ctx.Process(target=_worker_main, args=(child, job), daemon=True)
-    process.start()
+    with single_threaded_libraries():
+        process.start()
     child.close()
     return _Worker(process=process, conn=parent)
+
+
+@contextlib.contextmanager
+def single_threaded_libraries() -> Iterator[None]:
+    """Start a worker with one thread per numerical library (OpenBLAS, MKL, OpenMP) unless the
+    user chose otherwise: the workers are the parallelism, and n workers × n library threads
+    on n cores only contend (Dask's nanny does the same)."""
+    saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _answer(w: _Worker) -> Any:

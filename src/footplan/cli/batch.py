@@ -143,7 +143,7 @@ def register(app: typer.Typer) -> None:
         sweep_file: Annotated[
             Path,
             typer.Argument(
-                help="The sweep file (SWEEP.toml): a [base] scenario and [[vary]] parameters.",
+                help=escape("The sweep file (SWEEP.toml): a [base] scenario, [[vary]] parameters."),
                 metavar="SWEEP.toml",
                 show_default=False,
             ),
