@@ -43,6 +43,7 @@ import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
 
@@ -158,7 +159,7 @@ class SweepSpec:
             "groups": [list(g) for g in self.groups],
         }
 
-    @property
+    @cached_property
     def fingerprint(self) -> str:
         """SHA-256 of :meth:`canonical`: equal for two sweeps with the same runs."""
         return _sha256(json.dumps(self.canonical(), sort_keys=True))

@@ -109,15 +109,16 @@ def table_schema(job: SweepJob) -> Any:
     return pa.schema(fields, metadata={METADATA_KEY: meta.encode("utf-8")})
 
 
-def records_table(job: SweepJob, records: Sequence[RunRecord]) -> Any:
-    """The rows of ``records`` (parameter values computed from their run numbers)."""
+def records_table(job: SweepJob, records: Sequence[RunRecord], schema: Any = None) -> Any:
+    """The rows of ``records`` (parameter values computed from their run numbers), with
+    ``schema`` (default :func:`table_schema`)."""
     pa = pyarrow()
     runs = [r.run for r in records]
     columns: dict[str, list[Any]] = {"run": runs}
     columns |= parameter_columns(job.spec, runs)
     for name, _ in RESULT_COLUMNS:
         columns[name] = [getattr(r, name) for r in records]
-    return pa.Table.from_pydict(columns, schema=table_schema(job))
+    return pa.Table.from_pydict(columns, schema=schema or table_schema(job))
 
 
 def _parquet_bytes(table: Any) -> bytes:
@@ -150,10 +151,11 @@ class ResultStore:
         self._last_flush = time.monotonic()
         self._next_part = 0
         self._lock: Any = None
+        self._schema: Any = None
 
     # -- opening ---------------------------------------------------------------------------
     def __enter__(self) -> ResultStore:
-        pyarrow()
+        self._schema = table_schema(self.job)
         if self.directory is not None:
             try:
                 self._open(self.directory)
@@ -244,7 +246,7 @@ class ResultStore:
         self._last_flush = time.monotonic()
         if not self._buffer:
             return
-        table = records_table(self.job, self._buffer)
+        table = records_table(self.job, self._buffer, self._schema)
         if self.directory is None:
             self._tables.append(table)
         else:
@@ -259,7 +261,7 @@ class ResultStore:
         self.flush()
         if self.directory is None:
             pa = pyarrow()
-            tables = self._tables or [table_schema(self.job).empty_table()]
+            tables = self._tables or [self._schema.empty_table()]
             return pa.concat_tables(tables).sort_by("run")
         table = read_parts(self.directory)
         atomic_write_bytes(self.directory / RESULTS_PARQUET, _parquet_bytes(table))
