@@ -4,6 +4,7 @@ planner reports (so it also exercises that remedy)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -36,7 +37,8 @@ def random_scenario_dict(
             | ({"y": -0.05} if k == 0 else {})
             for k in range(steps)
         ],
-        "com_surface": {"points": points},
+        # the paper's kinked model: the tests of the piecewise-linear closed forms use it
+        "com_surface": {"points": points, "allow_impulses": True},
         "lateral": {
             "com_y": 0.0,
             "com_vy": float(rng.uniform(-0.1, 0.1)),
@@ -51,13 +53,20 @@ def random_scenario_dict(
 
 
 def feasible_scenario(
-    seed: int, steps: int = 5, breakpoints: int = 3, dual: bool = False
+    seed: int,
+    steps: int = 5,
+    breakpoints: int = 3,
+    dual: bool = False,
+    edit: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
 ) -> footplan.Scenario:
     """A random scenario whose transitions all exist (apex speeds repaired with the remedy) and
-    whose lateral sway stays within 1 m steps (otherwise the draw is repeated)."""
+    whose lateral sway stays within 1 m steps (otherwise the draw is repeated); ``edit``
+    changes each drawn mapping first (e.g. blends its surface)."""
     rng = np.random.default_rng(seed)
     for _ in range(50):
         data = random_scenario_dict(rng, steps, breakpoints, dual)
+        if edit is not None:
+            data = edit(data)
         data["lateral"]["max_step_width"] = 1.0
         for _ in range(4 * steps):
             sc = footplan.scenario_from_dict(data)
@@ -73,6 +82,27 @@ def feasible_scenario(
             except InfeasiblePlanError:
                 break
     raise AssertionError(f"could not draw a feasible scenario from seed {seed}")
+
+
+def blend_widths(points: Any, rng: np.random.Generator, share=(0.2, 0.9)) -> list[float]:
+    """Blend widths that fit: each uses at most 45 % of the gaps on either side."""
+    xs = [p[0] for p in points]
+    return [
+        float(rng.uniform(*share) * min(xs[i] - xs[i - 1], xs[i + 1] - xs[i]))
+        for i in range(1, len(xs) - 1)
+    ]
+
+
+def blended_scenario(seed: int, steps: int = 4, dual: bool = False) -> footplan.Scenario:
+    """A random feasible scenario whose surface corners are all blended (given widths)."""
+    rng = np.random.default_rng(10_000 + seed)
+
+    def with_blends(data: dict[str, Any]) -> dict[str, Any]:
+        data["com_surface"]["blend"] = blend_widths(data["com_surface"]["points"], rng)
+        del data["com_surface"]["allow_impulses"]
+        return data
+
+    return feasible_scenario(seed, steps=steps, breakpoints=2, dual=dual, edit=with_blends)
 
 
 def dual_phase_caches(result: footplan.Plan) -> tuple[list[Any], np.ndarray, np.ndarray]:

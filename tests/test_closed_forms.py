@@ -10,7 +10,7 @@ import pytest
 
 import footplan
 from footplan.dynamics.exact_curve import build_exact_curve
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 
 from .reference import integrate
 from .scenarios import feasible_scenario
@@ -110,7 +110,7 @@ def test_exact_method_matches_ode_reference(seed):
 
 
 def test_single_segment_time_and_energy_closed_forms():
-    surface = PiecewiseLinearSurface.from_points([(-1.0, 0.9), (2.0, 1.2)])
+    surface = ComSurface.from_points([(-1.0, 0.9), (2.0, 1.2)])
     curve = build_exact_curve(
         surface,
         step=0,
@@ -142,8 +142,8 @@ def test_orbital_energy_constant_on_every_piece(seed):
     for k, stance in enumerate(result.stances):
         mask = traj.stance_step == k
         tau = traj.time_s[mask] - result.steps[k].apex_time_s
-        w = stance.omega_at(tau)
-        sigma = traj.com_velocity_x[mask] ** 2 - w**2 * (traj.com_x[mask] - stance.foot_x) ** 2
+        w2 = stance.lam_at(tau)  # ω² on the lines of a kinked surface
+        sigma = traj.com_velocity_x[mask] ** 2 - w2 * (traj.com_x[mask] - stance.foot_x) ** 2
         pieces = np.searchsorted([p.time_start for p in stance.pieces], tau, side="right")
         for p in np.unique(pieces):
             s = sigma[pieces == p]

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import footplan
 from footplan.errors import DualSupportTooLongError, FrictionError, SwingError
 from footplan.io.plan_json import plan_to_dict
+from footplan.scenario.schema import DEFAULT_SCENARIO
 
 from .reference import integrate, integrate_dual
 from .scenarios import feasible_scenario
@@ -159,7 +160,8 @@ def steep(mu):
     return {
         "steps": steps,
         "friction": mu,
-        "com_surface": {"auto": {"height": 1.0}},
+        # zigzag blocks too steep to blend at this speed: the paper's kinked model
+        "com_surface": {"auto": {"height": 1.0}, "allow_impulses": True, "min_load": 0.0},
         "swing": {"max_speed": 50.0},
     }
 
@@ -260,6 +262,7 @@ def test_quintic_model_is_reported_not_realisable():
         assert np.max(np.abs(np.diff(near.com_acceleration, axis=0))) < 1e-5
     rough = copy.deepcopy(footplan.scenario.schema.DEFAULT_SCENARIO)
     rough["dual_support"] = {"model": "quintic"}
+    rough["com_surface"]["allow_impulses"] = True  # the demo's blend was on the kinked surface
     residuals = [t.quintic.max_moment_residual for t in plan_dict(rough).transitions]
     assert min(residuals) > 0.05  # N·m: no pair of point contacts can produce the blend
     # the dynamic model has no moment residual
@@ -451,8 +454,11 @@ def test_dual_lateral_speed_peak_is_never_above_the_true_peak(seed):
 def test_every_kink_crossed_is_a_reported_jump_in_dual_support_too():
     """plan.json's vertical_velocity_jumps hold one jump per surface kink the CoM crosses, in
     single and in dual support (the kinks crossed during dual support used to be missing: 7 of
-    13 on the built-in default), each equal to the step of ż in the sampled trajectory."""
-    result = footplan.plan(footplan.default_scenario())
+    13 on the built-in default's kinked surface), each equal to the step of ż in the sampled
+    trajectory."""
+    data = copy.deepcopy(DEFAULT_SCENARIO)
+    data["com_surface"]["allow_impulses"] = True
+    result = plan_dict(data)
     jumps = plan_to_dict(result)["vertical_velocity_jumps"]
     xs = result.surface.breakpoints_x
     x_first, x_last = (

@@ -10,6 +10,8 @@ import pytest
 import footplan
 from footplan.io.export import write_plan
 
+from .reference import SmoothSurface
+
 EXAMPLES = sorted(
     p
     for p in (Path(__file__).parent.parent / "examples").iterdir()
@@ -34,8 +36,13 @@ def test_example_plans(path, tmp_path):
     paths = write_plan(result, tmp_path, rate_hz=200.0)
     table = np.loadtxt(paths["trajectory"], delimiter=",", skiprows=1, usecols=range(11))
     assert table[0, 0] == 0.0 and table[-1, 0] == pytest.approx(result.duration_s, abs=1e-6)
-    # the CoM stays on its surface: z = h(x) at every sample
-    z = np.interp(table[:, 1], result.surface.breakpoints_x, result.surface.breakpoints_z)
+    # the CoM stays on its surface: z = h(x) at every sample, h the designer's polyline with
+    # the reported blend widths, rebuilt here independently of footplan
+    widths = result.diagnostics.blend_widths
+    assert len(widths) == len(result.surface.points) - 2 and all(w >= 0 for w in widths)
+    assert result.surface.is_smooth != sc.com_surface.allow_impulses
+    smooth = SmoothSurface(result.surface.points, widths)
+    z = [smooth.h(x, smooth.index(x))[0] for x in table[:, 1]]
     np.testing.assert_allclose(table[:, 3], z, atol=1e-8)
 
 

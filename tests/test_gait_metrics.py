@@ -138,8 +138,28 @@ def test_lipm_walk_metrics_match_closed_forms():
     assert m.notes == ()
 
 
-def test_auto_surface_vertical_excursion_is_the_dip():
+def blend_sag(result, corners):
+    """How far the blends at interior points ``corners`` cut their corners: the parabola
+    tangent to slopes a₁, a₂ over a width W passes |a₂ − a₁|·W/8 inside the corner."""
+    pts = np.asarray(result.surface.points)
+    slopes = np.diff(pts[:, 1]) / np.diff(pts[:, 0])
+    return [
+        abs(slopes[i] - slopes[i - 1]) * result.diagnostics.blend_widths[i - 1] / 8 for i in corners
+    ]
+
+
+def test_auto_surface_vertical_excursion_is_the_dip_less_the_blends():
     result, *_ = _lipm_walk(surface={"auto": {"height": 1.0, "dip": 0.03}})
+    # points: apex k at index 2k, the dip after it at 2k + 1; one apex and one dip per step
+    apex, dip = blend_sag(result, [4, 6, 8]), blend_sag(result, [5, 7, 9])
+    assert np.ptp(apex) < 1e-12 and np.ptp(dip) < 1e-12 and 0 < apex[0] + dip[0] < 2e-3
+    expected = 0.03 - apex[0] - dip[0]
+    assert gait_metrics(result).vertical_excursion_m == pytest.approx(expected, abs=1e-6)
+
+
+def test_kinked_auto_surface_vertical_excursion_is_the_dip():
+    surface = {"auto": {"height": 1.0, "dip": 0.03}, "allow_impulses": True}
+    result, *_ = _lipm_walk(surface=surface)
     assert gait_metrics(result).vertical_excursion_m == pytest.approx(0.03, abs=1e-6)
 
 
@@ -227,12 +247,21 @@ def test_compare_human_has_every_speed_and_metric(comparison):
 
 def test_compare_human_predictions(comparison):
     by = {(r.speed_m_s, r.metric): r.footplan for r in comparison}
-    # the automatic surface's 3 cm dip sets the vertical excursion at every speed
-    for v in DEFAULT_SPEEDS:
-        assert by[(v, "vertical_excursion_m")] == pytest.approx(0.03, abs=1e-5)
+    # the automatic surface's 3 cm dip, less what its blends cut off, sets the vertical
+    # excursion; faster walks need wider blends (the width grows with ẋ²): a little less
+    vertical = [by[(v, "vertical_excursion_m")] for v in DEFAULT_SPEEDS]
+    assert all(0.027 < e < 0.03 for e in vertical)
+    assert all(b < a for a, b in itertools.pairwise(vertical))
     # shorter steps in time at higher speed: less lateral sway, as in humans
     lateral = [by[(v, "lateral_excursion_m")] for v in DEFAULT_SPEEDS]
     assert all(b < a for a, b in itertools.pairwise(lateral))
+
+
+def test_comparison_walk_excursion_is_the_dip_less_the_blends():
+    run = plan_walk(1.2)
+    apex, dip = blend_sag(run.plan, [4, 6, 8]), blend_sag(run.plan, [5, 7, 9])
+    expected = 0.03 - apex[0] - dip[0]
+    assert run.metrics.vertical_excursion_m == pytest.approx(expected, abs=1e-6)
 
 
 def test_constant_surface_has_no_vertical_excursion():

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import footplan
 from footplan.dynamics.exact_curve import build_exact_curve
 from footplan.dynamics.paper_curve import integrate_paper_curve
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 from footplan.errors import (
     InfeasiblePlanError,
     LateralPlacementError,
@@ -94,7 +94,10 @@ def test_remedy_interval_is_exact(seed, factor):
     sc = feasible_scenario(seed, steps=3)
     data = {
         "steps": [{"x": s.x, "z": s.z, "apex_velocity": s.apex_velocity} for s in sc.steps],
-        "com_surface": {"points": [list(p) for p in sc.com_surface.points]},
+        "com_surface": {
+            "points": [list(p) for p in sc.com_surface.points],
+            "allow_impulses": True,  # the paper's kinked model, as the scenario it copies
+        },
         "lateral": {"min_step_width": -1, "max_step_width": 5, "max_com_speed_y": 100},
         "dual_support": {"enabled": False},
         "friction": 2.0,
@@ -250,7 +253,7 @@ def test_dual_phase_lateral_speed_is_checked_at_its_nodes():
 
 def test_curve_that_stops_and_falls_back():
     """Off-apex anchors (as the dual-support shooting uses) can run out of energy."""
-    surface = PiecewiseLinearSurface.from_points([(-2.0, 1.0), (2.0, 1.0)])
+    surface = ComSurface.from_points([(-2.0, 1.0), (2.0, 1.0)])
     with pytest.raises(InfeasiblePlanError, match="falls back"):
         build_exact_curve(
             surface,

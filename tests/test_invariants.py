@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import footplan
 
-from .scenarios import feasible_scenario
+from .scenarios import blended_scenario, feasible_scenario
 
 SEEDS = st.integers(min_value=0, max_value=10_000)
 PROPS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -24,10 +24,13 @@ def mirrored(sc: footplan.Scenario, fwd: footplan.Plan) -> footplan.Scenario:
         for s, r in zip(reversed(sc.steps), reversed(fwd.steps), strict=True)
     ]
     points = [[-x, z] for x, z in reversed(sc.com_surface.points)]
+    surface = {"points": points, "allow_impulses": sc.com_surface.allow_impulses}
+    if not sc.com_surface.allow_impulses:
+        surface["blend"] = list(reversed(fwd.diagnostics.blend_widths))
     return footplan.scenario_from_dict(
         {
             "steps": steps,
-            "com_surface": {"points": points},
+            "com_surface": surface,
             "lateral": {
                 "com_y": last.apex_com_position[1],
                 "com_vy": -last.apex_com_velocity_y,
@@ -51,6 +54,18 @@ def test_time_reversal(seed, n, dual):
     durations in reverse order, mirrored switch positions, and the lateral sway retraced."""
     sc = feasible_scenario(seed, steps=n, breakpoints=2, dual=dual)
     tol = 1e-9 if dual else 1e-12  # dual phases: collocation (1e-13) and shooting (1e-13 s)
+    _check_reversal(sc, tol)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=SEEDS, n=st.integers(min_value=2, max_value=5), dual=st.booleans())
+def test_time_reversal_on_blended_surfaces(seed, n, dual):
+    """The same on smooth surfaces (the mirrored surface has the blends in reverse order): the
+    invariant-based curves and the nonlinear dual phases on blends are reversible too."""
+    _check_reversal(blended_scenario(seed, steps=n, dual=dual), 1e-9)
+
+
+def _check_reversal(sc: footplan.Scenario, tol: float) -> None:
     fwd = footplan.plan(sc, contacts=False)  # the motion is what is reversible
     bwd = footplan.plan(mirrored(sc, fwd), contacts=False)
     for a, b in zip(fwd.steps, reversed(bwd.steps), strict=True):
@@ -115,7 +130,10 @@ def test_fixed_lateral_foot_is_honoured_and_reported():
             | ({"y": s.y} if s.y is not None else {})
             for s in sc.steps
         ],
-        "com_surface": {"points": [list(p) for p in sc.com_surface.points]},
+        "com_surface": {
+            "points": [list(p) for p in sc.com_surface.points],
+            "allow_impulses": True,  # the paper's kinked model, as the scenario it copies
+        },
         "lateral": {
             "com_vy": sc.lateral.com_vy,
             "min_step_width": -1,

@@ -207,13 +207,15 @@ def test_a_plan_is_the_same_with_and_without_numba(monkeypatch):
 def test_a_height_error_names_the_same_transition_as_numpy():
     """Bases solved on demand can fail the height check; the compiled path then reports the
     transition and segment the reference (numpy) order meets first."""
-    from footplan.dynamics.surface import PiecewiseLinearSurface
+    from footplan.dynamics.surface import ComSurface
     from footplan.errors import PendulumHeightError
 
     rng = np.random.default_rng(0)
     for _ in range(5):
         bx = np.concatenate(([-1.0], np.sort(rng.uniform(-0.5, 1.5, 40)), [2.0]))
-        surface = PiecewiseLinearSurface(tuple(bx), tuple(1.0 + 0.02 * rng.normal(size=bx.size)))
+        surface = ComSurface.from_points(
+            list(zip(bx, 1.0 + 0.02 * rng.normal(size=bx.size), strict=True))
+        )
         spec = []
         for _ in range(20):
             xt = rng.uniform(-0.3, 0.5)

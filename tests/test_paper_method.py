@@ -9,7 +9,7 @@ import pytest
 
 import footplan
 from footplan.dynamics.paper_curve import integrate_paper_curve
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 
 from .scenarios import feasible_scenario
 
@@ -63,7 +63,7 @@ def test_paper_lateral_rule_is_exact_for_its_own_scheme():
 
 
 def test_paper_nodes_follow_equations_15_16():
-    surface = PiecewiseLinearSurface.from_points([(-1.0, 1.0), (0.3, 1.05), (2.0, 0.9)])
+    surface = ComSurface.from_points([(-1.0, 1.0), (0.3, 1.05), (2.0, 0.9)])
     eps = 1e-3
     c = integrate_paper_curve(
         surface,

@@ -45,12 +45,13 @@ def test_batched_equals_one_at_a_time(rough, implementation):
 def test_jacobian_matches_finite_differences(rough, implementation):
     caches, x0, v0, _ = rough
     base = phase_map(caches, x0, v0, record=False)
-    h = 1e-6
+    # phases crossing blends are solved by collocation to ~1e-12: a fourth-order stencil with
+    # a wide step keeps that noise (~1e-12 / h) and the truncation error (~h⁴) both small
+    h = 1e-4
     for col, (dx, dv) in enumerate(((h, 0.0), (0.0, h))):
-        up = phase_map(caches, x0 + dx, v0 + dv, record=False)
-        down = phase_map(caches, x0 - dx, v0 - dv, record=False)
-        d_x = (up.x_end - down.x_end) / (2 * h)
-        d_v = (up.v_end - down.v_end) / (2 * h)
+        at = [phase_map(caches, x0 + k * dx, v0 + k * dv, record=False) for k in (-2, -1, 1, 2)]
+        d_x = (at[0].x_end - 8 * at[1].x_end + 8 * at[2].x_end - at[3].x_end) / (12 * h)
+        d_v = (at[0].v_end - 8 * at[1].v_end + 8 * at[2].v_end - at[3].v_end) / (12 * h)
         np.testing.assert_allclose(base.jacobian[:, col], d_x, rtol=1e-6, atol=1e-7)
         np.testing.assert_allclose(base.jacobian[:, 2 + col], d_v, rtol=1e-6, atol=1e-7)
 

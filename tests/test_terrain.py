@@ -14,6 +14,7 @@ import pytest
 import footplan
 from footplan.errors import LegLengthError, ScenarioError, SwingError, TerrainClearanceError
 from footplan.io.toml_writer import to_toml
+from footplan.planning.footholds import FOOTHOLD_TOLERANCE_M
 from footplan.scenario.generators import KINDS, generate, lateral_slope
 from footplan.terrain import Block, HeightGrid, Ramp, terrain_of
 
@@ -134,7 +135,8 @@ def test_lateral_slope_converges_and_feet_stand_on_terrain():
     assert result.diagnostics.foothold_iterations > 2  # y and z were solved together
     for s in result.steps:
         x, y, z = s.foot_position_world
-        assert z == pytest.approx(float(sc.terrain.height(x, y)), abs=1e-12)
+        # to the fixed point's tolerance (blended phases are exact to ~1e-12 only)
+        assert z == pytest.approx(float(sc.terrain.height(x, y)), abs=FOOTHOLD_TOLERANCE_M)
     assert max(abs(s.apex_com_velocity_y) for s in result.steps[1:]) < 1e-9
     # and the slope matters: without it the feet would be elsewhere
     flat = copy.deepcopy(lateral_slope(8, 2012))

@@ -21,6 +21,7 @@ from footplan.errors import (
     FrictionError,
     InfeasiblePlanError,
     Interval,
+    KinkedSurfaceError,
     LateralPlacementError,
     LateralSpeedError,
     LegLengthError,
@@ -32,6 +33,7 @@ from footplan.errors import (
     SwingError,
     TerrainClearanceError,
     TransitionError,
+    VerticalLoadError,
 )
 from footplan.io.scenario_file import load_scenario
 from footplan.planning.pipeline import plan
@@ -54,6 +56,7 @@ __all__ = [
     "FrictionError",
     "InfeasiblePlanError",
     "Interval",
+    "KinkedSurfaceError",
     "LateralPlacementError",
     "LateralSpeedError",
     "LegLengthError",
@@ -72,6 +75,7 @@ __all__ = [
     "Trajectory",
     "TransitionError",
     "TransitionResult",
+    "VerticalLoadError",
     "__version__",
     "default_scenario",
     "load_scenario",

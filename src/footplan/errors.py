@@ -248,5 +248,56 @@ class LegLengthError(InfeasiblePlanError):
         self.bound = bound
 
 
+class VerticalLoadError(InfeasiblePlanError):
+    """The total vertical ground force M(g + z̈) leaves [min_load, max_load]·M·g
+    (``com_surface.min_load``, ``max_load``): below, the feet would pull on the ground or lose
+    it; above, the legs take more than the bound.
+
+    ``load`` is (g + z̈)/g at ``time_s``, ``bound`` the limit it crosses. When it happens on the
+    blend of the polyline's interior point ``corner``, ``required_width`` is the blend width
+    (m) that keeps the load within bounds there at the plan's speed; ``max_apex_velocity`` the
+    apex speed of ``step`` below which the present width does (None where neither helps).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        step: int,
+        time_s: float,
+        load: float,
+        bound: float,
+        corner: int | None = None,
+        required_width: float | None = None,
+        max_apex_velocity: float | None = None,
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, step=step, remedy=remedy)
+        self.time_s = time_s
+        self.load = load
+        self.bound = bound
+        self.corner = corner
+        self.required_width = required_width
+        self.max_apex_velocity = max_apex_velocity
+
+
+class KinkedSurfaceError(InfeasiblePlanError):
+    """The CoM surface keeps kinks (blend width 0) without ``com_surface.allow_impulses``: at
+    a kink ż jumps by Δa·ẋ, an impulse no body can produce. ``corners`` are the polyline's
+    interior points without a blend; ``suggested_width`` a width that plans (m)."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        corners: tuple[int, ...],
+        suggested_width: float | None,
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, step=None, remedy=remedy)
+        self.corners = corners
+        self.suggested_width = suggested_width
+
+
 class TerrainClearanceError(InfeasiblePlanError):
     """The CoM surface comes closer to the terrain than ``com_surface.min_clearance``."""

@@ -30,6 +30,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.dynamics.blend_pivot import BlendBasis, BlendJob, fill_lateral, solve_blends
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.moving_pivot import (
     Boundary,
@@ -37,6 +38,7 @@ from footplan.dynamics.moving_pivot import (
     PivotPiece,
     match_coefficients,
 )
+from footplan.dynamics.pendulum import pendulum_height
 from footplan.dynamics.pivot_bases import (
     CHEBYSHEV_ORDER,
     NODE_LOAD_RATIO,
@@ -46,6 +48,7 @@ from footplan.dynamics.pivot_bases import (
     Quad,
     load_ratio,
 )
+from footplan.dynamics.surface import Segment
 from footplan.errors import PendulumHeightError
 from footplan.kernels import compiled
 
@@ -65,6 +68,7 @@ class Piece(NamedTuple):
     segment: int
     coefficients: Quad
     boundary: Boundary | None
+    blend: BlendBasis | None = None  # the motion on a blend (None: a line's bases)
 
 
 @dataclass(frozen=True)
@@ -96,8 +100,13 @@ def phase_map(
     two agree to rounding.
     """
     kernel = compiled("phase_map")
-    if kernel is None or not caches or any(c.surface is not caches[0].surface for c in caches):
-        return phase_map_numpy(caches, x0, v0, record=record)  # (the bank holds one surface)
+    if (
+        kernel is None
+        or not caches
+        or any(c.surface is not caches[0].surface for c in caches)  # (a bank: one surface)
+        or caches[0].surface.blends  # the compiled loop knows lines only
+    ):
+        return phase_map_numpy(caches, x0, v0, record=record)
     if bank is None or bank.caches != list(caches):
         bank = BasisBank(caches)
     try:
@@ -116,16 +125,16 @@ def phase_map(
 def phase_map_numpy(
     caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True
 ) -> PhaseMap:
-    """:func:`phase_map` in batched numpy: all transitions advance together, one segment per
-    round (the module docstring)."""
+    """:func:`phase_map` in batched numpy: all transitions advance together, one surface piece
+    per round (the module docstring). On a line the motion is the piece's linear bases; on a
+    blend it is solved by :mod:`footplan.dynamics.blend_pivot` (all blend pieces of a round
+    together), and its coefficients are the state where the phase entered it."""
     n = len(caches)
     x0 = np.asarray(x0, dtype=float)
     v0 = np.asarray(v0, dtype=float)
-    seg = [
-        c.surface.segment_index_at(x, side="right")
-        for c, x in zip(caches, x0.tolist(), strict=True)
-    ]
-    last = [c.surface.segment_count - 1 for c in caches]
+    surfaces = [c.surface for c in caches]
+    seg = [s.segment_index_at(x, side="right") for s, x in zip(surfaces, x0.tolist(), strict=True)]
+    last = [s.segment_count - 1 for s in surfaces]
     duration = np.array([c.duration for c in caches])
     feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(n, 2)
     coef = np.column_stack((x0, v0, feet))
@@ -138,92 +147,277 @@ def phase_map_numpy(
     nodes = np.full((n, 3, _NODES.size), np.nan)
     active = np.arange(n)
     while active.size:
-        members = active.tolist()
-        bases = [caches[j].get(seg[j]) for j in members]
-        ends = np.array([(*b.end[0], *b.end[1]) for b in bases])  # (m, 8): h, p at T, rates
-        ca = coef[active]
-        xe = np.einsum("ik,ik->i", ends[:, :4], ca)
-        x_b = np.array([b.segment.x_end for b in bases])
-        done = (xe <= x_b) | np.array([seg[j] == last[j] for j in members])
-        if done.any():
-            fin = active[done]
-            x_end[fin] = xe[done]
-            v_end[fin] = np.einsum("ik,ik->i", ends[done, 4:], ca[done])
-            jac_end[fin] = _mul(ends[done][:, [0, 1, 4, 5]], jac[fin])
-            for j, c in zip(fin.tolist(), ca[done].tolist(), strict=True) if record else ():
-                pieces[j].append(
-                    Piece(float(t_from[j]), float(duration[j]), seg[j], _quad(c), boundary[j])
-                )
-        cross = np.flatnonzero(~done)
-        t_c = np.empty(0)
-        if cross.size:
-            idx = active[cross]
-            prev = [bases[i] for i in cross.tolist()]
-            nxt = [caches[j].get(seg[j] + 1) for j in idx.tolist()]
-            t_c, v_c, old, new = _crossings(
-                prev, nxt, coef[idx], x_b[cross], t_from=t_from[idx], duration=duration[idx]
+        on_blend = np.array([surfaces[j].segment(seg[j]).is_blend for j in active.tolist()])
+        crossed: list[_Crossing] = []
+        lines, blends = active[~on_blend], active[on_blend]
+        if lines.size:
+            crossed += _advance_lines(
+                lines,
+                caches,
+                seg,
+                last,
+                coef,
+                jac,
+                t_from,
+                duration,
+                record,
+                (x_end, v_end, jac_end),
+                pieces,
+                boundary,
+                nodes,
+                node_times,
             )
-        if record:  # the nodes in [t_from, t_to) belong to this piece ([t_from, T] if last)
-            t_to = np.full(active.size, np.inf)
-            t_to[cross] = t_c
-            here = (node_times[active] >= t_from[active, None]) & (
-                node_times[active] < t_to[:, None]
+        if blends.size:
+            crossed += _advance_blends(
+                blends,
+                caches,
+                seg,
+                coef,
+                jac,
+                t_from,
+                duration,
+                record,
+                (x_end, v_end, jac_end),
+                pieces,
+                boundary,
+                nodes,
+                node_times,
             )
-            stacked = np.stack([b.stacked for b in bases]).reshape(len(bases), 2, 4, -1)
-            states = np.einsum("mk,mrkn->mrn", ca, stacked)
-            lam = np.array([b.lam_nodes for b in bases])
-            values = np.concatenate((states, lam[:, None, :]), axis=1)
-            nodes[active] = np.where(here[:, None, :], values, nodes[active])
-        if not cross.size:
+        if not crossed:
             break
-        # saltation at the crossing, then the change of basis onto the next segment's solutions
+        for cr in crossed:  # saltation at the crossing, then onto the next piece
+            j = cr.transition
+            seg[j] += 1
+            nxt_seg = surfaces[j].segment(seg[j])
+            s = float(load_ratio(np.array([cr.time / duration[j]]))[0])
+            pivot = feet[j, 0] + s * (feet[j, 1] - feet[j, 0])
+            lam_next = _lam_on(caches[j], nxt_seg, s, cr.velocity)
+            salt = (1.0, 0.0, (lam_next - cr.lam) * (cr.x - pivot) / cr.velocity, 1.0)
+            dstate = _mul(np.array([salt]), np.array([cr.dstate]))[0]
+            if nxt_seg.is_blend:
+                jac[j] = dstate
+                coef[j] = (cr.x, cr.velocity, feet[j, 0], feet[j, 1])
+                new: tuple[Quad, Quad] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0))
+            else:
+                basis = caches[j].get(seg[j])
+                w = interpolation_matrix(
+                    chebyshev_grid(CHEBYSHEV_ORDER), np.array([cr.time / duration[j]])
+                )[0]
+                at = basis.stacked @ w
+                new = (_quad(at[:4]), _quad(at[4:]))
+                m_new = np.array([[at[0], at[1], at[4], at[5]]])
+                jac[j] = _mul(_inverse(m_new), np.array([dstate]))[0]
+                c1, c2 = match_coefficients(at[:4], at[4:], (cr.x, cr.velocity), tuple(feet[j]))
+                coef[j] = (c1, c2, feet[j, 0], feet[j, 1])
+            if record and cr.old is not None:
+                boundary[j] = (cr.old[0], cr.old[1], new[0], new[1])
+            t_from[j] = cr.time
+        active = np.array([cr.transition for cr in crossed], dtype=np.intp)
+    return PhaseMap(x_end, v_end, jac_end, pieces, nodes)
+
+
+@dataclass(frozen=True)
+class _Crossing:
+    """A transition leaving its piece at ``time``: the state there (x = the piece's end), its
+    λ on the piece left, ∂state/∂(x₀, ẋ₀) (row-major 2 × 2) and, when recording, the (values,
+    rates) of the lateral solutions of the piece left at that time."""
+
+    transition: int
+    time: float
+    x: float
+    velocity: float
+    lam: float
+    dstate: tuple[float, float, float, float]
+    old: tuple[Quad, Quad] | None
+
+
+def _lam_on(cache: BasisCache, segment: Segment, s: float, velocity: float) -> float:
+    """λ of ``segment`` for the pivot at load ratio s, at the piece's start x (a crossing)."""
+    trailing, leading = cache.trailing, cache.leading
+    x_q = trailing[0] + s * (leading[0] - trailing[0])
+    z_q = trailing[2] + s * (leading[2] - trailing[2])
+    if not segment.is_blend:
+        h_k = pendulum_height(segment, trailing[0], trailing[2])
+        h_k1 = pendulum_height(segment, leading[0], leading[2])
+        return cache.gravity / (h_k + s * (h_k1 - h_k))
+    d = segment.x_start - x_q
+    height = segment.height(x_q) - z_q - 0.5 * segment.curvature * d * d
+    return (cache.gravity + segment.curvature * velocity * velocity) / height
+
+
+def _advance_lines(
+    active: NDArray[np.intp],
+    caches: Sequence[BasisCache],
+    seg: list[int],
+    last: list[int],
+    coef: FloatArray,
+    jac: FloatArray,
+    t_from: FloatArray,
+    duration: FloatArray,
+    record: bool,
+    ends_out: tuple[FloatArray, FloatArray, FloatArray],
+    pieces: list[list[Piece]],
+    boundary: list[Boundary | None],
+    nodes: FloatArray,
+    node_times: FloatArray,
+) -> list[_Crossing]:
+    """One round for the transitions on lines: finish those whose CoM stays on its line, find
+    where the others leave it."""
+    x_end, v_end, jac_end = ends_out
+    members = active.tolist()
+    bases = [caches[j].get(seg[j]) for j in members]
+    ends = np.array([(*b.end[0], *b.end[1]) for b in bases])  # (m, 8): h, p at T, rates
+    ca = coef[active]
+    xe = np.einsum("ik,ik->i", ends[:, :4], ca)
+    x_b = np.array([b.segment.x_end for b in bases])
+    done = (xe <= x_b) | np.array([seg[j] == last[j] for j in members])
+    if done.any():
+        fin = active[done]
+        x_end[fin] = xe[done]
+        v_end[fin] = np.einsum("ik,ik->i", ends[done, 4:], ca[done])
+        jac_end[fin] = _mul(ends[done][:, [0, 1, 4, 5]], jac[fin])
+        for j, c in zip(fin.tolist(), ca[done].tolist(), strict=True) if record else ():
+            pieces[j].append(
+                Piece(float(t_from[j]), float(duration[j]), seg[j], _quad(c), boundary[j])
+            )
+    cross = np.flatnonzero(~done)
+    t_c = np.empty(0)
+    out = []
+    if cross.size:
+        idx = active[cross]
+        prev = [bases[i] for i in cross.tolist()]
+        t_c, v_c, old = _crossings(
+            prev, coef[idx], x_b[cross], t_from=t_from[idx], duration=duration[idx]
+        )
+        dstate = _mul(old[:, [0, 1, 4, 5]], jac[idx])
         s = load_ratio(t_c / duration[idx])
-        pivot = feet[idx, 0] + s * (feet[idx, 1] - feet[idx, 0])
-        jump = _lam(nxt, s) - _lam(prev, s)
-        salt = np.column_stack(
-            (
-                np.ones(idx.size),
-                np.zeros(idx.size),
-                jump * (x_b[cross] - pivot) / v_c,
-                np.ones(idx.size),
+        lam_old = _lam(prev, s)
+        for i, j in enumerate(idx.tolist()):
+            if record:
+                pieces[j].append(
+                    Piece(float(t_from[j]), float(t_c[i]), seg[j], _quad(coef[j]), boundary[j])
+                )
+            out.append(
+                _Crossing(
+                    j,
+                    float(t_c[i]),
+                    float(x_b[cross][i]),
+                    float(v_c[i]),
+                    float(lam_old[i]),
+                    _quad(dstate[i]),
+                    (_quad(old[i, :4]), _quad(old[i, 4:])) if record else None,
+                )
+            )
+    if record:  # the nodes in [t_from, t_to) belong to this piece ([t_from, T] if last)
+        t_to = np.full(active.size, np.inf)
+        t_to[cross] = t_c
+        here = (node_times[active] >= t_from[active, None]) & (node_times[active] < t_to[:, None])
+        stacked = np.stack([b.stacked for b in bases]).reshape(len(bases), 2, 4, -1)
+        states = np.einsum("mk,mrkn->mrn", ca, stacked)
+        lam = np.array([b.lam_nodes for b in bases])
+        values = np.concatenate((states, lam[:, None, :]), axis=1)
+        nodes[active] = np.where(here[:, None, :], values, nodes[active])
+    return out
+
+
+def _advance_blends(
+    active: NDArray[np.intp],
+    caches: Sequence[BasisCache],
+    seg: list[int],
+    coef: FloatArray,
+    jac: FloatArray,
+    t_from: FloatArray,
+    duration: FloatArray,
+    record: bool,
+    ends_out: tuple[FloatArray, FloatArray, FloatArray],
+    pieces: list[list[Piece]],
+    boundary: list[Boundary | None],
+    nodes: FloatArray,
+    node_times: FloatArray,
+) -> list[_Crossing]:
+    """One round for the transitions on blends: solve their motion there
+    (:func:`~footplan.dynamics.blend_pivot.solve_blends`), finish those that stay on the blend,
+    find where the others leave it."""
+    x_end, v_end, jac_end = ends_out
+    jobs = []
+    for j in active.tolist():
+        c = caches[j]
+        jobs.append(
+            BlendJob(
+                c.surface.segment(seg[j]),
+                c.trailing,
+                c.leading,
+                c.duration,
+                c.gravity,
+                float(t_from[j]),
+                float(coef[j, 0]),
+                float(coef[j, 1]),
+                c.step,
             )
         )
-        h_old = old[:, [0, 1, 4, 5]]
-        m_new = new[:, [0, 1, 4, 5]]
-        jac[idx] = _mul(_inverse(m_new), _mul(salt, _mul(h_old, jac[idx])))
+    bases = solve_blends(jobs)
+    if record:
+        fill_lateral(bases)
+    out = []
+    for j, job, basis in zip(active.tolist(), jobs, bases, strict=True):
+        x_b = job.segment.x_end
+        stays = bool(basis.sagittal_nodes[0, -1] < x_b)
+        if stays:  # the phase ends on the blend (time_end is T)
+            x_end[j], v_end[j] = basis.sagittal_nodes[0, -1], basis.sagittal_nodes[1, -1]
+            sens = basis.sensitivity[:, :, -1]
+            jac_end[j] = _mul(np.array([sens.ravel()]), jac[j : j + 1])[0]
+            t_to = float(duration[j])
+        else:
+            t_to = _blend_crossing(basis, x_b, float(t_from[j]))
+            _, v_c = basis.sagittal_at(np.array([t_to]))
+            lam_old = float(basis.lam(np.array([t_to]))[0])
+            sens = basis.sensitivity_at(t_to)
+            dstate = _mul(np.array([sens.ravel()]), jac[j : j + 1])[0]
+            old = None
+            if record:
+                values, rates = basis.at(np.array([t_to]))
+                old = (_quad(values[0]), _quad(rates[0]))
+            out.append(_Crossing(j, t_to, x_b, float(v_c[0]), lam_old, _quad(dstate), old))
         if record:
-            for j, c, o, w, t in zip(
-                idx.tolist(),
-                coef[idx].tolist(),
-                old.tolist(),
-                new.tolist(),
-                t_c.tolist(),
-                strict=True,
-            ):
-                pieces[j].append(Piece(float(t_from[j]), t, seg[j], _quad(c), boundary[j]))
-                boundary[j] = (_quad(o[:4]), _quad(o[4:]), _quad(w[:4]), _quad(w[4:]))
-        for j in idx.tolist():
-            seg[j] += 1
-        c1, c2 = match_coefficients(
-            new[:, :4].T, new[:, 4:].T, (x_b[cross], v_c), (feet[idx, 0], feet[idx, 1])
-        )
-        coef[idx] = np.column_stack((c1, c2, feet[idx]))
-        t_from[idx] = t_c
-        active = idx
-    return PhaseMap(x_end, v_end, jac_end, pieces, nodes)
+            pieces[j].append(
+                Piece(float(t_from[j]), t_to, seg[j], _quad(coef[j]), boundary[j], basis)
+            )
+            here = (node_times[j] >= t_from[j]) & ((node_times[j] < t_to) | stays)
+            if here.any():
+                x, v = basis.sagittal_at(node_times[j, here])
+                nodes[j, 0, here], nodes[j, 1, here] = x, v
+                nodes[j, 2, here] = basis.lam(node_times[j, here])
+    return out
+
+
+def _blend_crossing(basis: BlendBasis, x_b: float, t_from: float) -> float:
+    """The time in [t_from, time_end] where the blend solution reaches x_b (it does by its
+    end): the chord of the bracketing node interval, then Newton on the interpolant."""
+    times = basis.node_times
+    x = basis.sagittal_nodes[0]
+    j = int(np.argmax(x >= x_b))
+    lo, hi = (times[j - 1], times[j]) if j > 0 else (times[0], times[0])
+    xa, xb = x[max(j - 1, 0)], x[j]
+    t = lo + (x_b - xa) / (xb - xa) * (hi - lo) if xb != xa else hi
+    for _ in range(CROSSING_ITERATIONS):
+        xt, vt = basis.sagittal_at(np.array([t]))
+        dt = (x_b - float(xt[0])) / float(vt[0]) if vt[0] > 0.0 else 0.0
+        t = min(max(t + dt, lo, t_from), hi)
+        if abs(dt) <= 1e-14 * basis.duration:
+            break
+    return float(t)
 
 
 def _crossings(
     prev: list[PivotBasis],
-    nxt: list[PivotBasis],
     coef: FloatArray,
     x_b: FloatArray,
     *,
     t_from: FloatArray,
     duration: FloatArray,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """(t, ẋ, old, new) where x(t) = x_b after t_from, x(T) > x_b being known; old and new are
-    (values, rates) of the previous and next segments' solutions at t, rows of 8."""
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(t, ẋ, old) where x(t) = x_b after t_from, x(T) > x_b being known; old holds the
+    (values, rates) of the segment's solutions at t, rows of 8."""
     m = len(prev)
     stacked = np.stack([b.stacked for b in prev])  # (m, 8, M+1)
     nodes_xv = np.einsum("mk,mrkn->mrn", coef, stacked.reshape(m, 2, 4, -1))  # x, ẋ at nodes
@@ -247,9 +441,8 @@ def _crossings(
             break
     weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t / duration)
     old = np.einsum("mrn,mn->mr", stacked, weights)
-    new = np.einsum("mrn,mn->mr", np.stack([b.stacked for b in nxt]), weights)
     v_c = np.einsum("mk,mk->m", old[:, 4:], coef)
-    return t, v_c, old, new
+    return t, v_c, old
 
 
 def _lam(bases: list[PivotBasis], s: FloatArray) -> FloatArray:
@@ -277,7 +470,7 @@ def _inverse(a: FloatArray) -> FloatArray:
     return np.column_stack((a[:, 3], -a[:, 1], -a[:, 2], a[:, 0])) / det[:, None]
 
 
-def _quad(values: Sequence[float]) -> Quad:
+def _quad(values: Sequence[float] | FloatArray) -> Quad:
     return (float(values[0]), float(values[1]), float(values[2]), float(values[3]))
 
 
@@ -305,7 +498,7 @@ def dual_motions(
                 PivotPiece(
                     time_start=p.time_from,
                     time_end=p.time_to,
-                    basis=c.get(p.segment),
+                    basis=c.get(p.segment) if p.blend is None else p.blend,
                     sagittal=p.coefficients,
                     boundary=p.boundary,
                 )

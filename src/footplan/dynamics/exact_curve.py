@@ -1,22 +1,25 @@
-"""Exact phase curves: closed forms of the pendulum on each surface segment (``docs/method.md``
-§3–4).
+"""Exact phase curves of the pendulum over one stance foot (``docs/method.md`` §3–4, §10).
 
 A curve is the motion of the CoM over one stance foot at x_f, anchored at a known state
 (x_a, ẋ_a) at time 0 and swept left and right over [x_low, x_high]. It is cut into pieces, one
-per surface segment, on which ω is constant and
+per surface piece. On a line, ω is constant and
 
     orbital energy   σ = ẋ² − ω² (x − x_f)²                      (constant on a piece)
     position         x(τ) − x_f = (x₀ − x_f) cosh ωτ + (ẋ₀/ω) sinh ωτ
     time             τ = ln((ω(x₁ − x_f) + ẋ₁) / (ω(x₀ − x_f) + ẋ₀)) / ω.
 
-At a breakpoint x and ẋ are continuous and σ is recomputed with the next segment's ω. Nothing
-is integrated numerically, so positions and times are exact to rounding (~1e-12).
+On a blend (h'' = c) the invariant K = (ẋ² + g/c)·H² gives ẋ(x) explicitly, and time and the
+lateral transfer come from :mod:`footplan.dynamics.blend_profile` (spectral, ~1e-13). At a
+piece boundary x and ẋ are continuous. Along every curve ẋ² = α(x)·v² + β(x) with v the anchor
+speed and α > 0, β depending on the geometry only (:meth:`ExactCurve.affine_at`): the exact
+apex-velocity remedies of ``docs/method.md`` §5 rest on it.
 """
 
 from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import NamedTuple
@@ -24,15 +27,24 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.dynamics.pendulum import omega_squared
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.blend_profile import (
+    BlendDynamics,
+    BlendProfile,
+    ProfileRequest,
+    build_profiles,
+    prepare_transfers,
+)
+from footplan.dynamics.pendulum import check_blend_height, omega_squared, pendulum_height
+from footplan.dynamics.surface import ComSurface, Segment
 from footplan.errors import InfeasiblePlanError
 
 FloatArray = NDArray[np.float64]
+Matrix2 = tuple[float, float, float, float]
 
 
 class CurvePiece(NamedTuple):
-    """The curve over one surface segment: x in [x_start, x_end], times relative to the anchor."""
+    """The curve over one line of the surface: x in [x_start, x_end], times relative to the
+    anchor; ẋ² = ``alpha_start``·v² + ``beta_start`` at x_start (v: the anchor speed)."""
 
     segment: int
     x_start: float
@@ -43,6 +55,39 @@ class CurvePiece(NamedTuple):
     time_end: float
     omega: float
     orbital_energy: float
+    alpha_start: float = 1.0
+    beta_start: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class BlendPiece:
+    """The curve over (part of) one blend: the fields of :class:`CurvePiece` but ω and σ, the
+    blend's ``dynamics`` (referenced at x_start) and its time/lateral ``profile``, which may
+    cover more than this piece; ``profile_offset`` is the profile's time at x_start."""
+
+    segment: int
+    x_start: float
+    x_end: float
+    velocity_start: float
+    velocity_end: float
+    time_start: float
+    time_end: float
+    dynamics: BlendDynamics
+    profile: BlendProfile
+    profile_offset: float
+    alpha_start: float = 1.0
+    beta_start: float = 0.0
+
+    def time_at(self, x: FloatArray | float) -> FloatArray:
+        return np.asarray(self.time_start + self.profile.time_at(x) - self.profile_offset)
+
+    def x_at_time(self, t: FloatArray | float) -> FloatArray:
+        return self.profile.x_at_time(
+            np.asarray(t, dtype=float) - self.time_start + self.profile_offset
+        )
+
+
+Piece = CurvePiece | BlendPiece
 
 
 def hyperbolic_time(omega: float, start: tuple[float, float], end: tuple[float, float]) -> float:
@@ -67,15 +112,13 @@ def propagate(omega: float, d0: float, v0: float, tau: float) -> tuple[float, fl
     return d0 * c + v0 / omega * s, d0 * omega * s + v0 * c
 
 
-def transfer_matrix(omega: float, tau: float) -> tuple[float, float, float, float]:
+def transfer_matrix(omega: float, tau: float) -> Matrix2:
     """Φ(τ) with (d, ḋ)(τ) = Φ (d, ḋ)(0), row-major (Φ11, Φ12, Φ21, Φ22)."""
     c, s = math.cosh(omega * tau), math.sinh(omega * tau)
     return c, s / omega, omega * s, c
 
 
-def compose(
-    second: tuple[float, float, float, float], first: tuple[float, float, float, float]
-) -> tuple[float, float, float, float]:
+def compose(second: Matrix2, first: Matrix2) -> Matrix2:
     """second · first for 2×2 row-major matrices."""
     a11, a12, a21, a22 = second
     b11, b12, b21, b22 = first
@@ -87,12 +130,21 @@ def compose(
     )
 
 
-IDENTITY = (1.0, 0.0, 0.0, 1.0)
+IDENTITY: Matrix2 = (1.0, 0.0, 0.0, 1.0)
+
+
+def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
+    """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile."""
+    phi = piece.profile.transfer(np.array([x_a, x_b]))
+    a, b = phi[0], phi[1]
+    det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    inv = (a[1, 1] / det, -a[0, 1] / det, -a[1, 0] / det, a[0, 0] / det)
+    return compose((float(b[0, 0]), float(b[0, 1]), float(b[1, 0]), float(b[1, 1])), inv)
 
 
 @dataclass(frozen=True, kw_only=True)
 class ExactCurve:
-    """CoM motion over stance foot (foot_x, foot_z), piecewise closed form.
+    """CoM motion over stance foot (foot_x, foot_z), piecewise exact.
 
     Time 0 is the anchor (the apex when the anchor is x_f); pieces are ordered by x and so by
     time. ``step`` is the index of the stance step, used in error messages.
@@ -103,7 +155,7 @@ class ExactCurve:
     foot_z: float
     anchor_x: float
     anchor_velocity: float
-    pieces: tuple[CurvePiece, ...]
+    pieces: tuple[Piece, ...]
 
     @property
     def x_low(self) -> float:
@@ -121,17 +173,29 @@ class ExactCurve:
     def time_high(self) -> float:
         return self.pieces[-1].time_end
 
+    @property
+    def has_blends(self) -> bool:
+        return any(isinstance(p, BlendPiece) for p in self.pieces)
+
     @cached_property
     def _x_starts(self) -> list[float]:
         return [p.x_start for p in self.pieces]
 
-    def _piece_at_x(self, x: float) -> CurvePiece:
+    @cached_property
+    def _time_starts(self) -> list[float]:
+        return [p.time_start for p in self.pieces]
+
+    def _piece_at_x(self, x: float) -> Piece:
         i = bisect.bisect_right(self._x_starts, x) - 1
+        return self.pieces[i if i > 0 else 0]
+
+    def _piece_at_time(self, t: float) -> Piece:
+        i = bisect.bisect_right(self._time_starts, t) - 1
         return self.pieces[i if i > 0 else 0]
 
     def restricted(self, x_low: float, x_high: float) -> ExactCurve:
         """The same motion over [x_low, x_high] ⊂ [self.x_low, self.x_high] (pieces cut)."""
-        pieces = []
+        pieces: list[Piece] = []
         for p in self.pieces:
             lo, hi = max(p.x_start, x_low), min(p.x_end, x_high)
             if hi <= lo and not (lo == hi == x_low == x_high):
@@ -140,39 +204,91 @@ class ExactCurve:
             v1 = p.velocity_end if hi == p.x_end else self.velocity_at(hi)
             t0 = p.time_start if lo == p.x_start else self.time_at(lo)
             t1 = p.time_end if hi == p.x_end else self.time_at(hi)
-            pieces.append(CurvePiece(p.segment, lo, hi, v0, v1, t0, t1, p.omega, p.orbital_energy))
+            alpha, beta = (p.alpha_start, p.beta_start) if lo == p.x_start else self.affine_at(lo)
+            if isinstance(p, CurvePiece):
+                pieces.append(
+                    p._replace(
+                        x_start=lo,
+                        x_end=hi,
+                        velocity_start=v0,
+                        velocity_end=v1,
+                        time_start=t0,
+                        time_end=t1,
+                        alpha_start=alpha,
+                        beta_start=beta,
+                    )
+                )
+            else:
+                offset = float(p.profile.time_at(lo)[0])
+                dyn = (
+                    replace(p.dynamics, x_ref=lo, u_ref=v0 * v0) if lo != p.x_start else p.dynamics
+                )
+                pieces.append(
+                    replace(
+                        p,
+                        x_start=lo,
+                        x_end=hi,
+                        velocity_start=v0,
+                        velocity_end=v1,
+                        time_start=t0,
+                        time_end=t1,
+                        dynamics=dyn,
+                        profile_offset=offset,
+                        alpha_start=alpha,
+                        beta_start=beta,
+                    )
+                )
         return replace(self, pieces=tuple(pieces))
 
     def velocity_at(self, x: float) -> float:
-        """ẋ at position x: √(σ + ω²(x − x_f)²) on the piece containing x."""
+        """ẋ at position x: √(σ + ω²(x − x_f)²) on a line, from K on a blend."""
         p = self._piece_at_x(x)
+        if isinstance(p, BlendPiece):
+            return p.dynamics.scalar_speed(x)
         d = x - self.foot_x
         v_sq = p.orbital_energy + p.omega * p.omega * d * d
         return math.sqrt(v_sq) if v_sq > 0.0 else 0.0
 
     def acceleration_at(self, x: float) -> float:
-        """ẍ at position x: ω² (x − x_f) on the piece containing x."""
+        """ẍ at position x: ω² (x − x_f) on a line, d (g + c ẋ²)/H on a blend."""
         p = self._piece_at_x(x)
+        if isinstance(p, BlendPiece):
+            return p.dynamics.scalar_acceleration(x)
         return p.omega * p.omega * (x - self.foot_x)
+
+    def affine_at(self, x: float) -> tuple[float, float]:
+        """(α, β) with ẋ(x)² = α v² + β, v the anchor speed: α > 0 and β depend only on the
+        geometry (foot, surface), not on v."""
+        p = self._piece_at_x(x)
+        if isinstance(p, BlendPiece):
+            a, b = p.dynamics.scalar_affine(x)  # (referenced at the piece's start)
+            return a * p.alpha_start, a * p.beta_start + b
+        d, d0 = x - self.foot_x, p.x_start - self.foot_x
+        return p.alpha_start, p.beta_start + p.omega * p.omega * (d * d - d0 * d0)
 
     def time_at(self, x: float) -> float:
         """Time (relative to the anchor) at which the CoM is at x."""
         p = self._piece_at_x(x)
-        start = (p.x_start - self.foot_x, p.velocity_start)
+        if isinstance(p, BlendPiece):
+            return float(p.time_at(x)[0])
         return p.time_start + hyperbolic_time(
-            p.omega, start, (x - self.foot_x, self.velocity_at(x))
+            p.omega,
+            (p.x_start - self.foot_x, p.velocity_start),
+            (x - self.foot_x, self.velocity_at(x)),
         )
-
-    @cached_property
-    def _time_starts(self) -> list[float]:
-        return [p.time_start for p in self.pieces]
 
     def state_at_time(self, t: float) -> tuple[float, float]:
         """(x, ẋ) at one time (relative to the anchor), in plain floats."""
-        i = bisect.bisect_right(self._time_starts, t) - 1
-        p = self.pieces[i if i > 0 else 0]
+        p = self._piece_at_time(t)
+        if isinstance(p, BlendPiece):
+            x = float(p.x_at_time(t)[0])
+            return x, p.dynamics.scalar_speed(x)
         d, v = propagate(p.omega, p.x_start - self.foot_x, p.velocity_start, t - p.time_start)
         return self.foot_x + d, v
+
+    def _time_index(self, times: FloatArray) -> NDArray[np.intp]:
+        starts = np.array(self._time_starts)
+        return np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(self.pieces) - 1)
 
     def state_at(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(x, ẋ, ẍ) at the given times (relative to the anchor), vectorised per piece."""
@@ -180,11 +296,16 @@ class ExactCurve:
         x = np.empty_like(times)
         v = np.empty_like(times)
         a = np.empty_like(times)
-        starts = np.array([p.time_start for p in self.pieces])
-        idx = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(self.pieces) - 1)
+        idx = self._time_index(times)
         for i, p in enumerate(self.pieces):
             mask = idx == i
             if not mask.any():
+                continue
+            if isinstance(p, BlendPiece):
+                xs = p.x_at_time(times[mask])
+                x[mask] = xs
+                v[mask] = np.sqrt(np.maximum(p.dynamics.speed_squared(xs), 0.0))
+                a[mask] = p.dynamics.acceleration(xs)
                 continue
             tau = times[mask] - p.time_start
             c, s = np.cosh(p.omega * tau), np.sinh(p.omega * tau)
@@ -195,29 +316,42 @@ class ExactCurve:
             a[mask] = p.omega * p.omega * d
         return x, v, a
 
-    def omega_at(self, times: FloatArray) -> FloatArray:
-        """ω of the piece active at each time."""
-        starts = np.array([p.time_start for p in self.pieces])
-        omegas = np.array([p.omega for p in self.pieces])
-        idx = np.clip(
-            np.searchsorted(starts, np.asarray(times), side="right") - 1, 0, len(self.pieces) - 1
-        )
-        return np.asarray(omegas[idx], dtype=float)
+    def lam_at(self, times: FloatArray) -> FloatArray:
+        """λ of the pendulum at each time: ω² on a line, (g + c ẋ²)/H on a blend."""
+        times = np.asarray(times, dtype=float)
+        out = np.empty_like(times)
+        idx = self._time_index(times)
+        for i, p in enumerate(self.pieces):
+            mask = idx == i
+            if not mask.any():
+                continue
+            if isinstance(p, BlendPiece):
+                out[mask] = p.dynamics.lam(p.x_at_time(times[mask]))
+            else:
+                out[mask] = p.omega * p.omega
+        return out
 
-    def lateral_intervals(self, t_from: float, t_to: float) -> list[tuple[float, float]]:
-        """(ω, duration) of the constant-ω intervals covering [t_from, t_to]."""
+    def _spans(self, t_from: float, t_to: float) -> list[tuple[Piece, float, float]]:
+        """(piece, start, end) of the pieces overlapping [t_from, t_to], in time."""
         out = []
         for p in self.pieces:
             lo, hi = max(p.time_start, t_from), min(p.time_end, t_to)
             if hi > lo:
-                out.append((p.omega, hi - lo))
+                out.append((p, lo, hi))
         return out
 
-    def lateral_transfer(self, t_from: float, t_to: float) -> tuple[float, float, float, float]:
+    def _transfer(self, p: Piece, t_a: float, t_b: float) -> Matrix2:
+        if isinstance(p, BlendPiece):
+            xa = p.x_start if t_a == p.time_start else float(p.x_at_time(t_a)[0])
+            xb = p.x_end if t_b == p.time_end else float(p.x_at_time(t_b)[0])
+            return _blend_transfer(p, xa, xb)
+        return transfer_matrix(p.omega, t_b - t_a)
+
+    def lateral_transfer(self, t_from: float, t_to: float) -> Matrix2:
         """Φ mapping the lateral state (y − y_f, ẏ) from t_from to t_to (paper Eq. 13)."""
         phi = IDENTITY
-        for omega, tau in self.lateral_intervals(t_from, t_to):
-            phi = compose(transfer_matrix(omega, tau), phi)
+        for p, lo, hi in self._spans(t_from, t_to):
+            phi = compose(self._transfer(p, lo, hi), phi)
         return phi
 
     def lateral_state_at(
@@ -230,14 +364,26 @@ class ExactCurve:
         ae = np.empty_like(times)
         d, vd = e0, ve0
         first = True
+        last = self.pieces[-1]
         for p in self.pieces:
-            if p.time_end <= t_from and p is not self.pieces[-1]:
+            if p.time_end <= t_from and p is not last:
                 continue
             lo = max(p.time_start, t_from)
             # times just outside the range (rounding at a phase boundary) are extrapolated
             after = (times >= lo) | first
-            mask = after & ((times < p.time_end) | (p is self.pieces[-1]))
+            mask = after & ((times < p.time_end) | (p is last))
             first = False
+            if isinstance(p, BlendPiece):
+                x_lo = p.x_start if lo == p.time_start else float(p.x_at_time(lo)[0])
+                if mask.any():
+                    xs = p.x_at_time(np.clip(times[mask], p.time_start, p.time_end))
+                    phi = p.profile.transfer(np.concatenate(([x_lo], xs)))
+                    inv = np.linalg.inv(phi[0])
+                    state = np.einsum("nij,jk,k->ni", phi[1:], inv, np.array([d, vd]))
+                    e[mask], ve[mask] = state[:, 0], state[:, 1]
+                    ae[mask] = p.dynamics.lam(xs) * state[:, 0]
+                d, vd = _apply(_blend_transfer(p, x_lo, p.x_end), d, vd)
+                continue
             if mask.any():
                 tau = times[mask] - lo
                 c, s = np.cosh(p.omega * tau), np.sinh(p.omega * tau)
@@ -252,29 +398,83 @@ class ExactCurve:
     ) -> tuple[float, float]:
         """(max |ẏ|, time of it) over [t_from, t_to], exactly.
 
-        On a piece |ė| is extremal at its ends or where ë = ω² e = 0 inside it.
+        On a piece λ > 0, so |ė| is extremal at its ends or where ë = λ e = 0 inside it: in
+        closed form on a line (tanh ωτ* = −e0 ω/ė0), by bisection on the interpolant of e on a
+        blend.
         """
         best, best_t = abs(ve0), t_from
         d, vd = e0, ve0
-        for omega, tau in self.lateral_intervals(t_from, t_to):
-            # interior extremum of ė where e(τ*) = 0: tanh(ωτ*) = −e0 ω / ė0
-            if vd != 0.0:
+        for p, lo, hi in self._spans(t_from, t_to):
+            if isinstance(p, BlendPiece):
+                found = _blend_zero_crossing(p, (d, vd), lo, hi)
+                if found is not None and found[0] > best:
+                    best, best_t = found
+            elif vd != 0.0:
+                # interior extremum of ė where e(τ*) = 0: tanh(ωτ*) = −e0 ω / ė0
+                omega, tau = p.omega, hi - lo
                 r = -d * omega / vd
                 if -1.0 < r < 1.0:
                     ts = math.atanh(r) / omega
                     if 0.0 < ts < tau:
                         _, vs = propagate(omega, d, vd, ts)
                         if abs(vs) > best:
-                            best, best_t = abs(vs), t_from + ts
-            d, vd = propagate(omega, d, vd, tau)
-            t_from += tau
+                            best, best_t = abs(vs), lo + ts
+            d, vd = _apply(self._transfer(p, lo, hi), d, vd)
             if abs(vd) > best:
-                best, best_t = abs(vd), t_from
+                best, best_t = abs(vd), hi
         return best, best_t
 
 
+def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
+    return phi[0] * e + phi[1] * ve, phi[2] * e + phi[3] * ve
+
+
+def _blend_zero_crossing(
+    p: BlendPiece, state: tuple[float, float], t_a: float, t_b: float
+) -> tuple[float, float] | None:
+    """(|ė|, t) at the largest |ė| where e changes sign inside [t_a, t_b] of a blend piece
+    (None if it does not): sign changes on the profile's nodes, each refined by Newton's
+    method in x (de/dx = ė/√u), kept in its bracket."""
+    x_a = p.x_start if t_a == p.time_start else float(p.x_at_time(t_a)[0])
+    x_b = p.x_end if t_b == p.time_end else float(p.x_at_time(t_b)[0])
+    prof = p.profile
+    nodes = prof.x.ravel()
+    xs = np.concatenate(([x_a], nodes[(nodes > x_a) & (nodes < x_b)], [x_b]))
+    phi = prof.transfer(xs)
+    base = np.linalg.inv(phi[0]) @ np.array(state)
+    e = phi[:, 0, :] @ base
+    best: tuple[float, float] | None = None
+    for i in np.flatnonzero(np.signbit(e[:-1]) != np.signbit(e[1:])).tolist():
+        lo, hi = float(xs[i]), float(xs[i + 1])
+        x = lo - float(e[i]) * (hi - lo) / float(e[i + 1] - e[i])
+        for _ in range(20):
+            row = prof.transfer(x)[0] @ base
+            step = float(row[0]) * p.dynamics.scalar_speed(x) / float(row[1])
+            x = min(max(x - step, lo), hi)
+            if abs(step) < 1e-15 * (1.0 + abs(x)):
+                break
+        ve = abs(float((prof.transfer(x)[0] @ base)[1]))
+        if best is None or ve > best[0]:
+            best = (ve, float(p.time_at(x)[0]))
+    return best
+
+
+@dataclass(frozen=True)
+class CurveRequest:
+    """A curve to build: the stance foot of ``step`` at (foot_x, foot_z), the anchor state
+    (anchor_x, anchor_velocity) at time 0, and the x range [x_low, x_high] to sweep."""
+
+    step: int
+    foot_x: float
+    foot_z: float
+    anchor_x: float
+    anchor_velocity: float
+    x_low: float
+    x_high: float
+
+
 def build_exact_curve(
-    surface: PiecewiseLinearSurface,
+    surface: ComSurface,
     *,
     step: int,
     foot_x: float,
@@ -285,55 +485,187 @@ def build_exact_curve(
     x_low: float,
     x_high: float,
 ) -> ExactCurve:
-    """Sweep the closed forms from the anchor to x_low and to x_high (``docs/method.md`` §3).
+    """One curve (:func:`build_exact_curves`)."""
+    request = CurveRequest(step, foot_x, foot_z, anchor_x, anchor_velocity, x_low, x_high)
+    return build_exact_curves(surface, [request], gravity=gravity)[0]
 
-    Raises :class:`PendulumHeightError` for a segment whose line is not above the foot and
+
+def build_exact_curves(
+    surface: ComSurface, requests: Sequence[CurveRequest], *, gravity: float
+) -> list[ExactCurve]:
+    """Sweep the exact forms from each anchor to x_low and to x_high (``docs/method.md`` §3,
+    §10); the blend pieces' time profiles of all curves are built together.
+
+    Raises :class:`PendulumHeightError` for a piece whose surface is not above the foot and
     :class:`InfeasiblePlanError` if ẋ would reach zero inside [x_low, x_high].
     """
-    right: list[CurvePiece] = []
-    left: list[CurvePiece] = []
-    if x_high > anchor_x:
-        v, t = anchor_velocity, 0.0
-        for seg, x0, x1 in surface.spans(anchor_x, x_high):
-            w2 = omega_squared(seg, foot_x, foot_z, gravity, step=step)
+    drafts = [_sweep(surface, r, gravity) for r in requests]
+    blends = [d for draft in drafts for side in draft for d in side if isinstance(d, _BlendDraft)]
+    profiles = iter(
+        build_profiles([ProfileRequest(d.dynamics, d.x_start, d.x_end) for d in blends])
+    )
+    out = []
+    for req, (right, left) in zip(requests, drafts, strict=True):
+        pieces_r = _timed(right, profiles, forward=True)
+        pieces_l = _timed(left, profiles, forward=False)
+        pieces = tuple(reversed(pieces_l)) + tuple(pieces_r)
+        if not pieces:
+            raise ValueError("a curve needs a non-empty x range")
+        out.append(
+            ExactCurve(
+                step=req.step,
+                foot_x=req.foot_x,
+                foot_z=req.foot_z,
+                anchor_x=req.anchor_x,
+                anchor_velocity=req.anchor_velocity,
+                pieces=pieces,
+            )
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class _BlendDraft:
+    """A swept blend piece before its time profile is built."""
+
+    segment: Segment
+    dynamics: BlendDynamics
+    x_start: float
+    x_end: float
+    velocity_start: float
+    velocity_end: float
+    alpha_start: float
+    beta_start: float
+
+
+# a swept piece: a line (times relative to the previous piece's end) or a blend (times pending)
+_Draft = CurvePiece | _BlendDraft
+
+
+def _sweep(
+    surface: ComSurface, req: CurveRequest, gravity: float
+) -> tuple[list[_Draft], list[_Draft]]:
+    right: list[_Draft] = []
+    left: list[_Draft] = []
+    fx, fz, step = req.foot_x, req.foot_z, req.step
+    if req.x_high > req.anchor_x:
+        v, alpha, beta = req.anchor_velocity, 1.0, 0.0
+        for seg, x0, x1 in surface.spans(req.anchor_x, req.x_high):
+            d0, d1 = x0 - fx, x1 - fx
+            if seg.is_blend:
+                dyn = _blend_dynamics(seg, (x0, x1), fx, fz, gravity, step)
+                dyn = replace(dyn, x_ref=x0, u_ref=v * v)
+                _check_moving(dyn, (x0, x1), step, v, forward=True)
+                a, b = dyn.scalar_affine(x1)
+                v1 = dyn.scalar_speed(x1)
+                right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
+                v, alpha, beta = v1, a * alpha, a * beta + b
+                continue
+            w2 = omega_squared(seg, fx, fz, gravity, step=step)
             w = math.sqrt(w2)
-            d0, d1 = x0 - foot_x, x1 - foot_x
             sigma = v * v - w2 * d0 * d0
             if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
-                raise _stop_error(step, foot_x, x0, v, w2=w2, sigma=sigma, forward=True)
+                raise _stop_error(step, fx, x0, v, w2=w2, sigma=sigma, forward=True)
             v1 = math.sqrt(sigma + w2 * d1 * d1)
             dt = hyperbolic_time(w, (d0, v), (d1, v1))
-            right.append(CurvePiece(seg.number, x0, x1, v, v1, t, t + dt, w, sigma))
-            v, t = v1, t + dt
-    if x_low < anchor_x:
-        v, t = anchor_velocity, 0.0
-        for seg, x0, x1 in reversed(surface.spans(x_low, anchor_x)):
-            w2 = omega_squared(seg, foot_x, foot_z, gravity, step=step)
+            right.append(CurvePiece(seg.number, x0, x1, v, v1, 0.0, dt, w, sigma, alpha, beta))
+            v, beta = v1, beta + w2 * (d1 * d1 - d0 * d0)
+    if req.x_low < req.anchor_x:
+        v, alpha, beta = req.anchor_velocity, 1.0, 0.0
+        for seg, x0, x1 in reversed(surface.spans(req.x_low, req.anchor_x)):
+            d0, d1 = x0 - fx, x1 - fx
+            if seg.is_blend:
+                dyn = _blend_dynamics(seg, (x0, x1), fx, fz, gravity, step)
+                dyn_end = replace(dyn, x_ref=x1, u_ref=v * v)
+                _check_moving(dyn_end, (x0, x1), step, v, forward=False)
+                v0 = dyn_end.scalar_speed(x0)
+                a, b = dyn_end.scalar_affine(x0)  # u(x0) = a u(x1) + b
+                alpha, beta = a * alpha, a * beta + b
+                dyn = replace(dyn, x_ref=x0, u_ref=v0 * v0)
+                left.append(_BlendDraft(seg, dyn, x0, x1, v0, v, alpha, beta))
+                v = v0
+                continue
+            w2 = omega_squared(seg, fx, fz, gravity, step=step)
             w = math.sqrt(w2)
-            d0, d1 = x0 - foot_x, x1 - foot_x
             sigma = v * v - w2 * d1 * d1
             if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
-                raise _stop_error(step, foot_x, x1, v, w2=w2, sigma=sigma, forward=False)
+                raise _stop_error(step, fx, x1, v, w2=w2, sigma=sigma, forward=False)
             v0 = math.sqrt(sigma + w2 * d0 * d0)
             dt = hyperbolic_time(w, (d0, v0), (d1, v))
-            left.append(CurvePiece(seg.number, x0, x1, v0, v, t - dt, t, w, sigma))
-            v, t = v0, t - dt
-    pieces = tuple(reversed(left)) + tuple(right)
-    if not pieces:
-        raise ValueError("a curve needs a non-empty x range")
-    return ExactCurve(
-        step=step,
-        foot_x=foot_x,
-        foot_z=foot_z,
-        anchor_x=anchor_x,
-        anchor_velocity=anchor_velocity,
-        pieces=pieces,
-    )
+            beta = beta + w2 * (d0 * d0 - d1 * d1)
+            left.append(CurvePiece(seg.number, x0, x1, v0, v, -dt, 0.0, w, sigma, alpha, beta))
+            v = v0
+    return right, left
+
+
+def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: bool) -> list[Piece]:
+    """The swept pieces with their times: forward from 0 (right of the anchor), backward to 0
+    (left of it); ``profiles`` yields the blend profiles in sweep order."""
+    out: list[Piece] = []
+    t = 0.0
+    for d in drafts:
+        if isinstance(d, CurvePiece):
+            dt = d.time_end - d.time_start
+            t0, t1 = (t, t + dt) if forward else (t - dt, t)
+            out.append(d._replace(time_start=t0, time_end=t1))
+        else:
+            prof = next(profiles)
+            dt = prof.duration_s
+            t0, t1 = (t, t + dt) if forward else (t - dt, t)
+            out.append(
+                BlendPiece(
+                    segment=d.segment.number,
+                    x_start=d.x_start,
+                    x_end=d.x_end,
+                    velocity_start=d.velocity_start,
+                    velocity_end=d.velocity_end,
+                    time_start=t0,
+                    time_end=t1,
+                    dynamics=d.dynamics,
+                    profile=prof,
+                    profile_offset=0.0,
+                    alpha_start=d.alpha_start,
+                    beta_start=d.beta_start,
+                )
+            )
+        t = t1 if forward else t0
+    return out
+
+
+def _blend_dynamics(
+    seg: Segment, span: tuple[float, float], foot_x: float, foot_z: float, gravity: float, step: int
+) -> BlendDynamics:
+    height = check_blend_height(seg, span, foot_x, foot_z, step=step)
+    return BlendDynamics(seg.curvature, foot_x, height, gravity, span[0], 0.0)
+
+
+def _check_moving(
+    dyn: BlendDynamics, span: tuple[float, float], step: int, v: float, *, forward: bool
+) -> None:
+    """ẋ² > 0 over the span: u is smallest where H is largest (c > 0) or smallest (c < 0) —
+    in both cases at the point of the span closest to the foot."""
+    x0, x1 = span
+    closest = min(max(dyn.foot_x, x0), x1)
+    u = float(np.min(dyn.speed_squared(np.array([x0, x1, closest]))))
+    if u <= 0.0:
+        where = "after" if forward else "before"
+        x_from = x0 if forward else x1
+        raise InfeasiblePlanError(
+            f"step {step}: the CoM stops on the CoM surface's blend near x = {closest:.4f} m "
+            f"{where} x = {x_from:.4f} m (ẋ = {v:.4f} m/s there) and falls back over foot {step}",
+            step=step,
+            remedy="raise the apex velocity of this step or flatten the CoM surface near it",
+        )
 
 
 def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
     """Concatenate the curve of a foot up to its apex with the one after it (same anchor)."""
     return replace(left, pieces=left.pieces + right.pieces)
+
+
+def prepare_lateral(curves: Sequence[ExactCurve]) -> None:
+    """Solve the lateral transfer of every blend piece of ``curves`` in one stacked solve."""
+    prepare_transfers([p.profile for c in curves for p in c.pieces if isinstance(p, BlendPiece)])
 
 
 def _closest_sq(d0: float, d1: float) -> float:
@@ -353,3 +685,21 @@ def _stop_error(
         step=step,
         remedy="raise the apex velocity of this step or flatten the CoM surface near it",
     )
+
+
+__all__ = [
+    "IDENTITY",
+    "BlendPiece",
+    "CurvePiece",
+    "CurveRequest",
+    "ExactCurve",
+    "build_exact_curve",
+    "build_exact_curves",
+    "compose",
+    "hyperbolic_time",
+    "join_exact_curves",
+    "pendulum_height",
+    "prepare_lateral",
+    "propagate",
+    "transfer_matrix",
+]

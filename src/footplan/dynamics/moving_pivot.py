@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.dynamics.blend_pivot import BlendBasis
 from footplan.dynamics.pivot_bases import NODE_LOAD_RATIO, NODES, PivotBasis, Quad, load_ratio
 from footplan.errors import InfeasiblePlanError
 
@@ -62,9 +63,16 @@ class PivotPiece:
 
     time_start: float
     time_end: float
-    basis: PivotBasis
+    basis: PivotBasis | BlendBasis
     sagittal: tuple[float, float, float, float]
     boundary: Boundary | None = None  # at time_start, from the previous piece (None: first)
+
+    @property
+    def on_blend(self) -> bool:
+        """Whether the piece is on a blend: its basis then holds the sagittal motion itself
+        (``sagittal`` is the state where the phase entered it) and its lateral solutions on
+        its own grid (:mod:`footplan.dynamics.blend_pivot`)."""
+        return isinstance(self.basis, BlendBasis)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,8 +108,12 @@ class DualPhaseMotion:
 
     @property
     def end_state(self) -> tuple[float, float]:
-        values, rates = self.pieces[-1].basis.end
-        c = self.pieces[-1].sagittal
+        last = self.pieces[-1]
+        if isinstance(last.basis, BlendBasis):
+            x, v = last.basis.sagittal_nodes[:, -1]
+            return float(x), float(v)
+        values, rates = last.basis.end
+        c = last.sagittal
         return (
             float(sum(a * b for a, b in zip(values, c, strict=True))),
             float(sum(a * b for a, b in zip(rates, c, strict=True))),
@@ -129,11 +141,13 @@ class DualPhaseMotion:
     def _evaluate(
         self,
         t: FloatArray,
-        coefficients: list[tuple[float, float, float, float]],
+        coefficients: list[tuple[float, float, float, float]] | None,
         pivot_ends: tuple[float, float],
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(position, velocity, acceleration) of one axis; ``pivot_ends`` are that axis's
-        coordinates of the trailing and leading feet (ẍ = λ (x − x_q(s)))."""
+        coordinates of the trailing and leading feet (ẍ = λ (x − x_q(s))). ``coefficients``
+        is None for the sagittal axis (each piece's own: its bases on a line, its solution on
+        a blend)."""
         t = np.asarray(t, dtype=float)
         pos = np.empty_like(t)
         vel = np.empty_like(t)
@@ -143,10 +157,13 @@ class DualPhaseMotion:
             mask = idx == i
             if not mask.any():
                 continue
-            val, rate = piece.basis.at(t[mask])
-            c = np.asarray(coefficients[i])
-            pos[mask] = val @ c
-            vel[mask] = rate @ c
+            if coefficients is None and isinstance(piece.basis, BlendBasis):
+                pos[mask], vel[mask] = piece.basis.sagittal_at(t[mask])
+            else:
+                val, rate = piece.basis.at(t[mask])
+                c = np.asarray(piece.sagittal if coefficients is None else coefficients[i])
+                pos[mask] = val @ c
+                vel[mask] = rate @ c
             s = self.load_ratio(t[mask])
             pivot = (1.0 - s) * pivot_ends[0] + s * pivot_ends[1]
             acc[mask] = piece.basis.lam(t[mask]) * (pos[mask] - pivot)
@@ -154,9 +171,7 @@ class DualPhaseMotion:
 
     def sagittal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(x, ẋ, ẍ) at times t."""
-        return self._evaluate(
-            t, [p.sagittal for p in self.pieces], (self.trailing[0], self.leading[0])
-        )
+        return self._evaluate(t, None, (self.trailing[0], self.leading[0]))
 
     def lateral_coefficients(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
@@ -170,22 +185,32 @@ class DualPhaseMotion:
             coefs.append((c1, c2, y_trailing, y_leading))
         return coefs
 
+    def _piece_nodes(self, piece: PivotPiece, nodes: slice) -> FloatArray:
+        """(8, k): the lateral solutions' values and rates of ``piece`` at the phase's nodes
+        ``nodes`` (those of a line's bases; interpolated on a blend's own grid)."""
+        if isinstance(piece.basis, BlendBasis):
+            values, rates = piece.basis.at(_NODES[nodes] * self.duration)
+            return np.concatenate((values.T, rates.T))
+        return piece.basis.stacked[:, nodes]
+
     @cached_property
     def _node_bases(self) -> FloatArray:
         """(8, M+1): the solutions' values and rates at each node, from the piece holding it."""
-        if len(self.pieces) == 1:
+        if len(self.pieces) == 1 and not self.pieces[0].on_blend:
             return self.pieces[0].basis.stacked
         pairs = zip(self.pieces, self._node_slices, strict=True)
-        return np.concatenate([p.basis.stacked[:, sl] for p, sl in pairs], axis=1)
+        return np.concatenate([self._piece_nodes(p, sl) for p, sl in pairs], axis=1)
 
     def node_states(self, coefficients: list[Quad]) -> tuple[FloatArray, FloatArray]:
-        """(position, velocity) at the Chebyshev nodes — no interpolation needed there."""
-        if len(self.pieces) == 1:
+        """Lateral (position, velocity) at the Chebyshev nodes, from the coefficients of each
+        piece — no interpolation needed on lines."""
+        if len(self.pieces) == 1 and not self.pieces[0].on_blend:
             c = np.asarray(coefficients[0])
             return c @ self.pieces[0].basis.values, c @ self.pieces[0].basis.rates
+        bases = self._node_bases
         parts = [
-            (np.asarray(c) @ p.basis.values[:, sl], np.asarray(c) @ p.basis.rates[:, sl])
-            for c, p, sl in zip(coefficients, self.pieces, self._node_slices, strict=True)
+            (np.asarray(c) @ bases[:4, sl], np.asarray(c) @ bases[4:, sl])
+            for c, sl in zip(coefficients, self._node_slices, strict=True)
         ]
         return np.concatenate([a for a, _ in parts]), np.concatenate([b for _, b in parts])
 
@@ -205,12 +230,19 @@ class DualPhaseMotion:
         if self.node_sagittal is not None:
             x, vx, ax, lam = self.node_sagittal
             return times, (x, vx, ax), s, lam
-        x, vx = self.node_states([p.sagittal for p in self.pieces])
-        if len(self.pieces) == 1:
-            lam = self.pieces[0].basis.lam_nodes
-        else:
-            pairs = zip(self.pieces, self._node_slices, strict=True)
-            lam = np.concatenate([p.basis.lam_nodes[sl] for p, sl in pairs])
+        xs, vs, lams = [], [], []
+        for p, sl in zip(self.pieces, self._node_slices, strict=True):
+            if isinstance(p.basis, BlendBasis):
+                x_p, v_p = p.basis.sagittal_at(times[sl])
+                lam_p = p.basis.lam(times[sl])
+            else:
+                c = np.asarray(p.sagittal)
+                x_p, v_p = c @ p.basis.values[:, sl], c @ p.basis.rates[:, sl]
+                lam_p = p.basis.lam_nodes[sl]
+            xs.append(x_p)
+            vs.append(v_p)
+            lams.append(lam_p)
+        x, vx, lam = np.concatenate(xs), np.concatenate(vs), np.concatenate(lams)
         ax = lam * (x - ((1.0 - s) * self.trailing[0] + s * self.leading[0]))
         return times, (x, vx, ax), s, lam
 
@@ -224,7 +256,7 @@ class DualPhaseMotion:
     def lateral_end_affine(self, y0: float, vy0: float, y_trailing: float) -> Quad:
         """(A, B, C, D): the end state is (A + B y_{k+1}, C + D y_{k+1}) — the lateral motion is
         linear in the leading foot's y, which the lateral rule then chooses."""
-        if len(self.pieces) == 1:  # no breakpoint crossed: two dot products with the end values
+        if len(self.pieces) == 1:  # no boundary crossed: two dot products with the end values
             (h1, h2, p1, p2), (r1, r2, q1, q2) = self.pieces[0].basis.end
             return (
                 h1 * y0 + h2 * vy0 + p1 * y_trailing,

@@ -1,7 +1,7 @@
 """The paper's constant-acceleration phase-space integration (paper Eqs. 14–16, ``docs/method.md``
 §4).
 
-ẍ = f(x) is held constant over a time increment ε and
+ẍ = f(x, ẋ) is held constant over a time increment ε and
 
     ẋ_{n+1} = ẋ_n + ẍ_n ε,        x_{n+1} = x_n + ẋ_n ε + ½ ẍ_n ε²          (Eqs. 15–16)
 
@@ -9,7 +9,8 @@ forward in time from apex k (ε > 0) and backward from apex k+1 (ε < 0). Betwee
 motion is therefore exactly a parabola with the acceleration of the node it was stepped from;
 :class:`PaperCurve` stores the nodes and that per-interval acceleration, so sampling reproduces
 the scheme without further error. The lateral motion is stepped with the same scheme on the
-same nodes (ÿ = ω²(x_n)(y − y_f)). The scheme is first order in ε (measured in the tests).
+same nodes (ÿ = λ_n (y − y_f), λ = ω² on a line, (g + c ẋ²)/H on a blend, §10). The scheme is
+first order in ε (measured in the tests).
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.exact_curve import IDENTITY, compose
-from footplan.dynamics.pendulum import omega_squared
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.pendulum import check_blend_height, omega_squared
+from footplan.dynamics.surface import ComSurface
 from footplan.errors import InfeasiblePlanError
 
 FloatArray = NDArray[np.float64]
@@ -34,7 +35,8 @@ MAX_NODES = 20_000_000
 class PaperCurve:
     """Nodes of the scheme over one stance foot, sorted by time (time 0 at the anchor).
 
-    ``interval_acceleration[i]`` and ``interval_omega2[i]`` hold on [times[i], times[i+1]].
+    ``interval_acceleration[i]`` and ``interval_lambda[i]`` (λ, ω² on a line) hold on
+    [times[i], times[i+1]].
     """
 
     step: int
@@ -44,7 +46,7 @@ class PaperCurve:
     x: FloatArray
     velocity: FloatArray
     interval_acceleration: FloatArray
-    interval_omega2: FloatArray
+    interval_lambda: FloatArray
 
     @property
     def x_low(self) -> float:
@@ -97,8 +99,9 @@ class PaperCurve:
         x = self.x[i] + self.velocity[i] * tau + 0.5 * a * tau * tau
         return x, v, a.copy()
 
-    def omega_at(self, times: FloatArray) -> FloatArray:
-        return np.sqrt(self.interval_omega2[self._interval(np.asarray(times, dtype=float))])
+    def lam_at(self, times: FloatArray) -> FloatArray:
+        """λ of the scheme's interval holding each time (ω² on a line)."""
+        return np.asarray(self.interval_lambda[self._interval(np.asarray(times, dtype=float))])
 
     def cut(
         self,
@@ -126,7 +129,7 @@ class PaperCurve:
             x=x,
             velocity=v,
             interval_acceleration=self.interval_acceleration[j],
-            interval_omega2=self.interval_omega2[j],
+            interval_lambda=self.interval_lambda[j],
         )
 
     def _steps(self, t_from: float, t_to: float) -> list[tuple[float, float]]:
@@ -136,7 +139,7 @@ class PaperCurve:
         for i in range(max(lo - 1, 0), len(ts) - 1):
             a, b = max(ts[i], t_from), min(ts[i + 1], t_to)
             if b > a:
-                out.append((float(self.interval_omega2[i]), float(b - a)))
+                out.append((float(self.interval_lambda[i]), float(b - a)))
             if ts[i + 1] >= t_to:
                 break
         return out
@@ -189,7 +192,7 @@ class PaperCurve:
 
 
 def integrate_paper_curve(
-    surface: PiecewiseLinearSurface,
+    surface: ComSurface,
     *,
     step: int,
     foot_x: float,
@@ -209,7 +212,16 @@ def integrate_paper_curve(
     eps = time_step if forward else -time_step
     lo, hi = (anchor_x, x_limit) if forward else (x_limit, anchor_x)
     segs = surface.segments_between(lo, hi)
-    w2s = [omega_squared(s, foot_x, foot_z, gravity, step=step) for s in segs]
+    # per piece: ω² on a line; (c, H_f) on a blend, where λ = (g + c ẋ²)/(H_f − (c/2) d²)
+    w2s = [
+        0.0 if s.is_blend else omega_squared(s, foot_x, foot_z, gravity, step=step) for s in segs
+    ]
+    blend = [
+        (s.curvature, check_blend_height(s, (s.x_start, s.x_end), foot_x, foot_z, step=step))
+        if s.is_blend
+        else None
+        for s in segs
+    ]
     bounds = [s.x_end for s in segs] if forward else [s.x_start for s in segs]
     j = 0 if forward else len(segs) - 1
     x, v, t = anchor_x, anchor_velocity, 0.0
@@ -222,7 +234,12 @@ def integrate_paper_curve(
         else:
             while j > 0 and x <= bounds[j]:
                 j -= 1
-        w2 = w2s[j]
+        b = blend[j]
+        if b is None:
+            w2 = w2s[j]
+        else:
+            d = x - foot_x
+            w2 = (gravity + b[0] * v * v) / (b[1] - 0.5 * b[0] * d * d)
         acc = w2 * (x - foot_x)
         x, v, t = x + v * eps + 0.5 * acc * eps * eps, v + acc * eps, t + eps
         if v <= 0.0:
@@ -258,7 +275,7 @@ def integrate_paper_curve(
         x=np.asarray(xs),
         velocity=np.asarray(vs),
         interval_acceleration=np.asarray(accs),
-        interval_omega2=np.asarray(w2n),
+        interval_lambda=np.asarray(w2n),
     )
 
 
@@ -274,5 +291,5 @@ def join_paper_curves(left: PaperCurve, right: PaperCurve) -> PaperCurve:
         interval_acceleration=np.concatenate(
             (left.interval_acceleration, right.interval_acceleration)
         ),
-        interval_omega2=np.concatenate((left.interval_omega2, right.interval_omega2)),
+        interval_lambda=np.concatenate((left.interval_lambda, right.interval_lambda)),
     )

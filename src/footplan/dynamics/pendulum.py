@@ -18,8 +18,37 @@ from footplan.errors import PendulumHeightError
 
 
 def pendulum_height(segment: Segment, foot_x: float, foot_z: float) -> float:
-    """a·x_f + b − z_f: height of the segment's line over the foot (``docs/method.md`` §3)."""
-    return segment.slope * foot_x + segment.intercept - foot_z
+    """a·x_f + b − z_f: height of the segment's line over the foot (``docs/method.md`` §3); on a
+    blend, H_f: the height over the foot of the blend's parabola extended to it (§10)."""
+    return segment.height(foot_x) - foot_z
+
+
+def check_blend_height(
+    segment: Segment, span: tuple[float, float], foot_x: float, foot_z: float, *, step: int
+) -> float:
+    """H_f of a blend, after checking that H(x) = H_f − (c/2)(x − x_f)², the height over the
+    foot of the surface's tangent line at x, is positive over ``span`` (its least value is at
+    an end of the span or at the point closest to the foot). :class:`PendulumHeightError`
+    otherwise."""
+    h_f = pendulum_height(segment, foot_x, foot_z)
+    c = segment.curvature
+    closest = min(max(foot_x, span[0]), span[1])
+    least = min(h_f - 0.5 * c * (x - foot_x) ** 2 for x in (span[0], span[1], closest))
+    if least <= 0.0:
+        raise PendulumHeightError(
+            f"step {step}: over the CoM surface's blend {segment.number} (x in "
+            f"[{segment.x_start:.4f}, {segment.x_end:.4f}] m) the tangent line passes "
+            f"{least:.4f} m above the foot at x = {foot_x:.4f} m; the pendulum height must be "
+            "positive",
+            step=step,
+            segment=segment.number,
+            height=least,
+            remedy=(
+                f"raise that part of the CoM surface by at least {-least + 0.05:.4f} m, or "
+                "widen the blend (com_surface.blend)"
+            ),
+        )
+    return h_f
 
 
 def omega_squared(

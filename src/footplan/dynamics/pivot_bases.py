@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix, solve_linear_ivp_batch
 from footplan.dynamics.pendulum import pendulum_height
-from footplan.dynamics.surface import PiecewiseLinearSurface, Segment
+from footplan.dynamics.surface import ComSurface, Segment
 from footplan.errors import PendulumHeightError
 
 FloatArray = NDArray[np.float64]
@@ -139,7 +139,7 @@ class BasisCache:
     def __init__(
         self,
         *,
-        surface: PiecewiseLinearSurface,
+        surface: ComSurface,
         duration: float,
         trailing: tuple[float, float, float],
         leading: tuple[float, float, float],
@@ -163,6 +163,8 @@ class BasisCache:
         out = []
         for i in range(first, last + 1):
             seg = self.surface.segment(i)
+            if seg.is_blend:  # (the phase over a blend is solved by footplan.dynamics.blend_pivot)
+                continue
             h_k, h_k1 = _heights(seg, self.trailing, self.leading)
             if h_k > 0.0 and h_k1 > 0.0:
                 out.append((i, seg, h_k, h_k1))
@@ -172,6 +174,8 @@ class BasisCache:
         """The bases on segment ``index``, solved on first use (with the height check)."""
         if index not in self._bases:
             segment = self.surface.segment(index)
+            if segment.is_blend:
+                raise ValueError(f"segment {index} is a blend: it has no linear bases")
             heights = _heights(segment, self.trailing, self.leading)
             step = self.step
             for j, h in zip((step, step + 1), heights, strict=True):

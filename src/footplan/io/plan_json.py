@@ -49,9 +49,12 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "steps": [record_dict(s) for s in plan.steps],
         "transitions": [record_dict(t) for t in plan.transitions],
         "com_surface": {
-            "points": [
-                [x, z] for x, z in zip(surface.breakpoints_x, surface.breakpoints_z, strict=True)
-            ]
+            # the designer's polyline, the blend width of each interior point (0: a kink) and
+            # the pieces planned on: z = intercept + slope·x + ½·curvature·(x − x_start)²
+            "points": [[x, z] for x, z in surface.points],
+            "blend_widths": list(surface.widths),
+            "allow_impulses": plan.scenario.com_surface.allow_impulses,
+            "pieces": [seg._asdict() for seg in surface.pieces],
         },
         "swings": [record_dict(w) for w in plan.swings],
     }

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.dynamics.surface import PiecewiseLinearSurface, surface_arrays
+from footplan.dynamics.surface import ComSurface, surface_arrays
 from footplan.motion.schedule import BlendPhase, Phase, SinglePhase
 
 FloatArray = NDArray[np.float64]
@@ -57,23 +57,23 @@ def phase_index(phases: Sequence[Phase], times: FloatArray) -> NDArray[np.intp]:
 
 
 def on_surface(
-    surface: PiecewiseLinearSurface,
+    surface: ComSurface,
     sagittal: tuple[FloatArray, FloatArray, FloatArray],
     lateral: tuple[FloatArray, FloatArray, FloatArray],
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(position, velocity, acceleration), n × 3, of CoM samples on the surface: z = h(x),
-    ż = h'ẋ, z̈ = h'ẍ."""
+    ż = h'ẋ, z̈ = h'ẍ + h''ẋ² (``docs/method.md`` §10)."""
     (x, vx, ax), (y, vy, ay) = sagittal, lateral
-    z, slope = surface_arrays(surface, x)
+    z, slope, curvature = surface_arrays(surface, x)
     return (
         np.column_stack((x, y, z)),
         np.column_stack((vx, vy, slope * vx)),
-        np.column_stack((ax, ay, slope * ax)),
+        np.column_stack((ax, ay, slope * ax + curvature * vx * vx)),
     )
 
 
 def phase_kinematics(
-    surface: PiecewiseLinearSurface, phase: Phase, times: FloatArray
+    surface: ComSurface, phase: Phase, times: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(position, velocity, acceleration), n × 3, of one phase at ``times`` inside it."""
     sagittal, lateral = phase.sagittal(times), phase.lateral(times)
@@ -89,7 +89,7 @@ def phase_kinematics(
 
 
 def kinematics_at(
-    surface: PiecewiseLinearSurface, phases: Sequence[Phase], times: Sequence[float] | FloatArray
+    surface: ComSurface, phases: Sequence[Phase], times: Sequence[float] | FloatArray
 ) -> Kinematics:
     """The CoM and the contact phase at ``times`` (s, within the schedule)."""
     t = np.asarray(times, dtype=float)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 from footplan.motion.footholds import Footholds
 from footplan.motion.schedule import Phase
 from footplan.motion.swing_path import Swing
@@ -19,7 +19,7 @@ class PlanMotion:
     swings of a plan, with the body's mass (kg), gravity (m/s²), hips (``legs``) and the
     terrain (``None``: footholds given without one)."""
 
-    surface: PiecewiseLinearSurface
+    surface: ComSurface
     phases: tuple[Phase, ...]
     footholds: Footholds
     swings: tuple[Swing, ...]

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.dynamics.exact_curve import ExactCurve, propagate
+from footplan.dynamics.exact_curve import CurvePiece, ExactCurve, propagate
 from footplan.motion.schedule import Phase, SinglePhase
 
 FloatArray = NDArray[np.float64]
@@ -48,17 +48,19 @@ class StanceTable:
 
 
 def stance_table(phases: Sequence[Phase]) -> StanceTable | None:
-    """The table of the single-support phases, or ``None`` unless all use exact curves."""
+    """The table of the single-support phases, or ``None`` unless all use exact curves on lines
+    (blends have no cosh/sinh rows: their phases are evaluated one by one)."""
     rows: list[tuple[float, ...]] = []
     for ph in phases:
         if not isinstance(ph, SinglePhase):
             continue
         stance = ph.stance
-        if not isinstance(stance, ExactCurve):
+        if not isinstance(stance, ExactCurve) or stance.has_blends:
             return None
         e, ve, tau0 = ph.lateral_start
         tau_end = ph.end_time_s - ph.apex_time_s
         for p in stance.pieces:
+            assert isinstance(p, CurvePiece)
             if p.time_end <= tau0 and p is not stance.pieces[-1]:
                 continue
             lo = max(p.time_start, tau0)

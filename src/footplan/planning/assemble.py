@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footplan.contact.friction import FrictionSummary
+from footplan.contact.vertical_load import LoadSummary
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER
 from footplan.motion.kinematics import kinematics_at
 from footplan.motion.plan_motion import PlanMotion
@@ -33,16 +34,18 @@ QUINTIC_PEAK_POINTS = 65
 @dataclass(frozen=True)
 class ContactChecks:
     """What the contact checks found: the friction summary, the leg-length range in contact
-    (m) and the least CoM height above the terrain (m); NaN where nothing was checked."""
+    (m), the least CoM height above the terrain (m) and the vertical load's extremes; NaN
+    where nothing was checked."""
 
     friction: FrictionSummary
     leg_length_range: tuple[float, float]
     min_com_terrain_clearance: float
+    load: LoadSummary
 
     @classmethod
     def skipped(cls) -> ContactChecks:
         nan = float("nan")
-        return cls(FrictionSummary(nan), (nan, nan), nan)
+        return cls(FrictionSummary(nan), (nan, nan), nan, LoadSummary.unchecked())
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,13 @@ def assemble_plan(
         min_friction_margin=stages.checks.friction.min_margin,
         leg_length_range=stages.checks.leg_length_range,
         min_com_terrain_clearance=stages.checks.min_com_terrain_clearance,
+        blend_widths=stages.motion.surface.widths,
+        min_load=stages.checks.load.min_load,
+        min_load_time_s=stages.checks.load.min_time_s,
+        min_load_step=stages.checks.load.min_step,
+        max_load=stages.checks.load.max_load,
+        max_load_time_s=stages.checks.load.max_time_s,
+        max_load_step=stages.checks.load.max_step,
     )
     return Plan(
         scenario=stages.scenario,
@@ -147,12 +157,17 @@ def velocity_jumps(motion: PlanMotion) -> tuple[VelocityJump, ...]:
     Stances are ordered in x and so are kinks: one merged sweep, linear in their number.
     """
     surface = motion.surface
+    kinks = set(surface.kinks)
+    if not kinks:
+        return ()  # a blended surface: h is C¹, ż never jumps
     xs = surface.breakpoints_x
+    # the slope jump at boundary i: the slope of piece i at its start minus piece i−1's at its end
     slopes = [surface.segment(i).slope for i in range(surface.segment_count)]
+    ends = [surface.segment(i).slope_end for i in range(surface.segment_count)]
     singles = [p for p in motion.phases if isinstance(p, SinglePhase)]
     jumps: list[VelocityJump] = []
     k = 0
-    for i in range(1, len(xs) - 1):
+    for i in sorted(kinks):
         xb = xs[i]
         while k < len(singles) - 1 and xb >= singles[k].stance.x_high:
             k += 1
@@ -161,7 +176,7 @@ def velocity_jumps(motion: PlanMotion) -> tuple[VelocityJump, ...]:
             continue
         v = stance.velocity_at(xb)
         time_s = singles[k].apex_time_s + stance.time_at(xb)
-        jump = (slopes[i] - slopes[i - 1]) * v
+        jump = (slopes[i] - ends[i - 1]) * v
         jumps.append(
             VelocityJump(step=singles[k].step, phase="single", time_s=time_s, x=xb, jump_vz=jump)
         )
@@ -173,8 +188,10 @@ def velocity_jumps(motion: PlanMotion) -> tuple[VelocityJump, ...]:
             _, rates_before, _, _ = piece.boundary  # the solutions' rates there, before it
             v = sum(r * c for r, c in zip(rates_before, before.sagittal, strict=True))
             i = piece.basis.segment.number
+            if i not in kinks:
+                continue
             time_s = ph.start_time_s + piece.time_start
-            jump = (slopes[i] - slopes[i - 1]) * v
+            jump = (slopes[i] - ends[i - 1]) * v
             jumps.append(
                 VelocityJump(step=ph.step, phase="dual", time_s=time_s, x=xs[i], jump_vz=jump)
             )

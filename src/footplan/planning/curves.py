@@ -15,10 +15,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from footplan.dynamics.exact_curve import ExactCurve, build_exact_curve, join_exact_curves
+from footplan.dynamics.exact_curve import (
+    CurveRequest,
+    ExactCurve,
+    build_exact_curve,
+    build_exact_curves,
+    join_exact_curves,
+)
 from footplan.dynamics.paper_curve import PaperCurve, integrate_paper_curve, join_paper_curves
 from footplan.dynamics.stance_motion import StanceMotion
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 from footplan.errors import InfeasiblePlanError
 from footplan.planning.transition import Handover, Switch, find_switch_exact, find_switch_paper
 from footplan.scenario.model import Scenario
@@ -33,7 +39,7 @@ class CurvePair:
     backward: StanceMotion
 
 
-def exact_curve_pair(surface: PiecewiseLinearSurface, scenario: Scenario, k: int) -> CurvePair:
+def exact_curve_pair(surface: ComSurface, scenario: Scenario, k: int) -> CurvePair:
     """The exact forward curve of foot k from apex k and backward curve of foot k+1."""
     a, b = scenario.steps[k], scenario.steps[k + 1]
     g = scenario.gravity
@@ -60,7 +66,7 @@ def exact_curve_pair(surface: PiecewiseLinearSurface, scenario: Scenario, k: int
 
 
 def paper_curve_pair(
-    surface: PiecewiseLinearSurface, scenario: Scenario, k: int, time_step_s: float
+    surface: ComSurface, scenario: Scenario, k: int, time_step_s: float
 ) -> CurvePair:
     """The paper method's curves of transition k, stepped with ε = ``time_step_s``."""
     a, b = scenario.steps[k], scenario.steps[k + 1]
@@ -89,17 +95,27 @@ def paper_curve_pair(
 
 
 def phase_curves(
-    surface: PiecewiseLinearSurface, scenario: Scenario, *, method: str, time_step_s: float
+    surface: ComSurface, scenario: Scenario, *, method: str, time_step_s: float
 ) -> tuple[CurvePair, ...]:
     """The curve pair of every transition, by ``method`` ("exact" or "paper")."""
     n = len(scenario.steps)
-    if method == "exact":
-        return tuple(exact_curve_pair(surface, scenario, k) for k in range(n - 1))
+    if method == "exact":  # all curves at once: their blend profiles are built together
+        requests = []
+        for k in range(n - 1):
+            a, b = scenario.steps[k], scenario.steps[k + 1]
+            for st in (a, b):
+                requests.append(
+                    CurveRequest(
+                        k if st is a else k + 1, st.x, st.foot_z, st.x, st.apex_velocity, a.x, b.x
+                    )
+                )
+        curves = build_exact_curves(surface, requests, gravity=scenario.gravity)
+        return tuple(CurvePair(curves[2 * k], curves[2 * k + 1]) for k in range(n - 1))
     return tuple(paper_curve_pair(surface, scenario, k, time_step_s) for k in range(n - 1))
 
 
 def instant_switches(
-    surface: PiecewiseLinearSurface,
+    surface: ComSurface,
     scenario: Scenario,
     curves: Sequence[CurvePair],
     *,
@@ -128,7 +144,7 @@ def instant_switches(
 
 
 def _paper_no_crossing(
-    surface: PiecewiseLinearSurface, scenario: Scenario, k: int, time_step_s: float
+    surface: ComSurface, scenario: Scenario, k: int, time_step_s: float
 ) -> InfeasiblePlanError:
     """Explain a paper-method failure with the exact curves (and their computed remedy)."""
     exact = exact_curve_pair(surface, scenario, k)

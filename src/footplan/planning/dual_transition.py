@@ -28,7 +28,7 @@ from footplan.dynamics.dual_phase_map import dual_motions, phase_map
 from footplan.dynamics.moving_pivot import check_moving_forward
 from footplan.dynamics.pivot_bases import BasisBank, BasisCache, prepare_caches
 from footplan.dynamics.stance_motion import StanceMotion
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 from footplan.errors import DualSupportTooLongError
 from footplan.kernels import compiled
 from footplan.planning.curves import CurvePair
@@ -141,7 +141,7 @@ class DualJob:
 
 
 def dual_handovers(
-    surface: PiecewiseLinearSurface,
+    surface: ComSurface,
     scenario: Scenario,
     curves: Sequence[CurvePair],
     switches: Sequence[Switch],

@@ -21,14 +21,15 @@ from footplan.results.records import Plan
 from footplan.scenario.model import Scenario, StepSpec
 
 MAX_FOOTHOLD_ITERATIONS = 60
-FOOTHOLD_TOLERANCE_M = 1e-12
+FOOTHOLD_TOLERANCE_M = 1e-10
 
 
 def plan_on_terrain(scenario: Scenario, plan_resolved: Callable[[Scenario], Plan]) -> Plan:
     """Plan with footholds on the terrain: ``plan_resolved`` plans a scenario whose footholds
     all have their z; on laterally varying terrain it is repeated at the solved y until the
-    footholds move by at most 1e-12 m. Heights, normals and friction that do not vary with y
-    are right at the first pass."""
+    footholds move by at most 1e-10 m (the blends' adaptive quadrature leaves ~1e-12 m of
+    noise). Heights, normals and friction that do not vary with y are right at the first
+    pass."""
     t_start = time.perf_counter()
     terrain = scenario.terrain
     foot_y = initial_foot_y(scenario)

@@ -280,17 +280,27 @@ def _lateral_velocity_at(duals: Sequence[DualSpeedCheck], t: FloatArray) -> Floa
     """ẏ of each dual phase at one time (relative to its start): the coefficients of the piece
     holding it · the rates of its solutions there (barycentric interpolation, as
     :meth:`DualPhaseMotion.lateral` evaluates them)."""
-    rates, coefs = [], []
-    for dual, t_j in zip(duals, t.tolist(), strict=True):
+    rates, coefs, out = [], [], np.empty(t.size)
+    lines = []
+    for i, (dual, t_j) in enumerate(zip(duals, t.tolist(), strict=True)):
         motion = dual.motion
         starts = [piece.time_start for piece in motion.pieces]
         p = max(bisect.bisect_right(starts, t_j) - 1, 0)
-        rates.append(motion.pieces[p].basis.rates)
-        coefs.append(motion.lateral_coefficients(*dual.key)[p])
-    durations = np.array([dual.motion.duration for dual in duals])
-    weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t / durations)
-    at_t = np.einsum("mkn,mn->mk", np.array(rates), weights)
-    return np.asarray(np.einsum("mk,mk->m", at_t, np.array(coefs)), dtype=float)
+        piece = motion.pieces[p]
+        c = motion.lateral_coefficients(*dual.key)[p]
+        if piece.on_blend:  # the blend's solutions on its own grid
+            out[i] = float(piece.basis.at(np.array([t_j]))[1][0] @ np.asarray(c))
+            continue
+        lines.append(i)
+        rates.append(piece.basis.rates)
+        coefs.append(c)
+    if lines:
+        sel = np.array(lines)
+        durations = np.array([duals[i].motion.duration for i in lines])
+        weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t[sel] / durations)
+        at_t = np.einsum("mkn,mn->mk", np.array(rates), weights)
+        out[sel] = np.einsum("mk,mk->m", at_t, np.array(coefs))
+    return out
 
 
 def _shift(peak: tuple[float, float], t0: float) -> tuple[float, float]:

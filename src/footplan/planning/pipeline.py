@@ -1,9 +1,12 @@
-"""The planner as a pipeline of named stages (``docs/method.md`` §3–9).
+"""The planner as a pipeline of named stages (``docs/method.md`` §3–10).
 
 ``plan()`` resolves the footholds on the terrain (:mod:`footplan.planning.footholds`) around
 :func:`plan_resolved`, which runs, each stage a function from the records before it to its own:
 
-1. **surface** — the CoM surface, checked to cover every foothold;
+0. the blend widths of the CoM surface's corners: given, or ``"auto"`` (estimated, then
+   widened where the load check finds a corner short and planned again, ``docs/method.md``
+   §10; :mod:`footplan.planning.blends`); kinks are refused unless ``allow_impulses``;
+1. **surface** — the blended CoM surface, checked to cover every foothold;
 2. **phase_curves** — the forward and backward phase curves of every transition
    (:mod:`footplan.planning.curves`: exact, or the paper's Eqs. 15–16);
 3. **transitions** — their crossings, the instant switches (:mod:`footplan.planning.transition`);
@@ -14,7 +17,7 @@
 7. **schedule** — the step results, contact phases (quintic blends if asked for) and
    footholds (:mod:`footplan.planning.schedule`);
 8. **swings** — the swing feet (:mod:`footplan.planning.swing`);
-9. **contacts** — forces, friction, legs and CoM clearance on the check grid
+9. **contacts** — vertical load, forces, friction, legs and CoM clearance on the check grid
    (:mod:`footplan.contact`);
 10. **assemble** — transition results and diagnostics (:mod:`footplan.planning.assemble`).
 
@@ -26,7 +29,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
-from typing import ParamSpec, TypeVar
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
@@ -35,24 +38,28 @@ from footplan.contact.clearance import check_com_clearance
 from footplan.contact.friction import check_friction
 from footplan.contact.legs import check_legs, leg_lengths
 from footplan.contact.loads import contact_loads
-from footplan.dynamics.surface import PiecewiseLinearSurface, build_surface
-from footplan.errors import InfeasiblePlanError, ScenarioError, SurfaceCoverageError
+from footplan.contact.vertical_load import check_vertical_load
+from footplan.dynamics.surface import surface_points
+from footplan.errors import InfeasiblePlanError, ScenarioError, VerticalLoadError
 from footplan.motion.footholds import feet_at
 from footplan.motion.plan_motion import PlanMotion
 from footplan.planning.assemble import ContactChecks, SolvedStages, assemble_plan
+from footplan.planning.blends import MARGIN, auto_widths, kinks_refused
 from footplan.planning.curves import instant_switches, phase_curves, timeline
 from footplan.planning.dual_transition import dual_handovers
 from footplan.planning.footholds import plan_on_terrain
 from footplan.planning.lateral import solve_lateral
 from footplan.planning.quintic_blend import quintic_windows
 from footplan.planning.schedule import contact_schedule
+from footplan.planning.surface import given_widths, surface_with
 from footplan.planning.swing import plan_swings
 from footplan.results.records import Plan
-from footplan.scenario.model import Scenario
+from footplan.scenario.model import ComSurfaceSettings, Scenario, blend_room
 
 METHODS = ("exact", "paper")
 DEFAULT_TIME_STEP = 1e-4
 CHECK_ITERATIONS = 36  # internal-force iterations on the check grid
+MAX_WIDTH_ROUNDS = 6  # "auto" blends: plans made at most while the load check widens a corner
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -128,10 +135,47 @@ class StageClock:
 def plan_resolved(
     scenario: Scenario, *, method: str, time_step_s: float, contacts: bool = True
 ) -> Plan:
-    """Plan a scenario whose footholds all have their z (see :func:`plan`): the stages of the
-    module docstring, in order."""
+    """Plan a scenario whose footholds all have their z (see :func:`plan`): the blend widths
+    (given, or ``"auto"``: estimated, then widened where the plan's load check finds a corner
+    short, ``docs/method.md`` §10), then the stages of the module docstring."""
+    start = time.perf_counter()
+    options: dict[str, Any] = {"method": method, "time_step_s": time_step_s, "contacts": contacts}
+    widths = given_widths(scenario)
+    if widths is not None:
+        refused = kinks_refused(scenario, widths)
+        if refused is not None:
+            raise refused
+        return _plan_stages(scenario, widths, **options)
+    widths = auto_widths(scenario)
+    polyline = [p[0] for p in surface_points(scenario.com_surface, scenario.steps)]
+    for _ in range(MAX_WIDTH_ROUNDS):
+        try:
+            result = _plan_stages(scenario, widths, **options)
+        except VerticalLoadError as err:
+            if err.corner is None or err.required_width is None:
+                raise
+            wider = list(widths)
+            wider[err.corner - 1] = max(wider[err.corner - 1], MARGIN * err.required_width)
+            if blend_room(polyline, wider):
+                raise
+            widths = tuple(wider)
+            continue
+        diagnostics = replace(result.diagnostics, compute_time_s=time.perf_counter() - start)
+        return replace(result, diagnostics=diagnostics)
+    raise AssertionError("unreachable: the load check widens a corner at most once per round")
+
+
+def _plan_stages(
+    scenario: Scenario,
+    widths: tuple[float, ...],
+    *,
+    method: str,
+    time_step_s: float,
+    contacts: bool,
+) -> Plan:
+    """The stages of the module docstring on the surface with these blend widths."""
     clock = StageClock()
-    surface = clock.run("surface", com_surface, scenario)
+    surface = clock.run("surface", surface_with, scenario, widths)
     curves = clock.run(
         "phase_curves", phase_curves, surface, scenario, method=method, time_step_s=time_step_s
     )
@@ -149,7 +193,7 @@ def plan_resolved(
     if contacts:
         swings = clock.run("swings", plan_swings, schedule.steps, scenario.terrain, scenario.swing)
         motion = replace(motion, swings=swings)
-        checks = clock.run("contacts", check_contacts, motion, scenario.com_surface.min_clearance)
+        checks = clock.run("contacts", check_contacts, motion, scenario.com_surface)
     stages = SolvedStages(
         scenario=scenario,
         switches=switches,
@@ -174,29 +218,11 @@ def plan_resolved(
     return replace(result, diagnostics=diagnostics)
 
 
-def com_surface(scenario: Scenario) -> PiecewiseLinearSurface:
-    """The CoM surface the scenario asks for; :class:`SurfaceCoverageError` unless it covers
-    every foothold."""
-    surface = build_surface(scenario.com_surface, scenario.steps)
-    for k, st in enumerate(scenario.steps):
-        if not surface.covers(st.x, st.x):
-            lo, hi = scenario.steps[0].x, scenario.steps[-1].x
-            raise SurfaceCoverageError(
-                f"step {k}: the CoM surface covers x in [{surface.x_min:.4f}, "
-                f"{surface.x_max:.4f}] m but foothold {k} is at x = {st.x:.4f} m",
-                step=k,
-                remedy=(
-                    f"extend com_surface.points to cover x in [{lo:.4f}, {hi:.4f}] m "
-                    f"(first point x <= {lo:.4f}, last point x >= {hi:.4f})"
-                ),
-            )
-    return surface
-
-
-def check_contacts(motion: PlanMotion, min_clearance: float) -> ContactChecks:
-    """Forces, friction cones, leg lengths and CoM clearance on the check grid (one physical
-    rule per check, :mod:`footplan.contact`)."""
+def check_contacts(motion: PlanMotion, settings: ComSurfaceSettings) -> ContactChecks:
+    """Vertical load, forces, friction cones, leg lengths and CoM clearance on the check grid
+    (one physical rule per check, :mod:`footplan.contact`)."""
     kin = check_kinematics(motion)
+    load = check_vertical_load(motion, kin, min_load=settings.min_load, max_load=settings.max_load)
     loads = contact_loads(motion, kin, iterations=CHECK_ITERATIONS)
     friction = check_friction(motion, kin, loads)
     lengths = leg_lengths(motion.legs, kin.position, feet_at(motion.footholds, (), kin.time_s))
@@ -207,5 +233,5 @@ def check_contacts(motion: PlanMotion, min_clearance: float) -> ContactChecks:
         stance_step=kin.stance_step,
         sides=motion.footholds.side,
     )
-    clearance = check_com_clearance(motion.terrain, kin, min_clearance)
-    return ContactChecks(friction, legs, clearance)
+    clearance = check_com_clearance(motion.terrain, kin, settings.min_clearance)
+    return ContactChecks(friction, legs, clearance, load)

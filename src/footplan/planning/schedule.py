@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 from footplan.motion.footholds import Footholds
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase, Phase, SinglePhase
@@ -35,7 +35,7 @@ class Schedule:
 
 def contact_schedule(
     scenario: Scenario,
-    surface: PiecewiseLinearSurface,
+    surface: ComSurface,
     timeline: Timeline,
     lateral: LateralSolution,
     *,
@@ -67,7 +67,7 @@ def contact_schedule(
 
 def _step_results(
     scenario: Scenario,
-    surface: PiecewiseLinearSurface,
+    surface: ComSurface,
     timeline: Timeline,
     lateral: LateralSolution,
     *,

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplan.dynamics.exact_curve import CurvePiece, ExactCurve
+from footplan.dynamics.exact_curve import CurvePiece, ExactCurve, Piece
 from footplan.dynamics.moving_pivot import DualPhaseMotion
 from footplan.dynamics.paper_curve import PaperCurve
 from footplan.dynamics.stance_motion import StanceMotion
@@ -88,7 +88,7 @@ class Handover:
         return self.out_time_s + self.dual_duration_s - self.in_time_s
 
 
-def _piece_at(curve: ExactCurve, x: float) -> CurvePiece:
+def _piece_at(curve: ExactCurve, x: float) -> Piece:
     for p in curve.pieces:
         if p.x_start <= x <= p.x_end:
             return p
@@ -97,7 +97,7 @@ def _piece_at(curve: ExactCurve, x: float) -> CurvePiece:
 
 def _crossing_intervals(
     forward: ExactCurve, backward: ExactCurve, x_low: float, x_high: float
-) -> list[tuple[float, float, CurvePiece, CurvePiece]]:
+) -> list[tuple[float, float, Piece, Piece]]:
     cuts = {x_low, x_high}
     for p in forward.pieces + backward.pieces:
         for xb in (p.x_start, p.x_end):
@@ -138,7 +138,8 @@ def d_range(forward: ExactCurve, backward: ExactCurve) -> tuple[float, float]:
     """(min, max) of D over [x_k, x_{k+1}]: D(x_k) and D(x_{k+1}).
 
     D is strictly increasing: ẋ_k² grows with x − x_k > 0 and ẋ_{k+1}² shrinks as x approaches
-    x_{k+1} (dẋ²/dx = 2ω²(x − x_f) on every piece, ω² > 0). So the crossing, when it exists,
+    x_{k+1} (dẋ²/dx = 2λ(x − x_f) on every piece, λ > 0: ω² on a line, (g + cẋ²)/H on a
+    blend). So the crossing, when it exists,
     is unique, and the extremes of D are at the two apexes.
     """
     xf, xb = forward.foot_x, backward.foot_x
@@ -151,10 +152,12 @@ def d_range(forward: ExactCurve, backward: ExactCurve) -> tuple[float, float]:
 def find_switch_exact(
     forward: ExactCurve, backward: ExactCurve, *, step: int, next_apex_velocity: float
 ) -> Switch:
-    """The crossing of D(x) = 0 in (x_k, x_{k+1}), solved in closed form (``docs/method.md`` §5).
+    """The crossing of D(x) = 0 in (x_k, x_{k+1}) (``docs/method.md`` §5).
 
     D is evaluated at every breakpoint of either curve to find the interval holding the sign
-    change, where D is one quadratic; its root is polished by a bracketed Newton step.
+    change. Where both curves are on lines D is one quadratic there, solved in closed form and
+    polished by a bracketed Newton step; where one is on a blend D is explicit but not a
+    quadratic, and its root is found by safeguarded Newton (:func:`_blend_root`).
     """
     d_low, d_high = d_range(forward, backward)
     if not d_low < 0.0 < d_high:
@@ -167,6 +170,9 @@ def find_switch_exact(
         if d_next < 0.0:
             d_prev = d_next
             continue
+        if not (isinstance(pf, CurvePiece) and isinstance(pb, CurvePiece)):
+            x = _blend_root(forward, backward, (lo, hi), (d_prev, d_next))
+            return _switch(forward, backward, x)
         u = _bracketed_root(
             d_prev, _d_slope(lo, pf, pb, (xf, xb)), pf.omega**2 - pb.omega**2, hi - lo
         )
@@ -187,6 +193,36 @@ def _switch(forward: StanceMotion, backward: StanceMotion, x: float) -> Switch:
         out_time_s=forward.time_at(x),
         in_time_s=backward.time_at(x),
     )
+
+
+def _blend_root(
+    forward: ExactCurve,
+    backward: ExactCurve,
+    bracket: tuple[float, float],
+    values: tuple[float, float],
+) -> float:
+    """The root of D(x) = ẋ_k² − ẋ_{k+1}² in ``bracket`` (D there: ``values``, of opposite
+    signs) where a curve is on a blend: D is explicit and increasing, dD/dx = 2(ẍ_k − ẍ_{k+1});
+    safeguarded Newton (a bisection step whenever Newton would leave the bracket)."""
+    lo, hi = bracket
+    d_lo, d_hi = values
+    x = lo - d_lo * (hi - lo) / (d_hi - d_lo) if d_hi != d_lo else 0.5 * (lo + hi)
+    for _ in range(100):
+        d = _d2(forward, backward, x)
+        if d == 0.0:
+            return x
+        if d < 0.0:
+            lo = x
+        else:
+            hi = x
+        slope = 2.0 * (forward.acceleration_at(x) - backward.acceleration_at(x))
+        nxt = x - d / slope if slope > 0.0 else 0.5 * (lo + hi)
+        if not lo < nxt < hi:
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - x) <= 1e-15 * (1.0 + abs(x)) or hi - lo <= 1e-15 * (1.0 + abs(x)):
+            return nxt
+        x = nxt
+    return x
 
 
 def _d2(forward: ExactCurve, backward: ExactCurve, x: float) -> float:
@@ -222,15 +258,21 @@ def find_switch_paper(
 def transition_error(
     forward: ExactCurve, backward: ExactCurve, *, step: int, next_apex_velocity: float
 ) -> TransitionError:
-    """Explain why curves k and k+1 do not cross, with the apex-velocity intervals that work."""
+    """Explain why curves k and k+1 do not cross, with the apex-velocity intervals that work.
+
+    Along each curve ẋ² = α v² + β (α > 0; α, β fixed by the geometry, ``docs/method.md`` §5,
+    §10). With u_b(x_k) = α_b v_{k+1}² + β_b and u_f(x_{k+1}) = α_f v_k² + β_f, the curves
+    cross iff v_k² < u_b(x_k) and u_f(x_{k+1}) > v_{k+1}², which bounds either speed given the
+    other exactly.
+    """
     x_low, x_high = forward.foot_x, backward.foot_x
     v_k, v_n = forward.anchor_velocity, next_apex_velocity
-    d_min, d_max = d_range(forward, backward)
-    c = v_k * v_k - v_n * v_n
-    h_min, h_max = d_min - c, d_max - c
-    # crossing iff v_{k+1}² − v_k² ∈ (h_min, h_max), and v > 0
-    next_range = _sqrt_interval(v_k * v_k + h_min, v_k * v_k + h_max)
-    this_range = _sqrt_interval(v_n * v_n - h_max, v_n * v_n - h_min)
+    alpha_b, beta_b = backward.affine_at(x_low)
+    alpha_f, beta_f = forward.affine_at(x_high)
+    next_low, next_high = (v_k * v_k - beta_b) / alpha_b, alpha_f * v_k * v_k + beta_f
+    next_range = _sqrt_interval(next_low, next_high)
+    this_range = _sqrt_interval((v_n * v_n - beta_f) / alpha_f, alpha_b * v_n * v_n + beta_b)
+    _, d_max = d_range(forward, backward)
     too_slow = d_max <= 0.0
     reason = "too_slow" if too_slow else "too_fast"
     if too_slow:
@@ -247,9 +289,10 @@ def transition_error(
         )
     fixes = []
     if next_range is not None:
+        suggested = math.sqrt(0.5 * (max(next_low, 0.0) + next_high))
         fixes.append(
             f"steps[{step + 1}].apex_velocity in ({next_range.low:.4f}, {next_range.high:.4f}) "
-            f"m/s, e.g. {_suggest(v_k, h_min, h_max):.4f}"
+            f"m/s, e.g. {suggested:.4f}"
         )
     if this_range is not None:
         fixes.append(
@@ -270,9 +313,3 @@ def _sqrt_interval(low_sq: float, high_sq: float) -> Interval | None:
     if high_sq <= 0.0 or high_sq <= low_sq:
         return None
     return Interval(math.sqrt(max(low_sq, 0.0)), math.sqrt(high_sq))
-
-
-def _suggest(v_k: float, h_min: float, h_max: float) -> float:
-    """A v_{k+1} whose crossing lies well inside the step: the middle of the v² interval."""
-    low = max(v_k * v_k + h_min, 0.0)
-    return math.sqrt(0.5 * (low + v_k * v_k + h_max))

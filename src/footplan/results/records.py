@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.stance_motion import StanceMotion
-from footplan.dynamics.surface import PiecewiseLinearSurface
+from footplan.dynamics.surface import ComSurface
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import Phase
 from footplan.motion.swing_path import Swing
@@ -120,7 +120,9 @@ class PlanDiagnostics:
     """How the plan was made and what it checked: method and time step, compute time and stage
     timings (s), the vertical-velocity jumps at surface kinks, the largest lateral apex speed
     (m/s), the least friction margin (N), the number of plans the terrain footholds took, the
-    leg-length range in contact (m) and the least CoM height above the terrain (m)."""
+    leg-length range in contact (m), the least CoM height above the terrain (m), the blend
+    width of every interior corner of the CoM surface (m), and the least and largest vertical
+    load (g + z̈)/g with their times (s) and steps (-1: not checked)."""
 
     method: str
     time_step_s: float | None
@@ -132,6 +134,13 @@ class PlanDiagnostics:
     foothold_iterations: int = 1
     leg_length_range: tuple[float, float] = (float("nan"), float("nan"))
     min_com_terrain_clearance: float = float("nan")
+    blend_widths: tuple[float, ...] = ()
+    min_load: float = float("nan")
+    min_load_time_s: float = float("nan")
+    min_load_step: int = -1
+    max_load: float = float("nan")
+    max_load_time_s: float = float("nan")
+    max_load_step: int = -1
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -150,7 +159,7 @@ class Plan:
     stances: tuple[StanceMotion, ...] = field(repr=False)
 
     @property
-    def surface(self) -> PiecewiseLinearSurface:
+    def surface(self) -> ComSurface:
         return self.motion.surface
 
     @property

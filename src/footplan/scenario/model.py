@@ -8,6 +8,7 @@ the name of the scenario file's key (``[com_surface] min_clearance`` is
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -66,15 +67,29 @@ class AutoSurface:
     dip: float = 0.03
 
 
+BlendSetting = float | tuple[float, ...] | Literal["auto"]
+
+
 @dataclass(frozen=True, kw_only=True)
 class ComSurfaceSettings:
-    """The CoM surface of motion z = h(x) (paper Eq. 7): through ``points`` (x strictly
-    increasing), or the ``auto`` construction (the default when neither is given); and the
-    least height of the CoM above the terrain, ``min_clearance`` (m)."""
+    """The CoM surface of motion z = h(x) (paper Eq. 7, ``docs/method.md`` §10).
+
+    A polyline through ``points`` (x strictly increasing), or the ``auto`` construction (the
+    default when neither is given), whose interior corners are blended: ``blend`` is one width
+    (m) for every corner, a width per interior point, or ``"auto"`` — per corner the smallest
+    width that keeps the total vertical ground force within [``min_load``, ``max_load``]·M·g
+    at the plan's speed there. ``blend = 0`` keeps the kinks, which need vertical impulses no
+    body can produce: it is refused unless ``allow_impulses`` (the paper's idealised model).
+    ``min_clearance`` (m) is the least height of the CoM above the terrain.
+    """
 
     points: tuple[tuple[float, float], ...] | None = None
     auto: AutoSurface | None = None
     min_clearance: float = 0.3
+    blend: BlendSetting = "auto"
+    min_load: float = 0.2
+    max_load: float = 3.0
+    allow_impulses: bool = False
 
     def __post_init__(self) -> None:
         if self.points is not None and self.auto is not None:
@@ -83,10 +98,23 @@ class ComSurfaceSettings:
             object.__setattr__(self, "auto", AutoSurface())
 
 
+def polyline_x(settings: ComSurfaceSettings, steps: Sequence[StepSpec]) -> list[float]:
+    """x of the CoM surface's polyline points: the given points, or, for the automatic
+    surface, every foothold and every mid-point between two."""
+    if settings.points is not None:
+        return [p[0] for p in settings.points]
+    xs = []
+    for k, st in enumerate(steps):
+        xs.append(st.x)
+        if k + 1 < len(steps):
+            xs.append(0.5 * (st.x + steps[k + 1].x))
+    return xs
+
+
 @dataclass(frozen=True, kw_only=True)
 class LateralSettings:
     """Initial lateral state at apex 0 and the bounds of the lateral solve (``docs/method.md``
-    §5).
+    §7).
 
     Step width is the signed lateral distance y_left − y_right between consecutive feet; it must
     lie in [``min_step_width``, ``max_step_width``]. ``max_com_speed_y`` bounds |ẏ| of the CoM.
@@ -103,7 +131,7 @@ class LateralSettings:
 
 @dataclass(frozen=True, kw_only=True)
 class DualSupportSettings:
-    """Dual-support (multi-contact) transitions, ``docs/method.md`` §7.
+    """Dual-support (multi-contact) transitions, ``docs/method.md`` §6.
 
     The phase lasts ``duration_s`` when given, else ``fraction`` of the step's duration with an
     instant switch (apex to apex). ``model`` is ``"dynamic"`` (the moving-pivot pendulum, forces
@@ -186,3 +214,25 @@ class Scenario:
             model=base.model,
             quintic_window=base.quintic_window,
         )
+
+
+def blend_room(xs: Sequence[float], widths: Sequence[float]) -> list[str]:
+    """What is wrong with blend ``widths`` of the interior corners of a polyline whose points
+    are at ``xs``: blends that overlap, or that leave the surface's range (empty: they fit)."""
+    half = [0.0, *(0.5 * w for w in widths), 0.0]
+    problems = []
+    for i in range(len(xs) - 1):
+        if half[i] + half[i + 1] > xs[i + 1] - xs[i]:
+            what = (
+                f"the blends at points {i} and {i + 1}"
+                if half[i] and half[i + 1]
+                else f"the blend at point {i if half[i] else i + 1}"
+            )
+            end = i == 0 or i + 1 == len(xs) - 1
+            where = "leaves the surface's range" if end and not (half[i] and half[i + 1]) else ""
+            problems.append(
+                f"{what} ({2 * half[i]:.4f} m and {2 * half[i + 1]:.4f} m wide) "
+                f"{where or 'overlap'}: points {i} and {i + 1} are "
+                f"{xs[i + 1] - xs[i]:.4f} m apart (x = {xs[i]:.4f} and {xs[i + 1]:.4f} m)"
+            )
+    return problems

@@ -25,6 +25,8 @@ from footplan.scenario.model import (
     Scenario,
     StepSpec,
     SwingSettings,
+    blend_room,
+    polyline_x,
 )
 from footplan.terrain import Block, HeightGrid, Ramp, Terrain, terrain_of
 
@@ -118,6 +120,45 @@ class ComSurfaceModel(_Model):
     points: list[tuple[Coordinate, Coordinate]] | None = None
     auto: AutoSurfaceModel | None = None
     min_clearance: float = Field(default=0.3, ge=0.0, le=5.0)
+    blend: Any = None  # "auto", a width (m) or a list of widths; checked by _blend
+    min_load: float = Field(default=0.2, ge=0.0, lt=1.0)
+    max_load: float = Field(default=3.0, gt=1.0, le=20.0)
+    allow_impulses: bool = False
+
+    @field_validator("blend")
+    @classmethod
+    def _blend(cls, v: Any) -> Any:
+        if v is None or v == "auto":
+            return v
+        items = v if isinstance(v, list) else [v]
+        for i, w in enumerate(items):
+            where = f"[{i}] " if isinstance(v, list) else ""
+            if isinstance(w, bool) or not isinstance(w, int | float):
+                raise ValueError(
+                    f'{where}must be "auto", a width in m or a list of widths, not {w!r}'
+                )
+            if not math.isfinite(w) or w < 0.0 or w > 10.0:
+                raise ValueError(f"{where}a blend width must be within [0, 10] m, not {w!r}")
+        return [float(w) for w in v] if isinstance(v, list) else float(v)
+
+    @model_validator(mode="after")
+    def _impulses(self) -> ComSurfaceModel:
+        if self.allow_impulses and self.blend is not None and self.blend != "auto":
+            widths = self.blend if isinstance(self.blend, list) else [self.blend]
+            if any(w > 0.0 for w in widths):
+                raise ValueError(
+                    "allow_impulses keeps the surface's kinks: it needs blend = 0 (or no blend)"
+                )
+        if self.allow_impulses and self.blend == "auto":
+            raise ValueError('allow_impulses keeps the kinks: it cannot go with blend = "auto"')
+        return self
+
+    def blend_setting(self) -> float | tuple[float, ...] | str:
+        """The blend widths as the planner takes them (no blend given: "auto", or 0 — the
+        kinks — when impulses are allowed)."""
+        if self.blend is None:
+            return 0.0 if self.allow_impulses else "auto"
+        return tuple(self.blend) if isinstance(self.blend, list) else self.blend
 
     @field_validator("points")
     @classmethod
@@ -314,7 +355,30 @@ class ScenarioModel(_Model):
                     f"steps[{k}].x = {self.steps[k].x} must be greater than "
                     f"steps[{k - 1}].x = {self.steps[k - 1].x} (footholds go forward)"
                 )
+        self._check_blends()
         return self
+
+    def _check_blends(self) -> None:
+        """Blend widths: one per interior point of the polyline, and fitting between points."""
+        cs = self.com_surface or ComSurfaceModel()
+        if cs.blend is None or cs.blend == "auto":
+            return
+        surface = ComSurfaceSettings(
+            points=None if cs.points is None else tuple((x, z) for x, z in cs.points)
+        )
+        xs = polyline_x(surface, [s.to_step() for s in self.steps])
+        corners = len(xs) - 2
+        if isinstance(cs.blend, list) and len(cs.blend) != corners:
+            raise ValueError(
+                f"com_surface.blend lists {len(cs.blend)} widths, but the CoM surface has "
+                f"{corners} interior points (one width each)"
+            )
+        widths = cs.blend if isinstance(cs.blend, list) else [cs.blend] * corners
+        problems = blend_room(xs, widths)
+        if problems:
+            raise ValueError(
+                "com_surface.blend: " + "; ".join(problems) + ' (narrow them, or use "auto")'
+            )
 
     def to_scenario(self) -> Scenario:
         cs = self.com_surface or ComSurfaceModel()
@@ -330,6 +394,10 @@ class ScenarioModel(_Model):
                 points=None if cs.points is None else tuple((x, z) for x, z in cs.points),
                 auto=None if cs.auto is None else AutoSurface(**cs.auto.model_dump()),
                 min_clearance=cs.min_clearance,
+                blend=cs.blend_setting(),  # type: ignore[arg-type]
+                min_load=cs.min_load,
+                max_load=cs.max_load,
+                allow_impulses=cs.allow_impulses,
             ),
             lateral=LateralSettings(**self.lateral.model_dump()),
             dual_support=DualSupportSettings(**ds.model_dump()),

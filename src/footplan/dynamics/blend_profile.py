@@ -1,0 +1,363 @@
+"""Single support over a blend of the CoM surface, exactly (``docs/method.md`` §10).
+
+On a blend h'' = c; with the foot at (x_f, z_f) and d = x − x_f, the height over the foot of
+the surface's tangent line at x is H(x) = H_f − (c/2) d², H_f being the height over the foot of
+the blend's parabola extended to it. The pendulum (paper Eqs. 1–6 with z̈ = h'ẍ + h''ẋ²) gives
+
+    ẍ = d (g + c ẋ²) / H,    λ = (g + c ẋ²) / H,    ÿ = λ (y − y_f),
+
+and with u = ẋ², du/dx = 2d(g + cu)/H and dH/dx = −c d, so K = (u + g/c)·H² is constant: the
+phase curve is explicit. From a reference state (x_r, u_r), in a form that stays accurate as
+c → 0 (where it tends to the line's orbital energy, u = u_r + ω²(d² − d_r²)):
+
+    u(x) = u_r (H_r/H)² + (g/2)(d² − d_r²)(H_r + H)/H².
+
+It is affine in u_r with a positive coefficient, so u stays affine in the apex speed squared.
+λ = cK/H³ keeps its sign along the blend.
+
+Time t(x) = ∫ dx/√u has no elementary form: a :class:`BlendProfile` covers the piece with
+Chebyshev–Lobatto panels in x (16th order), split until 1/√u is interpolated to 1e-13
+(relative) between the nodes, and integrates spectrally (~1e-14 s). On the same nodes the
+lateral motion, linear in (e, ė) = (y − y_f, ẏ) with d/dx (e, ė) = (ė/√u, λe/√u), is solved by
+collocation: its transfer matrix to ~1e-13. x(t) is Newton's method on t(x) (dt/dx = 1/√u).
+Profiles are built many at once (:func:`build_profiles`), and their transfer matrices too
+(:func:`prepare_transfers`): a plan has a hundred blend pieces.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.polynomial import chebyshev as cheb
+from numpy.typing import NDArray
+
+from footplan.dynamics.chebyshev import chebyshev_grid
+
+FloatArray = NDArray[np.float64]
+ORDER = 16  # Chebyshev order of a panel (17 nodes)
+TOLERANCE = 1e-13  # relative interpolation error of 1/√u accepted between a panel's nodes
+MAX_SPLITS = 14  # a panel is halved at most this many times
+NEWTON_ITERATIONS = 8
+EPS = float(np.finfo(float).eps)
+NOISE_FACTOR = 16.0  # the interpolation error accepted above the rounding floor, in floors
+
+
+@lru_cache(maxsize=4)
+def _integration(order: int) -> FloatArray:
+    """Q with (Q f)_j = ∫ from 0 to u_j of the interpolant of f (nodes on [0, 1])."""
+    xi = 2.0 * chebyshev_grid(order).nodes - 1.0
+    inv = np.linalg.inv(cheb.chebvander(xi, order))
+    q = np.empty((order + 1, order + 1))
+    for k in range(order + 1):
+        q[:, k] = cheb.chebval(xi, cheb.chebint(inv[:, k], lbnd=-1.0))
+    q *= 0.5  # dξ = 2 du
+    q.setflags(write=False)
+    return q
+
+
+@lru_cache(maxsize=4)
+def _midpoint_weights(order: int) -> FloatArray:
+    """Barycentric rows evaluating a node vector halfway (in angle) between the nodes."""
+    grid = chebyshev_grid(order)
+    theta = np.pi * (np.arange(order) + 0.5) / order
+    mid = (1.0 - np.cos(theta)) / 2.0
+    terms = grid.weights[None, :] / (mid[:, None] - grid.nodes[None, :])
+    mat = terms / terms.sum(axis=1, keepdims=True)
+    out = np.vstack((mid, mat.T))  # row 0: the points; then (M+1, M) weights
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class BlendDynamics:
+    """The pendulum of one foot over one blend: curvature ``curvature``, foot at ``foot_x``,
+    ``foot_height`` H_f, and the reference state (``x_ref``, ``u_ref`` = ẋ²) of the motion."""
+
+    curvature: float
+    foot_x: float
+    foot_height: float
+    gravity: float
+    x_ref: float
+    u_ref: float
+
+    def height(self, x: FloatArray | float) -> FloatArray:
+        """H(x) = H_f − (c/2)(x − x_f)², as H_r − (c/2)(x − x_r)(d + d_r) (:func:`_heights`)."""
+        return _heights(self._row, np.asarray(x, dtype=float))[0]
+
+    def affine(self, x: FloatArray | float) -> tuple[FloatArray, FloatArray]:
+        """(A, B) with u(x) = A u_ref + B."""
+        return _affine(self._row, np.asarray(x, dtype=float))
+
+    def speed_squared(self, x: FloatArray | float) -> FloatArray:
+        """u = ẋ² at x."""
+        a, b = self.affine(x)
+        return np.asarray(a * self.u_ref + b)
+
+    def lam(self, x: FloatArray | float, u: FloatArray | float | None = None) -> FloatArray:
+        """λ = (g + c u)/H at x (u: ẋ² there, computed when not given)."""
+        uu = self.speed_squared(x) if u is None else np.asarray(u, dtype=float)
+        return np.asarray((self.gravity + self.curvature * uu) / self.height(x))
+
+    def acceleration(self, x: FloatArray | float) -> FloatArray:
+        """ẍ = λ (x − x_f)."""
+        return np.asarray(self.lam(x) * (np.asarray(x, dtype=float) - self.foot_x))
+
+    def scalar_affine(self, x: float) -> tuple[float, float]:
+        """:meth:`affine` at one x, in plain floats."""
+        d, d_r = x - self.foot_x, self.x_ref - self.foot_x
+        c = self.curvature
+        h_r = self.foot_height - 0.5 * c * d_r * d_r
+        h = h_r - 0.5 * c * (x - self.x_ref) * (d + d_r)
+        r = h_r / h
+        return r * r, 0.5 * self.gravity * (x - self.x_ref) * (d + d_r) * (h_r + h) / (h * h)
+
+    def scalar_speed(self, x: float) -> float:
+        """√u at one x, in plain floats (0 where u ≤ 0)."""
+        a, b = self.scalar_affine(x)
+        u = a * self.u_ref + b
+        return math.sqrt(u) if u > 0.0 else 0.0
+
+    def scalar_acceleration(self, x: float) -> float:
+        """ẍ at one x, in plain floats."""
+        a, b = self.scalar_affine(x)
+        d, d_r = x - self.foot_x, self.x_ref - self.foot_x
+        c = self.curvature
+        h = self.foot_height - 0.5 * c * d_r * d_r - 0.5 * c * (x - self.x_ref) * (d + d_r)
+        return d * (self.gravity + c * (a * self.u_ref + b)) / h
+
+    @property
+    def _row(self) -> FloatArray:
+        return np.array(
+            [self.curvature, self.foot_x, self.foot_height, self.gravity, self.x_ref, self.u_ref]
+        )
+
+
+def _heights(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(H(x), H_r, d² − d_r²) of the dynamics ``row`` (c, x_f, H_f, g, x_r, u_r; or
+    (n, 6, 1)). H = H_r − (c/2)(d² − d_r²) with d² − d_r² = (x − x_r)(d + d_r): on a narrow,
+    sharply curved blend H_f is far from H (the parabola extended to the foot), and this form
+    keeps the rounding of H at the level of H itself, not of (c/2)d²."""
+    c, x_f, h_f, x_r = row[0], row[1], row[2], row[4]
+    d_r = x_r - x_f
+    h_r = h_f - 0.5 * c * d_r * d_r
+    dd = (x - x_r) * (x + x_r - 2.0 * x_f)
+    return h_r - 0.5 * c * dd, h_r, dd
+
+
+def _affine(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(A, B) of the dynamics ``row`` (c, x_f, H_f, g, x_r, u_r; or (n, 6, 1)) at x."""
+    h, h_r, dd = _heights(row, x)
+    ratio = h_r / h
+    return ratio * ratio, 0.5 * row[3] * dd * (h_r + h) / (h * h)
+
+
+class BlendProfile:
+    """Time and lateral transfer of a single-support motion over [x_low, x_high] within one
+    blend (the module docstring); built by :func:`build_profiles`. Panel arrays: ``x``
+    (P, M+1) nodes, ``speed`` √u and ``lam`` λ there, ``time`` from x_low."""
+
+    def __init__(
+        self,
+        dynamics: BlendDynamics,
+        x: FloatArray,
+        speed: FloatArray,
+        lam: FloatArray,
+        time: FloatArray,
+    ) -> None:
+        self.dynamics = dynamics
+        self.x, self.speed, self.lam, self.time = x, speed, lam, time
+        self.starts = np.ascontiguousarray(x[:, 0])
+        self.t_starts = np.ascontiguousarray(time[:, 0])
+        self._transfer: FloatArray | None = None
+
+    @property
+    def x_low(self) -> float:
+        return float(self.x[0, 0])
+
+    @property
+    def x_high(self) -> float:
+        return float(self.x[-1, -1])
+
+    @property
+    def duration_s(self) -> float:
+        """t(x_high) − t(x_low)."""
+        return float(self.time[-1, -1])
+
+    def _panel_of_x(self, x: FloatArray) -> NDArray[np.intp]:
+        i = np.searchsorted(self.starts, x, side="right") - 1
+        return np.clip(i, 0, self.starts.size - 1)
+
+    def time_at(self, x: FloatArray | float) -> FloatArray:
+        """t(x) − t(x_low), s (vectorised)."""
+        xa = np.atleast_1d(np.asarray(x, dtype=float))
+        p = self._panel_of_x(xa)
+        return _interpolate(self.x[p], xa, self.time[p])
+
+    def x_at_time(self, t: FloatArray | float) -> FloatArray:
+        """x where t(x) − t(x_low) = t (vectorised): Newton's method from the node table."""
+        ta = np.atleast_1d(np.asarray(t, dtype=float))
+        p = np.clip(np.searchsorted(self.t_starts, ta, side="right") - 1, 0, self.starts.size - 1)
+        rows_t, rows_x = self.time[p], self.x[p]
+        j = np.clip((rows_t < ta[:, None]).sum(axis=1) - 1, 0, ORDER - 1)
+        k = np.arange(ta.size)
+        t0, t1 = rows_t[k, j], rows_t[k, j + 1]
+        x0, x1 = rows_x[k, j], rows_x[k, j + 1]
+        span = np.where(t1 > t0, t1 - t0, 1.0)
+        x = x0 + (x1 - x0) * np.clip((ta - t0) / span, 0.0, 1.0)
+        lo, hi = rows_x[:, 0], rows_x[:, -1]
+        for _ in range(NEWTON_ITERATIONS):
+            v = np.sqrt(np.maximum(self.dynamics.speed_squared(x), 0.0))
+            step = (ta - _interpolate(rows_x, x, rows_t)) * v
+            x = np.clip(x + step, lo, hi)
+            if np.all(np.abs(step) <= 2e-16 * (1.0 + np.abs(x))):
+                break
+        return np.asarray(x, dtype=float)
+
+    @property
+    def transfer_nodes(self) -> FloatArray:
+        """Φ (P, M+1, 2, 2): the lateral transfer from x_low to each node,
+        (e, ė)(x) = Φ(x) (e, ė)(x_low)."""
+        if self._transfer is None:
+            prepare_transfers([self])
+        assert self._transfer is not None
+        return self._transfer
+
+    def transfer(self, x: FloatArray | float) -> FloatArray:
+        """Φ(x) (n, 2, 2) from x_low, interpolated on the nodes."""
+        xa = np.atleast_1d(np.asarray(x, dtype=float))
+        p = self._panel_of_x(xa)
+        phi = self.transfer_nodes[p].reshape(xa.size, ORDER + 1, 4)
+        return _interpolate_many(self.x[p], xa, phi).reshape(xa.size, 2, 2)
+
+
+@dataclass(frozen=True)
+class ProfileRequest:
+    """A profile to build: the dynamics and the x range."""
+
+    dynamics: BlendDynamics
+    x_low: float
+    x_high: float
+
+
+def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
+    """The profiles of many blend pieces at once: panels split adaptively (all pieces
+    together, round by round), then √u, λ and the spectral time integral on every panel."""
+    if not requests:
+        return []
+    grid = chebyshev_grid(ORDER)
+    mids = _midpoint_weights(ORDER)
+    rows = np.array([r.dynamics._row for r in requests])  # (n, 6)
+    owner = np.arange(len(requests))
+    lo = np.array([r.x_low for r in requests])
+    hi = np.array([r.x_high for r in requests])
+    accepted: list[tuple[NDArray[np.intp], FloatArray, FloatArray]] = []
+    for depth in range(MAX_SPLITS + 1):
+        width = (hi - lo)[:, None]
+        nodes = lo[:, None] + width * grid.nodes
+        params = rows[owner].T[:, :, None]  # (6, m, 1)
+        a, b = _affine(params, nodes)
+        u = a * params[5] + b
+        f = 1.0 / np.sqrt(u)
+        a_m, b_m = _affine(params, lo[:, None] + width * mids[0])
+        exact = 1.0 / np.sqrt(a_m * params[5] + b_m)
+        err = np.max(np.abs(f @ mids[1:] - exact), axis=1) / np.max(np.abs(f), axis=1)
+        # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
+        # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
+        slope = (params[3] + params[0] * u) / _heights(params, nodes)[0] * (nodes - params[1])
+        floor = NOISE_FACTOR * EPS * np.max(np.abs(nodes * slope / u), axis=1)
+        ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
+        accepted.append((owner[ok], lo[ok], hi[ok]))
+        if ok.all():
+            break
+        mid = 0.5 * (lo[~ok] + hi[~ok])
+        owner = np.repeat(owner[~ok], 2)
+        lo, hi = np.column_stack((lo[~ok], mid)).ravel(), np.column_stack((mid, hi[~ok])).ravel()
+    own = np.concatenate([o for o, _, _ in accepted])
+    a_lo = np.concatenate([x for _, x, _ in accepted])
+    a_hi = np.concatenate([x for _, _, x in accepted])
+    order = np.lexsort((a_lo, own))
+    own, a_lo, a_hi = own[order], a_lo[order], a_hi[order]
+    width = (a_hi - a_lo)[:, None]
+    x = a_lo[:, None] + width * grid.nodes
+    params = rows[own].T[:, :, None]
+    a, b = _affine(params, x)
+    u = a * params[5] + b
+    speed = np.sqrt(u)
+    lam = (params[3] + params[0] * u) / _heights(params, x)[0]
+    local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
+    out = []
+    bounds = np.searchsorted(own, np.arange(len(requests) + 1))
+    for i, req in enumerate(requests):
+        sl = slice(bounds[i], bounds[i + 1])
+        offsets = np.concatenate(([0.0], np.cumsum(local[sl, -1])[:-1]))
+        out.append(
+            BlendProfile(req.dynamics, x[sl], speed[sl], lam[sl], local[sl] + offsets[:, None])
+        )
+    return out
+
+
+def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:
+    """Solve the lateral transfer matrices of the profiles that lack them, in one stacked
+    collocation solve: on each panel, D e − ė/v = 0 and D ė − λ e/v = 0 at the nodes, the
+    initial conditions replacing the first rows; panels chained in x."""
+    todo = [p for p in profiles if p._transfer is None]
+    if not todo:
+        return
+    grid = chebyshev_grid(ORDER)
+    x = np.concatenate([p.x for p in todo])
+    speed = np.concatenate([p.speed for p in todo])
+    lam = np.concatenate([p.lam for p in todo])
+    n_p, m1 = x.shape
+    width = x[:, -1] - x[:, 0]
+    d = grid.diff[None, :, :] / width[:, None, None]  # d/dx on each panel
+    inv_v = 1.0 / speed
+    eye = np.eye(m1)
+    a = np.zeros((n_p, 2 * m1, 2 * m1))
+    a[:, :m1, :m1] = d
+    a[:, :m1, m1:] = -inv_v[:, :, None] * eye
+    a[:, m1:, m1:] = d
+    a[:, m1:, :m1] = -(lam * inv_v)[:, :, None] * eye
+    a[:, 0, :] = 0.0
+    a[:, 0, 0] = 1.0
+    a[:, m1, :] = 0.0
+    a[:, m1, m1] = 1.0
+    rhs = np.zeros((n_p, 2 * m1, 2))
+    rhs[:, 0, 0] = 1.0
+    rhs[:, m1, 1] = 1.0
+    sol = np.linalg.solve(a, rhs)  # columns: from (e, ė) = (1, 0) and (0, 1) at the panel start
+    local = np.stack((sol[:, :m1, :], sol[:, m1:, :]), axis=2)  # (P, M+1, 2, 2)
+    start = 0
+    for prof in todo:
+        count = prof.x.shape[0]
+        part = local[start : start + count]
+        start += count
+        if count == 1:
+            prof._transfer = part
+            continue
+        out = np.empty_like(part)
+        acc = np.eye(2)
+        for i in range(count):  # Φ(x) = Φ_panel(x) · Φ(panel start)
+            out[i] = part[i] @ acc
+            acc = out[i, -1]
+        prof._transfer = out
+
+
+def _interpolate(nodes: FloatArray, x: FloatArray, values: FloatArray) -> FloatArray:
+    """Barycentric interpolation of each row of ``values`` at its own point: rows of
+    ``nodes`` (n, M+1) are the Chebyshev–Lobatto nodes of a panel, ``x`` (n,)."""
+    return _interpolate_many(nodes, x, values[:, :, None])[:, 0]
+
+
+def _interpolate_many(nodes: FloatArray, x: FloatArray, values: FloatArray) -> FloatArray:
+    """:func:`_interpolate` of several columns: ``values`` (n, M+1, k) → (n, k)."""
+    weights = chebyshev_grid(ORDER).weights
+    diff = x[:, None] - nodes
+    exact = diff == 0.0
+    diff = np.where(exact, 1.0, diff)
+    terms = weights[None, :] / diff
+    terms = np.where(exact.any(axis=1)[:, None], exact.astype(float), terms)
+    return np.asarray(np.einsum("ij,ijk->ik", terms, values) / terms.sum(axis=1)[:, None])

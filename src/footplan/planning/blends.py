@@ -1,0 +1,202 @@
+"""Blend widths: ``"auto"`` per corner, and the refusal of kinks (``docs/method.md`` §10).
+
+``"auto"`` gives each interior corner of the polyline the width that keeps the vertical load
+(g + z̈)/g within [min_load, max_load] at the speed the CoM has there. On a blend the load is
+(1 + c ẋ²/g)·F, F = (h − z_q)/H_q (``footplan.contact.vertical_load``), so a concave corner
+(Δa < 0) needs W ≥ |Δa| ẋ²/(g (1 − min_load/F)) and a convex one W ≥ Δa ẋ²/(g (max_load/F − 1)).
+The speeds and factors come from the exact phase curves on the kinked surface (cheap, closed
+forms): ẋ² the larger of the two curves' over the blend, F the worst over the feet (and the
+moving pivot between them, near the switch) that can carry the CoM there; the width is 2 %
+above that estimate. The plan's own load check then has the last word: a corner it finds short
+is widened to its computed need and the plan is made again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from footplan.dynamics.exact_curve import ExactCurve
+from footplan.dynamics.surface import blended_surface, polyline_slopes, surface_points
+from footplan.errors import InfeasiblePlanError, KinkedSurfaceError, VerticalLoadError
+from footplan.planning.curves import instant_switches, phase_curves
+from footplan.scenario.model import Scenario, blend_room
+
+MARGIN = 1.02
+ROUNDS = 4  # width ↔ speed over the blend
+UNREACHED_WIDTH = 0.02  # m, for corners the CoM never crosses (before the first foot, …)
+
+
+def auto_widths(scenario: Scenario) -> tuple[float, ...]:
+    """The estimated width of every interior corner (the module docstring); a
+    :class:`VerticalLoadError` when two needed blends do not fit between their points."""
+    settings = scenario.com_surface
+    points = surface_points(settings, scenario.steps)
+    kinked = blended_surface(points, [0.0] * (len(points) - 2))
+    try:
+        curves = phase_curves(kinked, scenario, method="exact", time_step_s=0.0)
+        switches = instant_switches(kinked, scenario, curves, time_step_s=0.0)
+    except InfeasiblePlanError:
+        return _rough_widths(scenario)  # the blended plan will say what is wrong
+    lines = polyline_slopes(points)
+    xs = [p[0] for p in points]
+    feet = [(st.x, st.foot_z) for st in scenario.steps]
+    g = scenario.gravity
+    widths = []
+    for i in range(1, len(points) - 1):
+        x_i, z_i = points[i]
+        delta = lines[i][0] - lines[i - 1][0]
+        room = 0.45 * min(xs[i] - xs[i - 1], xs[i + 1] - xs[i])
+        k = next((k for k in range(len(feet) - 1) if feet[k][0] <= x_i <= feet[k + 1][0]), None)
+        if delta == 0.0:
+            widths.append(0.0)
+            continue
+        if k is None:
+            widths.append(min(UNREACHED_WIDTH, room))
+            continue
+        pair = curves[k]
+        assert isinstance(pair.forward, ExactCurve) and isinstance(pair.backward, ExactCurve)
+        x_sw, reach = switches[k].x, _dual_reach(scenario, k, switches)
+        pivots = _pivots(feet, k, x_i, x_sw, reach)
+        # the curve that carries the CoM there: foot k's before the switch, foot k+1's after,
+        # either near it (the dual phase runs between them)
+        carriers = [
+            c
+            for c, near in (
+                (pair.forward, x_i <= x_sw + reach),
+                (pair.backward, x_i >= x_sw - reach),
+            )
+            if near
+        ]
+        factors = [
+            (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
+            for x_q, z_q in pivots
+            for a in (lines[i - 1][0], lines[i][0])
+        ]
+        low = delta < 0.0
+        factor = min(factors) if low else max(factors)
+        bound = settings.min_load if low else settings.max_load
+        share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
+        if share <= 0.0:
+            raise _line_load_error(scenario, i, k, factor, bound, low=low)
+        width = 0.0
+        for _ in range(ROUNDS):
+            lo, hi = max(x_i - width / 2, feet[k][0]), min(x_i + width / 2, feet[k + 1][0])
+            u = max(c.velocity_at(x) ** 2 for c in carriers for x in (lo, x_i, hi))
+            width = MARGIN * abs(delta) * u / (g * share)
+        widths.append(width)
+    problems = blend_room(xs, widths)
+    if problems:
+        raise VerticalLoadError(
+            "the blends the vertical load needs do not fit: " + "; ".join(problems),
+            step=0,
+            time_s=float("nan"),
+            load=float("nan"),
+            bound=settings.min_load,
+            remedy=(
+                "lower the apex velocities around them, move the CoM surface's points apart "
+                "or give fewer corners, or relax com_surface.min_load / max_load"
+            ),
+        )
+    return tuple(widths)
+
+
+def _rough_widths(scenario: Scenario) -> tuple[float, ...]:
+    """Widths from the apex speeds alone (ẋ² ≤ twice the larger apex speed squared), for a
+    scenario whose kinked curves cannot be built: the plan made with them reports why."""
+    settings = scenario.com_surface
+    points = surface_points(settings, scenario.steps)
+    lines = polyline_slopes(points)
+    xs = [p[0] for p in points]
+    u = 2.0 * max(st.apex_velocity for st in scenario.steps) ** 2
+    share = min(1.0 - settings.min_load, settings.max_load - 1.0)
+    widths = []
+    for i in range(1, len(points) - 1):
+        room = 0.45 * min(xs[i] - xs[i - 1], xs[i + 1] - xs[i])
+        delta = abs(lines[i][0] - lines[i - 1][0])
+        widths.append(min(delta * u / (scenario.gravity * share), room))
+    return tuple(widths)
+
+
+def _pivots(
+    feet: Sequence[tuple[float, float]], k: int, x: float, x_switch: float, reach: float
+) -> list[tuple[float, float]]:
+    """The (x, z) of the pivots that can carry the CoM at x during transition k: the stance
+    foot away from the switch, the moving pivot between the feet near it."""
+    if x < x_switch - reach:
+        return [feet[k]]
+    if x > x_switch + reach:
+        return [feet[k + 1]]
+    (xa, za), (xb, zb) = feet[k], feet[k + 1]
+    return [(xa + s * (xb - xa), za + s * (zb - za)) for s in (0.0, 0.25, 0.5, 0.75, 1.0)]
+
+
+def _dual_reach(scenario: Scenario, k: int, switches: Sequence[object]) -> float:
+    """How far from the instant switch (in x) the dual phase of transition k may reach: the
+    switch speed over its whole length (a generous bound), 0 without dual support."""
+    settings = scenario.dual_support_of(k)
+    sw = switches[k]
+    if not settings.enabled:
+        return 0.0
+    step_s = sw.step_duration_s  # type: ignore[attr-defined]
+    length = settings.duration_s if settings.duration_s is not None else settings.fraction * step_s
+    if settings.model == "quintic":
+        length = 2.0 * settings.quintic_window * step_s
+    return float(sw.velocity) * length  # type: ignore[attr-defined]
+
+
+def _line_load_error(
+    scenario: Scenario, corner: int, k: int, factor: float, bound: float, *, low: bool
+) -> VerticalLoadError:
+    word = "min_load" if low else "max_load"
+    return VerticalLoadError(
+        f"transition {k} → {k + 1}: near com_surface point {corner} the CoM surface's lines "
+        f"alone give a vertical load of {factor:.3f} M·g, {'below' if low else 'above'} "
+        f"com_surface.{word} = {bound:.3f}: no blend can mend that",
+        step=k,
+        time_s=float("nan"),
+        load=factor,
+        bound=bound,
+        corner=corner,
+        remedy=f"reshape the CoM surface there (smaller slopes), or relax com_surface.{word}",
+    )
+
+
+def kinks_refused(scenario: Scenario, widths: Sequence[float]) -> KinkedSurfaceError | None:
+    """The error for corners left without a blend (width 0 where the slope changes) unless
+    ``allow_impulses``: its remedy is one width that plans (the widest "auto" one, when it
+    fits every corner), else ``"auto"``."""
+    settings = scenario.com_surface
+    if settings.allow_impulses:
+        return None
+    points = surface_points(settings, scenario.steps)
+    lines = polyline_slopes(points)
+    kinks = tuple(
+        i + 1 for i, w in enumerate(widths) if w == 0.0 and lines[i + 1][0] != lines[i][0]
+    )
+    if not kinks:
+        return None
+    try:
+        needed = auto_widths(scenario)
+    except VerticalLoadError:
+        needed = None
+    width = None
+    if needed is not None:
+        width = math.ceil(max(needed) * 1.05 * 1e3) / 1e3
+        if blend_room([p[0] for p in points], [width] * len(needed)):
+            width = None
+    remedy = (
+        f'com_surface.blend = {width:.3f} (or "auto", the default)'
+        if width is not None
+        else 'com_surface.blend = "auto" (the default)'
+    )
+    return KinkedSurfaceError(
+        f"the CoM surface keeps {len(kinks)} kink{'s' if len(kinks) > 1 else ''} (points "
+        f"{', '.join(map(str, kinks[:8]))}{' …' if len(kinks) > 8 else ''}): at a kink ż jumps "
+        "by Δa·ẋ, an impulse the feet cannot produce (they would have to pull on the ground or "
+        "push without bound); blend the corners, or set com_surface.allow_impulses = true for "
+        "the paper's idealised model",
+        corners=kinks,
+        suggested_width=width,
+        remedy=remedy,
+    )
