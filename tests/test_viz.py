@@ -77,6 +77,19 @@ def _check_png(path: Path) -> None:
     assert float(np.std(pixels)) > 0.0, f"{path} is blank"
 
 
+def external_references(page: str) -> list[str]:
+    """What the page would load from outside itself: a script with a ``src``, a ``<link>``,
+    an ``@import``, or a ``src``/``href``/``url()`` to another host in the HTML around the
+    inline scripts (plotly.js, inlined, names URLs in its code; those are not loaded)."""
+    refs = re.findall(r"<script\b[^>]*\bsrc\s*=[^>]*>", page, re.I)
+    outside = re.sub(r"(<script\b[^>]*>).*?(</script>)", r"\1\2", page, flags=re.I | re.S)
+    refs += re.findall(r"<link\b[^>]*>|@import\b[^;]*", outside, re.I)
+    refs += re.findall(
+        r"""(?:(?:src|href)\s*=\s*["']|url\(\s*["']?)(?:[a-z]+:)?//[^"')]*""", outside, re.I
+    )
+    return refs
+
+
 def _no_temporaries(directory: Path) -> None:
     assert not [p for p in directory.iterdir() if p.name.startswith(".")], "temporary file left"
 
@@ -173,8 +186,10 @@ def test_matplotlib_is_not_imported_by_footplan():
 
 
 def test_report_is_self_contained(tmp_path):
+    """Without the interactive view the page has no script at all (with it, one inline script:
+    tests/test_viewer.py)."""
     result = footplan.plan(footplan.default_scenario())
-    path = write_report(result, tmp_path, dpi=60)
+    path = write_report(result, tmp_path, dpi=60, interactive=False)
     assert path == tmp_path / REPORT_NAME
     page = path.read_text(encoding="utf-8")
     assert page.startswith("<!DOCTYPE html>")
@@ -266,7 +281,8 @@ def test_cli_plan_directory_written_by_plan_command(app, tmp_path, rough_file):
     result = runner.invoke(app, ["report", str(plan_dir), "--out", str(plan_dir), "--dpi", "40"])
     assert result.exit_code == 0, _all_output(result)
     page = (plan_dir / REPORT_NAME).read_text(encoding="utf-8")
-    assert footplan.default_scenario().name in page and "https://" not in page
+    assert footplan.default_scenario().name in page
+    assert not external_references(page)
 
 
 def test_cli_gait_metrics_table(app, rough_file):

@@ -3,7 +3,8 @@
 :func:`register` adds to a Typer app:
 
 * ``plot PLAN_DIR_OR_SCENARIO --out DIR [--svg]`` — every figure as PNG (and SVG);
-* ``report PLAN_DIR_OR_SCENARIO --out DIR`` — one self-contained HTML page;
+* ``report PLAN_DIR_OR_SCENARIO --out DIR`` — one self-contained HTML page (with an
+  interactive 3D view when the ``viz`` extra is installed);
 * ``gait-metrics PLAN_DIR_OR_SCENARIO`` — the gait metrics as a table (or ``--json``);
 * ``compare-human [--out DIR]`` — flat-ground walks against human figures, with the source.
 
@@ -200,15 +201,24 @@ def register(app: typer.Typer) -> None:
         out: OutOpt = Path("report"),
         method: MethodOpt = None,
         dpi: DpiOpt = 110,
+        interactive: Annotated[
+            bool | None,
+            typer.Option(
+                "--interactive/--no-interactive",
+                help="Include the interactive 3D view (plotly.js inlined, about 5 MB; the viz "
+                "extra). Default: when plotly is installed.",
+                show_default=False,
+            ),
+        ] = None,
     ) -> None:
-        """Write DIR/report.html: tables, margins, gait metrics and figures in one page."""
+        """Write DIR/report.html: tables, margins, gait metrics, figures and a 3D view."""
         from footplan.viz.report import write_report
 
         _check_dpi(dpi)
         try:
             _check_out(out)
             result = load_plan(plan_source, method)
-            path = write_report(result, out, dpi=dpi)
+            path = write_report(result, out, dpi=dpi, interactive=interactive)
         except FootplanError as err:
             raise fail(err) from None
         out_console.print(f"wrote {path}", highlight=False)

@@ -1,7 +1,10 @@
-"""One self-contained HTML page per plan: summary, tables, margins, gait metrics and figures.
+"""One self-contained HTML page per plan: summary, tables, margins, gait metrics, figures and
+an interactive 3D view.
 
-The page has inline CSS, the figures embedded as base64 PNG and no script or external
-reference of any kind, so it can be mailed, archived or opened offline.
+The page has inline CSS, the figures embedded as base64 PNG and no external reference of any
+kind, so it can be mailed, archived or opened offline. Its one script is the interactive 3D
+view (:mod:`footplan.viz.plotly3d`, plotly.js inlined; the ``viz`` extra): without plotly the
+page says how to get it.
 """
 
 from __future__ import annotations
@@ -364,8 +367,38 @@ def _figures(plan: Plan, traj: Trajectory, dpi: float) -> str:
     return "\n".join(parts)
 
 
+def _interactive(plan: Plan, interactive: bool | None) -> str:
+    """The interactive 3D view (``None``: when plotly is installed, else a note)."""
+    from footplan.errors import MissingDependencyError
+    from footplan.viz.plotly3d import interactive_html
+
+    if interactive is False:
+        return ""
+    try:
+        view = interactive_html(plan)
+    except MissingDependencyError as err:
+        if interactive:
+            raise
+        return (
+            "<h2>Interactive 3D view</h2>"
+            f'<p class="note">Not included: it needs plotly ({html.escape(str(err.remedy))}).</p>'
+        )
+    return (
+        '<h2 id="interactive-3d">Interactive 3D view</h2><p class="note">Drag to orbit, scroll '
+        "to zoom; play or move the time slider to see the biped walk (knees by two-link "
+        "inverse kinematics from the planned hip to the planned foot). Arrows: ground force "
+        "on each foot, 0.4 m per body weight, coloured by friction use ‖f_t‖ / (μ f_n) (green "
+        "0 %, yellow 50 %, red 100 %); cones: friction cones at the footholds, coloured by "
+        "their foot's largest friction use.</p>" + view
+    )
+
+
 def report_html(
-    plan: Plan, *, trajectory: Trajectory | None = None, dpi: float = DEFAULT_DPI
+    plan: Plan,
+    *,
+    trajectory: Trajectory | None = None,
+    dpi: float = DEFAULT_DPI,
+    interactive: bool | None = None,
 ) -> str:
     """The report page as a string (see :func:`write_report`)."""
     traj = trajectory if trajectory is not None else plan.sample(DEFAULT_RATE_HZ)
@@ -382,6 +415,7 @@ def report_html(
         _transitions(plan),
         "<h2>Gait metrics</h2>",
         _metrics(metrics),
+        _interactive(plan, interactive),
         "<h2>Figures</h2>",
         _figures(plan, traj, dpi),
     ]
@@ -403,13 +437,16 @@ def write_report(
     *,
     trajectory: Trajectory | None = None,
     dpi: float = DEFAULT_DPI,
+    interactive: bool | None = None,
 ) -> Path:
     """Write ``out_dir/report.html`` atomically and return its path.
 
     The page holds the scenario summary, the feasibility margins, the step and transition
     tables (dual-support times, friction margins, internal forces), the compute time, the gait
-    metrics of :func:`footplan.gait_metrics.gait_metrics` and every figure of
-    :data:`footplan.viz.FIGURES` embedded as a base64 PNG at ``dpi``.
+    metrics of :func:`footplan.gait_metrics.gait_metrics`, the interactive 3D view of
+    :mod:`footplan.viz.plotly3d` (``interactive``: ``None`` when plotly is installed, ``True``
+    always — :class:`~footplan.errors.MissingDependencyError` without it —, ``False`` never)
+    and every figure of :data:`footplan.viz.FIGURES` embedded as a base64 PNG at ``dpi``.
     """
     from footplan.errors import OutputError
 
@@ -417,5 +454,6 @@ def write_report(
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out} exists and is not a directory")
     path = out / REPORT_NAME
-    atomic_write_bytes(path, report_html(plan, trajectory=trajectory, dpi=dpi).encode("utf-8"))
+    page = report_html(plan, trajectory=trajectory, dpi=dpi, interactive=interactive)
+    atomic_write_bytes(path, page.encode("utf-8"))
     return path
