@@ -15,6 +15,7 @@ world (``io``, ``viz``, ``cli``); this module is the public vocabulary.
 
 from footplan._version import __version__
 from footplan.errors import (
+    AddressError,
     DualSupportTooLongError,
     FootplanDeprecationWarning,
     FootplanError,
@@ -47,6 +48,7 @@ from footplan.scenario.model import Scenario, StepSpec
 from footplan.scenario.schema import default_scenario, scenario_from_dict
 
 __all__ = [
+    "AddressError",
     "DualSupportResult",
     "DualSupportTooLongError",
     "FootplanDeprecationWarning",

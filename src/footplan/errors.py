@@ -250,3 +250,15 @@ class LegLengthError(InfeasiblePlanError):
 
 class TerrainClearanceError(InfeasiblePlanError):
     """The CoM surface comes closer to the terrain than ``com_surface.min_clearance``."""
+
+
+class AddressError(FootplanError):
+    """The browser viewer cannot serve at the address asked for: the port is in use, or the
+    host is not on this machine's loopback and was not allowed explicitly. Exit code 2."""
+
+    exit_code = 2
+
+    def __init__(self, message: str, *, host: str, port: int, remedy: str | None = None) -> None:
+        super().__init__(message, remedy=remedy)
+        self.host = host
+        self.port = port
