@@ -222,8 +222,10 @@ def _root(
 
 def _register_extras() -> None:
     from footplan.cli.figures import register
+    from footplan.cli.view import register as register_view
 
     register(app)
+    register_view(app)
 
 
 _register_extras()

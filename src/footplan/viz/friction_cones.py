@@ -16,7 +16,7 @@ from footplan.viz.terrain_mesh import TriangleMesh
 
 FloatArray = NDArray[np.float64]
 
-CONE_HEIGHT_M = 0.12
+CONE_HEIGHT_M = 0.15
 """Height of a drawn cone along its normal (m; a drawing size, not a physical one)."""
 
 
