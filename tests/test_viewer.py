@@ -750,3 +750,14 @@ def test_report_3d_view_offline_in_the_browser(tmp_path, default_plan):
         assert float(np.mean(np.abs(after - before).sum(axis=2) > 30)) > 0.002
         ctx.close()
     assert requests == [], requests
+
+
+def test_heavy_packages_load_lazily():
+    """footplan, its viz and viewer packages and the CLI load none of the 3D packages."""
+    code = (
+        "import sys, footplan, footplan.viz, footplan.viewer, footplan.cli.app\n"
+        "heavy = ('matplotlib', 'plotly', 'viser', 'imageio_ffmpeg', 'playwright')\n"
+        "print(sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

@@ -196,6 +196,13 @@ class Viewer:
         self.server = server
         server.gui.configure_theme(show_share_button=False, show_logo=False)
         server.scene.set_up_direction("+z")
+        # shadows would double the cost of every frame (and the scene needs none to be read)
+        # and an environment map costs seconds to prepare in a software renderer: plain lights
+        server.scene.configure_default_lights(cast_shadow=False)
+        server.scene.configure_environment_map(hdri=None)
+        server.scene.add_light_hemisphere(
+            "/lights/sky", sky_color=(255, 255, 255), ground_color=(90, 80, 70), intensity=2.0
+        )
         self._build_scene(server)
         self._build_panel(server)
         self._set_initial_camera(server)
