@@ -32,6 +32,7 @@ LAYERS = [
     {"analysis"},
     {"io"},
     {"viz"},
+    {"viewer"},
     {"batch"},
     {"cli"},
 ]

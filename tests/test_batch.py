@@ -778,7 +778,8 @@ def test_a_directory_holds_one_sweep(tmp_path: Path) -> None:
         in invoke("sweep", renamed, "--out", out, "--resume").stderr
     )
     (tmp_path / "base.toml").write_text(
-        FLAT.read_text(encoding="utf-8").replace("1.0444", "1.0445", 1), encoding="utf-8"
+        FLAT.read_text(encoding="utf-8").replace("name = ", 'name = "changed" #', 1),
+        encoding="utf-8",
     )
     changed = invoke("sweep", path, "--out", out, "--resume")
     assert changed.exit_code == 2 and "the base scenario differs" in changed.stderr

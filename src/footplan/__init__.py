@@ -17,12 +17,14 @@ from typing import TYPE_CHECKING, Any
 
 from footplan._version import __version__
 from footplan.errors import (
+    AddressError,
     DualSupportTooLongError,
     FootplanDeprecationWarning,
     FootplanError,
     FrictionError,
     InfeasiblePlanError,
     Interval,
+    KinkedSurfaceError,
     LateralPlacementError,
     LateralSpeedError,
     LegLengthError,
@@ -35,6 +37,7 @@ from footplan.errors import (
     SwingError,
     TerrainClearanceError,
     TransitionError,
+    VerticalLoadError,
 )
 from footplan.io.scenario_file import load_scenario
 from footplan.planning.pipeline import plan
@@ -50,6 +53,7 @@ from footplan.scenario.model import Scenario, StepSpec
 from footplan.scenario.schema import default_scenario, scenario_from_dict
 
 __all__ = [
+    "AddressError",
     "DualSupportResult",
     "DualSupportTooLongError",
     "FootplanDeprecationWarning",
@@ -57,6 +61,7 @@ __all__ = [
     "FrictionError",
     "InfeasiblePlanError",
     "Interval",
+    "KinkedSurfaceError",
     "LateralPlacementError",
     "LateralSpeedError",
     "LegLengthError",
@@ -76,6 +81,7 @@ __all__ = [
     "Trajectory",
     "TransitionError",
     "TransitionResult",
+    "VerticalLoadError",
     "__version__",
     "default_scenario",
     "load_scenario",

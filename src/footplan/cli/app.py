@@ -223,8 +223,10 @@ def _root(
 def _register_extras() -> None:
     from footplan.cli.batch import register as register_batch
     from footplan.cli.figures import register
+    from footplan.cli.view import register as register_view
 
     register(app)
+    register_view(app)
     register_batch(app)
 
 
