@@ -101,6 +101,7 @@ def expected_row(plan: footplan.Plan) -> dict[str, Any]:
         "failure": "",
         "failure_step": None,
         "min_friction_margin": plan.diagnostics.min_friction_margin,
+        "min_load": plan.diagnostics.min_load,
         "peak_velocity": max(t.peak_velocity for t in plan.transitions),
         "peak_com_speed_y": max(s.peak_com_speed_y for s in plan.steps),
         "duration_s": plan.duration_s,
@@ -127,6 +128,7 @@ def check_grid(table: Any) -> None:
         for key, value in expected_row(flat_plan(apex, fraction)).items():
             assert row[key] == value, (row["run"], key)
         assert 0.0 < row["compute_time_s"] < 5.0
+        assert 0.2 <= row["min_load"] < 1.0  # the vertical-load check's default bound
 
 
 # ------------------------------------------------------------------------------ the grid
@@ -271,10 +273,24 @@ def test_a_failing_run_is_recorded_with_its_reason(tmp_path: Path) -> None:
         assert row["failure"] == type(err).__name__
         assert row["failure_step"] == err.step
         assert row["message"] == err.message and row["remedy"] == err.remedy
-        for key in ("min_friction_margin", "peak_velocity", "peak_com_speed_y", "duration_s"):
+        for key in ("min_friction_margin", "min_load", "peak_velocity", "peak_com_speed_y"):
             assert row[key] is None
     assert [r["failure"] for r in got] == ["", "SwingError", "TransitionError"]
     assert [r["failure_step"] for r in got] == [None, 4, 2]
+
+
+def test_a_field_of_several_forms_takes_numbers_or_text(tmp_path: Path) -> None:
+    """com_surface.blend is "auto" or a width in m (or a list): one entry gives one form."""
+    widths = sweep_dir(tmp_path, BASE + vary("com_surface.blend", "values = [0.05, 0.2]"))
+    table = footplan.sweep(widths, executor=InProcess())
+    assert str(table.schema.field("com_surface.blend").type) == "double"
+    for row, width in zip(rows(table), (0.05, 0.2), strict=True):
+        data = read_mapping(FLAT)
+        data.setdefault("com_surface", {})["blend"] = width
+        plan = footplan.plan(footplan.scenario_from_dict(data))
+        assert row["duration_s"] == plan.duration_s and row["min_load"] == plan.diagnostics.min_load
+    auto = load_sweep(sweep_dir(tmp_path, BASE + vary("com_surface.blend", 'values = ["auto"]')))
+    assert auto.parameters[0].kind == "str"
 
 
 def test_values_that_make_no_valid_scenario_together_are_recorded(tmp_path: Path) -> None:
@@ -718,6 +734,12 @@ BAD_INPUT = {
         None,
     ),
     "no vary": (BASE, "no [[vary]] entry", None),
+    "several forms in one entry": (
+        BASE + vary("com_surface.blend", 'values = ["auto", 0.1]'),
+        "com_surface.blend takes several forms, but one entry's values must share one (here "
+        "float and str)",
+        None,
+    ),
     "a bad mode": (
         'mode = "cross"\n' + BASE + vary("dual_support.fraction"),
         "mode: must be",

@@ -40,7 +40,7 @@ GENERATORS: dict[str, Callable[..., dict[str, Any]]] = {
     "slope": lateral_slope,
 }
 
-Kind = Literal["float", "int", "bool", "str"]
+Kind = Literal["float", "int", "bool", "str", "any"]  # "any": the schema checks the value
 Part = str | int | None  # a key, a list position, or None for [*]
 Value = float | int | bool | str
 
@@ -51,7 +51,8 @@ _TOKEN = re.compile(r"\.?([A-Za-z_][A-Za-z0-9_]*)|\[(\*|\d+)\]")
 class ParamPath:
     """A resolved path: its text, its parts (keys, positions, ``None`` for ``[*]``), whether it
     names a generator argument, the type of the field (``kind``, ``choices`` for a field with
-    fixed names) and the schema's default (``None`` when the field has none)."""
+    fixed names; ``"any"`` for a field of several forms, whose values the schema checks) and
+    the schema's default (``None`` when the field has none)."""
 
     text: str
     parts: tuple[Part, ...]
@@ -107,6 +108,8 @@ def _unwrap(annotation: Any) -> Any:
 def _leaf(annotation: Any) -> tuple[Kind, tuple[str, ...]] | None:
     """The kind (and fixed choices) of a scalar field type; ``None`` for anything else."""
     annotation = _unwrap(annotation)
+    if annotation is Any:  # a field of several forms (com_surface.blend: "auto" or a width)
+        return "any", ()
     if get_origin(annotation) is Literal:
         return "str", tuple(str(a) for a in get_args(annotation))
     for python, kind in ((bool, "bool"), (int, "int"), (float, "float"), (str, "str")):

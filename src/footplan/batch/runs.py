@@ -33,8 +33,9 @@ class RunRecord:
     for values that make no valid scenario together; ``WorkerCrash`` when the worker died twice
     running it), empty when the plan is feasible; ``failure_step`` the step the error names.
     The plan's figures are ``None`` for an infeasible run: the least friction margin over all
-    checked contacts (N), the largest forward CoM speed between apexes (m/s), the largest
-    lateral CoM speed (m/s) and the time from the first to the last apex (s).
+    checked contacts (N), the least total vertical ground force as a fraction of M·g
+    (``plan.diagnostics.min_load``), the largest forward CoM speed between apexes (m/s), the
+    largest lateral CoM speed (m/s) and the time from the first to the last apex (s).
     ``compute_time_s`` is the time the worker took to build and plan this run's scenario.
     """
 
@@ -43,6 +44,7 @@ class RunRecord:
     failure: str
     failure_step: int | None
     min_friction_margin: float | None
+    min_load: float | None
     peak_velocity: float | None
     peak_com_speed_y: float | None
     duration_s: float | None
@@ -84,6 +86,7 @@ def run_one(job: SweepJob, run: int) -> RunRecord:
         failure="",
         failure_step=None,
         min_friction_margin=plan.diagnostics.min_friction_margin,
+        min_load=plan.diagnostics.min_load,
         peak_velocity=max(t.peak_velocity for t in plan.transitions),
         peak_com_speed_y=max(s.peak_com_speed_y for s in plan.steps),
         duration_s=plan.duration_s,
@@ -103,6 +106,7 @@ def _failed(
         failure=type(err).__name__,
         failure_step=step,
         min_friction_margin=None,
+        min_load=None,
         peak_velocity=None,
         peak_com_speed_y=None,
         duration_s=None,
@@ -120,6 +124,7 @@ def crashed(run: int, message: str) -> RunRecord:
         failure=WORKER_CRASH,
         failure_step=None,
         min_friction_margin=None,
+        min_load=None,
         peak_velocity=None,
         peak_com_speed_y=None,
         duration_s=None,

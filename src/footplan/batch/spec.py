@@ -103,7 +103,9 @@ Base = FileBase | GeneratorBase
 class Parameter:
     """One ``[[vary]]`` entry: the ``path`` it varies, its results ``column``, whether its
     values replace the field (``"set"``) or multiply it (``"scale"``), its ``values`` (already
-    expanded from ``values``/``range``/``random``) and the ``group`` it is zipped in."""
+    expanded from ``values``/``range``/``random``), the ``group`` it is zipped in and the
+    column's ``kind``: the field's type, "float" for a scale factor, and for a field of several
+    forms the one its values share."""
 
     index: int
     path: ParamPath
@@ -111,11 +113,7 @@ class Parameter:
     apply: Apply
     values: tuple[Value, ...]
     group: int
-
-    @property
-    def kind(self) -> str:
-        """The column's type: the field's, or "float" for a scale factor."""
-        return "float" if self.apply == "scale" else self.path.kind
+    kind: str  # the column's type: float, int, bool or str
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -240,7 +238,13 @@ def spec_from_dict(
         drafts.append((draft, group_keys.index(key)))
     parameters = tuple(
         Parameter(
-            index=d.index, path=d.path, column=d.column, apply=d.apply, values=d.values, group=g
+            index=d.index,
+            path=d.path,
+            column=d.column,
+            apply=d.apply,
+            values=d.values,
+            group=g,
+            kind=d.kind,
         )
         for d, g in drafts
     )
@@ -339,6 +343,7 @@ class _Draft:
     column: str
     apply: Apply
     values: tuple[Value, ...]
+    kind: str
 
 
 def _parameter(entry: dict[str, Any], *, index: int, where: str, generator: str | None) -> _Draft:
@@ -371,8 +376,10 @@ def _parameter(entry: dict[str, Any], *, index: int, where: str, generator: str 
             remedy="values = [0.5, 0.7], range = [0.5, 0.9, 5] or "
             "random = {low = 0.5, high = 0.9, count = 20, seed = 1}",
         )
-    kind = "float" if apply == "scale" else path.kind
+    kind: str = "float" if apply == "scale" else path.kind
     form = forms[0]
+    if kind == "any" and form != "values":
+        kind = "float"  # a range or draws of a field of several forms: numbers
     at = f"{where}.{form}"
     if form == "values":
         values = _values(entry["values"], kind, at)
@@ -387,14 +394,38 @@ def _parameter(entry: dict[str, Any], *, index: int, where: str, generator: str 
                 f"{bad[0]!r} is not one of {', '.join(map(repr, path.choices))}",
                 location=at,
             )
+    if kind == "any":
+        kind = _common_kind(values, f"{where}.values", text)
     column = entry.get("name", text if apply == "set" else f"{text}:scale")
     if not isinstance(column, str) or not column.strip():
         raise SweepError("must be a non-empty string", location=f"{where}.name")
-    return _Draft(index=index, path=path, column=column.strip(), apply=apply, values=values)
+    return _Draft(
+        index=index, path=path, column=column.strip(), apply=apply, values=values, kind=kind
+    )
+
+
+def _common_kind(values: tuple[Value, ...], where: str, text: str) -> str:
+    """The one kind of the values given for a field of several forms (reals for numbers)."""
+    kinds = {
+        "bool" if isinstance(v, bool) else "str" if isinstance(v, str) else "float" for v in values
+    }
+    if len(kinds) > 1:
+        raise SweepError(
+            f"{text} takes several forms, but one entry's values must share one "
+            f"(here {' and '.join(sorted(kinds))})",
+            location=where,
+            remedy="split them into two sweeps, or give only numbers (or only text)",
+        )
+    return kinds.pop()
 
 
 def _coerce(value: Any, kind: str, where: str) -> Value:
-    """A value of a field of ``kind``: reals accept whole numbers, integers whole reals."""
+    """A value of a field of ``kind``: reals accept whole numbers, integers whole reals; a field
+    of several forms (``"any"``) takes text, true/false or a finite number (as a real)."""
+    if kind == "any":
+        if isinstance(value, bool | str):
+            return value
+        kind = "float"
     if kind == "bool":
         if isinstance(value, bool):
             return value

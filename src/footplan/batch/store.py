@@ -62,6 +62,7 @@ RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
     ("failure", "str"),
     ("failure_step", "int"),
     ("min_friction_margin", "float"),
+    ("min_load", "float"),
     ("peak_velocity", "float"),
     ("peak_com_speed_y", "float"),
     ("duration_s", "float"),

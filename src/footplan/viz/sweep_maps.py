@@ -279,8 +279,9 @@ def sweep_section(
     run_count: int,
     dpi: float,
 ) -> str:
-    """The report's sweep section: runs and outcomes, then the failure and friction-margin maps
-    over the first two parameters (HTML, figures embedded)."""
+    """The report's sweep section: runs and outcomes, then the outcome map and the map of the
+    least vertical load (the margin against a foot leaving the ground) over the first two
+    parameters (HTML, figures embedded)."""
     feasible = np.asarray(columns["feasible"], dtype=bool)
     failures = Counter(str(f) for f, ok in zip(columns["failure"], feasible, strict=True) if not ok)
     rows = [("runs in the table", f"{feasible.size} of {run_count}")]
@@ -299,9 +300,9 @@ def sweep_section(
     if feasible.size and parameters:
         x = parameters[0]
         y = parameters[1] if len(parameters) > 1 else None
-        for metric, agg in (("failure", "mean"), ("min_friction_margin", "min")):
+        for metric, agg in (("failure", "mean"), ("min_load", "min")):
             fig = sweep_map(columns, x=x, y=y, metric=metric, agg=agg, title=name)
-            what = "outcome" if metric == "failure" else "least friction margin (N)"
+            what = "outcome" if metric == "failure" else "least vertical load (fraction of M·g)"
             parts.append(
                 f'<figure><img alt="sweep {metric}" src="data:image/png;base64,{_png(fig, dpi)}">'
                 f"<figcaption><b>{html.escape(what)}</b> over {html.escape(x)}"
