@@ -104,11 +104,11 @@ def sweep_seconds(spec: SweepSpec, engine: Any, runs: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="200 runs, 1 repeat")
-    parser.add_argument("--runs", type=int, default=800, help="runs per engine (default 800)")
+    parser.add_argument("--quick", action="store_true", help="80 runs, 1 repeat")
+    parser.add_argument("--runs", type=int, default=320, help="runs per engine (default 320)")
     parser.add_argument("--repeats", type=int, default=3, help="repeats (default 3)")
     args = parser.parse_args(argv)
-    runs = 200 if args.quick else args.runs
+    runs = 80 if args.quick else args.runs
     repeats = 1 if args.quick else args.repeats
     small = max(1, runs // 4)
     spec = spec_from_dict(SWEEP, base_dir=Path.cwd())

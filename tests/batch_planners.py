@@ -1,10 +1,11 @@
 """Planners for the batch tests: module-level functions, so that worker processes (local or
-Dask) can import them. Each plans with ``footplan.plan`` but makes its worker process die on
-chosen runs, as a segfault or an out-of-memory kill would."""
+Dask) can import them. Each plans with ``footplan.plan``, late, or making its worker process
+die on chosen runs as a segfault or an out-of-memory kill would."""
 
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import footplan
@@ -22,6 +23,12 @@ def _deadly(scenario: Scenario) -> bool:
         scenario.steps[0].apex_velocity == DEADLY_APEX_VELOCITY
         and scenario.dual_support.fraction == DEADLY_FRACTION
     )
+
+
+def slow_plan(scenario: Scenario) -> Plan:
+    """``footplan.plan`` 25 ms late: a sweep whose length does not depend on the machine."""
+    time.sleep(0.025)
+    return footplan.plan(scenario)
 
 
 def crashing_plan(scenario: Scenario) -> Plan:

@@ -363,27 +363,36 @@ def test_limit_then_resume_gives_the_uninterrupted_table(tmp_path: Path) -> None
 
 @pytest.mark.slow
 def test_a_killed_sweep_resumed_gives_the_uninterrupted_table(tmp_path: Path) -> None:
-    """SIGKILL in the middle (no chance to clean up): the parts written survive."""
-    text = GRID_TOML.replace("values = [0.1, 0.2]", "range = [0.1, 0.3, 30]")
-    text = text.replace("values = [0.5, 0.7, 0.9]", "range = [0.5, 1.4, 30]")
-    path = sweep_dir(tmp_path, text)  # 900 runs, a part every 2 s
+    """SIGKILL in the middle (no chance to clean up): the parts written survive, and resuming
+    plans exactly the runs they lack."""
+    text = GRID_TOML.replace("values = [0.1, 0.2]", "range = [0.1, 0.3, 40]")  # 120 runs
+    path = sweep_dir(tmp_path, text)
     out = tmp_path / "out"
-    footplan_cli = Path(sys.executable).parent / "footplan"
-    args = [footplan_cli, "sweep", path, "--out", out, "--workers", "2", "--chunk-size", "4"]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    code = (
+        "from footplan.batch import ProcessPool, run_sweep\n"
+        "from tests import batch_planners\n"
+        "if __name__ == '__main__':\n"
+        f"    run_sweep({str(path)!r}, ProcessPool(workers=2), out={str(out)!r}, chunk_size=2,\n"
+        "              planner=batch_planners.slow_plan)\n"
+    )
+    script = tmp_path / "killed.py"
+    script.write_text(code, encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, script], cwd=ROOT, env=env)
     try:
         deadline = time.monotonic() + 60
         while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline:
-            time.sleep(0.05)
+            time.sleep(0.02)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait()
     assert proc.returncode == -signal.SIGKILL
     partial = load_results(out).table.num_rows
-    assert 0 < partial < 900
-    resumed = invoke("sweep", path, "--out", out, "--resume", "--workers", "2")
-    assert resumed.exit_code == 0 and "900 of 900 runs done" in resumed.stdout
-    assert f"planned {900 - partial} runs" in resumed.stdout
+    assert 0 < partial < 120
+    resumed = run_sweep(
+        path, ProcessPool(workers=2), out=out, resume=True, planner=batch_planners.slow_plan
+    )
+    assert resumed.complete and resumed.progress.session_runs == 120 - partial
     import pyarrow.parquet as pq
 
     whole = footplan.sweep(path, executor=InProcess())
