@@ -14,10 +14,14 @@ tops scaled) × terrain seed, the first N runs of that grid. Every engine plans 
 * the local process pool with 1 and 2 workers (``ProcessPool``), startup included;
 * a Dask ``LocalCluster`` of 2 single-thread worker processes on 127.0.0.1, already running.
 
-Each engine runs N/4 and N runs; ``wall`` is the time of the N runs (plans/s = N / wall), and
-the per-plan cost is the slope (T(N) − T(N/4)) / (3N/4), which leaves out the fixed costs
-(starting processes, connecting): the steady-state scaling and the Dask overhead per plan
-against the pool come from slopes. Medians over R repeats, the engines alternating in each.
+Each engine plans N runs: ``wall`` is their whole time (plans/s = N / wall, starting
+processes included), ``steady`` the rate from the first finished task to the last (starting
+processes, connecting and the first task left out — on a loaded machine start-up times vary by
+seconds, so the steady rate is what the scaling and the Dask overhead per plan compare). The
+baseline's rate is N over the loop's time. Medians over R repeats, the engines alternating in
+each; the first-result time is the start-up plus one task. Tasks are chunks of 8 runs (the
+default chunk of a sweep this size would be 40: fewer tasks, a noisier steady rate; a larger
+chunk only shares each task's cost among more plans).
 """
 
 from __future__ import annotations
@@ -39,6 +43,11 @@ from footplan.batch import InProcess, ProcessPool, SweepSpec, spec_from_dict
 from footplan.batch.expand import run_mapping
 from footplan.batch.sweep import run_sweep
 
+CHUNK = 8  # runs per task: many tasks, so that the steady rate is measured over many
+LOOP = "footplan.plan loop (baseline)"
+POOL1 = "local pool, 1 worker"
+POOL2 = "local pool, 2 workers"
+DASK2 = "Dask LocalCluster, 2 × 1 thread"
 SWEEP: dict[str, Any] = {
     "name": "bench-rough",
     "base": {"generator": "rough", "steps": 8},
@@ -58,10 +67,12 @@ SWEEP: dict[str, Any] = {
 
 @dataclass(frozen=True, kw_only=True)
 class Timing:
-    """Median wall times (s) of the small and the full run count."""
+    """One engine's N runs: the whole time, the time of the first finished task and the steady
+    rate between the first and the last task (plans/s)."""
 
-    small_s: float
-    full_s: float
+    wall_s: float
+    first_s: float
+    steady_rate: float
 
 
 def machine() -> str:
@@ -84,22 +95,34 @@ def machine() -> str:
     )
 
 
-def baseline(spec: SweepSpec, runs: int) -> float:
-    """Seconds of one footplan.plan loop over the first ``runs`` runs' scenarios."""
+def baseline(spec: SweepSpec, runs: int) -> Timing:
+    """One footplan.plan loop over the first ``runs`` runs' scenarios."""
     scenarios = [footplan.scenario_from_dict(run_mapping(spec, r)) for r in range(runs)]
     start = time.perf_counter()
     for scenario in scenarios:
         with contextlib.suppress(footplan.InfeasiblePlanError):
             footplan.plan(scenario)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    return Timing(wall_s=wall, first_s=wall / runs, steady_rate=runs / wall)
 
 
-def sweep_seconds(spec: SweepSpec, engine: Any, runs: int) -> float:
+def sweep_timing(spec: SweepSpec, engine: Any, runs: int) -> Timing:
+    """The first ``runs`` runs as a sweep on ``engine``."""
+    marks: list[tuple[float, int]] = []
     start = time.perf_counter()
-    outcome = run_sweep(spec, engine, limit=runs)
-    elapsed = time.perf_counter() - start
+    outcome = run_sweep(
+        spec,
+        engine,
+        limit=runs,
+        chunk_size=CHUNK,
+        progress=lambda p: marks.append((time.perf_counter(), p.session_runs)),
+    )
+    wall = time.perf_counter() - start
     assert outcome.table.num_rows == runs
-    return elapsed
+    done = [(t, n) for t, n in marks if n > 0]
+    (t0, n0), (t1, n1) = done[0], done[-1]
+    rate = (n1 - n0) / (t1 - t0) if t1 > t0 else runs / wall
+    return Timing(wall_s=wall, first_s=t0 - start, steady_rate=rate)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,7 +133,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     runs = 80 if args.quick else args.runs
     repeats = 1 if args.quick else args.repeats
-    small = max(1, runs // 4)
     spec = spec_from_dict(SWEEP, base_dir=Path.cwd())
     assert spec.run_count >= runs, f"the grid has {spec.run_count} runs"
     print(f"machine: {machine()}")
@@ -127,52 +149,47 @@ def main(argv: list[str] | None = None) -> int:
         dashboard_address=None,
         silence_logs=40,
     ) as cluster:
-        engines: dict[str, Callable[[int], float]] = {
-            "footplan.plan loop (baseline)": lambda n: baseline(spec, n),
-            "sweep in this process": lambda n: sweep_seconds(spec, InProcess(), n),
-            "local pool, 1 worker": lambda n: sweep_seconds(spec, ProcessPool(workers=1), n),
-            "local pool, 2 workers": lambda n: sweep_seconds(spec, ProcessPool(workers=2), n),
-            "Dask LocalCluster, 2 × 1 thread": lambda n: sweep_seconds(
-                spec, cluster.scheduler_address, n
-            ),
+        engines: dict[str, Callable[[int], Timing]] = {
+            LOOP: lambda n: baseline(spec, n),
+            "sweep in this process": lambda n: sweep_timing(spec, InProcess(), n),
+            POOL1: lambda n: sweep_timing(spec, ProcessPool(workers=1), n),
+            POOL2: lambda n: sweep_timing(spec, ProcessPool(workers=2), n),
+            DASK2: lambda n: sweep_timing(spec, cluster.scheduler_address, n),
         }
         for run in engines.values():  # warm-up: compiled kernels, the cluster's imports
-            run(min(small, 20))
-        samples: dict[str, list[tuple[float, float]]] = {name: [] for name in engines}
+            run(min(runs, 20))
+        samples: dict[str, list[Timing]] = {name: [] for name in engines}
         for _ in range(repeats):
             for name, run in engines.items():
-                samples[name].append((run(small), run(runs)))
+                samples[name].append(run(runs))
     timings = {
         name: Timing(
-            small_s=statistics.median(s for s, _ in values),
-            full_s=statistics.median(f for _, f in values),
+            wall_s=statistics.median(t.wall_s for t in values),
+            first_s=statistics.median(t.first_s for t in values),
+            steady_rate=statistics.median(t.steady_rate for t in values),
         )
         for name, values in samples.items()
     }
-    base = timings["footplan.plan loop (baseline)"]
-    base_rate = runs / base.full_s
+    base = timings[LOOP].steady_rate
     print()
-    header = f"{'engine':34} {'wall s':>8} {'plans/s':>9} {'× loop':>7} {'ms/plan (slope)':>16}"
+    header = (
+        f"{'engine':34} {'wall s':>7} {'plans/s':>8} {'steady plans/s':>15} {'× loop':>7} "
+        f"{'first result s':>15}"
+    )
     print(header)
     print("-" * len(header))
-    slopes = {}
     for name, t in timings.items():
-        slope = (t.full_s - t.small_s) / (runs - small)
-        slopes[name] = slope
-        rate = runs / t.full_s
-        print(f"{name:34} {t.full_s:8.2f} {rate:9.1f} {rate / base_rate:7.2f} {slope * 1e3:16.3f}")
-    one, two = slopes["local pool, 1 worker"], slopes["local pool, 2 workers"]
-    dask_slope = slopes["Dask LocalCluster, 2 × 1 thread"]
+        print(
+            f"{name:34} {t.wall_s:7.2f} {runs / t.wall_s:8.1f} {t.steady_rate:15.1f} "
+            f"{t.steady_rate / base:7.2f} {t.first_s:15.2f}"
+        )
+    one, two, dask = (timings[n].steady_rate for n in (POOL1, POOL2, DASK2))
     print()
-    print(f"steady-state scaling, pool 2 workers / 1 worker: ×{one / two:.2f} (ideal ×2)")
-    print(f"steady-state pool, 2 workers / plan() loop: ×{slopes[next(iter(slopes))] / two:.2f}")
+    print(f"scaling, pool 2 workers / 1 worker (steady): ×{two / one:.2f} (ideal ×2)")
+    print(f"pool, 2 workers / the footplan.plan loop (steady): ×{two / base:.2f}")
     print(
-        f"Dask overhead per plan against the pool (2 workers each, slopes): "
-        f"{(dask_slope - two) * 1e3:+.3f} ms ({(dask_slope / two - 1) * 100:+.1f} %)"
-    )
-    print(
-        f"in-process sweep overhead per plan against the loop: "
-        f"{(slopes['sweep in this process'] - slopes[next(iter(slopes))]) * 1e3:+.3f} ms"
+        f"Dask overhead per plan against the pool (2 workers each, steady): "
+        f"{(1 / dask - 1 / two) * 1e3:+.2f} ms ({(two / dask - 1) * 100:+.1f} %)"
     )
     print(f"load average at the end: {_load()} (a shared machine: compare runs at low load)")
     return 0
