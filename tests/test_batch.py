@@ -423,13 +423,18 @@ def test_ctrl_c_keeps_the_finished_runs(tmp_path: Path) -> None:
 # -------------------------------------------------------------------------- crashed workers
 
 
-def test_a_run_that_kills_its_worker_is_retried_once_then_recorded(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("workers", "chunk"), [(2, 3), (1, 2)])
+def test_a_run_that_kills_its_worker_is_retried_once_then_recorded(
+    tmp_path: Path, workers: int, chunk: int
+) -> None:
+    """(1, 2): the worker holds the task it runs, (2, 3), and the next, (4, 5), when run 3 kills
+    it; (4, 5) goes back as it was."""
     outcome = run_sweep(
         sweep_dir(tmp_path),
-        ProcessPool(workers=2),
+        ProcessPool(workers=workers),
         out=tmp_path / "out",
         planner=batch_planners.crashing_plan,
-        chunk_size=3,
+        chunk_size=chunk,
     )
     got = rows(outcome.table)
     assert [r["run"] for r in got] == list(range(6))

@@ -2,9 +2,12 @@
 
 Each worker is a fresh Python process (the ``spawn`` start method: nothing of the parent's
 state, threads or locks is inherited) that receives the :class:`~footplan.batch.runs.SweepJob`
-once and then one task at a time over its own pipe. The parent waits on every pipe and every
-process at once, so it knows which worker died and which task it held: that task follows the
-retry rule of :mod:`footplan.batch.tasks`, and a new worker takes the dead one's place.
+once and then tasks over its own pipe, two ahead (the next waits in the pipe, so a worker never
+idles while the parent, busy or not scheduled, hands it another). The parent waits on every
+pipe and every process at once, so it knows which worker died and which task it was running —
+a worker runs its tasks in order, so the oldest unanswered one: that task follows the retry
+rule of :mod:`footplan.batch.tasks`, the one waiting behind it goes back to the queue as it
+was, and a new worker takes the dead one's place.
 
 Workers ignore Ctrl-C (the parent decides what to keep) and exit when their pipe closes, so
 none outlives the sweep, not even when the parent is killed. They start with one thread per
@@ -33,6 +36,7 @@ STOP_TIMEOUT_S = 5.0
 READY = "ready"
 MAX_START_FAILURES = 3  # workers in a row that die before they are ready: the pool gives up
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+IN_FLIGHT = 2  # tasks sent to a worker ahead: the next waits in its pipe, no idle hand-over
 
 
 def default_workers() -> int:
@@ -62,7 +66,7 @@ class _Worker:
     process: BaseProcess
     conn: Connection
     ready: bool = False
-    task: Task | None = None
+    tasks: deque[Task] = field(default_factory=deque)  # sent, not answered: the first runs
 
 
 def _describe_exit(code: int | None) -> str:
@@ -104,14 +108,14 @@ class ProcessPool:
         pool: list[_Worker] = []
         start_failures = 0
         try:
-            while queue or any(w.task is not None for w in pool):
+            while queue or any(w.tasks for w in pool):
                 while queue and len(pool) < self.workers:
                     pool.append(_start(ctx, job))
                 for w in pool:
-                    if w.ready and w.task is None and queue:
-                        w.task = queue.popleft()
+                    while w.ready and len(w.tasks) < IN_FLIGHT and queue:
+                        w.tasks.append(queue.popleft())
                         with contextlib.suppress(OSError):  # if it died, its sentinel tells
-                            w.conn.send(w.task.runs)
+                            w.conn.send(w.tasks[-1].runs)
                 signalled = set(wait([w.conn for w in pool] + [w.process.sentinel for w in pool]))
                 dead = []
                 for w in pool:
@@ -120,7 +124,7 @@ class ProcessPool:
                         w.ready = True
                         start_failures = 0
                     elif message is not None:
-                        w.task = None
+                        w.tasks.popleft()
                         yield message
                     elif w.conn in signalled or w.process.sentinel in signalled:
                         dead.append(w)
@@ -140,9 +144,10 @@ class ProcessPool:
                                 "file (a worker re-imports the script; code typed into "
                                 "`python -` cannot be), with a planner defined at module level",
                             )
-                    elif w.task is not None:
-                        outcome = after_crash(w.task, how)
-                        queue.extendleft(reversed(outcome.retry))
+                    elif w.tasks:
+                        # it runs its tasks in order: the first was running, the others wait
+                        outcome = after_crash(w.tasks.popleft(), how)
+                        queue.extendleft(reversed([*outcome.retry, *w.tasks]))
                         if outcome.records:
                             yield list(outcome.records)
         finally:
@@ -190,7 +195,7 @@ def _stop(pool: list[_Worker]) -> None:
         with contextlib.suppress(OSError):
             w.conn.send(None)
     for w in pool:
-        w.process.join(STOP_TIMEOUT_S if w.task is None else 0.1)
+        w.process.join(STOP_TIMEOUT_S if not w.tasks else 0.1)
         if w.process.is_alive():
             w.process.terminate()
             w.process.join(STOP_TIMEOUT_S)
