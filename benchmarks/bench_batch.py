@@ -15,13 +15,15 @@ tops scaled) × terrain seed, the first N runs of that grid. Every engine plans 
 * a Dask ``LocalCluster`` of 2 single-thread worker processes on 127.0.0.1, already running.
 
 Each engine plans N runs: ``wall`` is their whole time (plans/s = N / wall, starting
-processes included), ``steady`` the rate from the first finished task to the last (starting
-processes, connecting and the first task left out — on a loaded machine start-up times vary by
-seconds, so the steady rate is what the scaling and the Dask overhead per plan compare). The
-baseline's rate is N over the loop's time. Medians over R repeats, the engines alternating in
-each; the first-result time is the start-up plus one task. Tasks are chunks of 8 runs (the
-default chunk of a sweep this size would be 40: fewer tasks, a noisier steady rate; a larger
-chunk only shares each task's cost among more plans).
+processes included), ``steady`` the rate from the first finished task to the end (starting
+processes, connecting and the first task left out: on a loaded machine start-up times vary by
+seconds). The baseline's rate is N over the loop's time. On a machine shared with other jobs
+the rates swing with their load; the processor time per plan over the same stretch (this
+process, its threads and every process below it, read from /proc) swings far less, and is what
+the overheads compare. Medians over R repeats, the engines alternating in each; the
+first-result time is the start-up plus one task. Tasks are chunks of 8 runs (a sweep of this
+size would take 40 by default: fewer tasks, a noisier steady rate; a larger chunk only shares
+each task's cost among more plans).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import argparse
 import contextlib
 import os
 import platform
+import resource
 import statistics
 import sys
 import time
@@ -67,12 +70,43 @@ SWEEP: dict[str, Any] = {
 
 @dataclass(frozen=True, kw_only=True)
 class Timing:
-    """One engine's N runs: the whole time, the time of the first finished task and the steady
-    rate between the first and the last task (plans/s)."""
+    """One engine's N runs: the whole time, the time of the first finished task, the steady
+    rate between the first and the last task (plans/s) and the processor time per plan over the
+    same stretch (s: this process, its threads and every process below it — worker processes,
+    Dask's nannies and workers; the Dask scheduler is a thread of this process)."""
 
     wall_s: float
     first_s: float
     steady_rate: float
+    cpu_per_plan_s: float
+
+
+def cpu_s() -> float:
+    """Processor time of this process, its ended children (the pool's workers, once joined) and
+    all its live descendants (Linux /proc), s."""
+    ended = resource.getrusage(resource.RUSAGE_CHILDREN)
+    own = time.process_time() + ended.ru_utime + ended.ru_stime
+    try:
+        pids = [p for p in os.listdir("/proc") if p.isdigit()]
+    except OSError:
+        return float("nan")
+    children: dict[int, list[tuple[int, float]]] = {}
+    tick = os.sysconf("SC_CLK_TCK")
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat", encoding="ascii") as fh:
+                stat = fh.read()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        used = (int(fields[11]) + int(fields[12])) / tick
+        children.setdefault(int(fields[1]), []).append((int(pid), used))
+    total, stack = own, [os.getpid()]
+    while stack:
+        for pid, used in children.get(stack.pop(), []):
+            total += used
+            stack.append(pid)
+    return total
 
 
 def machine() -> str:
@@ -98,31 +132,39 @@ def machine() -> str:
 def baseline(spec: SweepSpec, runs: int) -> Timing:
     """One footplan.plan loop over the first ``runs`` runs' scenarios."""
     scenarios = [footplan.scenario_from_dict(run_mapping(spec, r)) for r in range(runs)]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for scenario in scenarios:
         with contextlib.suppress(footplan.InfeasiblePlanError):
             footplan.plan(scenario)
     wall = time.perf_counter() - start
-    return Timing(wall_s=wall, first_s=wall / runs, steady_rate=runs / wall)
+    return Timing(
+        wall_s=wall,
+        first_s=wall / runs,
+        steady_rate=runs / wall,
+        cpu_per_plan_s=(time.process_time() - cpu) / runs,
+    )
 
 
 def sweep_timing(spec: SweepSpec, engine: Any, runs: int) -> Timing:
     """The first ``runs`` runs as a sweep on ``engine``."""
-    marks: list[tuple[float, int]] = []
+    first: list[tuple[float, int, float]] = []  # the first finished task: time, runs, cpu
+
+    def mark(p: Any) -> None:
+        if p.session_runs and not first:
+            first.append((time.perf_counter(), p.session_runs, cpu_s()))
+
     start = time.perf_counter()
-    outcome = run_sweep(
-        spec,
-        engine,
-        limit=runs,
-        chunk_size=CHUNK,
-        progress=lambda p: marks.append((time.perf_counter(), p.session_runs)),
-    )
-    wall = time.perf_counter() - start
+    outcome = run_sweep(spec, engine, limit=runs, chunk_size=CHUNK, progress=mark)
+    end, cpu_end = time.perf_counter(), cpu_s()
     assert outcome.table.num_rows == runs
-    done = [(t, n) for t, n in marks if n > 0]
-    (t0, n0), (t1, n1) = done[0], done[-1]
-    rate = (n1 - n0) / (t1 - t0) if t1 > t0 else runs / wall
-    return Timing(wall_s=wall, first_s=t0 - start, steady_rate=rate)
+    (t0, n0, c0) = first[0]
+    left = runs - n0
+    return Timing(
+        wall_s=end - start,
+        first_s=t0 - start,
+        steady_rate=left / (end - t0) if left else runs / (end - start),
+        cpu_per_plan_s=(cpu_end - c0) / left if left else float("nan"),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -167,6 +209,7 @@ def main(argv: list[str] | None = None) -> int:
             wall_s=statistics.median(t.wall_s for t in values),
             first_s=statistics.median(t.first_s for t in values),
             steady_rate=statistics.median(t.steady_rate for t in values),
+            cpu_per_plan_s=statistics.median(t.cpu_per_plan_s for t in values),
         )
         for name, values in samples.items()
     }
@@ -174,22 +217,35 @@ def main(argv: list[str] | None = None) -> int:
     print()
     header = (
         f"{'engine':34} {'wall s':>7} {'plans/s':>8} {'steady plans/s':>15} {'× loop':>7} "
-        f"{'first result s':>15}"
+        f"{'first result s':>15} {'cpu ms/plan':>12}"
     )
     print(header)
     print("-" * len(header))
     for name, t in timings.items():
         print(
             f"{name:34} {t.wall_s:7.2f} {runs / t.wall_s:8.1f} {t.steady_rate:15.1f} "
-            f"{t.steady_rate / base:7.2f} {t.first_s:15.2f}"
+            f"{t.steady_rate / base:7.2f} {t.first_s:15.2f} {t.cpu_per_plan_s * 1e3:12.2f}"
         )
-    one, two, dask = (timings[n].steady_rate for n in (POOL1, POOL2, DASK2))
+    one, two, dask = (timings[n] for n in (POOL1, POOL2, DASK2))
     print()
-    print(f"scaling, pool 2 workers / 1 worker (steady): ×{two / one:.2f} (ideal ×2)")
-    print(f"pool, 2 workers / the footplan.plan loop (steady): ×{two / base:.2f}")
     print(
-        f"Dask overhead per plan against the pool (2 workers each, steady): "
-        f"{(1 / dask - 1 / two) * 1e3:+.2f} ms ({(two / dask - 1) * 100:+.1f} %)"
+        f"scaling, pool 2 workers / 1 worker (steady): ×{two.steady_rate / one.steady_rate:.2f} "
+        "(ideal ×2)"
+    )
+    print(f"pool, 2 workers / the footplan.plan loop (steady): ×{two.steady_rate / base:.2f}")
+    print(
+        f"Dask overhead per plan against the pool (2 workers each): "
+        f"{(1 / dask.steady_rate - 1 / two.steady_rate) * 1e3:+.2f} ms of wall time (steady), "
+        f"{(dask.cpu_per_plan_s - two.cpu_per_plan_s) * 1e3:+.2f} ms of processor time"
+    )
+    loop_cpu = timings[LOOP].cpu_per_plan_s
+    print(
+        "processor time per plan against the loop: "
+        + ", ".join(
+            f"{name} {(t.cpu_per_plan_s - loop_cpu) * 1e3:+.2f} ms"
+            for name, t in timings.items()
+            if name != LOOP
+        )
     )
     print(f"load average at the end: {_load()} (a shared machine: compare runs at low load)")
     return 0
