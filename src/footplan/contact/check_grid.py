@@ -2,8 +2,8 @@
 
 5 points per single-support phase (its ends included) and the odd collocation nodes of every
 dual phase (11 of 21, both ends; the dual motion is known exactly there), 33 points of a
-quintic blend; evaluated in a few array passes (all exact single-support pieces at once, all
-dual phases' nodes at once) and returned in time order.
+quintic blend; evaluated in a few array passes (all exact single-support pieces, lines and
+blends, at once, all dual phases' nodes at once) and returned in time order.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ def check_kinematics(motion: PlanMotion) -> Kinematics:
         start = np.array([p.start_time_s for p in singles])
         end = np.array([p.end_time_s for p in singles])
         t = (start[:, None] + (end - start)[:, None] * u).ravel()
-        x, vx, ax, y, vy, ay = table.evaluate(t)
+        ordinal = np.repeat(np.arange(len(singles)), SINGLE_POINTS)
+        x, vx, ax, y, vy, ay = table.evaluate(t, ordinal)
         steps = np.repeat([p.step for p in singles], SINGLE_POINTS)
         pos, vel, acc = on_surface(motion.surface, (x, vx, ax), (y, vy, ay))
         chunks.append(

@@ -25,8 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.blend_pivot import BlendBasis
+from footplan.dynamics.blend_profile import speed_terms, tangent_heights
+from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.exact_curve import BlendPiece, ExactCurve
-from footplan.dynamics.pivot_bases import load_ratio
+from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER, load_ratio
 from footplan.dynamics.surface import ComSurface, Segment
 from footplan.errors import VerticalLoadError
 from footplan.motion.kinematics import Kinematics
@@ -101,112 +103,171 @@ def check_vertical_load(
 
 
 def _blend_extremes(motion: PlanMotion) -> list[tuple[_Sample, _Sample]]:
-    """(least, largest) load on every blend crossing of every phase."""
-    out = []
-    surface = motion.surface
+    """(least, largest) load over the single-support and over the dual-support blend pieces of
+    the plan, each family evaluated for all its pieces at once."""
+    singles: list[tuple[SinglePhase, ExactCurve, BlendPiece]] = []
+    duals: list[tuple[DualPhase, BlendBasis, float, float]] = []
     for ph in motion.phases:
         if isinstance(ph, SinglePhase) and isinstance(ph.stance, ExactCurve):
-            for piece in ph.stance.pieces:
-                if isinstance(piece, BlendPiece):
-                    out.append(_single_blend(surface, ph, ph.stance, piece, motion.gravity))
+            singles.extend(
+                (ph, ph.stance, p) for p in ph.stance.pieces if isinstance(p, BlendPiece)
+            )
         elif isinstance(ph, DualPhase):
-            for p in ph.motion.pieces:
-                if isinstance(p.basis, BlendBasis):
-                    out.append(_dual_blend(ph, p.basis, (p.time_start, p.time_end)))
+            duals.extend(
+                (ph, p.basis, p.time_start, p.time_end)
+                for p in ph.motion.pieces
+                if isinstance(p.basis, BlendBasis)
+            )
+    out = []
+    if singles:
+        out.append(_single_blends(motion.surface, singles, motion.gravity))
+    if duals:
+        out.append(_dual_blends(duals))
     return out
 
 
-def _single_blend(
-    surface: ComSurface, ph: SinglePhase, stance: ExactCurve, piece: BlendPiece, g: float
+def _single_blends(
+    surface: ComSurface,
+    pieces: list[tuple[SinglePhase, ExactCurve, BlendPiece]],
+    g: float,
 ) -> tuple[_Sample, _Sample]:
-    """The load over a single-support blend piece as a function of x (explicit): at the
-    profile's nodes inside the piece, the extremes refined by parabolic steps."""
-    seg = surface.segment(piece.segment)
-    dyn = piece.dynamics
-    nodes = piece.profile.x.ravel()
-    inside = nodes[(nodes > piece.x_start) & (nodes < piece.x_end)]
-    xs = np.unique(np.concatenate(([piece.x_start, piece.x_end], inside)))
+    """The load over single-support blend pieces, explicit in x: on the nodes of each piece's
+    profile panels (clipped to the piece), the extremes refined by parabolic steps."""
+    rows: list[tuple[FloatArray, int]] = []
+    lo: list[float] = []
+    hi: list[float] = []
+    seg_rows: list[tuple[float, float, float, float]] = []
+    foot_z: list[float] = []
+    for _, stance, piece in pieces:
+        prof = piece.profile
+        seg = surface.segment(piece.segment)
+        keep = (prof.x[:, -1] > piece.x_start) & (prof.x[:, 0] < piece.x_end)
+        for panel in np.flatnonzero(keep).tolist() or [0]:
+            rows.append((prof.x[panel], len(lo)))
+        lo.append(piece.x_start)
+        hi.append(piece.x_end)
+        seg_rows.append((seg.x_start, seg.slope, seg.intercept, seg.curvature))
+        foot_z.append(stance.foot_z)
+    owner = np.array([r[1] for r in rows])
+    params = np.array([pieces[i][2].dynamics.row for i in owner.tolist()]).T
+    geometry = np.array(seg_rows)[owner].T
+    z_f = np.array(foot_z)[owner]
 
-    def load(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        u = dyn.speed_squared(x)
-        h = seg.intercept + seg.slope * x + 0.5 * seg.curvature * (x - seg.x_start) ** 2
-        lam = (g + seg.curvature * u) / dyn.height(x)
-        return lam * (h - stance.foot_z) / g, u, (h - stance.foot_z) / dyn.height(x)
+    def load(x: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
+        par, (x0, slope, intercept, c) = params[:, sel], geometry[:, sel]
+        a, b = speed_terms(par, x)
+        u = a * par[5] + b
+        h = intercept + slope * x + 0.5 * c * (x - x0) ** 2
+        height = tangent_heights(par, x)[0]
+        return (g + c * u) / height * (h - z_f[sel]) / g, u, (h - z_f[sel]) / height
 
-    values = load(xs)[0]
+    xs = np.clip(
+        np.array([r[0] for r in rows]), np.array(lo)[owner, None], np.array(hi)[owner, None]
+    )
+    values = load(xs.T)[0].T
     results = []
     for sign in (1.0, -1.0):  # least, then largest
-        x_best = _refine(functools.partial(_signed, load, sign), xs, sign * values)
-        value, u, factor = (float(a[0]) for a in load(np.array([x_best])))
-        t = ph.apex_time_s + stance.time_at(x_best)
-        results.append(_Sample(value, t, ph.step, seg, u, factor, x_best, stance))
+        x_best, _ = _refine_rows(functools.partial(_signed, load, sign), xs, sign * values)
+        best = int(np.argmin(sign * load(x_best)[0]))
+        value, u, factor = (float(a[best]) for a in load(x_best))
+        ph, stance, piece = pieces[int(owner[best])]
+        x = float(x_best[best])
+        t = ph.apex_time_s + stance.time_at(x)
+        seg = surface.segment(piece.segment)
+        results.append(_Sample(value, t, ph.step, seg, u, factor, x, stance))
     return results[0], results[1]
 
 
-def _dual_blend(
-    ph: DualPhase, basis: BlendBasis, span: tuple[float, float]
+def _dual_blends(
+    pieces: list[tuple[DualPhase, BlendBasis, float, float]],
 ) -> tuple[_Sample, _Sample]:
-    """The load over a dual-support blend piece as a function of time (its collocation
-    solution): at its nodes inside [span], the extremes refined by parabolic steps."""
-    seg = basis.segment
-    motion = ph.motion
-    g = basis.gravity
-    c = seg.curvature
+    """The load over dual-support blend pieces as a function of time (their collocation
+    solutions): at their nodes inside each piece, the extremes refined by parabolic steps."""
+    bases = [b for _, b, _, _ in pieces]
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    lo = np.array([p[2] for p in pieces])
+    hi = np.array([p[3] for p in pieces])
+    xv = np.array([b.sagittal_nodes for b in bases])  # (n, 2, M+1)
+    geometry = np.array(
+        [
+            (b.segment.x_start, b.segment.slope, b.segment.intercept, b.segment.curvature)
+            for b in bases
+        ]
+    ).T
+    motions = [ph.motion for ph, _, _, _ in pieces]
+    feet = np.array([(m.trailing[0], m.leading[0], m.trailing[2], m.leading[2]) for m in motions]).T
+    duration = np.array([m.duration for m in motions])
+    g = np.array([b.gravity for b in bases])
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
 
-    def load(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        x, v = basis.sagittal_at(t)
-        s = load_ratio(t / motion.duration)
-        x_q = motion.trailing[0] + s * (motion.leading[0] - motion.trailing[0])
-        z_q = motion.trailing[2] + s * (motion.leading[2] - motion.trailing[2])
-        h = seg.intercept + seg.slope * x + 0.5 * c * (x - seg.x_start) ** 2
-        slope = seg.slope + c * (x - seg.x_start)
-        height = h - z_q - slope * (x - x_q)
+    def load(t: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
+        w = interpolation_matrix(grid, (t - start[sel]) / span[sel])
+        x = np.einsum("nj,nj->n", w, xv[sel, 0])
+        v = np.einsum("nj,nj->n", w, xv[sel, 1])
+        x0, slope, intercept, c = geometry[:, sel]
+        s = load_ratio(t / duration[sel])
+        x_q = feet[0, sel] + s * (feet[1, sel] - feet[0, sel])
+        z_q = feet[2, sel] + s * (feet[3, sel] - feet[2, sel])
+        h = intercept + slope * x + 0.5 * c * (x - x0) ** 2
+        height = h - z_q - (slope + c * (x - x0)) * (x - x_q)
         u = v * v
-        return (g + c * u) / height * (h - z_q) / g, u, (h - z_q) / height
+        return (g[sel] + c * u) / height * (h - z_q) / g[sel], u, (h - z_q) / height
 
-    nodes = basis.node_times
-    ts = np.unique(np.concatenate((span, nodes[(nodes > span[0]) & (nodes < span[1])])))
-    values = load(ts)[0]
+    ts = np.clip(start[:, None] + span[:, None] * grid.nodes, lo[:, None], hi[:, None])
+    values = load(ts.ravel(), np.repeat(np.arange(len(bases)), grid.nodes.size))[0].reshape(
+        ts.shape
+    )
     results = []
     for sign in (1.0, -1.0):
-        t_best = _refine(functools.partial(_signed, load, sign), ts, sign * values)
-        value, u, factor = (float(a[0]) for a in load(np.array([t_best])))
-        results.append(_Sample(value, ph.start_time_s + t_best, ph.step, seg, u, factor))
+        t_best, _ = _refine_rows(functools.partial(_signed, load, sign), ts, sign * values)
+        best = int(np.argmin(sign * load(t_best)[0]))
+        value, u, factor = (float(a[best]) for a in load(t_best))
+        ph = pieces[best][0]
+        seg = bases[best].segment
+        results.append(
+            _Sample(value, ph.start_time_s + float(t_best[best]), ph.step, seg, u, factor)
+        )
     return results[0], results[1]
 
 
 def _signed(
-    load: Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]],
-    sign: float,
-    at: FloatArray,
+    load: Callable[..., tuple[FloatArray, ...]], sign: float, at: FloatArray, sel: NDArray[np.intp]
 ) -> FloatArray:
-    return np.asarray(sign * load(at)[0])
+    return np.asarray(sign * load(at, sel)[0])
 
 
-def _refine(f: Callable[[FloatArray], FloatArray], xs: FloatArray, values: FloatArray) -> float:
-    """The argmin of f near its least sampled value: two parabolic steps through the sample and
-    its neighbours, kept inside their bracket (the sample itself when no step improves)."""
-    i = int(np.argmin(values))
-    if i == 0 or i == xs.size - 1:
-        return float(xs[i])
-    a, b, c = float(xs[i - 1]), float(xs[i]), float(xs[i + 1])
-    fa, fb, fc = float(values[i - 1]), float(values[i]), float(values[i + 1])
+def _refine_rows(
+    f: Callable[[FloatArray, NDArray[np.intp]], FloatArray], xs: FloatArray, values: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Per row of (``xs``, ``values``) (points in increasing order), the argmin of f near the
+    least sampled value: two parabolic steps through it and its neighbours, kept inside their
+    bracket, each taken only where it lowers f (the sample itself at a row's ends)."""
+    n, k = xs.shape
+    rows = np.arange(n)
+    i = np.argmin(values, axis=1)
+    x_b, f_b = xs[rows, i], values[rows, i]
+    inner = np.flatnonzero((i > 0) & (i < k - 1))
+    if not inner.size:
+        return x_b, f_b
+    a, c = xs[inner, i[inner] - 1], xs[inner, i[inner] + 1]
+    fa, fc = values[inner, i[inner] - 1], values[inner, i[inner] + 1]
+    b, fb = x_b[inner], f_b[inner]
     for _ in range(2):
         den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
-        if den == 0.0:
-            break
-        x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / den
-        if not a < x < c:
-            break
-        fx = float(f(np.array([x]))[0])
-        if fx >= fb:
-            break
-        if x < b:
-            c, fc = b, fb
-        else:
-            a, fa = b, fb
-        b, fb = x, fx
-    return b
+        safe = np.where(den == 0.0, 1.0, den)
+        x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / safe
+        ok = (den != 0.0) & (a < x) & (x < c)
+        x = np.where(ok, x, b)
+        fx = f(x, inner)
+        better = ok & (fx < fb)
+        left = better & (x < b)
+        right = better & (x >= b)
+        c, fc = np.where(left, b, c), np.where(left, fb, fc)
+        a, fa = np.where(right, b, a), np.where(right, fb, fa)
+        b, fb = np.where(better, x, b), np.where(better, fx, fb)
+    x_b[inner], f_b[inner] = b, fb
+    return x_b, f_b
 
 
 def _load_error(

@@ -26,16 +26,17 @@ Profiles are built many at once (:func:`build_profiles`), and their transfer mat
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 from numpy.typing import NDArray
 
-from footplan.dynamics.chebyshev import chebyshev_grid
+from footplan.dynamics.chebyshev import barycentric, barycentric4, chebyshev_grid
 
 FloatArray = NDArray[np.float64]
 ORDER = 16  # Chebyshev order of a panel (17 nodes)
@@ -44,6 +45,7 @@ MAX_SPLITS = 14  # a panel is halved at most this many times
 NEWTON_ITERATIONS = 8
 EPS = float(np.finfo(float).eps)
 NOISE_FACTOR = 16.0  # the interpolation error accepted above the rounding floor, in floors
+_WEIGHTS: list[float] = chebyshev_grid(ORDER).weights.tolist()
 
 
 @lru_cache(maxsize=4)
@@ -85,12 +87,13 @@ class BlendDynamics:
     u_ref: float
 
     def height(self, x: FloatArray | float) -> FloatArray:
-        """H(x) = H_f − (c/2)(x − x_f)², as H_r − (c/2)(x − x_r)(d + d_r) (:func:`_heights`)."""
-        return _heights(self._row, np.asarray(x, dtype=float))[0]
+        """H(x) = H_f − (c/2)(x − x_f)², as H_r − (c/2)(x − x_r)(d + d_r)
+        (:func:`tangent_heights`)."""
+        return tangent_heights(self._row, np.asarray(x, dtype=float))[0]
 
     def affine(self, x: FloatArray | float) -> tuple[FloatArray, FloatArray]:
         """(A, B) with u(x) = A u_ref + B."""
-        return _affine(self._row, np.asarray(x, dtype=float))
+        return speed_terms(self._row, np.asarray(x, dtype=float))
 
     def speed_squared(self, x: FloatArray | float) -> FloatArray:
         """u = ẋ² at x."""
@@ -131,12 +134,19 @@ class BlendDynamics:
 
     @property
     def _row(self) -> FloatArray:
-        return np.array(
+        return self.row
+
+    @cached_property
+    def row(self) -> FloatArray:
+        """(c, x_f, H_f, g, x_r, u_r): the parameters the vectorised functions take."""
+        out = np.array(
             [self.curvature, self.foot_x, self.foot_height, self.gravity, self.x_ref, self.u_ref]
         )
+        out.setflags(write=False)
+        return out
 
 
-def _heights(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+def tangent_heights(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(H(x), H_r, d² − d_r²) of the dynamics ``row`` (c, x_f, H_f, g, x_r, u_r; or
     (n, 6, 1)). H = H_r − (c/2)(d² − d_r²) with d² − d_r² = (x − x_r)(d + d_r): on a narrow,
     sharply curved blend H_f is far from H (the parabola extended to the foot), and this form
@@ -148,9 +158,9 @@ def _heights(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, Fl
     return h_r - 0.5 * c * dd, h_r, dd
 
 
-def _affine(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+def speed_terms(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(A, B) of the dynamics ``row`` (c, x_f, H_f, g, x_r, u_r; or (n, 6, 1)) at x."""
-    h, h_r, dd = _heights(row, x)
+    h, h_r, dd = tangent_heights(row, x)
     ratio = h_r / h
     return ratio * ratio, 0.5 * row[3] * dd * (h_r + h) / (h * h)
 
@@ -201,21 +211,48 @@ class BlendProfile:
         """x where t(x) − t(x_low) = t (vectorised): Newton's method from the node table."""
         ta = np.atleast_1d(np.asarray(t, dtype=float))
         p = np.clip(np.searchsorted(self.t_starts, ta, side="right") - 1, 0, self.starts.size - 1)
-        rows_t, rows_x = self.time[p], self.x[p]
-        j = np.clip((rows_t < ta[:, None]).sum(axis=1) - 1, 0, ORDER - 1)
-        k = np.arange(ta.size)
-        t0, t1 = rows_t[k, j], rows_t[k, j + 1]
-        x0, x1 = rows_x[k, j], rows_x[k, j + 1]
-        span = np.where(t1 > t0, t1 - t0, 1.0)
-        x = x0 + (x1 - x0) * np.clip((ta - t0) / span, 0.0, 1.0)
-        lo, hi = rows_x[:, 0], rows_x[:, -1]
+        params = np.broadcast_to(self.dynamics._row[:, None], (6, ta.size))
+        return x_on_panels(self.x[p], self.time[p], params, ta)
+
+    # -- one point at a time, in plain floats (the planner's scalar queries) ----------------
+
+    @cached_property
+    def _rows(self) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
+        return self.starts.tolist(), self.t_starts.tolist(), self.x.tolist(), self.time.tolist()
+
+    def time_at_x(self, x: float) -> float:
+        """:meth:`time_at` at one x."""
+        starts, _, xs, ts = self._rows
+        i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
+        return barycentric(xs[i], _WEIGHTS, x, ts[i])
+
+    def x_at(self, t: float) -> float:
+        """:meth:`x_at_time` at one t: Newton's method on t(x) from the chord of the node
+        interval that brackets t."""
+        _, t_starts, xs, ts = self._rows
+        i = min(max(bisect.bisect_right(t_starts, t) - 1, 0), len(t_starts) - 1)
+        nodes, times = xs[i], ts[i]
+        j = min(max(bisect.bisect_right(times, t) - 1, 0), ORDER - 1)
+        t0, t1, x0, x1 = times[j], times[j + 1], nodes[j], nodes[j + 1]
+        x = x0 + (x1 - x0) * min(max((t - t0) / (t1 - t0), 0.0), 1.0) if t1 > t0 else x0
+        lo, hi = nodes[0], nodes[-1]
         for _ in range(NEWTON_ITERATIONS):
-            v = np.sqrt(np.maximum(self.dynamics.speed_squared(x), 0.0))
-            step = (ta - _interpolate(rows_x, x, rows_t)) * v
-            x = np.clip(x + step, lo, hi)
-            if np.all(np.abs(step) <= 2e-16 * (1.0 + np.abs(x))):
+            step = (t - barycentric(nodes, _WEIGHTS, x, times)) * self.dynamics.scalar_speed(x)
+            x = min(max(x + step, lo), hi)
+            if abs(step) <= 2e-16 * (1.0 + abs(x)):
                 break
-        return np.asarray(x, dtype=float)
+        return x
+
+    def transfer_at_x(self, x: float) -> tuple[float, float, float, float]:
+        """:meth:`transfer` at one x, row-major (Φ11, Φ12, Φ21, Φ22)."""
+        starts, _, xs, _ = self._rows
+        i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
+        return barycentric4(xs[i], _WEIGHTS, x, self._transfer_rows[i])
+
+    @cached_property
+    def _transfer_rows(self) -> list[list[tuple[float, ...]]]:
+        phi = self.transfer_nodes.reshape(self.x.shape[0], ORDER + 1, 4)
+        return [[tuple(row) for row in panel] for panel in phi.tolist()]
 
     @property
     def transfer_nodes(self) -> FloatArray:
@@ -259,15 +296,16 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         width = (hi - lo)[:, None]
         nodes = lo[:, None] + width * grid.nodes
         params = rows[owner].T[:, :, None]  # (6, m, 1)
-        a, b = _affine(params, nodes)
+        a, b = speed_terms(params, nodes)
         u = a * params[5] + b
         f = 1.0 / np.sqrt(u)
-        a_m, b_m = _affine(params, lo[:, None] + width * mids[0])
+        a_m, b_m = speed_terms(params, lo[:, None] + width * mids[0])
         exact = 1.0 / np.sqrt(a_m * params[5] + b_m)
         err = np.max(np.abs(f @ mids[1:] - exact), axis=1) / np.max(np.abs(f), axis=1)
         # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
         # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
-        slope = (params[3] + params[0] * u) / _heights(params, nodes)[0] * (nodes - params[1])
+        lam = (params[3] + params[0] * u) / tangent_heights(params, nodes)[0]
+        slope = lam * (nodes - params[1])
         floor = NOISE_FACTOR * EPS * np.max(np.abs(nodes * slope / u), axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
         accepted.append((owner[ok], lo[ok], hi[ok]))
@@ -284,10 +322,10 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     width = (a_hi - a_lo)[:, None]
     x = a_lo[:, None] + width * grid.nodes
     params = rows[own].T[:, :, None]
-    a, b = _affine(params, x)
+    a, b = speed_terms(params, x)
     u = a * params[5] + b
     speed = np.sqrt(u)
-    lam = (params[3] + params[0] * u) / _heights(params, x)[0]
+    lam = (params[3] + params[0] * u) / tangent_heights(params, x)[0]
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
     out = []
     bounds = np.searchsorted(own, np.arange(len(requests) + 1))
@@ -344,6 +382,41 @@ def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:
             out[i] = part[i] @ acc
             acc = out[i, -1]
         prof._transfer = out
+
+
+def x_on_panels(
+    nodes: FloatArray, times: FloatArray, params: FloatArray, t: FloatArray
+) -> FloatArray:
+    """x at times t, each on its own panel: ``nodes`` and ``times`` (n, M+1) are the panel's x
+    and t at its nodes, ``params`` (6, n) the dynamics rows; Newton's method on the panel's
+    t(x) interpolant (dt/dx = 1/√u) from the chord of the node interval that brackets t."""
+    j = np.clip((times < t[:, None]).sum(axis=1) - 1, 0, ORDER - 1)
+    k = np.arange(t.size)
+    t0, t1 = times[k, j], times[k, j + 1]
+    x0, x1 = nodes[k, j], nodes[k, j + 1]
+    span = np.where(t1 > t0, t1 - t0, 1.0)
+    x = x0 + (x1 - x0) * np.clip((t - t0) / span, 0.0, 1.0)
+    lo, hi = nodes[:, 0], nodes[:, -1]
+    for _ in range(NEWTON_ITERATIONS):
+        a, b = speed_terms(params, x)
+        v = np.sqrt(np.maximum(a * params[5] + b, 0.0))
+        step = (t - _interpolate(nodes, x, times)) * v
+        x = np.clip(x + step, lo, hi)
+        if np.all(np.abs(step) <= 2e-16 * (1.0 + np.abs(x))):
+            break
+    return np.asarray(x, dtype=float)
+
+
+def panel_kinematics(
+    nodes: FloatArray, times: FloatArray, params: FloatArray, t: FloatArray, phi: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(x, ẋ, ẍ, λ, Φ) at times t, each on its own panel (:func:`x_on_panels`); ``phi``
+    (n, M+1, 4) the lateral transfer at the panel's nodes, interpolated at x(t) → (n, 4)."""
+    x = x_on_panels(nodes, times, params, t)
+    a, b = speed_terms(params, x)
+    u = np.maximum(a * params[5] + b, 0.0)
+    lam = (params[3] + params[0] * u) / tangent_heights(params, x)[0]
+    return x, np.sqrt(u), lam * (x - params[1]), lam, _interpolate_many(nodes, x, phi)
 
 
 def _interpolate(nodes: FloatArray, x: FloatArray, values: FloatArray) -> FloatArray:

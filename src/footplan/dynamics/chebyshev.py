@@ -87,3 +87,35 @@ def solve_linear_ivp_batch(
     rhs[:, m, 1] = durations
     rhs[:, 1:m, 2:] = t2[:, None, None] * forcings[:, :, 1:m].transpose(0, 2, 1)
     return np.asarray(np.linalg.solve(a, rhs).transpose(0, 2, 1), dtype=float)
+
+
+def barycentric(nodes: list[float], weights: list[float], x: float, values: list[float]) -> float:
+    """One value of the interpolant through (``nodes``, ``values``) at x, in plain floats: the
+    barycentric formula Σ w_j f_j/(x − x_j) / Σ w_j/(x − x_j) (the node value at a node)."""
+    num = den = 0.0
+    for xj, wj, fj in zip(nodes, weights, values, strict=True):
+        diff = x - xj
+        if diff == 0.0:
+            return fj
+        w = wj / diff
+        num += w * fj
+        den += w
+    return num / den
+
+
+def barycentric4(
+    nodes: list[float], weights: list[float], x: float, rows: list[tuple[float, ...]]
+) -> tuple[float, float, float, float]:
+    """:func:`barycentric` of four columns at once: ``rows`` holds (f₁, f₂, f₃, f₄) per node."""
+    a = b = c = d = den = 0.0
+    for xj, wj, row in zip(nodes, weights, rows, strict=True):
+        diff = x - xj
+        if diff == 0.0:
+            return row[0], row[1], row[2], row[3]
+        w = wj / diff
+        a += w * row[0]
+        b += w * row[1]
+        c += w * row[2]
+        d += w * row[3]
+        den += w
+    return a / den, b / den, c / den, d / den

@@ -86,6 +86,19 @@ class BlendPiece:
             np.asarray(t, dtype=float) - self.time_start + self.profile_offset
         )
 
+    def x_at(self, t: float) -> float:
+        """x at one time (relative to the curve's anchor); the piece's ends exactly."""
+        if t == self.time_start:
+            return self.x_start
+        if t == self.time_end:
+            return self.x_end
+        return self.profile.x_at(t - self.time_start + self.profile_offset)
+
+    @property
+    def time_shift(self) -> float:
+        """The curve's time minus the profile's: t = profile time + time_shift."""
+        return self.time_start - self.profile_offset
+
 
 Piece = CurvePiece | BlendPiece
 
@@ -135,11 +148,9 @@ IDENTITY: Matrix2 = (1.0, 0.0, 0.0, 1.0)
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
     """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile."""
-    phi = piece.profile.transfer(np.array([x_a, x_b]))
-    a, b = phi[0], phi[1]
-    det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
-    inv = (a[1, 1] / det, -a[0, 1] / det, -a[1, 0] / det, a[0, 0] / det)
-    return compose((float(b[0, 0]), float(b[0, 1]), float(b[1, 0]), float(b[1, 1])), inv)
+    a11, a12, a21, a22 = piece.profile.transfer_at_x(x_a)
+    det = a11 * a22 - a12 * a21
+    return compose(piece.profile.transfer_at_x(x_b), (a22 / det, -a12 / det, -a21 / det, a11 / det))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -219,7 +230,7 @@ class ExactCurve:
                     )
                 )
             else:
-                offset = float(p.profile.time_at(lo)[0])
+                offset = p.profile.time_at_x(lo)
                 dyn = (
                     replace(p.dynamics, x_ref=lo, u_ref=v0 * v0) if lo != p.x_start else p.dynamics
                 )
@@ -270,7 +281,7 @@ class ExactCurve:
         """Time (relative to the anchor) at which the CoM is at x."""
         p = self._piece_at_x(x)
         if isinstance(p, BlendPiece):
-            return float(p.time_at(x)[0])
+            return p.time_start + p.profile.time_at_x(x) - p.profile_offset
         return p.time_start + hyperbolic_time(
             p.omega,
             (p.x_start - self.foot_x, p.velocity_start),
@@ -281,7 +292,7 @@ class ExactCurve:
         """(x, ẋ) at one time (relative to the anchor), in plain floats."""
         p = self._piece_at_time(t)
         if isinstance(p, BlendPiece):
-            x = float(p.x_at_time(t)[0])
+            x = p.profile.x_at(t - p.time_start + p.profile_offset)
             return x, p.dynamics.scalar_speed(x)
         d, v = propagate(p.omega, p.x_start - self.foot_x, p.velocity_start, t - p.time_start)
         return self.foot_x + d, v
@@ -342,9 +353,7 @@ class ExactCurve:
 
     def _transfer(self, p: Piece, t_a: float, t_b: float) -> Matrix2:
         if isinstance(p, BlendPiece):
-            xa = p.x_start if t_a == p.time_start else float(p.x_at_time(t_a)[0])
-            xb = p.x_end if t_b == p.time_end else float(p.x_at_time(t_b)[0])
-            return _blend_transfer(p, xa, xb)
+            return _blend_transfer(p, p.x_at(t_a), p.x_at(t_b))
         return transfer_matrix(p.omega, t_b - t_a)
 
     def lateral_transfer(self, t_from: float, t_to: float) -> Matrix2:
@@ -374,7 +383,7 @@ class ExactCurve:
             mask = after & ((times < p.time_end) | (p is last))
             first = False
             if isinstance(p, BlendPiece):
-                x_lo = p.x_start if lo == p.time_start else float(p.x_at_time(lo)[0])
+                x_lo = p.x_at(lo)
                 if mask.any():
                     xs = p.x_at_time(np.clip(times[mask], p.time_start, p.time_end))
                     phi = p.profile.transfer(np.concatenate(([x_lo], xs)))
@@ -435,27 +444,37 @@ def _blend_zero_crossing(
     """(|ė|, t) at the largest |ė| where e changes sign inside [t_a, t_b] of a blend piece
     (None if it does not): sign changes on the profile's nodes, each refined by Newton's
     method in x (de/dx = ė/√u), kept in its bracket."""
-    x_a = p.x_start if t_a == p.time_start else float(p.x_at_time(t_a)[0])
-    x_b = p.x_end if t_b == p.time_end else float(p.x_at_time(t_b)[0])
+    x_a, x_b = p.x_at(t_a), p.x_at(t_b)
     prof = p.profile
+    a11, a12, a21, a22 = prof.transfer_at_x(x_a)
+    det = a11 * a22 - a12 * a21
+    e0, v0 = state
+    base = ((a22 * e0 - a12 * v0) / det, (a11 * v0 - a21 * e0) / det)  # the state at x_low
+
+    def lateral(x: float) -> tuple[float, float]:
+        f11, f12, f21, f22 = prof.transfer_at_x(x)
+        return f11 * base[0] + f12 * base[1], f21 * base[0] + f22 * base[1]
+
     nodes = prof.x.ravel()
-    xs = np.concatenate(([x_a], nodes[(nodes > x_a) & (nodes < x_b)], [x_b]))
-    phi = prof.transfer(xs)
-    base = np.linalg.inv(phi[0]) @ np.array(state)
-    e = phi[:, 0, :] @ base
+    inside = (nodes > x_a) & (nodes < x_b)
+    phi = prof.transfer_nodes.reshape(-1, 4)[inside]
+    xs = [x_a, *nodes[inside].tolist(), x_b]
+    es = [lateral(x_a)[0], *(phi[:, 0] * base[0] + phi[:, 1] * base[1]).tolist(), lateral(x_b)[0]]
     best: tuple[float, float] | None = None
-    for i in np.flatnonzero(np.signbit(e[:-1]) != np.signbit(e[1:])).tolist():
-        lo, hi = float(xs[i]), float(xs[i + 1])
-        x = lo - float(e[i]) * (hi - lo) / float(e[i + 1] - e[i])
+    for i in range(len(xs) - 1):
+        if (es[i] < 0.0) == (es[i + 1] < 0.0) or es[i] == es[i + 1]:
+            continue
+        lo, hi = xs[i], xs[i + 1]
+        x = lo - es[i] * (hi - lo) / (es[i + 1] - es[i])
         for _ in range(20):
-            row = prof.transfer(x)[0] @ base
-            step = float(row[0]) * p.dynamics.scalar_speed(x) / float(row[1])
+            e, ve = lateral(x)
+            step = e * p.dynamics.scalar_speed(x) / ve
             x = min(max(x - step, lo), hi)
             if abs(step) < 1e-15 * (1.0 + abs(x)):
                 break
-        ve = abs(float((prof.transfer(x)[0] @ base)[1]))
+        ve = abs(lateral(x)[1])
         if best is None or ve > best[0]:
-            best = (ve, float(p.time_at(x)[0]))
+            best = (ve, p.time_start + prof.time_at_x(x) - p.profile_offset)
     return best
 
 

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
+from footplan.dynamics.exact_curve import ExactCurve, prepare_lateral
 from footplan.dynamics.moving_pivot import DualPhaseMotion, fill_node_kinematics
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER
 from footplan.dynamics.stance_motion import Matrix2
@@ -139,6 +140,7 @@ def solve_lateral(scenario: Scenario, timeline: Timeline) -> LateralSolution:
     steps, settings = scenario.steps, scenario.lateral
     step_sides = sides(steps, settings)
     stances, handovers, apex_times = timeline.stances, timeline.handovers, timeline.apex_times_s
+    prepare_lateral([s for s in stances if isinstance(s, ExactCurve)])  # blends: one solve
     y0 = steps[0].y
     assert y0 is not None, "step 0 needs y (validated by the schema)"
     n = len(steps)
