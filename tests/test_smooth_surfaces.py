@@ -124,3 +124,36 @@ def test_dual_support_on_blends_matches_an_independent_integration(seed, impleme
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-10)
     for s in result.steps[1:]:
         assert abs(s.apex_com_velocity_y) < 1e-10
+
+
+@pytest.mark.parametrize(
+    ("e0", "ve0"), [(-0.06, 0.25), (-0.02, 0.25), (0.0, 0.25), (0.03, -0.4), (0.05, -0.25)]
+)
+def test_lateral_speed_peak_on_a_blend_is_the_sampled_maximum(e0, ve0):
+    """Over a wide blend the exact peak |ẏ| (at a piece end: inside a piece |ė| has minima
+    only) equals the maximum of densely sampled |ẏ|, and is never below it — also where e
+    crosses zero or ė changes sign on the blend."""
+    from footplan.dynamics.exact_curve import build_exact_curve
+    from footplan.dynamics.surface import blended_surface
+
+    surface = blended_surface([(-1.0, 1.05), (0.1, 0.98), (1.2, 1.06)], [0.8])
+    curve = build_exact_curve(
+        surface,
+        step=0,
+        foot_x=0.0,
+        foot_z=0.0,
+        gravity=G,
+        anchor_x=0.0,
+        anchor_velocity=0.7,
+        x_low=-0.5,
+        x_high=0.6,
+    )
+    assert curve.has_blends
+    t0, t1 = curve.time_low, curve.time_high
+    peak, t_peak = curve.lateral_speed_peak(e0, ve0, t0, t1)
+    times = np.linspace(t0, t1, 200_001)
+    _, ve, _ = curve.lateral_state_at(e0, ve0, t0, times)
+    sampled = float(np.max(np.abs(ve)))
+    assert peak >= sampled - 1e-12
+    assert peak == pytest.approx(sampled, abs=1e-9)
+    assert t0 <= t_peak <= t1

@@ -34,6 +34,7 @@ FloatArray = NDArray[np.float64]
 GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 NEWTON_ITERATIONS = 12
 STEP_TOLERANCE = 1e-15  # Newton stops when its step is below this (relative to the motion)
+STALL_BELOW = 1e-10  # m: a Newton step this small that did not shrink fourfold is rounding
 LOOKAHEAD = 1.3  # the first interval covers 1.3 × the time to the blend's end at the start speed
 
 
@@ -176,31 +177,33 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
     x0 = np.array([j.segment.x_start for j in jobs])[:, None]
     slope = np.array([j.segment.slope for j in jobs])[:, None]
     intercept = np.array([j.segment.intercept for j in jobs])[:, None]
-    dq = x_q - x0
-    big_a = intercept + slope * x_q + 0.5 * c * dq * dq - z_q  # parabola over the pivot
     d1 = GRID.diff[None, :, :] / span[:, None, None]
     d2 = GRID.diff2[None, :, :] / (span * span)[:, None, None]
-    x_start = np.array([j.x_start for j in jobs])
+    # local coordinates: ξ = x − x_r with x_r the entry point, and the pivot's tangent-line
+    # height H_r there; H = H_r − (c/2) ξ (ξ + 2 d_r), d_r = x_r − x_q (cf. blend_profile)
+    x_r = np.array([j.x_start for j in jobs])[:, None]
     v_start = np.array([j.v_start for j in jobs])
-    d_start = x_start - x_q[:, 0]
-    h_start = big_a[:, 0] - 0.5 * c[:, 0] * d_start * d_start
-    a_start = (g[:, 0] + c[:, 0] * v_start * v_start) * d_start / h_start
+    d_r = x_r - x_q
+    h_r = intercept + slope * x_r + 0.5 * c * (x_r - x0) ** 2 - z_q
+    h_r -= (slope + c * (x_r - x0)) * d_r
+    a_start = (g[:, 0] + c[:, 0] * v_start * v_start) * d_r[:, 0] / h_r[:, 0]
     tau = times - t_s[:, None]
-    x = x_start[:, None] + v_start[:, None] * tau + 0.5 * a_start[:, None] * tau * tau
+    xi = v_start[:, None] * tau + 0.5 * a_start[:, None] * tau * tau
     rows = np.arange(1, n1 - 1)
     jac = np.zeros((m, n1, n1))
+    last_step = np.inf
     for _ in range(NEWTON_ITERATIONS):
-        v = np.einsum("mij,mj->mi", d1, x)
-        d = x - x_q
-        h = big_a - 0.5 * c * d * d
+        v = np.einsum("mij,mj->mi", d1, xi)
+        d = xi + d_r
+        h = h_r - 0.5 * c * xi * (xi + 2.0 * d_r)
         if np.any(h <= 0.0):
             raise _height_error(jobs, h, times)
         pull = g + c * v * v
         f = pull * d / h
         f_x = pull / h * (1.0 + c * d * d / h)
         f_v = 2.0 * c * v * d / h
-        res = np.einsum("mij,mj->mi", d2, x) - f
-        res[:, 0] = x[:, 0] - x_start
+        res = np.einsum("mij,mj->mi", d2, xi) - f
+        res[:, 0] = xi[:, 0]
         res[:, -1] = v[:, 0] - v_start
         jac[:] = d2 - f_v[:, :, None] * d1
         jac[:, rows, rows] -= f_x[:, rows]
@@ -208,14 +211,19 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
         jac[:, 0, 0] = 1.0
         jac[:, -1, :] = d1[:, 0, :]
         step = np.linalg.solve(jac, res[:, :, None])[:, :, 0]
-        x = x - step
-        scale = 1.0 + np.abs(x).max(axis=1)
-        if np.all(np.abs(step).max(axis=1) <= STEP_TOLERANCE * scale):
+        xi = xi - step
+        size = float(np.abs(step).max())
+        # converged, or at the rounding floor of the collocation system (the step no longer
+        # shrinks quadratically)
+        if size <= STEP_TOLERANCE * (1.0 + float(np.abs(xi).max())) or (
+            size < STALL_BELOW and size > 0.25 * last_step
+        ):
             break
-    v = np.einsum("mij,mj->mi", d1, x)
-    d = x - x_q
-    h = big_a - 0.5 * c * d * d
+        last_step = size
+    v = np.einsum("mij,mj->mi", d1, xi)
+    h = h_r - 0.5 * c * xi * (xi + 2.0 * d_r)
     lam = (g + c * v * v) / h
+    x = x_r + xi
     unit = np.zeros((m, n1, 2))
     unit[:, 0, 0] = 1.0
     unit[:, -1, 1] = 1.0

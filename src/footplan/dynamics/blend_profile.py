@@ -287,7 +287,12 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         return []
     grid = chebyshev_grid(ORDER)
     mids = _midpoint_weights(ORDER)
-    rows = np.array([r.dynamics._row for r in requests])  # (n, 6)
+    rows = np.array(
+        [
+            (d.curvature, d.foot_x, d.foot_height, d.gravity, d.x_ref, d.u_ref)
+            for d in (r.dynamics for r in requests)
+        ]
+    )  # (n, 6)
     owner = np.arange(len(requests))
     lo = np.array([r.x_low for r in requests])
     hi = np.array([r.x_high for r in requests])
@@ -327,15 +332,15 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     speed = np.sqrt(u)
     lam = (params[3] + params[0] * u) / tangent_heights(params, x)[0]
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
-    out = []
     bounds = np.searchsorted(own, np.arange(len(requests) + 1))
-    for i, req in enumerate(requests):
-        sl = slice(bounds[i], bounds[i + 1])
-        offsets = np.concatenate(([0.0], np.cumsum(local[sl, -1])[:-1]))
-        out.append(
-            BlendProfile(req.dynamics, x[sl], speed[sl], lam[sl], local[sl] + offsets[:, None])
-        )
-    return out
+    # each panel's start time: the durations of the panels before it, of the same profile
+    before = np.concatenate(([0.0], np.cumsum(local[:, -1])))
+    offsets = before[:-1] - before[bounds[:-1]][own]
+    time = local + offsets[:, None]
+    return [
+        BlendProfile(req.dynamics, x[lo:hi], speed[lo:hi], lam[lo:hi], time[lo:hi])
+        for req, lo, hi in zip(requests, bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)
+    ]
 
 
 def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:

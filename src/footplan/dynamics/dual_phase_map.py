@@ -54,6 +54,7 @@ from footplan.kernels import compiled
 
 FloatArray = NDArray[np.float64]
 _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
+_GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
 
@@ -358,54 +359,94 @@ def _advance_blends(
     bases = solve_blends(jobs)
     if record:
         fill_lateral(bases)
+    members = active.tolist()
+    x_b = np.array([job.segment.x_end for job in jobs])
+    xv = np.array([b.sagittal_nodes for b in bases])  # (m, 2, M+1)
+    stays = xv[:, 0, -1] < x_b  # the phase ends on the blend (its time_end is T)
+    t_to = duration[active].copy()
+    leave = np.flatnonzero(~stays)
+    if leave.size:
+        t_to[leave] = _blend_crossings([bases[i] for i in leave.tolist()], x_b[leave], xv[leave])
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    weights = interpolation_matrix(_GRID, (t_to - start) / span)  # (m, M+1)
+    v_at = np.einsum("mn,mn->m", weights, xv[:, 1])
+    lam_at = np.einsum("mn,mn->m", weights, np.array([b.lam_nodes for b in bases]))
+    sens = np.einsum("mrcn,mn->mrc", np.array([b.sensitivity for b in bases]), weights)
+    dstate = _mul(sens.reshape(-1, 4), jac[active])
+    if record:
+        lateral = np.einsum("mkn,mn->mk", np.array([b.stacked for b in bases]), weights)
     out = []
-    for j, job, basis in zip(active.tolist(), jobs, bases, strict=True):
-        x_b = job.segment.x_end
-        stays = bool(basis.sagittal_nodes[0, -1] < x_b)
-        if stays:  # the phase ends on the blend (time_end is T)
-            x_end[j], v_end[j] = basis.sagittal_nodes[0, -1], basis.sagittal_nodes[1, -1]
-            sens = basis.sensitivity[:, :, -1]
-            jac_end[j] = _mul(np.array([sens.ravel()]), jac[j : j + 1])[0]
-            t_to = float(duration[j])
+    for i, j in enumerate(members):
+        if stays[i]:
+            x_end[j], v_end[j] = xv[i, 0, -1], xv[i, 1, -1]
+            jac_end[j] = dstate[i]
         else:
-            t_to = _blend_crossing(basis, x_b, float(t_from[j]))
-            _, v_c = basis.sagittal_at(np.array([t_to]))
-            lam_old = float(basis.lam(np.array([t_to]))[0])
-            sens = basis.sensitivity_at(t_to)
-            dstate = _mul(np.array([sens.ravel()]), jac[j : j + 1])[0]
-            old = None
-            if record:
-                values, rates = basis.at(np.array([t_to]))
-                old = (_quad(values[0]), _quad(rates[0]))
-            out.append(_Crossing(j, t_to, x_b, float(v_c[0]), lam_old, _quad(dstate), old))
+            old = (_quad(lateral[i, :4]), _quad(lateral[i, 4:])) if record else None
+            crossing = _Crossing(
+                j,
+                float(t_to[i]),
+                float(x_b[i]),
+                float(v_at[i]),
+                float(lam_at[i]),
+                _quad(dstate[i]),
+                old,
+            )
+            out.append(crossing)
         if record:
             pieces[j].append(
-                Piece(float(t_from[j]), t_to, seg[j], _quad(coef[j]), boundary[j], basis)
+                Piece(
+                    float(t_from[j]), float(t_to[i]), seg[j], _quad(coef[j]), boundary[j], bases[i]
+                )
             )
-            here = (node_times[j] >= t_from[j]) & ((node_times[j] < t_to) | stays)
-            if here.any():
-                x, v = basis.sagittal_at(node_times[j, here])
-                nodes[j, 0, here], nodes[j, 1, here] = x, v
-                nodes[j, 2, here] = basis.lam(node_times[j, here])
+    if record:
+        here = (node_times[active] >= t_from[active, None]) & (
+            (node_times[active] < t_to[:, None]) | stays[:, None]
+        )
+        w_nodes = _interpolation_rows(node_times[active], start, span)  # (m, N, M+1)
+        values = np.concatenate(
+            (
+                np.einsum("mtn,mrn->mrt", w_nodes, xv),
+                np.einsum("mtn,mn->mt", w_nodes, np.array([b.lam_nodes for b in bases]))[:, None],
+            ),
+            axis=1,
+        )
+        nodes[active] = np.where(here[:, None, :], values, nodes[active])
     return out
 
 
-def _blend_crossing(basis: BlendBasis, x_b: float, t_from: float) -> float:
-    """The time in [t_from, time_end] where the blend solution reaches x_b (it does by its
-    end): the chord of the bracketing node interval, then Newton on the interpolant."""
-    times = basis.node_times
-    x = basis.sagittal_nodes[0]
-    j = int(np.argmax(x >= x_b))
-    lo, hi = (times[j - 1], times[j]) if j > 0 else (times[0], times[0])
-    xa, xb = x[max(j - 1, 0)], x[j]
-    t = lo + (x_b - xa) / (xb - xa) * (hi - lo) if xb != xa else hi
+def _interpolation_rows(times: FloatArray, start: FloatArray, span: FloatArray) -> FloatArray:
+    """(m, N, M+1): row i's interpolation weights at its ``times`` (m, N) on its own grid
+    [start, start + span] (times outside it are not used)."""
+    m, n = times.shape
+    u = np.clip((times - start[:, None]) / span[:, None], 0.0, 1.0)
+    return interpolation_matrix(_GRID, u.ravel()).reshape(m, n, -1)
+
+
+def _blend_crossings(bases: list[BlendBasis], x_b: FloatArray, xv: FloatArray) -> FloatArray:
+    """The times where the blend solutions reach x_b (they do by their ends), all together:
+    the chord of the bracketing node interval, then Newton on the interpolants."""
+    times = np.array([b.node_times for b in bases])
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    x = xv[:, 0]
+    j = np.argmax(x >= x_b[:, None], axis=1)
+    rows = np.arange(len(bases))
+    lo = times[rows, np.maximum(j - 1, 0)]
+    hi = times[rows, j]
+    xa, xb = x[rows, np.maximum(j - 1, 0)], x[rows, j]
+    chord = np.where(xb != xa, (x_b - xa) / np.where(xb != xa, xb - xa, 1.0), 1.0)
+    t = lo + chord * (hi - lo)
+    duration = np.array([b.duration for b in bases])
     for _ in range(CROSSING_ITERATIONS):
-        xt, vt = basis.sagittal_at(np.array([t]))
-        dt = (x_b - float(xt[0])) / float(vt[0]) if vt[0] > 0.0 else 0.0
-        t = min(max(t + dt, lo, t_from), hi)
-        if abs(dt) <= 1e-14 * basis.duration:
+        w = interpolation_matrix(_GRID, (t - start) / span)
+        xt = np.einsum("mn,mn->m", w, x)
+        vt = np.einsum("mn,mn->m", w, xv[:, 1])
+        dt = np.where(vt > 0.0, (x_b - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
+        t = np.clip(t + dt, lo, hi)
+        if np.all(np.abs(dt) <= 1e-14 * duration):
             break
-    return float(t)
+    return np.asarray(t, dtype=float)
 
 
 def _crossings(

@@ -405,29 +405,15 @@ class ExactCurve:
     def lateral_speed_peak(
         self, e0: float, ve0: float, t_from: float, t_to: float
     ) -> tuple[float, float]:
-        """(max |ẏ|, time of it) over [t_from, t_to], exactly.
+        """(max |ẏ|, time of it) over [t_from, t_to], exactly: at a piece end.
 
-        On a piece λ > 0, so |ė| is extremal at its ends or where ë = λ e = 0 inside it: in
-        closed form on a line (tanh ωτ* = −e0 ω/ė0), by bisection on the interpolant of e on a
-        blend.
+        On every piece ë = λe with λ > 0, so d|ė|/dt = sign(ė)·λe: an interior extremum of |ė|
+        is where e = 0 (or ė = 0), and there d²|ė|/dt² = λ|ė| ≥ 0 (λ is smooth inside a
+        piece) — a minimum. |ė| is largest at the ends of the pieces.
         """
         best, best_t = abs(ve0), t_from
         d, vd = e0, ve0
         for p, lo, hi in self._spans(t_from, t_to):
-            if isinstance(p, BlendPiece):
-                found = _blend_zero_crossing(p, (d, vd), lo, hi)
-                if found is not None and found[0] > best:
-                    best, best_t = found
-            elif vd != 0.0:
-                # interior extremum of ė where e(τ*) = 0: tanh(ωτ*) = −e0 ω / ė0
-                omega, tau = p.omega, hi - lo
-                r = -d * omega / vd
-                if -1.0 < r < 1.0:
-                    ts = math.atanh(r) / omega
-                    if 0.0 < ts < tau:
-                        _, vs = propagate(omega, d, vd, ts)
-                        if abs(vs) > best:
-                            best, best_t = abs(vs), lo + ts
             d, vd = _apply(self._transfer(p, lo, hi), d, vd)
             if abs(vd) > best:
                 best, best_t = abs(vd), hi
@@ -436,46 +422,6 @@ class ExactCurve:
 
 def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
     return phi[0] * e + phi[1] * ve, phi[2] * e + phi[3] * ve
-
-
-def _blend_zero_crossing(
-    p: BlendPiece, state: tuple[float, float], t_a: float, t_b: float
-) -> tuple[float, float] | None:
-    """(|ė|, t) at the largest |ė| where e changes sign inside [t_a, t_b] of a blend piece
-    (None if it does not): sign changes on the profile's nodes, each refined by Newton's
-    method in x (de/dx = ė/√u), kept in its bracket."""
-    x_a, x_b = p.x_at(t_a), p.x_at(t_b)
-    prof = p.profile
-    a11, a12, a21, a22 = prof.transfer_at_x(x_a)
-    det = a11 * a22 - a12 * a21
-    e0, v0 = state
-    base = ((a22 * e0 - a12 * v0) / det, (a11 * v0 - a21 * e0) / det)  # the state at x_low
-
-    def lateral(x: float) -> tuple[float, float]:
-        f11, f12, f21, f22 = prof.transfer_at_x(x)
-        return f11 * base[0] + f12 * base[1], f21 * base[0] + f22 * base[1]
-
-    nodes = prof.x.ravel()
-    inside = (nodes > x_a) & (nodes < x_b)
-    phi = prof.transfer_nodes.reshape(-1, 4)[inside]
-    xs = [x_a, *nodes[inside].tolist(), x_b]
-    es = [lateral(x_a)[0], *(phi[:, 0] * base[0] + phi[:, 1] * base[1]).tolist(), lateral(x_b)[0]]
-    best: tuple[float, float] | None = None
-    for i in range(len(xs) - 1):
-        if (es[i] < 0.0) == (es[i + 1] < 0.0) or es[i] == es[i + 1]:
-            continue
-        lo, hi = xs[i], xs[i + 1]
-        x = lo - es[i] * (hi - lo) / (es[i + 1] - es[i])
-        for _ in range(20):
-            e, ve = lateral(x)
-            step = e * p.dynamics.scalar_speed(x) / ve
-            x = min(max(x - step, lo), hi)
-            if abs(step) < 1e-15 * (1.0 + abs(x)):
-                break
-        ve = abs(lateral(x)[1])
-        if best is None or ve > best[0]:
-            best = (ve, p.time_start + prof.time_at_x(x) - p.profile_offset)
-    return best
 
 
 @dataclass(frozen=True)
@@ -571,12 +517,12 @@ def _sweep(
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
         for seg, x0, x1 in surface.spans(req.anchor_x, req.x_high):
             d0, d1 = x0 - fx, x1 - fx
-            if seg.is_blend:
-                dyn = _blend_dynamics(seg, (x0, x1), fx, fz, gravity, step)
-                dyn = replace(dyn, x_ref=x0, u_ref=v * v)
+            if seg.curvature != 0.0:
+                height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
+                dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v * v)
                 _check_moving(dyn, (x0, x1), step, v, forward=True)
                 a, b = dyn.scalar_affine(x1)
-                v1 = dyn.scalar_speed(x1)
+                v1 = math.sqrt(a * dyn.u_ref + b)
                 right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
                 v, alpha, beta = v1, a * alpha, a * beta + b
                 continue
@@ -593,14 +539,14 @@ def _sweep(
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
         for seg, x0, x1 in reversed(surface.spans(req.x_low, req.anchor_x)):
             d0, d1 = x0 - fx, x1 - fx
-            if seg.is_blend:
-                dyn = _blend_dynamics(seg, (x0, x1), fx, fz, gravity, step)
-                dyn_end = replace(dyn, x_ref=x1, u_ref=v * v)
+            if seg.curvature != 0.0:
+                height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
+                dyn_end = BlendDynamics(seg.curvature, fx, height, gravity, x1, v * v)
                 _check_moving(dyn_end, (x0, x1), step, v, forward=False)
-                v0 = dyn_end.scalar_speed(x0)
                 a, b = dyn_end.scalar_affine(x0)  # u(x0) = a u(x1) + b
+                v0 = math.sqrt(a * dyn_end.u_ref + b)
                 alpha, beta = a * alpha, a * beta + b
-                dyn = replace(dyn, x_ref=x0, u_ref=v0 * v0)
+                dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
                 left.append(_BlendDraft(seg, dyn, x0, x1, v0, v, alpha, beta))
                 v = v0
                 continue
@@ -651,13 +597,6 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
     return out
 
 
-def _blend_dynamics(
-    seg: Segment, span: tuple[float, float], foot_x: float, foot_z: float, gravity: float, step: int
-) -> BlendDynamics:
-    height = check_blend_height(seg, span, foot_x, foot_z, step=step)
-    return BlendDynamics(seg.curvature, foot_x, height, gravity, span[0], 0.0)
-
-
 def _check_moving(
     dyn: BlendDynamics, span: tuple[float, float], step: int, v: float, *, forward: bool
 ) -> None:
@@ -665,7 +604,7 @@ def _check_moving(
     in both cases at the point of the span closest to the foot."""
     x0, x1 = span
     closest = min(max(dyn.foot_x, x0), x1)
-    u = float(np.min(dyn.speed_squared(np.array([x0, x1, closest]))))
+    u = min(a * dyn.u_ref + b for a, b in map(dyn.scalar_affine, (x0, x1, closest)))
     if u <= 0.0:
         where = "after" if forward else "before"
         x_from = x0 if forward else x1

@@ -19,7 +19,6 @@ with H fixed by footholds and surface, and a crossing exists iff v_{k+1}² − v
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -95,20 +94,14 @@ def _piece_at(curve: ExactCurve, x: float) -> Piece:
     return curve.pieces[-1] if x > curve.pieces[-1].x_end else curve.pieces[0]
 
 
-def _crossing_intervals(
-    forward: ExactCurve, backward: ExactCurve, x_low: float, x_high: float
-) -> list[tuple[float, float, Piece, Piece]]:
+def _cuts(forward: ExactCurve, backward: ExactCurve, x_low: float, x_high: float) -> list[float]:
+    """x_low, every piece boundary of either curve strictly between, x_high: in order."""
     cuts = {x_low, x_high}
     for p in forward.pieces + backward.pieces:
         for xb in (p.x_start, p.x_end):
             if x_low < xb < x_high:
                 cuts.add(xb)
-    xs = sorted(cuts)
-    out = []
-    for lo, hi in itertools.pairwise(xs):
-        mid = 0.5 * (lo + hi)
-        out.append((lo, hi, _piece_at(forward, mid), _piece_at(backward, mid)))
-    return out
+    return sorted(cuts)
 
 
 def _d(x: float, pf: CurvePiece, pb: CurvePiece, feet: tuple[float, float]) -> float:
@@ -154,36 +147,39 @@ def find_switch_exact(
 ) -> Switch:
     """The crossing of D(x) = 0 in (x_k, x_{k+1}) (``docs/method.md`` §5).
 
-    D is evaluated at every breakpoint of either curve to find the interval holding the sign
-    change. Where both curves are on lines D is one quadratic there, solved in closed form and
-    polished by a bracketed Newton step; where one is on a blend D is explicit but not a
-    quadratic, and its root is found by safeguarded Newton (:func:`_blend_root`).
+    D is strictly increasing, so the piece boundaries of either curve are bisected for the
+    interval holding the sign change. Where both curves are on lines D is one quadratic there,
+    solved in closed form and polished by a bracketed Newton step; where one is on a blend D
+    is explicit but not a quadratic, and its root is found by safeguarded Newton
+    (:func:`_blend_root`).
     """
     d_low, d_high = d_range(forward, backward)
     if not d_low < 0.0 < d_high:
         raise transition_error(forward, backward, step=step, next_apex_velocity=next_apex_velocity)
     xf, xb = forward.foot_x, backward.foot_x
-    intervals = _crossing_intervals(forward, backward, xf, xb)
-    d_prev = d_low
-    for i, (lo, hi, pf, pb) in enumerate(intervals):
-        d_next = d_high if i == len(intervals) - 1 else _d2(forward, backward, hi)
-        if d_next < 0.0:
-            d_prev = d_next
-            continue
-        if not (isinstance(pf, CurvePiece) and isinstance(pb, CurvePiece)):
-            x = _blend_root(forward, backward, (lo, hi), (d_prev, d_next))
-            return _switch(forward, backward, x)
-        u = _bracketed_root(
-            d_prev, _d_slope(lo, pf, pb, (xf, xb)), pf.omega**2 - pb.omega**2, hi - lo
-        )
-        x = lo + u
-        for _ in range(2):  # Newton polish on the exact D, kept inside the bracket
-            slope = _d_slope(x, pf, pb, (xf, xb))
-            if slope <= 0.0:
-                break
-            x = min(max(x - _d(x, pf, pb, (xf, xb)) / slope, lo), hi)
+    cuts = _cuts(forward, backward, xf, xb)
+    # D increases: bisect the cuts for the interval holding the sign change
+    i_lo, i_hi, d_prev, d_next = 0, len(cuts) - 1, d_low, d_high
+    while i_hi - i_lo > 1:
+        mid = (i_lo + i_hi) // 2
+        d_mid = _d2(forward, backward, cuts[mid])
+        if d_mid < 0.0:
+            i_lo, d_prev = mid, d_mid
+        else:
+            i_hi, d_next = mid, d_mid
+    lo, hi = cuts[i_lo], cuts[i_hi]
+    pf, pb = _piece_at(forward, 0.5 * (lo + hi)), _piece_at(backward, 0.5 * (lo + hi))
+    if not (isinstance(pf, CurvePiece) and isinstance(pb, CurvePiece)):
+        x = _blend_root(forward, backward, (lo, hi), (d_prev, d_next))
         return _switch(forward, backward, x)
-    raise AssertionError("unreachable: D(x_k) < 0 < D(x_{k+1}) brackets a root")
+    u = _bracketed_root(d_prev, _d_slope(lo, pf, pb, (xf, xb)), pf.omega**2 - pb.omega**2, hi - lo)
+    x = lo + u
+    for _ in range(2):  # Newton polish on the exact D, kept inside the bracket
+        slope = _d_slope(x, pf, pb, (xf, xb))
+        if slope <= 0.0:
+            break
+        x = min(max(x - _d(x, pf, pb, (xf, xb)) / slope, lo), hi)
+    return _switch(forward, backward, x)
 
 
 def _switch(forward: StanceMotion, backward: StanceMotion, x: float) -> Switch:
@@ -216,10 +212,13 @@ def _blend_root(
         else:
             hi = x
         slope = 2.0 * (forward.acceleration_at(x) - backward.acceleration_at(x))
+        tolerance = 1e-15 * (1.0 + abs(x))
+        if slope > 0.0 and abs(d / slope) <= tolerance:
+            return min(max(x - d / slope, lo), hi)  # converged (D is at its rounding here)
         nxt = x - d / slope if slope > 0.0 else 0.5 * (lo + hi)
         if not lo < nxt < hi:
             nxt = 0.5 * (lo + hi)
-        if abs(nxt - x) <= 1e-15 * (1.0 + abs(x)) or hi - lo <= 1e-15 * (1.0 + abs(x)):
+        if hi - lo <= tolerance:
             return nxt
         x = nxt
     return x
