@@ -25,8 +25,10 @@ pytestmark = pytest.mark.skipif(
 
 def _assert_same_map(a, b):
     np.testing.assert_allclose(a.x_end, b.x_end, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(a.v_end, b.v_end, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(a.jacobian, b.jacobian, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.v_end, b.v_end, rtol=0, atol=1e-12)
+    # across a blend the Jacobian comes from one solve of the collocation matrix (condition
+    # ~1e5·M⁴): LAPACK's and the loop's LU agree to ~1e-11 there
+    np.testing.assert_allclose(a.jacobian, b.jacobian, rtol=1e-10, atol=1e-12)
     np.testing.assert_array_equal(np.isnan(a.node_states), np.isnan(b.node_states))
     np.testing.assert_allclose(a.node_states, b.node_states, rtol=0, atol=1e-12)
     assert len(a.pieces) == len(b.pieces)
@@ -46,6 +48,9 @@ def test_compiled_phase_map_equals_numpy(seed):
     caches, x0, v0 = dual_phase_caches(result)
     prepare_caches(caches)
     assert sum(len(c.solved) for c in caches) > len(caches)  # several segments per phase
+    assert any(
+        p[5] is not None for ps in phase_map.phase_map_numpy(caches, x0, v0).pieces for p in ps
+    )
     for record in (True, False):
         fast = phase_map.phase_map(caches, x0, v0, record=record)
         slow = phase_map.phase_map_numpy(caches, x0, v0, record=record)

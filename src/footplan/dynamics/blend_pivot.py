@@ -191,7 +191,8 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
     xi = v_start[:, None] * tau + 0.5 * a_start[:, None] * tau * tau
     rows = np.arange(1, n1 - 1)
     jac = np.zeros((m, n1, n1))
-    last_step = np.inf
+    last_step = np.full(m, np.inf)
+    done = np.zeros(m, dtype=bool)
     for _ in range(NEWTON_ITERATIONS):
         v = np.einsum("mij,mj->mi", d1, xi)
         d = xi + d_r
@@ -211,13 +212,14 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
         jac[:, 0, 0] = 1.0
         jac[:, -1, :] = d1[:, 0, :]
         step = np.linalg.solve(jac, res[:, :, None])[:, :, 0]
-        xi = xi - step
-        size = float(np.abs(step).max())
-        # converged, or at the rounding floor of the collocation system (the step no longer
-        # shrinks quadratically)
-        if size <= STEP_TOLERANCE * (1.0 + float(np.abs(xi).max())) or (
-            size < STALL_BELOW and size > 0.25 * last_step
-        ):
+        xi = np.where(done[:, None], xi, xi - step)
+        size = np.abs(step).max(axis=1)
+        # each phase stops once converged, or at the rounding floor of its collocation system
+        # (the step no longer shrinks quadratically)
+        done |= (size <= STEP_TOLERANCE * (1.0 + np.abs(xi).max(axis=1))) | (
+            (size < STALL_BELOW) & (size > 0.25 * last_step)
+        )
+        if done.all():
             break
         last_step = size
     v = np.einsum("mij,mj->mi", d1, xi)

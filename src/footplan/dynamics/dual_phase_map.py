@@ -30,7 +30,16 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.dynamics.blend_pivot import BlendBasis, BlendJob, fill_lateral, solve_blends
+from footplan.dynamics.blend_pivot import (
+    LOOKAHEAD,
+    NEWTON_ITERATIONS,
+    STALL_BELOW,
+    STEP_TOLERANCE,
+    BlendBasis,
+    BlendJob,
+    fill_lateral,
+    solve_blends,
+)
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.moving_pivot import (
     Boundary,
@@ -57,6 +66,8 @@ _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 _GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
+# the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead
+BLEND_SETTINGS = np.array([NEWTON_ITERATIONS, STEP_TOLERANCE, STALL_BELOW, LOOKAHEAD], dtype=float)
 
 
 class Piece(NamedTuple):
@@ -105,7 +116,6 @@ def phase_map(
         kernel is None
         or not caches
         or any(c.surface is not caches[0].surface for c in caches)  # (a bank: one surface)
-        or caches[0].surface.blends  # the compiled loop knows lines only
     ):
         return phase_map_numpy(caches, x0, v0, record=record)
     if bank is None or bank.caches != list(caches):
@@ -555,17 +565,24 @@ def _phase_map_compiled(
     kernel: Any, bank: BasisBank, start: tuple[FloatArray, FloatArray], *, record: bool
 ) -> PhaseMap:
     """:func:`phase_map` by the compiled loop; segments missing from the caches are solved
-    (with :meth:`BasisCache.get`'s height check) as the loop asks for them."""
+    (with :meth:`BasisCache.get`'s height check) as the loop asks for them; the blend pieces it
+    recorded are wrapped as :class:`BlendBasis` (their lateral solutions solved together)."""
     x0, v0 = start
     n = len(bank.caches)
     x0 = np.ascontiguousarray(x0, dtype=float)
     v0 = np.ascontiguousarray(v0, dtype=float)
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    m = grid.nodes.size
     x_end, v_end, jac, status = np.empty(n), np.empty(n), np.empty((n, 4)), np.empty(n, np.int64)
     count = np.zeros(n, dtype=np.int64)
     p = bank.rows.shape[1] if record else 1  # pieces: at most one per segment
     times, seg = np.empty((n, p, 2)), np.empty((n, p), dtype=np.int64)
     coef, bound = np.empty((n, p, 4)), np.empty((n, p, 16))
+    blend_xv, blend_sens, blend_lam = (
+        np.empty((n, p, 3, m)),
+        np.empty((n, p, 4, m)),
+        np.empty((n, p, m)),
+    )
     nodes = np.full((n, 3, _NODES.size), np.nan)
     todo = np.arange(n)
     while True:
@@ -596,6 +613,15 @@ def _phase_map_compiled(
             coef,
             bound,
             nodes,
+            bank.geometry,
+            bank.feet_z,
+            bank.gravity,
+            grid.diff,
+            grid.diff2,
+            BLEND_SETTINGS,
+            blend_xv,
+            blend_sens,
+            blend_lam,
         )
         todo = todo[status[todo] >= 0]
         if not todo.size:
@@ -605,13 +631,57 @@ def _phase_map_compiled(
         bank.refresh()
     pieces: list[list[Piece]] = [[] for _ in range(n)]
     if record:
-        k = int(count.max())
-        ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
-        cs, bs = coef[:, :k].tolist(), bound[:, :k].tolist()
-        for j, c in enumerate(count.tolist()):
-            pieces[j] = [Piece(ts[j][0][0], ts[j][0][1], ss[j][0], _quad(cs[j][0]), None)]
-            for i in range(1, c):
-                b = bs[j][i]
-                edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
-                pieces[j].append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge))
+        pieces = _compiled_pieces(
+            bank, count, (times, seg, coef, bound), (blend_xv, blend_sens, blend_lam)
+        )
     return PhaseMap(x_end, v_end, jac, pieces, nodes)
+
+
+def _compiled_pieces(
+    bank: BasisBank,
+    count: NDArray[np.int64],
+    recorded: tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray],
+    blends: tuple[FloatArray, FloatArray, FloatArray],
+) -> list[list[Piece]]:
+    """The pieces the compiled loop recorded: blend pieces wrapped as :class:`BlendBasis`
+    (lateral solutions solved together), and the boundaries after a blend completed with its
+    lateral solutions at the crossing."""
+    times, seg, coef, bound = recorded
+    blend_xv, blend_sens, blend_lam = blends
+    surface = bank.caches[0].surface
+    k = int(count.max())
+    ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
+    cs = coef[:, :k].tolist()
+    out: list[list[Piece]] = []
+    wrapped: list[BlendBasis] = []
+    for j, c in enumerate(count.tolist()):
+        cache = bank.caches[j]
+        row: list[Piece] = []
+        for i in range(c):
+            segment = surface.segment(ss[j][i])
+            basis = None
+            if segment.is_blend:
+                basis = BlendBasis(
+                    segment=segment,
+                    duration=cache.duration,
+                    gravity=cache.gravity,
+                    time_start=float(blend_xv[j, i, 2, 0]),
+                    time_end=float(blend_xv[j, i, 2, 1]),
+                    sagittal_nodes=blend_xv[j, i, :2].copy(),
+                    sensitivity=blend_sens[j, i].reshape(2, 2, -1).copy(),
+                    lam_nodes=blend_lam[j, i].copy(),
+                )
+                wrapped.append(basis)
+            row.append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), None, basis))
+        out.append(row)
+    fill_lateral(wrapped)
+    for j, row in enumerate(out):
+        for i in range(1, len(row)):
+            b = bound[j, i].tolist()
+            before = row[i - 1].blend
+            if before is not None:  # the blend's lateral solutions where the CoM left it
+                values, rates = before.at(np.array([row[i].time_from]))
+                b[0:8] = [*values[0].tolist(), *rates[0].tolist()]
+            edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
+            row[i] = row[i]._replace(boundary=edge)
+    return out

@@ -222,7 +222,9 @@ class BasisBank:
     """The bases held by the caches of several transitions, as the arrays the compiled loop
     reads: ``stacked`` (B, 8, M+1), λ at the nodes (B, M+1), segment ends (B,), (h_k, h_{k+1},
     g) (B, 3), and ``rows`` (n, S): the bank row of each (transition, segment), −1 where that
-    basis is not solved yet. Built once per shooting, :meth:`select`-ed per Newton round."""
+    basis is not solved yet (always on a blend: the loop solves those itself, from
+    ``geometry``, ``feet_z`` and ``gravity``). Built once per shooting, :meth:`select`-ed per
+    Newton round."""
 
     def __init__(self, caches: Sequence[BasisCache]) -> None:
         self.caches = list(caches)
@@ -232,6 +234,12 @@ class BasisBank:
         self.breakpoints_x = np.asarray(surface.breakpoints_x, dtype=float)
         self.duration = np.array([c.duration for c in self.caches])
         self.feet = np.array([(c.trailing[0], c.leading[0]) for c in self.caches]).reshape(-1, 2)
+        # for the blends, solved inside the loop: every piece's geometry, the feet's heights
+        self.geometry = np.array(
+            [(p.x_start, p.x_end, p.slope, p.intercept, p.curvature) for p in surface.pieces]
+        )
+        self.feet_z = np.array([(c.trailing[2], c.leading[2]) for c in self.caches]).reshape(-1, 2)
+        self.gravity = np.array([c.gravity for c in self.caches])
         self.refresh()
 
     def refresh(self) -> None:
@@ -259,7 +267,8 @@ class BasisBank:
         out = object.__new__(BasisBank)
         idx = np.asarray(indices, dtype=np.int64)
         out.caches = [self.caches[i] for i in idx.tolist()]
-        out.breakpoints_x = self.breakpoints_x
+        out.breakpoints_x, out.geometry = self.breakpoints_x, self.geometry
         out.duration, out.feet, out.rows = self.duration[idx], self.feet[idx], self.rows[idx]
+        out.feet_z, out.gravity = self.feet_z[idx], self.gravity[idx]
         out.stacked, out.lam, out.x_b, out.height = self.stacked, self.lam, self.x_b, self.height
         return out

@@ -1,0 +1,247 @@
+"""Dual support over a blend, compiled (numba; see :mod:`footplan.kernels`).
+
+The same computation as :func:`footplan.dynamics.blend_pivot.solve_blends` for one phase —
+Chebyshev collocation of ẍ = (g + cẋ²)(x − x_q)/H in the local coordinate ξ = x − x_r, Newton's
+method on the collocation system (stopping on the same rules), the interval lengthened ×1.5
+until the CoM leaves the blend or the phase ends, and the sensitivity ∂(x, ẋ)/∂(x, ẋ)(entry)
+from the last Newton matrix — with the dense solves written out (LU with partial pivoting)
+instead of LAPACK's. The two agree to rounding (``tests/test_kernels.py``).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+OK = 0
+NOT_POSITIVE = 1  # the pendulum height is not positive at a node: numpy reports it
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def lu_factor(a: FloatArray, piv: IntArray) -> None:
+    """In-place LU factorisation with partial pivoting (a = P L U), pivots in ``piv``."""
+    n = a.shape[0]
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            f = a[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def lu_solve(lu: FloatArray, piv: IntArray, b: FloatArray) -> None:
+    """Solve (P L U) x = b in place for the factors of :func:`lu_factor`."""
+    n = lu.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        acc = b[i]
+        for j in range(i):
+            acc -= lu[i, j] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= lu[i, j] * b[j]
+        b[i] = acc / lu[i, i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def collocate(
+    geometry: FloatArray,
+    feet: FloatArray,
+    gravity: float,
+    duration: float,
+    t_start: float,
+    t_end: float,
+    x_start: float,
+    v_start: float,
+    nodes: FloatArray,
+    diff: FloatArray,
+    diff2: FloatArray,
+    settings: FloatArray,
+    out_xv: FloatArray,
+    out_sens: FloatArray,
+    out_lam: FloatArray,
+    work: FloatArray,
+    piv: IntArray,
+) -> int:
+    """The motion over [t_start, t_end] from (x_start, v_start) on the blend ``geometry`` =
+    (x_start, x_end, slope, intercept, curvature) of the surface piece; ``feet`` =
+    (x_k, x_{k+1}, z_k, z_{k+1}); the grid's ``nodes`` on [0, 1] and ``diff``, ``diff2`` its
+    d/du and d²/du²; ``settings`` = (Newton iterations, step tolerance, stall threshold).
+    Writes x, ẋ (2, M+1), the sensitivity (4, M+1) rows ∂x/∂x_s, ∂x/∂v_s, ∂ẋ/∂x_s, ∂ẋ/∂v_s,
+    and λ at the nodes; returns :data:`OK` or :data:`NOT_POSITIVE`."""
+    n1 = nodes.size
+    span = t_end - t_start
+    x0, slope, intercept, c = geometry[0], geometry[2], geometry[3], geometry[4]
+    iterations = int(settings[0])
+    tolerance, stall = settings[1], settings[2]
+    d_r = np.empty(n1)
+    h_r = np.empty(n1)
+    tau = np.empty(n1)
+    xi = np.empty(n1)
+    v = np.empty(n1)
+    res = np.empty(n1)
+    f_x = np.empty(n1)
+    f_v = np.empty(n1)
+    for k in range(n1):
+        t = t_start + span * nodes[k]
+        r = min(max(t / duration, 0.0), 1.0)
+        s = r * r * (3.0 - 2.0 * r)
+        x_q = feet[0] + s * (feet[1] - feet[0])
+        z_q = feet[2] + s * (feet[3] - feet[2])
+        d_r[k] = x_start - x_q
+        h_r[k] = intercept + slope * x_start + 0.5 * c * (x_start - x0) ** 2 - z_q
+        h_r[k] -= (slope + c * (x_start - x0)) * d_r[k]
+        tau[k] = t - t_start
+    a_start = (gravity + c * v_start * v_start) * d_r[0] / h_r[0]
+    for k in range(n1):
+        xi[k] = v_start * tau[k] + 0.5 * a_start * tau[k] * tau[k]
+    inv1 = 1.0 / span
+    inv2 = inv1 * inv1
+    last_step = np.inf
+    for _ in range(iterations):
+        for i in range(n1):
+            acc = 0.0
+            for j in range(n1):
+                acc += diff[i, j] * xi[j]
+            v[i] = acc * inv1
+        for i in range(n1):
+            d = xi[i] + d_r[i]
+            h = h_r[i] - 0.5 * c * xi[i] * (xi[i] + 2.0 * d_r[i])
+            if not h > 0.0:
+                return NOT_POSITIVE
+            pull = gravity + c * v[i] * v[i]
+            acc = 0.0
+            for j in range(n1):
+                acc += diff2[i, j] * xi[j]
+            res[i] = acc * inv2 - pull * d / h
+            f_x[i] = pull / h * (1.0 + c * d * d / h)
+            f_v[i] = 2.0 * c * v[i] * d / h
+        res[0] = xi[0]
+        res[n1 - 1] = v[0] - v_start
+        for i in range(n1):
+            for j in range(n1):
+                work[i, j] = diff2[i, j] * inv2 - f_v[i] * diff[i, j] * inv1
+        for i in range(1, n1 - 1):
+            work[i, i] -= f_x[i]
+        for j in range(n1):
+            work[0, j] = 0.0
+            work[n1 - 1, j] = diff[0, j] * inv1
+        work[0, 0] = 1.0
+        lu_factor(work, piv)
+        lu_solve(work, piv, res)
+        size = 0.0
+        big = 0.0
+        for i in range(n1):
+            xi[i] -= res[i]
+            size = max(size, abs(res[i]))
+            big = max(big, abs(xi[i]))
+        if size <= tolerance * (1.0 + big) or (size < stall and size > 0.25 * last_step):
+            break
+        last_step = size
+    for i in range(n1):
+        acc = 0.0
+        for j in range(n1):
+            acc += diff[i, j] * xi[j]
+        v[i] = acc * inv1
+        h = h_r[i] - 0.5 * c * xi[i] * (xi[i] + 2.0 * d_r[i])
+        out_lam[i] = (gravity + c * v[i] * v[i]) / h
+        out_xv[0, i] = x_start + xi[i]
+        out_xv[1, i] = v[i]
+    for col in range(2):
+        for i in range(n1):
+            res[i] = 0.0
+        res[0 if col == 0 else n1 - 1] = 1.0
+        lu_solve(work, piv, res)
+        for i in range(n1):
+            out_sens[col, i] = res[i]
+        for i in range(n1):
+            acc = 0.0
+            for j in range(n1):
+                acc += diff[i, j] * res[j]
+            out_sens[2 + col, i] = acc * inv1
+    return OK
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def interpolate(nodes: FloatArray, weights: FloatArray, u: float, out_w: FloatArray) -> None:
+    """Barycentric weights L(u) into ``out_w`` (f(u) = L(u) · f(nodes))."""
+    m = nodes.size
+    for i in range(m):
+        if u == nodes[i]:
+            for k in range(m):
+                out_w[k] = 0.0
+            out_w[i] = 1.0
+            return
+    total = 0.0
+    for i in range(m):
+        out_w[i] = weights[i] / (u - nodes[i])
+        total += out_w[i]
+    for i in range(m):
+        out_w[i] /= total
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def blend_crossing(
+    xv: FloatArray,
+    t_start: float,
+    t_end: float,
+    x_b: float,
+    duration: float,
+    nodes: FloatArray,
+    weights: FloatArray,
+    iterations: int,
+    w: FloatArray,
+) -> float:
+    """The time where the blend solution ``xv`` on [t_start, t_end] reaches x_b (it does by
+    its end): the chord of the bracketing node interval, then Newton on the interpolants."""
+    m = nodes.size
+    span = t_end - t_start
+    jj = m - 1
+    for k in range(m):
+        if xv[0, k] >= x_b:
+            jj = k
+            break
+    ja = max(jj - 1, 0)
+    lo = t_start + span * nodes[ja]
+    hi = t_start + span * nodes[jj]
+    xa, xb = xv[0, ja], xv[0, jj]
+    chord = (x_b - xa) / (xb - xa) if xb != xa else 1.0
+    t = lo + chord * (hi - lo)
+    for _ in range(iterations):
+        interpolate(nodes, weights, (t - t_start) / span, w)
+        xt = 0.0
+        vt = 0.0
+        for k in range(m):
+            xt += w[k] * xv[0, k]
+            vt += w[k] * xv[1, k]
+        dt = (x_b - xt) / vt if vt > 0.0 else 0.0
+        t = min(max(t + dt, lo), hi)
+        if abs(dt) <= 1e-14 * duration:
+            break
+    return float(t)
