@@ -15,7 +15,6 @@ from footplan.dynamics.pivot_bases import NODE_LOAD_RATIO
 from footplan.motion.kinematics import Kinematics, on_surface, phase_kinematics
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase, Phase, SinglePhase
-from footplan.motion.stance_table import stance_table
 
 FloatArray = NDArray[np.float64]
 SINGLE_POINTS = 5
@@ -25,7 +24,7 @@ BLEND_POINTS = 33
 def check_kinematics(motion: PlanMotion) -> Kinematics:
     """The CoM on the check grid of ``motion``, in time order."""
     phases = motion.phases
-    table = stance_table(phases)
+    table = motion.stance_table
     chunks: list[Kinematics] = []
     singles = [p for p in phases if isinstance(p, SinglePhase)]
     duals = [p for p in phases if isinstance(p, DualPhase)]

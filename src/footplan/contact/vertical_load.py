@@ -27,13 +27,14 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_pivot import BlendBasis
 from footplan.dynamics.blend_profile import speed_terms, tangent_heights
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
-from footplan.dynamics.exact_curve import BlendPiece, ExactCurve
+from footplan.dynamics.exact_curve import ExactCurve
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER, load_ratio
 from footplan.dynamics.surface import ComSurface, Segment
 from footplan.errors import VerticalLoadError
 from footplan.motion.kinematics import Kinematics
 from footplan.motion.plan_motion import PlanMotion
-from footplan.motion.schedule import DualPhase, SinglePhase
+from footplan.motion.schedule import DualPhase
+from footplan.motion.stance_table import BlendPanels
 
 FloatArray = NDArray[np.float64]
 TOLERANCE = 1e-9  # of the load, (g + z̈)/g
@@ -105,53 +106,26 @@ def check_vertical_load(
 def _blend_extremes(motion: PlanMotion) -> list[tuple[_Sample, _Sample]]:
     """(least, largest) load over the single-support and over the dual-support blend pieces of
     the plan, each family evaluated for all its pieces at once."""
-    singles: list[tuple[SinglePhase, ExactCurve, BlendPiece]] = []
-    duals: list[tuple[DualPhase, BlendBasis, float, float]] = []
-    for ph in motion.phases:
-        if isinstance(ph, SinglePhase) and isinstance(ph.stance, ExactCurve):
-            singles.extend(
-                (ph, ph.stance, p) for p in ph.stance.pieces if isinstance(p, BlendPiece)
-            )
-        elif isinstance(ph, DualPhase):
-            duals.extend(
-                (ph, p.basis, p.time_start, p.time_end)
-                for p in ph.motion.pieces
-                if isinstance(p.basis, BlendBasis)
-            )
+    duals = [
+        (ph, p.basis, p.time_start, p.time_end)
+        for ph in motion.phases
+        if isinstance(ph, DualPhase)
+        for p in ph.motion.pieces
+        if isinstance(p.basis, BlendBasis)
+    ]
     out = []
-    if singles:
-        out.append(_single_blends(motion.surface, singles, motion.gravity))
+    table = motion.stance_table
+    if table is not None and table.blends is not None:
+        out.append(_single_blends(motion.surface, table.blends, motion.gravity))
     if duals:
         out.append(_dual_blends(duals))
     return out
 
 
-def _single_blends(
-    surface: ComSurface,
-    pieces: list[tuple[SinglePhase, ExactCurve, BlendPiece]],
-    g: float,
-) -> tuple[_Sample, _Sample]:
-    """The load over single-support blend pieces, explicit in x: on the nodes of each piece's
-    profile panels (clipped to the piece), the extremes refined by parabolic steps."""
-    rows: list[tuple[FloatArray, int]] = []
-    lo: list[float] = []
-    hi: list[float] = []
-    seg_rows: list[tuple[float, float, float, float]] = []
-    foot_z: list[float] = []
-    for _, stance, piece in pieces:
-        prof = piece.profile
-        seg = surface.segment(piece.segment)
-        keep = (prof.x[:, -1] > piece.x_start) & (prof.x[:, 0] < piece.x_end)
-        for panel in np.flatnonzero(keep).tolist() or [0]:
-            rows.append((prof.x[panel], len(lo)))
-        lo.append(piece.x_start)
-        hi.append(piece.x_end)
-        seg_rows.append((seg.x_start, seg.slope, seg.intercept, seg.curvature))
-        foot_z.append(stance.foot_z)
-    owner = np.array([r[1] for r in rows])
-    params = np.array([pieces[i][2].dynamics.row for i in owner.tolist()]).T
-    geometry = np.array(seg_rows)[owner].T
-    z_f = np.array(foot_z)[owner]
+def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[_Sample, _Sample]:
+    """The load over the single-support blend pieces, explicit in x: on the nodes of their
+    profiles' panels (clipped to each piece's part), the extremes refined by parabolic steps."""
+    params, geometry, z_f = panels.params, panels.geometry, panels.foot_z
 
     def load(x: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
         par, (x0, slope, intercept, c) = params[:, sel], geometry[:, sel]
@@ -161,16 +135,14 @@ def _single_blends(
         height = tangent_heights(par, x)[0]
         return (g + c * u) / height * (h - z_f[sel]) / g, u, (h - z_f[sel]) / height
 
-    xs = np.clip(
-        np.array([r[0] for r in rows]), np.array(lo)[owner, None], np.array(hi)[owner, None]
-    )
+    xs = np.clip(panels.x, panels.x_range[:, :1], panels.x_range[:, 1:])
     values = load(xs.T)[0].T
     results = []
     for sign in (1.0, -1.0):  # least, then largest
         x_best, _ = _refine_rows(functools.partial(_signed, load, sign), xs, sign * values)
         best = int(np.argmin(sign * load(x_best)[0]))
         value, u, factor = (float(a[best]) for a in load(x_best))
-        ph, stance, piece = pieces[int(owner[best])]
+        ph, stance, piece = panels.pieces[int(panels.piece[best])]
         x = float(x_best[best])
         t = ph.apex_time_s + stance.time_at(x)
         seg = surface.segment(piece.segment)

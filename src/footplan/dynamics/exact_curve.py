@@ -94,6 +94,18 @@ class BlendPiece:
             return self.x_end
         return self.profile.x_at(t - self.time_start + self.profile_offset)
 
+    @cached_property
+    def _end_transfers(self) -> tuple[Matrix2, Matrix2]:
+        return self.profile.transfer_at_x(self.x_start), self.profile.transfer_at_x(self.x_end)
+
+    def transfer_from_start(self, x: float) -> Matrix2:
+        """The profile's lateral transfer Φ(x) from its x_low (this piece's ends cached)."""
+        if x == self.x_start:
+            return self._end_transfers[0]
+        if x == self.x_end:
+            return self._end_transfers[1]
+        return self.profile.transfer_at_x(x)
+
     @property
     def time_shift(self) -> float:
         """The curve's time minus the profile's: t = profile time + time_shift."""
@@ -148,9 +160,9 @@ IDENTITY: Matrix2 = (1.0, 0.0, 0.0, 1.0)
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
     """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile."""
-    a11, a12, a21, a22 = piece.profile.transfer_at_x(x_a)
+    a11, a12, a21, a22 = piece.transfer_from_start(x_a)
     det = a11 * a22 - a12 * a21
-    return compose(piece.profile.transfer_at_x(x_b), (a22 / det, -a12 / det, -a21 / det, a11 / det))
+    return compose(piece.transfer_from_start(x_b), (a22 / det, -a12 / det, -a21 / det, a11 / det))
 
 
 @dataclass(frozen=True, kw_only=True)

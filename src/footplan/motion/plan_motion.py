@@ -4,10 +4,12 @@ evaluate (the report-level results are in :mod:`footplan.results`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from footplan.dynamics.surface import ComSurface
 from footplan.motion.footholds import Footholds
 from footplan.motion.schedule import Phase
+from footplan.motion.stance_table import StanceTable, stance_table
 from footplan.motion.swing_path import Swing
 from footplan.scenario.model import LegSettings
 from footplan.terrain import Terrain
@@ -31,3 +33,8 @@ class PlanMotion:
     @property
     def duration_s(self) -> float:
         return self.phases[-1].end_time_s
+
+    @cached_property
+    def stance_table(self) -> StanceTable | None:
+        """All single-support pieces in flat arrays (:mod:`footplan.motion.stance_table`)."""
+        return stance_table(self.phases, self.surface)

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from footplan.dynamics.blend_profile import ORDER, panel_kinematics
 from footplan.dynamics.exact_curve import BlendPiece, CurvePiece, ExactCurve, propagate
+from footplan.dynamics.surface import ComSurface
 from footplan.motion.schedule import Phase, SinglePhase
 
 FloatArray = NDArray[np.float64]
@@ -42,6 +43,13 @@ class BlendPanels:
     lateral: FloatArray
     foot_x: FloatArray
     foot_y: FloatArray
+    # for the vertical-load check: each panel's x range within its piece, the piece's surface
+    # geometry (x_start, slope, intercept, curvature), the foot's z, and which piece it is
+    x_range: FloatArray
+    geometry: FloatArray
+    foot_z: FloatArray
+    piece: NDArray[np.intp]
+    pieces: tuple[tuple[SinglePhase, ExactCurve, BlendPiece], ...]
 
     def evaluate(self, times: FloatArray, last: NDArray[np.intp]) -> tuple[FloatArray, ...]:
         """(x, ẋ, ẍ, y, ẏ, ÿ) at ``times``, which must lie in blend rows whose last panels are
@@ -99,9 +107,11 @@ class StanceTable:
         return tuple(out)
 
 
-def stance_table(phases: Sequence[Phase]) -> StanceTable | None:
-    """The table of the single-support phases, or ``None`` unless all use exact curves."""
+def stance_table(phases: Sequence[Phase], surface: ComSurface) -> StanceTable | None:
+    """The table of the single-support phases on ``surface``, or ``None`` unless all use
+    exact curves."""
     rows: list[tuple[float, ...]] = []
+    blend_pieces: list[tuple[SinglePhase, ExactCurve, BlendPiece]] = []
     panels: list[_Panel] = []
     phase_last: list[int] = []
     last_panel: list[int] = []
@@ -130,14 +140,20 @@ def stance_table(phases: Sequence[Phase]) -> StanceTable | None:
                 nan = float("nan")
                 rows.append((ph.apex_time_s + lo, nan, nan, nan, nan, nan, stance.foot_x, nan))
                 window = (ph.apex_time_s + lo, ph.apex_time_s + hi)
+                seg = surface.segment(p.segment)
                 e, ve = _blend_rows(
                     panels,
                     p,
                     window,
                     shift=ph.apex_time_s,
                     lateral=(e, ve),
-                    foot=(stance.foot_x, ph.foot_y),
+                    foot=(stance.foot_x, ph.foot_y, stance.foot_z),
+                    extra=(
+                        (seg.x_start, seg.slope, seg.intercept, seg.curvature),
+                        len(blend_pieces),
+                    ),
                 )
+                blend_pieces.append((ph, stance, p))
                 last_panel.append(len(panels) - 1)
             if p.time_end >= tau_end:
                 break
@@ -156,7 +172,7 @@ def stance_table(phases: Sequence[Phase]) -> StanceTable | None:
         foot_y=cols[7],
         phase_last_row=np.array(phase_last, dtype=np.intp),
         last_panel=np.array(last_panel, dtype=np.intp),
-        blends=_stack(panels) if panels else None,
+        blends=_stack(panels, tuple(blend_pieces)) if panels else None,
     )
 
 
@@ -168,7 +184,10 @@ class _Panel:
     phi: FloatArray
     params: FloatArray
     lateral: tuple[float, float]
-    foot: tuple[float, float]
+    foot: tuple[float, float, float]
+    x_range: tuple[float, float]
+    geometry: tuple[float, float, float, float]
+    piece: int
 
 
 def _blend_rows(
@@ -178,15 +197,17 @@ def _blend_rows(
     *,
     shift: float,
     lateral: tuple[float, float],
-    foot: tuple[float, float],
+    foot: tuple[float, float, float],
+    extra: tuple[tuple[float, float, float, float], int],
 ) -> tuple[float, float]:
     """Append the panels of blend piece ``p`` that the absolute time ``window`` spans (the
-    curve's time + ``shift`` is absolute); return the lateral state at the window's end."""
+    curve's time + ``shift`` is absolute); return the lateral state at the window's end.
+    ``foot`` is (x, y, z), ``extra`` the piece's surface geometry and its index."""
     t_lo, t_hi = window
     prof = p.profile
     times = prof.time + (shift + p.time_shift)
     x_lo, x_hi = p.x_at(t_lo - shift), p.x_at(t_hi - shift)
-    a11, a12, a21, a22 = prof.transfer_at_x(x_lo)
+    a11, a12, a21, a22 = p.transfer_from_start(x_lo)
     det = a11 * a22 - a12 * a21
     e, ve = lateral
     b = ((a22 * e - a12 * ve) / det, (a11 * ve - a21 * e) / det)
@@ -195,14 +216,20 @@ def _blend_rows(
         keep = np.array([int(np.clip(np.searchsorted(times[:, 0], t_lo) - 1, 0, None))])
     phi = prof.transfer_nodes.reshape(-1, ORDER + 1, 4)
     params = prof.dynamics.row
+    geometry, index = extra
     for i in keep.tolist():
         start = max(float(times[i, 0]), t_lo)
-        panels.append(_Panel(start, prof.x[i], times[i], phi[i], params, b, foot))
-    f11, f12, f21, f22 = prof.transfer_at_x(x_hi)
+        panel = _Panel(
+            start, prof.x[i], times[i], phi[i], params, b, foot, (x_lo, x_hi), geometry, index
+        )
+        panels.append(panel)
+    f11, f12, f21, f22 = p.transfer_from_start(x_hi)
     return f11 * b[0] + f12 * b[1], f21 * b[0] + f22 * b[1]
 
 
-def _stack(panels: Sequence[_Panel]) -> BlendPanels:
+def _stack(
+    panels: Sequence[_Panel], pieces: tuple[tuple[SinglePhase, ExactCurve, BlendPiece], ...]
+) -> BlendPanels:
     return BlendPanels(
         start_time=np.array([q.start_time for q in panels]),
         x=np.array([q.x for q in panels]),
@@ -212,4 +239,9 @@ def _stack(panels: Sequence[_Panel]) -> BlendPanels:
         lateral=np.array([q.lateral for q in panels]),
         foot_x=np.array([q.foot[0] for q in panels]),
         foot_y=np.array([q.foot[1] for q in panels]),
+        x_range=np.array([q.x_range for q in panels]),
+        geometry=np.array([q.geometry for q in panels]).T.copy(),
+        foot_z=np.array([q.foot[2] for q in panels]),
+        piece=np.array([q.piece for q in panels], dtype=np.intp),
+        pieces=pieces,
     )
