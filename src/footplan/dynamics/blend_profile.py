@@ -31,6 +31,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -74,10 +75,10 @@ def _midpoint_weights(order: int) -> FloatArray:
     return out
 
 
-@dataclass(frozen=True)
-class BlendDynamics:
+class BlendDynamics(NamedTuple):
     """The pendulum of one foot over one blend: curvature ``curvature``, foot at ``foot_x``,
-    ``foot_height`` H_f, and the reference state (``x_ref``, ``u_ref`` = ẋ²) of the motion."""
+    ``foot_height`` H_f, and the reference state (``x_ref``, ``u_ref`` = ẋ²) of the motion
+    (a named tuple: a plan makes a hundred)."""
 
     curvature: float
     foot_x: float
@@ -136,14 +137,10 @@ class BlendDynamics:
     def _row(self) -> FloatArray:
         return self.row
 
-    @cached_property
+    @property
     def row(self) -> FloatArray:
         """(c, x_f, H_f, g, x_r, u_r): the parameters the vectorised functions take."""
-        out = np.array(
-            [self.curvature, self.foot_x, self.foot_height, self.gravity, self.x_ref, self.u_ref]
-        )
-        out.setflags(write=False)
-        return out
+        return np.array(self)
 
 
 def tangent_heights(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -183,6 +180,7 @@ class BlendProfile:
         self.starts = np.ascontiguousarray(x[:, 0])
         self.t_starts = np.ascontiguousarray(time[:, 0])
         self._transfer: FloatArray | None = None
+        self._memo: dict[float, tuple[float, float, float, float]] = {}
 
     @property
     def x_low(self) -> float:
@@ -244,10 +242,14 @@ class BlendProfile:
         return x
 
     def transfer_at_x(self, x: float) -> tuple[float, float, float, float]:
-        """:meth:`transfer` at one x, row-major (Φ11, Φ12, Φ21, Φ22)."""
-        starts, _, xs, _ = self._rows
-        i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
-        return barycentric4(xs[i], _WEIGHTS, x, self._transfer_rows[i])
+        """:meth:`transfer` at one x, row-major (Φ11, Φ12, Φ21, Φ22); remembered (the planner
+        asks for the same piece ends several times)."""
+        found = self._memo.get(x)
+        if found is None:
+            starts, _, xs, _ = self._rows
+            i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
+            found = self._memo[x] = barycentric4(xs[i], _WEIGHTS, x, self._transfer_rows[i])
+        return found
 
     @cached_property
     def _transfer_rows(self) -> list[list[tuple[float, ...]]]:

@@ -59,8 +59,7 @@ class CurvePiece(NamedTuple):
     beta_start: float = 0.0
 
 
-@dataclass(frozen=True, kw_only=True)
-class BlendPiece:
+class BlendPiece(NamedTuple):
     """The curve over (part of) one blend: the fields of :class:`CurvePiece` but ω and σ, the
     blend's ``dynamics`` (referenced at x_start) and its time/lateral ``profile``, which may
     cover more than this piece; ``profile_offset`` is the profile's time at x_start."""
@@ -94,16 +93,8 @@ class BlendPiece:
             return self.x_end
         return self.profile.x_at(t - self.time_start + self.profile_offset)
 
-    @cached_property
-    def _end_transfers(self) -> tuple[Matrix2, Matrix2]:
-        return self.profile.transfer_at_x(self.x_start), self.profile.transfer_at_x(self.x_end)
-
     def transfer_from_start(self, x: float) -> Matrix2:
-        """The profile's lateral transfer Φ(x) from its x_low (this piece's ends cached)."""
-        if x == self.x_start:
-            return self._end_transfers[0]
-        if x == self.x_end:
-            return self._end_transfers[1]
+        """The profile's lateral transfer Φ(x) from its x_low."""
         return self.profile.transfer_at_x(x)
 
     @property
@@ -244,11 +235,10 @@ class ExactCurve:
             else:
                 offset = p.profile.time_at_x(lo)
                 dyn = (
-                    replace(p.dynamics, x_ref=lo, u_ref=v0 * v0) if lo != p.x_start else p.dynamics
+                    p.dynamics._replace(x_ref=lo, u_ref=v0 * v0) if lo != p.x_start else p.dynamics
                 )
                 pieces.append(
-                    replace(
-                        p,
+                    p._replace(
                         x_start=lo,
                         x_end=hi,
                         velocity_start=v0,
