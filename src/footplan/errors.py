@@ -250,3 +250,18 @@ class LegLengthError(InfeasiblePlanError):
 
 class TerrainClearanceError(InfeasiblePlanError):
     """The CoM surface comes closer to the terrain than ``com_surface.min_clearance``."""
+
+
+class SimulationSetupError(FootplanError):
+    """A simulation cannot be set up as asked (``footplan simulate``): a setting out of range
+    (a friction scale ≤ 0, a push outside the plan's time) or no offscreen renderer for the
+    video. ``location`` names the option. Exit code 2."""
+
+    exit_code = 2
+
+    def __init__(
+        self, message: str, *, location: str | None = None, remedy: str | None = None
+    ) -> None:
+        full = f"{location}: {message}" if location else message
+        super().__init__(full, remedy=remedy)
+        self.location = location

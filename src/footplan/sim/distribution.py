@@ -1,0 +1,76 @@
+"""Share a desired net force and moment among the feet in contact, inside their friction cones
+(``docs/simulation.md`` §2.3).
+
+For feet i with contact points r_i relative to the CoM, forces f_i solve the weighted least
+squares
+
+    min  w_F ‖Σ f_i − F‖² + w_M ‖Σ r_i × f_i − M‖² + w_0 Σ ‖f_i − f_i^plan‖²
+
+(normal equations, one 3k × 3k solve), so that the net force F (feed-forward plus CoM
+feedback) comes first, the moment M about the CoM (trunk feedback, through the forces'
+tangential parts) second, and the plan's split between the feet (its internal force) settles
+what the two leave free. Each f_i is then kept in its cone: n·f_i ≥ f_min, and a tangential
+part longer than μ'(n·f_i) (μ' = safety · μ) is shortened to that length — the normal part,
+which carries the body, is never cut.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Distribution:
+    """The forces (k × 3, N) on the feet in contact and how many were cut to their cone."""
+
+    forces: FloatArray
+    clipped: int
+
+
+def skew(r: FloatArray) -> FloatArray:
+    """[r]×, so that skew(r) @ f = r × f."""
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def distribute(
+    *,
+    net_force: FloatArray,
+    moment: FloatArray,
+    points: FloatArray,
+    planned: FloatArray,
+    normals: FloatArray,
+    friction: FloatArray,
+    weight_force: float,
+    weight_moment: FloatArray,
+    weight_plan: float,
+    min_normal_force: float = 0.0,
+) -> Distribution:
+    """Forces on k ≥ 1 feet at ``points`` (k × 3, relative to the CoM). ``weight_moment`` is
+    per axis (3,) so that, e.g., yaw can count less than pitch and roll."""
+    k = points.shape[0]
+    a_f = np.tile(np.eye(3), (1, k))
+    a_m = np.hstack([skew(points[i]) for i in range(k)])
+    wm = np.asarray(weight_moment, dtype=float)
+    lhs = weight_force * a_f.T @ a_f + a_m.T @ (wm[:, None] * a_m) + weight_plan * np.eye(3 * k)
+    rhs = weight_force * a_f.T @ net_force + a_m.T @ (wm * moment) + weight_plan * planned.ravel()
+    f = np.linalg.solve(lhs, rhs).reshape(k, 3)
+    clipped = 0
+    for i in range(k):
+        n = normals[i]
+        fn = float(f[i] @ n)
+        ft = f[i] - fn * n
+        if fn < min_normal_force:
+            fn = min_normal_force
+            clipped += 1
+        limit = friction[i] * fn
+        norm_t = float(np.linalg.norm(ft))
+        if norm_t > limit:
+            ft *= limit / norm_t
+            clipped += 1
+        f[i] = fn * n + ft
+    return Distribution(forces=f, clipped=clipped)
