@@ -32,6 +32,7 @@ LAYERS = [
     {"analysis"},
     {"io"},
     {"viz"},
+    {"sim"},
     {"cli"},
 ]
 CORE = ["scenario", "terrain", "dynamics", "motion", "contact", "results", "planning", "analysis"]

@@ -224,6 +224,7 @@ def _register_extras() -> None:
     from footplan.cli.figures import register
 
     register(app)
+    __import__("footplan.cli.sim", fromlist=["register"]).register(app)
 
 
 _register_extras()

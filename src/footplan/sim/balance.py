@@ -33,9 +33,9 @@ class BalanceScales:
     """The LQR's acceptable sizes: CoM error (m), its rate (m/s), tilt (rad), tilt rate
     (rad/s), extra horizontal force per unit mass (m/s²)."""
 
-    com_m: float = 0.003
+    com_m: float = 0.0008
     com_rate_m_s: float = 0.1
-    tilt_rad: float = 0.05
+    tilt_rad: float = 0.15
     tilt_rate_rad_s: float = 0.5
     force_per_kg: float = 1.0
 

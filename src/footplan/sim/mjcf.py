@@ -189,7 +189,7 @@ def biped_model(
           cone="elliptic" impratio="10"/>
   <visual>
     <global offwidth="1280" offheight="720"/>
-    <quality shadowsize="4096"/>
+    <quality shadowsize="1024"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>
   </visual>
   <default>

@@ -50,10 +50,10 @@ class BodySettings:
     foot of ``foot_radius_m`` (``foot_mass_kg``) free to turn on the tube's end."""
 
     trunk_size_m: tuple[float, float, float] = (0.25, 0.35, 0.60)
-    thigh_mass_kg: float = 0.30
+    thigh_mass_kg: float = 0.20
     thigh_com_m: float = 0.10
-    shank_mass_kg: float = 0.05
-    foot_mass_kg: float = 0.02
+    shank_mass_kg: float = 0.03
+    foot_mass_kg: float = 0.01
     foot_radius_m: float = 0.02
     hip_torque_limit_nm: float = 600.0
     leg_force_limit_n: float = 6000.0

@@ -1,0 +1,111 @@
+"""The ``simulate`` command: a torque-controlled biped walks a plan in MuJoCo (``footplan[sim]``).
+
+``footplan simulate PLAN_DIR_OR_SCENARIO --out DIR [--video] [--friction-scale S]
+[--push T,DVX,DVY] [--seed N]`` writes ``DIR/simulation.json`` (metrics), ``simulation.csv``
+(the log), ``simulation.png`` (planned vs simulated CoM and forces) and, with ``--video``,
+``walk.mp4``. Exit codes: 0 the run finished (a fall is a result, reported in the metrics and
+on the console), 1 the scenario does not plan, 2 invalid input or a missing extra; nothing is
+written unless the whole run succeeded.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+
+from footplan.cli.console import fail, out_console
+from footplan.cli.figures import MethodOpt, PlanArg, load_plan
+from footplan.errors import FootplanError, ScenarioError
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``simulate`` command."""
+
+    @app.command("simulate")
+    def simulate_command(
+        plan_source: PlanArg,
+        out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path("sim"),
+        video: Annotated[
+            bool, typer.Option("--video", help="Also render DIR/walk.mp4 (offscreen, 30 fps).")
+        ] = False,
+        friction_scale: Annotated[
+            float,
+            typer.Option("--friction-scale", help="Simulate with S·μ (the controller plans μ)."),
+        ] = 1.0,
+        push: Annotated[
+            str | None,
+            typer.Option(
+                "--push", help="T,DVX,DVY: change the CoM velocity by (DVX, DVY) m/s at T s."
+            ),
+        ] = None,
+        seed: Annotated[
+            int | None,
+            typer.Option(
+                "--seed", help="Random initial CoM error and sensor noise from this seed."
+            ),
+        ] = None,
+        method: MethodOpt = None,
+    ) -> None:
+        """Simulate a biped walking the plan in MuJoCo; write metrics, log, figure (and video)."""
+        from footplan.sim.engine import simulate
+        from footplan.sim.figure import simulation_figure
+        from footplan.sim.outputs import write_outputs
+        from footplan.sim.settings import Push, SimulationSettings, check_push
+        from footplan.viz import figure_bytes
+
+        try:
+            if out.exists() and not out.is_dir():
+                raise ScenarioError("exists and is not a directory", location=f"--out {out}")
+            settings = SimulationSettings(
+                friction_scale=friction_scale,
+                push=None if push is None else Push.parse(push),
+                seed=seed,
+                video_fps=30.0 if video else 0.0,
+            )
+            if video:
+                from footplan.sim.video import select_backend
+
+                select_backend()
+            from footplan.sim.engine import load_mujoco
+
+            load_mujoco()
+            result_plan = load_plan(plan_source, method)
+            check_push(settings.push, result_plan.duration_s)
+            result = simulate(result_plan, settings)
+            fig = simulation_figure(result.log, result.metrics, title=result_plan.scenario.name)
+            png = figure_bytes(fig, "png", 110)
+            mp4 = None
+            if video:
+                from footplan.sim.video import render_video
+
+                mp4 = render_video(result, fps=settings.video_fps)
+            paths = write_outputs(
+                out,
+                plan=result_plan,
+                result=result,
+                source=str(plan_source),
+                figure_png=png,
+                video_mp4=mp4,
+            )
+        except FootplanError as err:
+            raise fail(err) from None
+        m = result.metrics
+        fall = (
+            f"[bold red]fell[/] at {m.fall_time_s:.3f} s ({escape(m.fall_reason)})"
+            if m.fell and m.fall_time_s is not None
+            else "[green]no fall[/]"
+        )
+        out_console.print(
+            f"{escape(result_plan.scenario.name)}: {m.sim_time_s:.3f} s simulated in "
+            f"{m.wall_time_s:.2f} s ({m.real_time_factor:.2f}× real time); CoM error max "
+            f"{m.com_error_max_m * 1e3:.2f} mm, RMS {m.com_error_rms_m * 1e3:.2f} mm; trunk "
+            f"tilt ≤ {m.trunk_tilt_max_rad:.3f} rad; slip ≤ {m.slip_max_m * 1e3:.2f} mm; "
+            f"{m.lift_offs} lift-offs; force error RMS {m.force_error_rms_n:.1f} N; {fall}",
+            highlight=False,
+        )
+        out_console.print(
+            "wrote " + ", ".join(escape(str(p)) for p in paths.values()), highlight=False
+        )
