@@ -19,7 +19,7 @@ $(VENV)/.installed-fast: $(BIN)/activate pyproject.toml
 	touch $(VENV)/.installed $@
 
 $(VENV)/.installed-dev: $(BIN)/activate pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,sim]'
 	touch $(VENV)/.installed $@
 
 demo: $(VENV)/.installed

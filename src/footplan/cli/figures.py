@@ -208,7 +208,10 @@ def register(app: typer.Typer) -> None:
         try:
             _check_out(out)
             result = load_plan(plan_source, method)
-            path = write_report(result, out, dpi=dpi)
+            from footplan.sim.report_section import simulation_section  # the simulation's, if any
+
+            sections = [simulation_section(plan_source)]
+            path = write_report(result, out, dpi=dpi, extra_sections=[s for s in sections if s])
         except FootplanError as err:
             raise fail(err) from None
         out_console.print(f"wrote {path}", highlight=False)

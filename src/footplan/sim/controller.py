@@ -199,8 +199,8 @@ class Controller:
         elif np.isfinite(tau_s) and tau_s > LANDING_PHASE:
             u = (tau_s - LANDING_PHASE) / (1.0 - LANDING_PHASE)
             target = target - g.landing_depth_m * (u * u * (3.0 - 2.0 * u)) * n
-        a_cmd = acc + g.swing_kp * (target - leg.foot_position) + g.swing_kd * (
-            vel - leg.foot_velocity
+        a_cmd = (
+            acc + g.swing_kp * (target - leg.foot_position) + g.swing_kd * (vel - leg.foot_velocity)
         )
         j = leg.jacobian
         lam = np.linalg.inv(j @ np.linalg.solve(leg.mass, j.T))

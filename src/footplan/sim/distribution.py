@@ -73,4 +73,4 @@ def distribute(
             ft *= limit / norm_t
             clipped += 1
         f[i] = fn * n + ft
-    return Distribution(forces=f, clipped=clipped)
+    return Distribution(forces=np.asarray(f, dtype=float), clipped=clipped)

@@ -116,9 +116,10 @@ def quat_between(a: FloatArray, b: FloatArray) -> FloatArray:
         perp = np.cross(a, [1.0, 0.0, 0.0])
         if np.linalg.norm(perp) < 1e-6:
             perp = np.cross(a, [0.0, 1.0, 0.0])
-        return np.concatenate(([0.0], perp / np.linalg.norm(perp)))
+        out: FloatArray = np.concatenate(([0.0], perp / np.linalg.norm(perp)))
+        return out
     q = np.concatenate(([1.0 + c], axis))
-    return q / np.linalg.norm(q)
+    return np.asarray(q / np.linalg.norm(q), dtype=np.float64)
 
 
 class _Sim:
@@ -217,7 +218,9 @@ class _Sim:
                     jacobian=jac[:, dofs],
                     bias=d.qfrc_bias[dofs].copy(),
                     mass=self._full_m[np.ix_(dofs, dofs)],
-                    twist_angle=_twist(d.qpos[self.ids.hip_qpos[side] : self.ids.hip_qpos[side] + 4]),
+                    twist_angle=_twist(
+                        d.qpos[self.ids.hip_qpos[side] : self.ids.hip_qpos[side] + 4]
+                    ),
                     twist_rate=float(d.qvel[self.ids.hip_dofs[side] + 2]),
                     axis_up=d.xmat[self.ids.thigh_bodies[side]].reshape(3, 3)[:, 2].copy(),
                 )
@@ -270,7 +273,9 @@ class _Sim:
                 jac = self.foot_jacobian(side)
                 dofs = list(ids.leg_dofs[side])
                 rest = jac[:, :6] @ d.qvel[:6]
-                d.qvel[dofs] = np.linalg.lstsq(jac[:, dofs], feet_velocity[side] - rest, rcond=None)[0]
+                d.qvel[dofs] = np.linalg.lstsq(
+                    jac[:, dofs], feet_velocity[side] - rest, rcond=None
+                )[0]
             mj.mj_forward(m, d)
             c, v = self.com()
             trunk += com - c
@@ -333,15 +338,13 @@ def simulate(
     sim.place(com0, vel0, feet0, r0.foot_velocity)
 
     n_steps = int(np.floor(plan.duration_s / dt + 1e-9))
-    log_every = max(1, int(round(1.0 / (settings.log_rate_hz * dt))))
+    log_every = max(1, round(1.0 / (settings.log_rate_hz * dt)))
     log = _LogBuffer(n_steps // log_every + 2, sim.m.nq)
-    frame_every = (
-        max(1, int(round(1.0 / (settings.video_fps * dt)))) if settings.video_fps > 0 else 0
-    )
+    frame_every = max(1, round(1.0 / (settings.video_fps * dt))) if settings.video_fps > 0 else 0
     frames: list[FloatArray] = []
     frame_times: list[float] = []
     push = settings.push
-    push_step = -1 if push is None else int(round(push.time_s / dt))
+    push_step = -1 if push is None else round(push.time_s / dt)
     push_dv: tuple[float, float, float] | None = None
     v_before = np.zeros(3)
     fall_time: float | None = None

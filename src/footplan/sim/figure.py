@@ -34,7 +34,9 @@ def simulation_figure(log: SimulationLog, metrics: SimulationMetrics, *, title: 
     err = log.com_error * 1e3
     axes[0, 1].plot(t, err, color=COM_COLOUR, lw=1.0)
     axes[0, 1].set_ylabel("CoM error (mm)")
-    axes[0, 1].set_yscale("log" if np.nanmax(err) > 50.0 * max(np.nanmedian(err), 1e-3) else "linear")
+    axes[0, 1].set_yscale(
+        "log" if np.nanmax(err) > 50.0 * max(np.nanmedian(err), 1e-3) else "linear"
+    )
     for i in range(2):
         c = SIDE_COLOURS[i]
         axes[1, 1].plot(t, log.force_plan[:, i, 2], "--", color=c, lw=1.0)

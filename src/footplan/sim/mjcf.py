@@ -100,6 +100,7 @@ def _leg(side: str, hip: Point, *, settings: SimulationSettings, leg: tuple[floa
     i_shank_axial = 0.5 * b.shank_mass_kg * 0.02**2
     i_foot = 0.4 * b.foot_mass_kg * b.foot_radius_m**2
     rgba = SIDE_RGBA[side]
+    ankle = 'damping="0.0005" armature="0.00002"'
     return f"""
     <body name="{side}_thigh" pos="{_fmt(*hip)}">
       <joint name="{side}_hip" type="ball" armature="0.0005"/>
@@ -115,9 +116,10 @@ def _leg(side: str, hip: Point, *, settings: SimulationSettings, leg: tuple[floa
         <geom name="{side}_shank" type="capsule" fromto="0 0 0 0 0 {shank_len}" size="0.022"
               rgba="0.75 0.75 0.78 1" contype="0" conaffinity="0"/>
         <body name="{side}_foot">
-          <joint name="{side}_ankle_x" type="hinge" axis="1 0 0" damping="0.0005" armature="0.00002"/>
-          <joint name="{side}_ankle_y" type="hinge" axis="0 1 0" damping="0.0005" armature="0.00002"/>
-          <inertial pos="0 0 0" mass="{b.foot_mass_kg:.9g}" diaginertia="{_fmt(i_foot, i_foot, i_foot)}"/>
+          <joint name="{side}_ankle_x" type="hinge" axis="1 0 0" {ankle}/>
+          <joint name="{side}_ankle_y" type="hinge" axis="0 1 0" {ankle}/>
+          <inertial pos="0 0 0" mass="{b.foot_mass_kg:.9g}"
+                    diaginertia="{_fmt(i_foot, i_foot, i_foot)}"/>
           <geom name="{side}_foot" type="sphere" size="{b.foot_radius_m:.9g}" rgba="{rgba}"
                 friction="0.01 0.0001 0.0001" condim="6" contype="1" conaffinity="0"/>
         </body>
@@ -136,7 +138,7 @@ def _markers(plan: Plan, table: ReferenceTable, drop_m: float) -> str:
             f'<site name="foothold_{s.index}" type="cylinder" pos="{_fmt(*pos)}" '
             f'size="0.06 0.002" zaxis="{_fmt(*n)}" rgba="{MARKER_RGBA[s.side]}"/>'
         )
-    every = max(1, int(round(COM_MARKER_STEP_S / table.step_s)))
+    every = max(1, round(COM_MARKER_STEP_S / table.step_s))
     com = table.com_position[::every]
     for i in range(len(com) - 1):
         a, b = com[i], com[i + 1]
@@ -171,13 +173,14 @@ def biped_model(
     g = plan.scenario.gravity
     legs = "".join(_leg(side, hips[i], settings=settings, leg=leg) for i, side in enumerate(SIDES))
     motors = []
+    hip_limit = b.hip_torque_limit_nm
     for side in SIDES:
         for k, axis in enumerate("xyz"):
             gear = ["0"] * 6
             gear[k] = "1"
             motors.append(
                 f'<motor name="{side}_hip_{axis}" joint="{side}_hip" gear="{" ".join(gear)}" '
-                f'forcelimited="true" forcerange="{_fmt(-b.hip_torque_limit_nm, b.hip_torque_limit_nm)}"/>'
+                f'forcelimited="true" forcerange="{_fmt(-hip_limit, hip_limit)}"/>'
             )
         motors.append(
             f'<motor name="{side}_leg" joint="{side}_leg" forcelimited="true" '

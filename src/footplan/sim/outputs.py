@@ -126,7 +126,11 @@ def write_outputs(
     video_mp4: bytes | None,
 ) -> dict[str, Path]:
     """Write every file into ``out_dir`` (each atomically; all made before the first write)."""
-    paths = {"json": out_dir / JSON_NAME, "csv": out_dir / CSV_NAME, "figure": out_dir / FIGURE_NAME}
+    paths = {
+        "json": out_dir / JSON_NAME,
+        "csv": out_dir / CSV_NAME,
+        "figure": out_dir / FIGURE_NAME,
+    }
     texts = {
         "json": simulation_json(plan, result, source=source),
         "csv": simulation_csv(result.log),

@@ -79,16 +79,17 @@ class ReferenceTable:
 
     @property
     def time_s(self) -> FloatArray:
-        return self.start_s + self.step_s * np.arange(self.com_position.shape[0])
+        n = self.com_position.shape[0]
+        return np.asarray(self.start_s + self.step_s * np.arange(n), dtype=np.float64)
 
     @property
     def end_s(self) -> float:
-        return self.start_s + self.step_s * (self.com_position.shape[0] - 1)
+        return float(self.start_s + self.step_s * (self.com_position.shape[0] - 1))
 
     def at(self, time_s: float) -> ReferenceSample:
         """The sample at the grid time nearest ``time_s`` (clamped to the table)."""
         n = self.com_position.shape[0]
-        i = int(round((time_s - self.start_s) / self.step_s))
+        i = round((time_s - self.start_s) / self.step_s)
         i = min(max(i, 0), n - 1)
         return ReferenceSample(
             time_s=self.start_s + i * self.step_s,
@@ -133,7 +134,7 @@ class PlanReference:
 def tabulate_plan(plan: Plan, step_s: float) -> ReferenceTable:
     """Evaluate ``plan`` every ``step_s`` from 0 to its duration (``docs/simulation.md`` §2)."""
     n = int(np.floor(plan.duration_s / step_s + 1e-9)) + 1
-    t = step_s * np.arange(n)
+    t: FloatArray = step_s * np.arange(n, dtype=float)
     traj = plan.sample_times(t)
     force = np.stack((traj.force_left, traj.force_right), axis=1)
     foot = np.stack((traj.left_foot_position, traj.right_foot_position), axis=1)

@@ -95,8 +95,9 @@ def planar_box(
     half_n = max(0.05, 0.5 * (zc - z_low))
     centre = np.array([xc, yc, zc]) - half_n * n
     return (
-        f'<geom name="{name}" type="box" pos="{_fmt(*centre)}" size="{_fmt(half_u, half_v, half_n)}"'
-        f' xyaxes="{_fmt(*u, *v)}" rgba="{rgba}" {_geom_attrs(mu)}/>'
+        f'<geom name="{name}" type="box" pos="{_fmt(*centre)}" '
+        f'size="{_fmt(half_u, half_v, half_n)}" xyaxes="{_fmt(*u, *v)}" rgba="{rgba}" '
+        f"{_geom_attrs(mu)}/>"
     )
 
 
@@ -118,14 +119,14 @@ def _grid(
     index: int, grid: HeightGrid, *, slope_y: float, z_low: float, mu: float, drop_m: float
 ) -> tuple[str, str]:
     """A height field of the grid's nodes: MuJoCo's rows run along y, columns along x, the
-    first row at the smallest y; elevations are normalised to [0, 1] and scaled by the span."""
+    first row at the largest y; elevations are normalised to [0, 1] and scaled by the span."""
     heights = grid.array  # (nx, ny), heights[i][j] at x0 + i dx, y0 + j dy
     nx, ny = heights.shape
     ys = grid.y0 + grid.dy * np.arange(ny)
     z = heights.T + slope_y * ys[:, None]  # (ny, nx): row j (y), column i (x)
     z_min, z_max = float(z.min()), float(z.max())
     span = max(z_max - z_min, 1e-6)
-    data = (z - z_min) / span
+    data = (z[::-1] - z_min) / span  # MuJoCo's first row is the largest y
     hx, hy = 0.5 * (nx - 1) * grid.dx, 0.5 * (ny - 1) * grid.dy
     base = max(0.05, z_min - z_low)
     name = f"terrain_grid_{index}"
@@ -158,9 +159,7 @@ def terrain_xml(
         mu = scenario.friction * friction_scale
         if level:
             geoms.append(
-                _plane(
-                    "terrain_ground", z=zs[0], slope_y=0.0, bounds=bounds, mu=mu, drop_m=drop_m
-                )
+                _plane("terrain_ground", z=zs[0], slope_y=0.0, bounds=bounds, mu=mu, drop_m=drop_m)
             )
         else:
             floor = bounds.z_low
@@ -217,9 +216,7 @@ def terrain_xml(
                 )
             )
         elif isinstance(feature, HeightGrid):
-            asset, geom = _grid(
-                i, feature, slope_y=slope, z_low=bounds.z_low, mu=mu, drop_m=drop_m
-            )
+            asset, geom = _grid(i, feature, slope_y=slope, z_low=bounds.z_low, mu=mu, drop_m=drop_m)
             assets.append(asset)
             geoms.append(geom)
         else:
@@ -229,9 +226,7 @@ def terrain_xml(
     return TerrainXml(assets="\n".join(assets), geoms="\n".join(geoms), count=len(geoms))
 
 
-def _pad(
-    index: int, step: object, *, z_low: float, friction_scale: float, drop_m: float
-) -> str:
+def _pad(index: int, step: object, *, z_low: float, friction_scale: float, drop_m: float) -> str:
     """A square pad tilted to the step's normal, its top centre at the foothold."""
     from footplan.results.records import StepResult
 

@@ -31,8 +31,8 @@ CAMERA_AZIMUTH_DEG = 125.0
 CAMERA_ELEVATION_DEG = -18.0
 _PROBE = (
     "import mujoco\n"
-    "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1 1 .1\" "
-    "type=\"plane\"/></worldbody></mujoco>')\n"
+    'm = mujoco.MjModel.from_xml_string(\'<mujoco><worldbody><geom size="1 1 .1" '
+    'type="plane"/></worldbody></mujoco>\')\n'
     "r = mujoco.Renderer(m, 16, 16)\n"
     "d = mujoco.MjData(m); mujoco.mj_forward(m, d); r.update_scene(d); r.render()\n"
 )
@@ -87,7 +87,7 @@ def render_video(result: SimulationResult, *, fps: float) -> bytes:
     d = mj.MjData(m)
     try:
         renderer = mj.Renderer(m, HEIGHT, WIDTH)
-    except Exception as err:  # noqa: BLE001 - any OpenGL failure: one clear message
+    except Exception as err:
         raise SimulationSetupError(
             f"the offscreen renderer ({os.environ.get('MUJOCO_GL', 'default')}) failed: {err}",
             location="--video",
@@ -102,7 +102,12 @@ def render_video(result: SimulationResult, *, fps: float) -> bytes:
     with tempfile.TemporaryDirectory(prefix="footplan-video-") as tmp:
         path = Path(tmp) / "walk.mp4"
         writer = iio.get_writer(
-            str(path), fps=fps, codec="libx264", quality=7, macro_block_size=8, ffmpeg_log_level="error"
+            str(path),
+            fps=fps,
+            codec="libx264",
+            quality=7,
+            macro_block_size=8,
+            ffmpeg_log_level="error",
         )
         try:
             for qpos in result.frame_qpos:

@@ -365,9 +365,14 @@ def _figures(plan: Plan, traj: Trajectory, dpi: float) -> str:
 
 
 def report_html(
-    plan: Plan, *, trajectory: Trajectory | None = None, dpi: float = DEFAULT_DPI
+    plan: Plan,
+    *,
+    trajectory: Trajectory | None = None,
+    dpi: float = DEFAULT_DPI,
+    extra_sections: Sequence[str] = (),
 ) -> str:
-    """The report page as a string (see :func:`write_report`)."""
+    """The report page as a string (see :func:`write_report`); ``extra_sections`` (HTML) are
+    appended, e.g. the simulation's (:func:`footplan.sim.report_section.simulation_section`)."""
     traj = trajectory if trajectory is not None else plan.sample(DEFAULT_RATE_HZ)
     metrics = gait_metrics(plan)
     name = html.escape(plan.scenario.name)
@@ -384,6 +389,7 @@ def report_html(
         _metrics(metrics),
         "<h2>Figures</h2>",
         _figures(plan, traj, dpi),
+        *extra_sections,
     ]
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
@@ -403,6 +409,7 @@ def write_report(
     *,
     trajectory: Trajectory | None = None,
     dpi: float = DEFAULT_DPI,
+    extra_sections: Sequence[str] = (),
 ) -> Path:
     """Write ``out_dir/report.html`` atomically and return its path.
 
@@ -417,5 +424,6 @@ def write_report(
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out} exists and is not a directory")
     path = out / REPORT_NAME
-    atomic_write_bytes(path, report_html(plan, trajectory=trajectory, dpi=dpi).encode("utf-8"))
+    page = report_html(plan, trajectory=trajectory, dpi=dpi, extra_sections=extra_sections)
+    atomic_write_bytes(path, page.encode("utf-8"))
     return path
