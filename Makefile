@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: demo test test-quick lint bench clean
+.PHONY: demo test test-quick lint bench bench-sim clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ $(VENV)/.installed-dev: $(BIN)/activate pyproject.toml
 demo: $(VENV)/.installed
 	$(BIN)/footplan plan --out $(OUT)
 	MPLBACKEND=Agg $(BIN)/footplan plot $(OUT) --out $(OUT)/figures
+	@if $(BIN)/python -m pip install --quiet -e '.[sim]'; then \
+		MPLBACKEND=Agg $(BIN)/footplan simulate $(OUT) --out $(OUT) --video \
+		|| echo "demo: the simulation did not run (see the message above); going on"; \
+	else echo "demo: the sim extra (mujoco, imageio) cannot be installed: no simulation"; fi
 	MPLBACKEND=Agg $(BIN)/footplan report $(OUT) --out $(OUT)
 
 test: $(VENV)/.installed-dev
@@ -38,6 +42,9 @@ test-quick: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-fast
 	FOOTPLAN_NUMBA=1 $(BIN)/python benchmarks/bench_plan.py
+
+bench-sim: $(VENV)/.installed-dev
+	MPLBACKEND=Agg $(BIN)/python benchmarks/bench_sim.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +45,8 @@ apex_velocity = 9.0
 
 
 def _mujoco():
+    """MuJoCo, imported as footplan imports it (offscreen EGL unless MUJOCO_GL says otherwise)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
     return pytest.importorskip("mujoco")
 
 

@@ -28,7 +28,7 @@ LEG_MARGIN_M = 0.15
 SIDE_RGBA = {"left": "0.12 0.37 0.75 1", "right": "0.84 0.15 0.16 1"}
 MARKER_RGBA = {"left": "0.12 0.37 0.75 0.6", "right": "0.84 0.15 0.16 0.6"}
 COM_PATH_RGBA = "0.1 0.1 0.1 0.55"
-COM_MARKER_STEP_S = 0.04
+COM_MARKER_STEP_S = 0.08
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -192,7 +192,7 @@ def biped_model(
           cone="elliptic" impratio="10"/>
   <visual>
     <global offwidth="1280" offheight="720"/>
-    <quality shadowsize="1024"/>
+    <quality shadowsize="1024" numslices="12" numstacks="6"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>
   </visual>
   <default>

@@ -58,8 +58,19 @@ def select_backend() -> str:
 
     Raises :class:`SimulationSetupError` when neither EGL nor OSMesa renders."""
     chosen = os.environ.get("MUJOCO_GL")
-    if chosen or "mujoco" in sys.modules:
-        return chosen or "egl"
+    if "mujoco" in sys.modules and sys.modules["mujoco"] is not None:
+        loaded = getattr(sys.modules["mujoco"], "GLContext", None)
+        name = getattr(loaded, "__module__", "").split(".")[-1]
+        if name not in BACKENDS:
+            raise SimulationSetupError(
+                f"MuJoCo was imported before footplan chose an offscreen renderer (it uses "
+                f"{name or 'none'})",
+                location="--video",
+                remedy="set MUJOCO_GL=egl (or osmesa) before MuJoCo is first imported",
+            )
+        return name
+    if chosen:
+        return chosen
     errors = []
     for backend in BACKENDS:
         err = _probe(backend)
