@@ -16,6 +16,9 @@ Every control step, with e = c_ref − c and ė = ċ_ref − ċ (c the whole-bod
   ground, so the foot lands on time;
 * a foot the plan lifts stays loaded while the other foot, due down, has not touched yet (at
   most :data:`MAX_LIFT_OFF_DELAY_S`);
+* through a dual phase the horizontal feedback passes continuously from the CoM PD (load
+  shared equally) to the one-foot LQR (all the load on one foot), weighted by
+  w = 2 max_i f_z,i / Σ f_z − 1 of the planned forces;
 * the trunk's yaw ψ: the stance legs' twist motors (about the leg's axis, which moves no foot)
   give the trunk the moment I_zz (−k_pψ ψ − k_dψ ω_z), held by the feet's torsional grip; a
   swing leg's twist is held at zero by a PD.
@@ -86,6 +89,13 @@ class Command:
     clipped: int
 
 
+def cross3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a × b for 3-vectors (numpy's general ``cross`` costs ten times more per call)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def upright_error(rotation: FloatArray) -> FloatArray:
     """e_R = −½ vee(R − Rᵀ): the rotation vector back to upright (exact for small angles)."""
     d = rotation - rotation.T
@@ -124,14 +134,17 @@ class Controller:
         tilt = -upright_error(state.trunk_rotation)
         omega = state.trunk_angular_velocity
         extra = -self.mass_kg * (g.com_kp * e + g.com_kd * de)
-        if int(loaded.sum()) == 1:  # one point foot: CoM and trunk through one force
+        w = self._one_foot_share(loaded, ref)
+        if w > 0.0:  # on one point foot CoM and trunk share one force: the LQR
             b = self.balance
-            extra[0] = -float(b.sagittal @ np.array([e[0], de[0], tilt[1], omega[1]]))
-            extra[1] = -float(b.lateral @ np.array([e[1], de[1], tilt[0], omega[0]]))
+            lqr_x = -float(b.sagittal @ np.array([e[0], de[0], tilt[1], omega[1]]))
+            lqr_y = -float(b.lateral @ np.array([e[1], de[1], tilt[0], omega[0]]))
+            extra[0] = (1.0 - w) * extra[0] + w * lqr_x
+            extra[1] = (1.0 - w) * extra[1] + w * lqr_y
         net = ref.force[0] + ref.force[1] + extra
         moment = np.zeros(3)
         for i in range(2):
-            moment += np.cross(ref.foot_position[i] - ref.com_position, ref.force[i])
+            moment += cross3(ref.foot_position[i] - ref.com_position, ref.force[i])
         moment += state.trunk_inertia @ (-g.trunk_kp * tilt - g.trunk_kd * omega)
         forces = np.zeros((2, 3))
         clipped = 0
@@ -167,6 +180,20 @@ class Controller:
                 tau[2] = -g.twist_kp * leg.twist_angle - g.twist_kd * leg.twist_rate
             torques[i] = tau
         return Command(torques=torques, forces=forces, loaded=loaded, clipped=clipped)
+
+    @staticmethod
+    def _one_foot_share(loaded: NDArray[np.bool_], ref: ReferenceSample) -> float:
+        """1 on one loaded foot, 0 with the load shared equally, in between as the plan moves
+        the load (so the balance law changes continuously through a dual phase)."""
+        if int(loaded.sum()) == 1:
+            return 1.0
+        if int(loaded.sum()) == 0:
+            return 0.0
+        fz = np.maximum(ref.force[:, 2], 0.0)
+        total = float(fz.sum())
+        if total <= 0.0:
+            return 0.0
+        return float(np.clip(2.0 * fz.max() / total - 1.0, 0.0, 1.0))
 
     def _loaded(self, state: SensedState, ref: ReferenceSample) -> NDArray[np.bool_]:
         """Feet the plan has down and that touch; a foot due up waits for the other to land."""

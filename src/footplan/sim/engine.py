@@ -138,6 +138,9 @@ class _Sim:
         self._full_m = np.zeros((self.m.nv, self.m.nv))
         self._f6 = np.zeros(6)
         self.settings = settings
+        self._dofs = [np.array(self.ids.leg_dofs[s]) for s in range(2)]
+        self._blocks = [np.ix_(self._dofs[s], self._dofs[s]) for s in range(2)]
+        self.trunk_touch = False
 
     # --- state ---------------------------------------------------------------------------
     def foot_jacobian(self, side: int) -> FloatArray:
@@ -205,11 +208,11 @@ class _Sim:
         omega = rot @ d.qvel[3:6]
         inertia = rot @ self.inertia_body @ rot.T
         self.mj.mj_fullM(self.m, d, self._full_m)
-        touch, _ = self.contacts()
+        touch, self.trunk_touch = self.contacts()
         legs = []
         for side in range(2):
             jac = self.foot_jacobian(side)
-            dofs = list(self.ids.leg_dofs[side])
+            dofs = self._dofs[side]
             legs.append(
                 LegState(
                     foot_position=d.xpos[self.ids.foot_bodies[side]].copy(),
@@ -217,7 +220,7 @@ class _Sim:
                     in_contact=bool(touch[side]),
                     jacobian=jac[:, dofs],
                     bias=d.qfrc_bias[dofs].copy(),
-                    mass=self._full_m[np.ix_(dofs, dofs)],
+                    mass=self._full_m[self._blocks[side]],
                     twist_angle=_twist(
                         d.qpos[self.ids.hip_qpos[side] : self.ids.hip_qpos[side] + 4]
                     ),
@@ -374,7 +377,7 @@ def simulate(
             frames.append(sim.d.qpos.copy())
             frame_times.append(t)
         mj.mj_step2(sim.m, sim.d)
-        _, trunk_down = sim.contacts()
+        trunk_down = sim.trunk_touch
         if step % log_every == 0 or step == n_steps:
             true_c, true_v = sim.com()  # the log holds the true state, not the sensed one
             log.add(
