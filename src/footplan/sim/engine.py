@@ -33,7 +33,8 @@ INIT_ITERATIONS = 6
 
 
 def load_mujoco() -> ModuleType:
-    """``import mujoco`` (``MujocoMissing`` → :class:`~footplan.errors.MissingDependencyError`).
+    """``import mujoco``, or :class:`~footplan.errors.MissingDependencyError` (exit 2) naming
+    ``pip install 'footplan[sim]'``.
 
     Offscreen rendering is chosen when MuJoCo is first imported: unless ``MUJOCO_GL`` is set
     it is set to ``egl`` here (:mod:`footplan.sim.video` picks a working one first)."""

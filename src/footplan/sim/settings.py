@@ -65,11 +65,15 @@ class BodySettings:
 
 @dataclass(frozen=True, kw_only=True)
 class ControllerGains:
-    """Feedback gains (``docs/simulation.md`` §2). CoM: ẍ_cmd = ẍ_ref + kp·e + kd·ė (s⁻², s⁻¹);
-    trunk: α_cmd = kp_r·e_R − kd_r·ω (s⁻², s⁻¹); swing foot: p̈_cmd = p̈_ref + kp·e + kd·ė;
-    weights of the force distribution (net force, moment about the CoM, closeness to the
-    planned split); the friction cone the controller keeps its forces in is ``cone_safety`` μ
-    (μ as planned: the controller does not know a scaled friction)."""
+    """Feedback gains (``docs/simulation.md`` §2), per unit mass or inertia. CoM PD (with two
+    feet down, and vertically always): δ = −M (com_kp e + com_kd ė) (s⁻², s⁻¹); trunk moment
+    I (−trunk_kp θ − trunk_kd ω); yaw I_zz (−yaw_kp ψ − yaw_kd ψ̇); a swing leg's twist PD
+    (N·m/rad, N·m·s/rad); swing foot p̈ = p̈_ref + swing_kp e + swing_kd ė; the weights of the
+    force distribution (net force, moment about the CoM, closeness to the planned split); the
+    cone the controller keeps its forces in, ``cone_safety`` μ (μ as planned: the controller
+    does not know a scaled friction), and the least normal force of a loaded foot (N);
+    ``landing_depth_m``: how far below the foothold a landing foot aims. The one-foot LQR is
+    :mod:`footplan.sim.balance`'s."""
 
     com_kp: float = 100.0
     com_kd: float = 20.0
