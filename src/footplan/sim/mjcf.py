@@ -196,7 +196,7 @@ def biped_model(
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>
   </visual>
   <default>
-    <geom solref="0.004 1" solimp="0.95 0.99 0.001"/>
+    <geom solref="0.004 2" solimp="0.95 0.99 0.001"/>
   </default>
   <asset>
     <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.85 0.95" rgb2="0.35 0.45 0.6"
