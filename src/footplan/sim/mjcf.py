@@ -94,6 +94,7 @@ def scene_bounds(plan: Plan, table: ReferenceTable) -> SceneBounds:
 def _leg(side: str, hip: Point, *, settings: SimulationSettings, leg: tuple[float, float]) -> str:
     b = settings.body
     thigh_len, shank_len = 0.45, 0.55
+    tube_len = max(shank_len, leg[1] - thigh_len + 0.05)  # drawn: reaches the outer tube
     i_thigh = b.thigh_mass_kg * thigh_len**2 / 12.0 + b.thigh_mass_kg * 0.04**2 / 4.0
     i_thigh_axial = 0.5 * b.thigh_mass_kg * 0.035**2
     i_shank = b.shank_mass_kg * shank_len**2 / 12.0
@@ -113,7 +114,7 @@ def _leg(side: str, hip: Point, *, settings: SimulationSettings, leg: tuple[floa
                range="{_fmt(*leg)}" armature="0.0005"/>
         <inertial pos="0 0 0.2" mass="{b.shank_mass_kg:.9g}"
                   diaginertia="{_fmt(i_shank, i_shank, i_shank_axial)}"/>
-        <geom name="{side}_shank" type="capsule" fromto="0 0 0 0 0 {shank_len}" size="0.022"
+        <geom name="{side}_shank" type="capsule" fromto="0 0 0 0 0 {tube_len:.6g}" size="0.022"
               rgba="0.75 0.75 0.78 1" contype="0" conaffinity="0"/>
         <body name="{side}_foot">
           <joint name="{side}_ankle_x" type="hinge" axis="1 0 0" {ankle}/>
