@@ -33,6 +33,7 @@ LAYERS = [
     {"io"},
     {"viz"},
     {"sim"},
+    {"viewer"},
     {"cli"},
 ]
 CORE = ["scenario", "terrain", "dynamics", "motion", "contact", "results", "planning", "analysis"]

@@ -15,12 +15,14 @@ world (``io``, ``viz``, ``cli``); this module is the public vocabulary.
 
 from footplan._version import __version__
 from footplan.errors import (
+    AddressError,
     DualSupportTooLongError,
     FootplanDeprecationWarning,
     FootplanError,
     FrictionError,
     InfeasiblePlanError,
     Interval,
+    KinkedSurfaceError,
     LateralPlacementError,
     LateralSpeedError,
     LegLengthError,
@@ -33,6 +35,7 @@ from footplan.errors import (
     SwingError,
     TerrainClearanceError,
     TransitionError,
+    VerticalLoadError,
 )
 from footplan.io.scenario_file import load_scenario
 from footplan.planning.pipeline import plan
@@ -48,6 +51,7 @@ from footplan.scenario.model import Scenario, StepSpec
 from footplan.scenario.schema import default_scenario, scenario_from_dict
 
 __all__ = [
+    "AddressError",
     "DualSupportResult",
     "DualSupportTooLongError",
     "FootplanDeprecationWarning",
@@ -55,6 +59,7 @@ __all__ = [
     "FrictionError",
     "InfeasiblePlanError",
     "Interval",
+    "KinkedSurfaceError",
     "LateralPlacementError",
     "LateralSpeedError",
     "LegLengthError",
@@ -74,6 +79,7 @@ __all__ = [
     "Trajectory",
     "TransitionError",
     "TransitionResult",
+    "VerticalLoadError",
     "__version__",
     "default_scenario",
     "load_scenario",
