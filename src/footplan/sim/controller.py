@@ -15,7 +15,10 @@ Every control step, with e = c_ref − c and ė = ċ_ref − ċ (c the whole-bod
   foot the plan has landed has not touched yet) the target sinks ``landing_depth_m`` into the
   ground, so the foot lands on time;
 * a foot the plan lifts stays loaded while the other foot, due down, has not touched yet (at
-  most :data:`MAX_LIFT_OFF_DELAY_S`);
+  most :data:`MAX_LIFT_OFF_DELAY_S`); a foot the plan loads with less than
+  :data:`MIN_LOAD_FRACTION` of the weight while the other carries more (the ends of a dual
+  phase) is held on its foothold by its swing PD instead (a lightly loaded foot chatters on
+  and off a soft contact) and its planned force goes to the other;
 * through a dual phase the horizontal feedback passes continuously from the CoM PD (load
   shared equally) to the one-foot LQR (all the load on one foot), weighted by
   w = 2 max_i f_z,i / Σ f_z − 1 of the planned forces;
@@ -41,6 +44,7 @@ from footplan.sim.settings import ControllerGains
 
 FloatArray = NDArray[np.float64]
 MAX_LIFT_OFF_DELAY_S = 0.05
+MIN_LOAD_FRACTION = 0.05  # a foot the plan loads less (of the weight) is held, not loaded
 LANDING_PHASE = 0.8  # the swing fraction after which the target sinks into the ground
 YAW_WEIGHT = 0.0  # yaw is the twist motors' (the forces' moment is left to pitch and roll)
 
@@ -202,7 +206,16 @@ class Controller:
             if self._was_planned[i] and not ref.contact[i]:
                 self._planned_off[i] = t
             self._was_planned[i] = bool(ref.contact[i])
-        loaded = np.array([bool(ref.contact[i]) and state.legs[i].in_contact for i in range(2)])
+        light = MIN_LOAD_FRACTION * self.mass_kg * 9.81
+        planned_n = [float(ref.force[i] @ ref.normal[i]) for i in range(2)]
+        loaded = np.array(
+            [
+                bool(ref.contact[i])
+                and state.legs[i].in_contact
+                and (planned_n[i] > light or planned_n[1 - i] <= light)
+                for i in range(2)
+            ]
+        )
         for i in range(2):
             j = 1 - i
             if (
