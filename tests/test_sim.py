@@ -464,17 +464,41 @@ def test_low_friction_is_detected():
     assert m.fell or m.slip_max_m > 0.002
 
 
-@pytest.mark.slow
-def test_a_kinked_surface_tracks_worse_than_a_constant_height(flat_run):
-    """The default plan's CoM surface has kinks (vertical velocity jumps: impulses the planned
-    forces do not contain, ``docs/method.md`` §8); they show up as tracking error."""
+@pytest.fixture(scope="module")
+def default_run():
     _mujoco()
     from footplan.sim.engine import simulate
 
     plan = footplan.plan(footplan.default_scenario())
-    assert plan.diagnostics.vertical_velocity_jumps
-    kinked = simulate(plan, SimulationSettings()).metrics
-    assert kinked.com_error_max_m > 3.0 * flat_run[1].metrics.com_error_max_m
+    return plan, simulate(plan, SimulationSettings())
+
+
+@pytest.mark.slow
+def test_the_default_walks_its_rough_terrain(default_run):
+    """The built-in default (blended CoM surface, docs/method.md) over the random blocks:
+    within 2 cm, no loaded foot slipping more than 2 mm, no fall."""
+    plan, result = default_run
+    assert not plan.diagnostics.vertical_velocity_jumps
+    m = result.metrics
+    assert not m.fell
+    assert m.sim_time_s == pytest.approx(plan.duration_s, abs=1e-3)
+    assert m.com_error_max_m < 0.02
+    assert m.slip_max_m < 0.002
+
+
+@pytest.mark.slow
+def test_a_kinked_plan_tracks_worse_than_its_blended_twin(default_run):
+    """``examples/paper_kinked.toml`` is the default on the paper's kinked surface
+    (``allow_impulses``): its vertical velocity jumps are impulses the planned forces do not
+    contain, and they show up as tracking error."""
+    from footplan.sim.engine import simulate
+
+    kinked_plan = footplan.plan(footplan.load_scenario(EXAMPLES / "paper_kinked.toml"))
+    assert kinked_plan.diagnostics.vertical_velocity_jumps
+    kinked = simulate(kinked_plan, SimulationSettings()).metrics
+    blended = default_run[1].metrics
+    assert kinked.com_error_max_m > 3.0 * blended.com_error_max_m
+    assert kinked.force_error_rms_n > 2.0 * blended.force_error_rms_n
 
 
 @pytest.mark.slow
