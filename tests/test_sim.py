@@ -325,7 +325,7 @@ def test_the_simulated_ground_is_the_scenarios_lowered_by_the_foot_radius(name):
     got = _ray_heights(xml, xs, ys)
     edges = terrain.x_edges
     away = np.array([np.min(np.abs(edges - x)) > 0.01 if edges.size else True for x in xs])
-    tol = 0.004 if "grid" in name else 1e-6  # triangles against bilinear cells
+    tol = 5e-4 if "grid" in name else 1e-6  # refined triangles against bilinear cells
     assert np.max(np.abs(got - want)[away]) < tol
     drop = model.foot_radius_m * _normal_z(terrain, feet[:, 0], feet[:, 1])
     assert np.max(np.abs(got[: len(feet)] - (feet[:, 2] - drop))) < tol
@@ -476,7 +476,7 @@ def default_run():
 @pytest.mark.slow
 def test_the_default_walks_its_rough_terrain(default_run):
     """The built-in default (blended CoM surface, docs/method.md) over the random blocks:
-    within 2 cm, no loaded foot slipping more than 2 mm, no fall."""
+    within 2 cm, no loaded foot slipping more than 2 mm, no lift-off, no fall."""
     plan, result = default_run
     assert not plan.diagnostics.vertical_velocity_jumps
     m = result.metrics
@@ -484,6 +484,7 @@ def test_the_default_walks_its_rough_terrain(default_run):
     assert m.sim_time_s == pytest.approx(plan.duration_s, abs=1e-3)
     assert m.com_error_max_m < 0.02
     assert m.slip_max_m < 0.002
+    assert m.lift_offs == 0
 
 
 @pytest.mark.slow

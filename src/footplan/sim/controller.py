@@ -167,6 +167,7 @@ class Controller:
                 weight_moment=w_m,
                 weight_plan=g.weight_plan,
                 min_normal_force=g.min_normal_force_n,
+                grip_force_n=g.grip_force_n,
             )
             forces[idx] = share.forces
             clipped = share.clipped

@@ -5,13 +5,16 @@ For feet i with contact points r_i relative to the CoM, forces f_i solve the wei
 squares
 
     min  w_F ‖Σ f_i − F‖² + w_M ‖Σ r_i × f_i − M‖² + w_0 Σ ‖f_i − f_i^plan‖²
+         + w_F Σ (F_g / max(n·f_i^plan, 10 N))² ‖f_t,i‖²
 
 (normal equations, one 3k × 3k solve), so that the net force F (feed-forward plus CoM
 feedback) comes first, the moment M about the CoM (trunk feedback, through the forces'
 tangential parts) second, and the plan's split between the feet (its internal force) settles
-what the two leave free. Each f_i is then kept in its cone: n·f_i ≥ f_min, and a tangential
-part longer than μ'(n·f_i) (μ' = safety · μ) is shortened to that length — the normal part,
-which carries the body, is never cut.
+what the two leave free; the last term keeps tangential force off a foot the plan loads
+lightly (F_g = 50 N: at the ends of a dual phase such a foot was handed tangential forces near
+its cone and lost contact), and costs a fully loaded foot nothing noticeable. Each f_i is then
+kept in its cone: n·f_i ≥ f_min, and a tangential part longer than μ'(n·f_i) (μ' = safety · μ)
+is shortened to that length — the normal part, which carries the body, is never cut.
 """
 
 from __future__ import annotations
@@ -49,14 +52,23 @@ def distribute(
     weight_moment: FloatArray,
     weight_plan: float,
     min_normal_force: float = 0.0,
+    grip_force_n: float = 0.0,
 ) -> Distribution:
     """Forces on k ≥ 1 feet at ``points`` (k × 3, relative to the CoM). ``weight_moment`` is
-    per axis (3,) so that, e.g., yaw can count less than pitch and roll."""
+    per axis (3,) so that, e.g., yaw can count less than pitch and roll. ``grip_force_n`` F_g
+    adds w_F (F_g / max(n·f_i^plan, 10 N))² ‖f_t,i‖²: a foot the plan loads lightly is asked
+    for little tangential force (it would leave its cone), a loaded one barely notices."""
     k = points.shape[0]
     a_f = np.tile(np.eye(3), (1, k))
     a_m = np.hstack([skew(points[i]) for i in range(k)])
     wm = np.asarray(weight_moment, dtype=float)
     lhs = weight_force * a_f.T @ a_f + a_m.T @ (wm[:, None] * a_m) + weight_plan * np.eye(3 * k)
+    if grip_force_n > 0.0:
+        for i in range(k):
+            n = normals[i]
+            load = max(float(planned[i] @ n), 10.0)
+            w_t = weight_force * (grip_force_n / load) ** 2
+            lhs[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] += w_t * (np.eye(3) - np.outer(n, n))
     rhs = weight_force * a_f.T @ net_force + a_m.T @ (wm * moment) + weight_plan * planned.ravel()
     f = np.linalg.solve(lhs, rhs).reshape(k, 3)
     clipped = 0

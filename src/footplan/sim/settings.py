@@ -90,6 +90,7 @@ class ControllerGains:
     weight_plan: float = 1e-4
     cone_safety: float = 0.9
     min_normal_force_n: float = 0.0
+    grip_force_n: float = 50.0
     landing_depth_m: float = 0.004
 
 

@@ -7,8 +7,9 @@ a solid reaching below the base plane, so the union of the solids has the upper 
 * a block (flat top) or a ramp (z₀ + a(x − x₀)) with the slope added — a box whose top face
   lies in the plane z = z_r + a(x − x_r) + s·y: normal n = (−a, −s, 1)/‖·‖, edges along
   v = (0, 1, s)/‖·‖ (so the x edges stay at x₀ and x₁ exactly) and u = v × n;
-* a height grid — a MuJoCo height field with the grid's nodes (s·y added), triangulated
-  (footplan interpolates bilinearly; the two agree at the nodes);
+* a height grid — a MuJoCo height field on the grid's lattice refined 4 times per cell
+  (footplan's bilinear heights, s·y added): triangles within a fraction of a millimetre of the
+  bilinear cells;
 * no terrain — a ground plane when every foothold is level at one height, else a pad (a box
   0.3 m square, tilted to the step's normal) under each foothold above a floor.
 
@@ -35,6 +36,7 @@ if TYPE_CHECKING:
     from footplan.results.records import Plan
 
 PAD_HALF_M = 0.15
+GRID_REFINE = 4  # height-field nodes per grid cell and axis
 GRIP_M = 0.02  # torsional and rolling friction, m: the foot grips like a small sole
 TERRAIN_RGBA = ("0.62 0.58 0.52 1", "0.55 0.52 0.47 1")
 
@@ -118,16 +120,25 @@ def _plane(
 def _grid(
     index: int, grid: HeightGrid, *, slope_y: float, z_low: float, mu: float, drop_m: float
 ) -> tuple[str, str]:
-    """A height field of the grid's nodes: MuJoCo's rows run along y, columns along x, the
-    first row at the largest y; elevations are normalised to [0, 1] and scaled by the span."""
-    heights = grid.array  # (nx, ny), heights[i][j] at x0 + i dx, y0 + j dy
-    nx, ny = heights.shape
-    ys = grid.y0 + grid.dy * np.arange(ny)
-    z = heights.T + slope_y * ys[:, None]  # (ny, nx): row j (y), column i (x)
+    """A height field on the grid's lattice refined :data:`GRID_REFINE` times (footplan's
+    bilinear heights at the finer nodes, s·y added), so that MuJoCo's triangles stay within a
+    fraction of a millimetre of the bilinear cells. MuJoCo's rows run along y, columns along
+    x, the first row at the largest y; elevations are normalised to [0, 1] and scaled."""
+    nx0, ny0 = grid.array.shape
+    nx, ny = (nx0 - 1) * GRID_REFINE + 1, (ny0 - 1) * GRID_REFINE + 1
+    xs = grid.x0 + (grid.dx / GRID_REFINE) * np.arange(nx)
+    ys = grid.y0 + (grid.dy / GRID_REFINE) * np.arange(ny)
+    xx, yy = np.meshgrid(xs, ys)  # (ny, nx): row j (y), column i (x)
+    xx = np.clip(xx, grid.x0 + 1e-9, grid.x_range[1] - 1e-9)  # inside the lattice
+    yy = np.clip(yy, grid.y0 + 1e-9, grid.y0 + (ny0 - 1) * grid.dy - 1e-9)
+    surf = grid.surface(xx.ravel(), yy.ravel())
+    gx, gy = surf.slope_x.reshape(ny, nx), surf.slope_y.reshape(ny, nx) + slope_y
+    # lowered by drop_m along the local normal: r / n_z vertically
+    z = surf.height.reshape(ny, nx) + slope_y * yy - drop_m * np.sqrt(1.0 + gx * gx + gy * gy)
     z_min, z_max = float(z.min()), float(z.max())
     span = max(z_max - z_min, 1e-6)
-    data = (z[::-1] - z_min) / span  # MuJoCo's first row is the largest y
-    hx, hy = 0.5 * (nx - 1) * grid.dx, 0.5 * (ny - 1) * grid.dy
+    data = np.clip((z[::-1] - z_min) / span, 0.0, 1.0) + 0.0  # first row: the largest y
+    hx, hy = 0.5 * (nx0 - 1) * grid.dx, 0.5 * (ny0 - 1) * grid.dy
     base = max(0.05, z_min - z_low)
     name = f"terrain_grid_{index}"
     asset = (
@@ -136,7 +147,7 @@ def _grid(
     )
     geom = (
         f'<geom name="{name}" type="hfield" hfield="{name}" '
-        f'pos="{_fmt(grid.x0 + hx, grid.y0 + hy, z_min - drop_m)}" rgba="{TERRAIN_RGBA[0]}" '
+        f'pos="{_fmt(grid.x0 + hx, grid.y0 + hy, z_min)}" rgba="{TERRAIN_RGBA[0]}" '
         f"{_geom_attrs(mu)}/>"
     )
     return asset, geom
