@@ -59,17 +59,26 @@ def distribute(
     adds w_F (F_g / max(n·f_i^plan, 10 N))² ‖f_t,i‖²: a foot the plan loads lightly is asked
     for little tangential force (it would leave its cone), a loaded one barely notices."""
     k = points.shape[0]
-    a_f = np.tile(np.eye(3), (1, k))
-    a_m = np.hstack([skew(points[i]) for i in range(k)])
     wm = np.asarray(weight_moment, dtype=float)
-    lhs = weight_force * a_f.T @ a_f + a_m.T @ (wm[:, None] * a_m) + weight_plan * np.eye(3 * k)
-    if grip_force_n > 0.0:
-        for i in range(k):
-            n = normals[i]
-            load = max(float(planned[i] @ n), 10.0)
-            w_t = weight_force * (grip_force_n / load) ** 2
-            lhs[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] += w_t * (np.eye(3) - np.outer(n, n))
-    rhs = weight_force * a_f.T @ net_force + a_m.T @ (wm * moment) + weight_plan * planned.ravel()
+    skews = [skew(points[i]) for i in range(k)]
+    weighted = [wm[:, None] * s for s in skews]  # W [r_i]×
+    eye = np.eye(3)
+    lhs = np.empty((3 * k, 3 * k))
+    rhs = np.empty(3 * k)
+    for i in range(k):
+        for j in range(k):
+            block = weight_force * eye + skews[i].T @ weighted[j]
+            if i == j:
+                block += weight_plan * eye
+                if grip_force_n > 0.0:
+                    n = normals[i]
+                    load = max(float(planned[i] @ n), 10.0)
+                    w_t = weight_force * (grip_force_n / load) ** 2
+                    block += w_t * (eye - np.outer(n, n))
+            lhs[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = block
+        rhs[3 * i : 3 * i + 3] = (
+            weight_force * net_force + skews[i].T @ (wm * moment) + weight_plan * planned[i]
+        )
     f = np.linalg.solve(lhs, rhs).reshape(k, 3)
     clipped = 0
     for i in range(k):

@@ -8,6 +8,7 @@ t + dt). The contact forces logged at t are the ones the engine solved for that 
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from dataclasses import dataclass
@@ -175,10 +176,11 @@ class _Sim:
         touch = np.zeros(2, dtype=bool)
         trunk = False
         if n:
-            geoms = self.d.contact.geom[:n]
-            for side in range(2):
-                touch[side] = bool(np.any(geoms == self.ids.foot_geoms[side]))
-            trunk = bool(np.any(geoms == self.ids.trunk_geom))
+            left, right = self.ids.foot_geoms
+            for g1, g2 in self.d.contact.geom[:n].tolist():
+                touch[0] |= left in (g1, g2)
+                touch[1] |= right in (g1, g2)
+                trunk |= self.ids.trunk_geom in (g1, g2)
         return touch, trunk
 
     def contact_forces(self) -> FloatArray:
@@ -424,10 +426,11 @@ def _fallen(
     """Why the body has fallen ('' if it has not)."""
     if trunk_down:
         return "the trunk touched the ground"
-    err = float(np.linalg.norm(sim.d.subtree_com[sim.ids.trunk_body] - com_ref))
+    dx, dy, dz = (sim.d.subtree_com[sim.ids.trunk_body] - com_ref).tolist()
+    err = math.sqrt(dx * dx + dy * dy + dz * dz)
     if err > s.fall_com_error_m:
         return f"the CoM was {err:.3f} m from the plan"
-    tilt = float(np.arccos(np.clip(state.trunk_rotation[2, 2], -1.0, 1.0)))
+    tilt = math.acos(min(1.0, max(-1.0, float(state.trunk_rotation[2, 2]))))
     if tilt > s.fall_tilt_rad:
         return f"the trunk tilted {tilt:.2f} rad"
     return ""
