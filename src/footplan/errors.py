@@ -313,3 +313,18 @@ class AddressError(FootplanError):
         super().__init__(message, remedy=remedy)
         self.host = host
         self.port = port
+
+
+class SimulationSetupError(FootplanError):
+    """A simulation cannot be set up as asked (``footplan simulate``): a setting out of range
+    (a friction scale ≤ 0, a push outside the plan's time) or no offscreen renderer for the
+    video. ``location`` names the option. Exit code 2."""
+
+    exit_code = 2
+
+    def __init__(
+        self, message: str, *, location: str | None = None, remedy: str | None = None
+    ) -> None:
+        full = f"{location}: {message}" if location else message
+        super().__init__(full, remedy=remedy)
+        self.location = location

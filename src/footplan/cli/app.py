@@ -226,6 +226,7 @@ def _register_extras() -> None:
 
     register(app)
     register_view(app)
+    __import__("footplan.cli.sim", fromlist=["register"]).register(app)
 
 
 _register_extras()

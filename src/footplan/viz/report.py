@@ -399,8 +399,10 @@ def report_html(
     trajectory: Trajectory | None = None,
     dpi: float = DEFAULT_DPI,
     interactive: bool | None = None,
+    extra_sections: Sequence[str] = (),
 ) -> str:
-    """The report page as a string (see :func:`write_report`)."""
+    """The report page as a string (see :func:`write_report`); ``extra_sections`` (HTML) are
+    appended, e.g. the simulation's (:func:`footplan.sim.report_section.simulation_section`)."""
     traj = trajectory if trajectory is not None else plan.sample(DEFAULT_RATE_HZ)
     metrics = gait_metrics(plan)
     name = html.escape(plan.scenario.name)
@@ -418,6 +420,7 @@ def report_html(
         _interactive(plan, interactive),
         "<h2>Figures</h2>",
         _figures(plan, traj, dpi),
+        *extra_sections,
     ]
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
@@ -438,6 +441,7 @@ def write_report(
     trajectory: Trajectory | None = None,
     dpi: float = DEFAULT_DPI,
     interactive: bool | None = None,
+    extra_sections: Sequence[str] = (),
 ) -> Path:
     """Write ``out_dir/report.html`` atomically and return its path.
 
@@ -454,6 +458,12 @@ def write_report(
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out} exists and is not a directory")
     path = out / REPORT_NAME
-    page = report_html(plan, trajectory=trajectory, dpi=dpi, interactive=interactive)
+    page = report_html(
+        plan,
+        trajectory=trajectory,
+        dpi=dpi,
+        interactive=interactive,
+        extra_sections=extra_sections,
+    )
     atomic_write_bytes(path, page.encode("utf-8"))
     return path
