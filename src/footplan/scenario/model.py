@@ -88,7 +88,7 @@ class ComSurfaceSettings:
     min_clearance: float = 0.3
     blend: BlendSetting = "auto"
     min_load: float = 0.2
-    max_load: float = 3.0
+    max_load: float = 2.0
     allow_impulses: bool = False
 
     def __post_init__(self) -> None:

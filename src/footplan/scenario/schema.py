@@ -122,7 +122,7 @@ class ComSurfaceModel(_Model):
     min_clearance: float = Field(default=0.3, ge=0.0, le=5.0)
     blend: Any = None  # "auto", a width (m) or a list of widths; checked by _blend
     min_load: float = Field(default=0.2, ge=0.0, lt=1.0)
-    max_load: float = Field(default=3.0, gt=1.0, le=20.0)
+    max_load: float = Field(default=2.0, gt=1.0, le=20.0)
     allow_impulses: bool = False
 
     @field_validator("blend")
