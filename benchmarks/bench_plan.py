@@ -58,6 +58,7 @@ TARGET_MS = 2.0
 DUAL_STEPS = 20
 DUAL_SEED = 2012
 DUAL_TARGET_MS = 10.0
+SMOOTH_TARGET_RATIO = 1.5  # smooth plan / the same plan on the kinked surface (issue 11)
 
 
 def rough_terrain_scenario(n_steps: int, seed: int) -> dict[str, Any]:
@@ -105,7 +106,9 @@ def rough_terrain_scenario(n_steps: int, seed: int) -> dict[str, Any]:
     return {
         "name": f"bench-rough-{n_steps}-seed{seed}",
         "steps": steps,
-        "com_surface": {"points": points},
+        # the paper's kinked surface: the core solve's target was set on it (issue 2); the
+        # smooth surfaces are measured against it in smooth_vs_kinked()
+        "com_surface": {"points": points, "allow_impulses": True},
         # the core benchmark: instant switches; swing feet are not what is measured here
         "dual_support": {"enabled": False},
         "swing": {"max_speed": 50.0},
@@ -324,6 +327,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print()
     dual_and_terrain(repeats)
+    smooth_vs_kinked(repeats)
     print(f"total benchmark wall time {time.perf_counter() - t_start:.1f} s")
     return 0
 
@@ -449,6 +453,48 @@ def dual_and_terrain(repeats: int) -> None:
     print(
         f"  plan + sample at 1 kHz: {t_both:.2f} ms; planning alone {t_dual:.2f} ms "
         f"(ratio {t_both / t_dual:.2f})"
+    )
+    print()
+
+
+def smooth_vs_kinked(repeats: int) -> None:
+    """The default smooth surfaces (blended corners, issue 11) against the paper's kinked
+    model on the same plan: rough_blocks with dual support, all four alternated in one loop."""
+    from footplan.kernels import compiled
+    from footplan.scenario.generators import rough_blocks
+
+    data = rough_blocks(DUAL_STEPS, DUAL_SEED)
+    smooth = footplan.scenario_from_dict(data)
+    kinked_data = dict(data, com_surface={**data["com_surface"], "allow_impulses": True})
+    kinked = footplan.scenario_from_dict(kinked_data)
+    n = max(10, repeats // 4)
+    fns: list[Callable[[], object]] = [lambda: footplan.plan(smooth), lambda: footplan.plan(kinked)]
+    labels = ["with the kernels"] if compiled("phase_map") is not None else ["numpy only"]
+    if compiled("phase_map") is not None:
+        fns += [without_kernels(fn) for fn in list(fns)]
+        labels.append("numpy only (FOOTPLAN_NUMBA=0)")
+    times = alternate(fns, n)
+    plan_smooth = footplan.plan(smooth)
+    d = plan_smooth.diagnostics
+    widths = [w for w in d.blend_widths if w > 0.0]
+    print(
+        f"smooth vs kinked CoM surface: rough_blocks({DUAL_STEPS}, seed {DUAL_SEED}), dual "
+        f"support; {len(widths)} corners blended {min(widths) * 100:.2f}–{max(widths) * 100:.2f} "
+        f'cm ("auto"), least load {d.min_load:.3f} M·g; {n} rounds alternated'
+    )
+    for i, label in enumerate(labels):
+        t_s = statistics.median(times[2 * i]) * 1e3
+        t_k = statistics.median(times[2 * i + 1]) * 1e3
+        ratio = t_s / t_k
+        verdict = "PASS" if ratio <= SMOOTH_TARGET_RATIO else "FAIL"
+        print(
+            f"  {label}: smooth {t_s:.2f} ms, kinked {t_k:.2f} ms median; ratio {ratio:.2f} "
+            f"(target ≤ {SMOOTH_TARGET_RATIO:g}: {verdict})"
+        )
+    runs = [footplan.plan(smooth).diagnostics.timings_s for _ in range(9)]
+    stages = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    print(
+        "  smooth stages (median ms): " + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in stages.items())
     )
     print()
 

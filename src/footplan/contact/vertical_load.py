@@ -38,6 +38,7 @@ from footplan.motion.stance_table import BlendPanels
 
 FloatArray = NDArray[np.float64]
 TOLERANCE = 1e-9  # of the load, (g + z̈)/g
+REMEDY_MARGIN = 1.05  # the widths a load error suggests: 5 % above the need at the speed found
 
 
 @dataclass(frozen=True)
@@ -84,10 +85,10 @@ def check_vertical_load(
     hi = int(np.argmax(grid))
     worst_low = _Sample(float(grid[lo]), float(kin.time_s[lo]), int(kin.stance_step[lo]))
     worst_high = _Sample(float(grid[hi]), float(kin.time_s[hi]), int(kin.stance_step[hi]))
-    for sample_low, sample_high in _blend_extremes(motion):
-        if sample_low.load < worst_low.load:
+    for sample_low, sample_high in _blend_extremes(motion):  # (they know their blend)
+        if sample_low.load < worst_low.load + TOLERANCE:
             worst_low = sample_low
-        if sample_high.load > worst_high.load:
+        if sample_high.load > worst_high.load - TOLERANCE:
             worst_high = sample_high
     if worst_low.load < min_load - TOLERANCE:
         raise _load_error(motion, worst_low, min_load, low=True)
@@ -242,6 +243,30 @@ def _refine_rows(
     return x_b, f_b
 
 
+def _apex_speed_bound(
+    stance: ExactCurve, seg: Segment, bound: float, g: float, *, low: bool
+) -> float | None:
+    """The apex speed below which the load meets ``bound`` all over the blend ``seg`` in this
+    single-support stance (None if none does): with F(x) = (h − z_f)/H(x) the lines' load and
+    ẋ² = α(x)v² + β(x) along the stance, the load (1 + c ẋ²/g)·F ≥ min_load (concave, c < 0)
+    or ≤ max_load (convex) ⇔ ẋ² ≤ g·(1 − bound/F)/|c| or g·(bound/F − 1)/c; the least v over
+    65 points of the piece, lowered by 0.1 % and rounded down as printed."""
+    lo, hi = max(seg.x_start, stance.x_low), min(seg.x_end, stance.x_high)
+    if not hi > lo:
+        return None
+    c = seg.curvature
+    best = math.inf
+    for x in np.linspace(lo, hi, 65).tolist():
+        h = seg.height(x) - stance.foot_z
+        factor = h / (h - seg.slope_at(x) * (x - stance.foot_x))
+        room = (1.0 - bound / factor) if low else (bound / factor - 1.0)
+        alpha, beta = stance.affine_at(x)
+        best = min(best, (g * room / abs(c) - beta) / alpha)
+    if not best > 0.0:
+        return None
+    return math.floor(math.sqrt(best) * (1.0 - 1e-3) * 1e4) / 1e4
+
+
 def _load_error(
     motion: PlanMotion, worst: _Sample, bound: float, *, low: bool
 ) -> VerticalLoadError:
@@ -257,17 +282,16 @@ def _load_error(
         u, factor = worst.speed_sq, worst.factor
         room = (1.0 - bound / factor) if low else (bound / factor - 1.0)
         if room > 0.0 and u > 0.0:
-            width = delta * u / (g * room)
+            # the width meeting the bound at this speed, with the margin "auto" uses (a wider
+            # blend changes the speed over it a little), rounded up as printed
+            width = math.ceil(REMEDY_MARGIN * delta * u / (g * room) * 1e4) / 1e4
             fixes.append(
-                f"widen the blend at com_surface point {corner} to at least "
-                f"{math.ceil(width * 1e4) / 1e4:.4f} m (com_surface.blend)"
+                f"widen the blend at com_surface point {corner} to at least {width:.4f} m "
+                "(com_surface.blend)"
             )
-            allowed_u = g * room / abs(seg.curvature)
             if worst.stance is not None and not math.isnan(worst.x):
-                alpha, beta = worst.stance.affine_at(worst.x)
-                v_sq = (allowed_u - beta) / alpha
-                if v_sq > 0.0:
-                    v_max = math.floor(math.sqrt(v_sq) * 1e4) / 1e4
+                v_max = _apex_speed_bound(worst.stance, seg, bound, g, low=low)
+                if v_max is not None:
                     fixes.append(
                         f"or lower steps[{worst.step}].apex_velocity below {v_max:.4f} m/s"
                     )

@@ -57,30 +57,31 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         pair = curves[k]
         assert isinstance(pair.forward, ExactCurve) and isinstance(pair.backward, ExactCurve)
         x_sw, reach = switches[k].x, _dual_reach(scenario, k, switches)
-        pivots = _pivots(feet, k, x_i, x_sw, reach)
-        # the curve that carries the CoM there: foot k's before the switch, foot k+1's after,
-        # either near it (the dual phase runs between them)
-        carriers = [
-            c
-            for c, near in (
-                (pair.forward, x_i <= x_sw + reach),
-                (pair.backward, x_i >= x_sw - reach),
-            )
-            if near
-        ]
-        factors = [
-            (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
-            for x_q, z_q in pivots
-            for a in (lines[i - 1][0], lines[i][0])
-        ]
         low = delta < 0.0
-        factor = min(factors) if low else max(factors)
         bound = settings.min_load if low else settings.max_load
-        share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
-        if share <= 0.0:
-            raise _line_load_error(scenario, i, k, factor, bound, low=low)
         width = 0.0
         for _ in range(ROUNDS):
+            # the blend reaches the switch (or the dual phase around it): both curves may
+            # carry the CoM over it, and every pivot between the feet
+            near = reach + 0.5 * width
+            pivots = _pivots(feet, k, x_i, x_sw, near)
+            carriers = [
+                c
+                for c, carries in (
+                    (pair.forward, x_i <= x_sw + near),
+                    (pair.backward, x_i >= x_sw - near),
+                )
+                if carries
+            ]
+            factors = [
+                (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
+                for x_q, z_q in pivots
+                for a in (lines[i - 1][0], lines[i][0])
+            ]
+            factor = min(factors) if low else max(factors)
+            share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
+            if share <= 0.0:
+                raise _line_load_error(scenario, i, k, factor, bound, low=low)
             lo, hi = max(x_i - width / 2, feet[k][0]), min(x_i + width / 2, feet[k + 1][0])
             u = max(c.velocity_at(x) ** 2 for c in carriers for x in (lo, x_i, hi))
             width = MARGIN * abs(delta) * u / (g * share)

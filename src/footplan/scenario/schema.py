@@ -11,7 +11,15 @@ import math
 import warnings
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from footplan.errors import FootplanDeprecationWarning, ScenarioError
 from footplan.scenario.generators import rough_blocks
@@ -141,17 +149,20 @@ class ComSurfaceModel(_Model):
                 raise ValueError(f"{where}a blend width must be within [0, 10] m, not {w!r}")
         return [float(w) for w in v] if isinstance(v, list) else float(v)
 
-    @model_validator(mode="after")
-    def _impulses(self) -> ComSurfaceModel:
-        if self.allow_impulses and self.blend is not None and self.blend != "auto":
-            widths = self.blend if isinstance(self.blend, list) else [self.blend]
+    @field_validator("allow_impulses")
+    @classmethod
+    def _impulses(cls, v: bool, info: ValidationInfo) -> bool:
+        blend = info.data.get("blend")  # (validated before: it is declared first)
+        if v and blend is not None and blend != "auto":
+            widths = blend if isinstance(blend, list) else [blend]
             if any(w > 0.0 for w in widths):
                 raise ValueError(
-                    "allow_impulses keeps the surface's kinks: it needs blend = 0 (or no blend)"
+                    "true keeps the surface's kinks: it needs com_surface.blend = 0 (or no "
+                    "blend); a blended surface has no impulses to allow"
                 )
-        if self.allow_impulses and self.blend == "auto":
-            raise ValueError('allow_impulses keeps the kinks: it cannot go with blend = "auto"')
-        return self
+        if v and blend == "auto":
+            raise ValueError('true keeps the kinks: it cannot go with com_surface.blend = "auto"')
+        return v
 
     def blend_setting(self) -> float | tuple[float, ...] | str:
         """The blend widths as the planner takes them (no blend given: "auto", or 0 — the
@@ -421,7 +432,8 @@ def format_validation_error(err: ValidationError) -> str:
     lines = []
     for e in err.errors(include_url=False):
         msg = e["msg"].removeprefix("Value error, ")
-        lines.append(f"{_field_path(tuple(e['loc']))}: {msg}")
+        # the whole-scenario checks name their own fields (steps[k].x, com_surface.blend, …)
+        lines.append(f"{_field_path(tuple(e['loc']))}: {msg}" if e["loc"] else msg)
     return "\n  ".join(lines)
 
 

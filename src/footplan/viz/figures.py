@@ -17,7 +17,9 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from footplan.dynamics.surface import surface_arrays
 from footplan.viz.plot_data import (
     DEFAULT_RATE_HZ,
     FloatArray,
@@ -45,6 +47,7 @@ RIGHT_COLOUR = "#d62728"
 DUAL_COLOUR = "#7b3294"
 COM_COLOUR = "#111111"
 GROUND_COLOUR = "#b8b0a4"
+BLEND_COLOUR = "#e08a1e"  # the CoM surface's parabolic blends
 SHADE = {"left": "#e1eaf8", "right": "#fae1e1", "dual": "#d9c6e6", "blend": "#d9c6e6"}
 FOOT_LENGTH_M = 0.20
 FOOT_WIDTH_M = 0.08
@@ -375,7 +378,8 @@ def com_paths(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
 
     Side view: the terrain profile under the CoM path when the plan has a terrain, otherwise
     schematic foothold blocks (0.2 m long) at each foothold height; footholds numbered by step;
-    thin grey legs from each foothold to the CoM at its apex; the CoM surface h(x) dashed;
+    thin grey legs from each foothold to the CoM at its apex; the CoM surface h(x) dashed, its
+    blends (the smoothed corners, ``docs/method.md`` §10) orange;
     swing-foot paths when the trajectory has them. Top view: footprints (0.20 × 0.08 m,
     centred on the CoP), the CoM path, the centre of pressure (virtual in dual support).
     """
@@ -431,8 +435,14 @@ def com_paths(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
     hx = np.array(plan.surface.breakpoints_x)
     hz = np.array(plan.surface.breakpoints_z)
     keep = (hx >= x_lo) & (hx <= x_hi)
-    sx = np.concatenate(([x_lo], hx[keep], [x_hi]))
-    ax.plot(sx, np.interp(sx, hx, hz), color="0.55", lw=1.0, ls="--", zorder=2)
+    sx = np.union1d(np.linspace(x_lo, x_hi, 1200), hx[keep])
+    sz = surface_arrays(plan.surface, sx)[0]
+    ax.plot(sx, sz, color="0.55", lw=1.0, ls="--", zorder=2)
+    for blend in plan.surface.blends:  # the parabolic blends of the corners, over the path
+        bx = np.linspace(max(blend.x_start, x_lo), min(blend.x_end, x_hi), 24)
+        if bx[-1] > bx[0]:
+            bz = surface_arrays(plan.surface, bx)[0]
+            ax.plot(bx, bz, color=BLEND_COLOUR, lw=3.4, alpha=0.9, zorder=5)
     for s in plan.steps:
         fx, _, fz = s.foot_position_world
         ax.plot(
@@ -491,6 +501,10 @@ def com_paths(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
         entries.append(("CoM in dual support", {"color": DUAL_COLOUR, "lw": 3.2}))
     entries += [
         ("CoM surface h(x)", {"color": "0.55", "lw": 1.0, "ls": "--"}),
+    ]
+    if plan.surface.blends:
+        entries.append(("its blends (corners smoothed)", {"color": BLEND_COLOUR, "lw": 3.4}))
+    entries += [
         ("leg at apex", {"color": "0.65", "lw": 0.9}),
         ("left foothold (k)", {"color": LEFT_COLOUR, "lw": 4}),
         ("right foothold (k)", {"color": RIGHT_COLOUR, "lw": 4}),
@@ -601,7 +615,9 @@ def time_profiles(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
     """CoM position, velocity and acceleration (rows) of x, y, z (columns) against time.
 
     The background shows the contact schedule: single support on the left foot (blue), on the
-    right foot (red), dual support (purple). Dotted vertical lines mark the apexes.
+    right foot (red), dual support (purple). Dotted vertical lines mark the apexes. On a
+    blended surface ż is continuous and z̈ = h'ẍ + h''ẋ² has its peaks on the blends; on a
+    kinked one (``allow_impulses``) ż jumps at the kinks.
     """
     traj = trajectory_of(plan, trajectory, DEFAULT_RATE_HZ)
     fig = _new_figure(12.0, 8.0)
@@ -645,6 +661,75 @@ def time_profiles(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
         fontsize=9,
     )
     return fig
+
+
+def vertical_load(plan: Plan, trajectory: Trajectory | None = None) -> Figure:
+    """The total vertical ground force as a multiple of the weight, (g + z̈)/g, against time,
+    with its bounds ``com_surface.min_load`` and ``max_load`` (dashed), the times the CoM is on
+    a blend of the CoM surface (orange bands: there z̈ = h'ẍ + h''ẋ² has its curvature part),
+    the least and largest load the plan reports (markers) and, on a kinked surface, every jump
+    of ż (the impulse no finite force gives; ``docs/method.md`` §10)."""
+    traj = trajectory_of(plan, trajectory, DEFAULT_RATE_HZ)
+    sc = plan.scenario
+    fig = _new_figure(11.0, 4.2)
+    ax = fig.subplots()
+    _shade_schedule(ax, plan, traj)
+    t = traj.time_s
+    x = traj.com_position[:, 0]
+    on_blend = np.zeros(t.size, dtype=bool)
+    for blend in plan.surface.blends:
+        on_blend |= (x > blend.x_start) & (x < blend.x_end)
+    for start, end in _true_runs(t, on_blend):
+        ax.axvspan(start, end, color=BLEND_COLOUR, alpha=0.22, lw=0, zorder=1)
+    load = 1.0 + traj.com_acceleration[:, 2] / sc.gravity
+    ax.plot(t, load, color=COM_COLOUR, lw=1.3, zorder=3)
+    bounds = sc.com_surface
+    for value in (bounds.min_load, bounds.max_load):
+        ax.axhline(value, color="#b03030", lw=1.0, ls="--", zorder=2)
+    ax.axhline(1.0, color="0.6", lw=0.7, ls=":", zorder=2)
+    d = plan.diagnostics
+    if math.isfinite(d.min_load):
+        ax.plot([d.min_load_time_s], [d.min_load], "v", color="#b03030", ms=7, zorder=4)
+        ax.plot([d.max_load_time_s], [d.max_load], "^", color="#b03030", ms=7, zorder=4)
+    for jump in d.vertical_velocity_jumps:
+        ax.axvline(jump.time_s, color="#7a3fb0", lw=0.8, alpha=0.7, zorder=2)
+    ax.set_xlim(float(t[0]), float(t[-1]))
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("vertical load (g + z̈)/g")
+    ax.grid(True, alpha=0.25)
+    _annotate_steps(ax, plan)
+    what = "vertical ground load"
+    if plan.surface.blends:
+        what += f" — {len(plan.surface.blends)} blends"
+    elif d.vertical_velocity_jumps:
+        what += f" — kinked surface: {len(d.vertical_velocity_jumps)} jumps of ż (impulses)"
+    ax.set_title(_title(plan, what))
+    entries: list[tuple[str, dict[str, Any]]] = [
+        ("(g + z̈)/g", {"color": COM_COLOUR, "lw": 1.3}),
+        ("min_load / max_load", {"color": "#b03030", "lw": 1.0, "ls": "--"}),
+    ]
+    if on_blend.any():
+        entries.append(("CoM on a blend", {"color": BLEND_COLOUR, "lw": 6, "alpha": 0.35}))
+    if d.vertical_velocity_jumps:
+        entries.append(("ż jump at a kink", {"color": "#7a3fb0", "lw": 0.8}))
+    fig.legend(
+        handles=_schedule_patches(plan) + _legend_handles(entries),
+        loc="outside lower center",
+        ncols=4,
+        fontsize=9,
+    )
+    return fig
+
+
+def _true_runs(t: FloatArray, mask: NDArray[np.bool_]) -> list[tuple[float, float]]:
+    """(start, end) times of each run of True in ``mask`` (samples at times ``t``)."""
+    if not mask.any():
+        return []
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+    return [
+        (float(t[a]), float(t[min(b, t.size) - 1]))
+        for a, b in zip(edges[::2], edges[1::2], strict=True)
+    ]
 
 
 def _annotate_steps(ax: Axes, plan: Plan) -> None:
@@ -981,6 +1066,7 @@ FIGURES: dict[str, FigureFunction] = {
     "phase_lateral": lateral_phase_portrait,
     "com_paths": com_paths,
     "time_profiles": time_profiles,
+    "vertical_load": vertical_load,
     "contact_forces": contact_forces,
     "view_3d": view_3d,
 }

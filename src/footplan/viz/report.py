@@ -284,13 +284,40 @@ def _margins(plan: Plan, traj: Trajectory) -> str:
         )
     )
     rows.append(("max lateral CoM speed at an apex", f"{d.max_lateral_apex_speed:.1e} m/s", ""))
+    cs = sc.com_surface
+    if math.isfinite(d.min_load):
+        rows.append(
+            (
+                "least vertical ground load (g + z̈)/g (min_load)",
+                f"{d.min_load:.3f} at t = {d.min_load_time_s:.3f} s, step {d.min_load_step} "
+                f"({cs.min_load:g})",
+                status(d.min_load >= cs.min_load - 1e-9),
+            )
+        )
+        rows.append(
+            (
+                "largest vertical ground load (max_load)",
+                f"{d.max_load:.3f} at t = {d.max_load_time_s:.3f} s, step {d.max_load_step} "
+                f"({cs.max_load:g})",
+                status(d.max_load <= cs.max_load + 1e-9),
+            )
+        )
+    widths = [w for w in d.blend_widths if w > 0.0]
+    rows.append(
+        (
+            "CoM surface corners blended (width range)",
+            f"{len(widths)} of {len(d.blend_widths)}"
+            + (f", {min(widths) * 100:.2f} – {max(widths) * 100:.2f} cm" if widths else ""),
+            "kinks kept: allow_impulses (the paper's model)" if cs.allow_impulses else "",
+        )
+    )
     jumps = d.vertical_velocity_jumps
     jump_max = max((abs(j.jump_vz) for j in jumps), default=0.0)
     rows.append(
         (
             "vertical velocity jumps at surface kinks",
             f"{len(jumps)}, largest |Δż| {jump_max:.4f} m/s",
-            "impulsive vertical force" if jumps else "",
+            '<span class="bad">impulses: not executable</span>' if jumps else "",
         )
     )
     tau = np.abs(traj.internal_force)
