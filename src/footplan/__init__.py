@@ -7,6 +7,7 @@ The method is the prismatic-inverted-pendulum phase-space planner of Zhao & Sent
     scenario = footplan.load_scenario("examples/rough_blocks_random.toml")
     result = footplan.plan(scenario)            # method="exact" | "paper"
     trajectory = result.sample(1000.0)          # 1 kHz CoM, forces and feet
+    pushed = footplan.replan(result, time_s=1.5, com_state=(1.2, 0.75, 0.0, 0.05))
 
 The package is a computing core (``scenario``, ``terrain``, ``dynamics``, ``motion``,
 ``contact``, ``results``, ``planning``, ``analysis``, ``kernels``) and edges that talk to the
@@ -27,8 +28,10 @@ from footplan.errors import (
     LateralSpeedError,
     LegLengthError,
     MissingDependencyError,
+    NotRecoverableError,
     OutputError,
     PendulumHeightError,
+    ReplanInputError,
     ScenarioError,
     SurfaceCoverageError,
     SwingError,
@@ -38,6 +41,7 @@ from footplan.errors import (
 )
 from footplan.io.scenario_file import load_scenario
 from footplan.planning.pipeline import plan
+from footplan.planning.replan import replan
 from footplan.results.records import (
     DualSupportResult,
     Plan,
@@ -63,10 +67,12 @@ __all__ = [
     "LateralSpeedError",
     "LegLengthError",
     "MissingDependencyError",
+    "NotRecoverableError",
     "OutputError",
     "PendulumHeightError",
     "Plan",
     "PlanDiagnostics",
+    "ReplanInputError",
     "Scenario",
     "ScenarioError",
     "StepResult",
@@ -82,5 +88,6 @@ __all__ = [
     "default_scenario",
     "load_scenario",
     "plan",
+    "replan",
     "scenario_from_dict",
 ]

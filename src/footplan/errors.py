@@ -313,3 +313,40 @@ class AddressError(FootplanError):
         super().__init__(message, remedy=remedy)
         self.host = host
         self.port = port
+
+
+class ReplanInputError(ScenarioError):
+    """A replanning request that cannot be taken as given (exit code 2): a time outside the
+    plan or inside a dual-support phase, a measured state with ẋ ≤ 0 or non-finite values, a
+    horizon below 1, an unknown adjustment. ``field`` names the argument (``time_s``,
+    ``com_state``, ``horizon``, ``adjust``, ``plan``)."""
+
+    def __init__(self, message: str, *, field: str, remedy: str | None = None) -> None:
+        super().__init__(message, location=field, remedy=remedy)
+        self.field = field
+
+
+class NotRecoverableError(InfeasiblePlanError):
+    """No adjustment allowed by the replanning request saves the measured state (exit code 1).
+
+    ``reason`` is ``"falls_back"`` (the CoM stops and falls back over the stance foot before
+    it can reach any foothold), ``"no_transition"`` (no next foothold within reach, no apex
+    speed in its exact interval and no dual-phase length joins the measured state to the next
+    apex), ``"lateral"`` (the lateral correction exceeds the step-width bounds even spread
+    over two steps) or ``"infeasible"`` (every recovery allowed fails a check of the plan:
+    vertical load, friction, swing feet, legs). ``capture_point`` is the instantaneous capture
+    point (x, y) of the linear pendulum at the measured state, x + ẋ/ω and y + ẏ/ω
+    (``docs/method.md`` §11), for reference; ``step`` the stance step."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        step: int,
+        reason: str,
+        capture_point: tuple[float, float],
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, step=step, remedy=remedy)
+        self.reason = reason
+        self.capture_point = capture_point

@@ -45,6 +45,10 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "gravity": plan.scenario.gravity,
         "mass": plan.scenario.mass,
         "duration_s": plan.duration_s,
+        "start_time_s": plan.start_time_s,
+        # a plan made by footplan.replan: the measured state it starts from, what it changed
+        "replanned_from": None if plan.replanned_from is None else record_dict(plan.replanned_from),
+        "adjustments": [record_dict(a) for a in plan.adjustments],
         **record_dict(d),
         "steps": [record_dict(s) for s in plan.steps],
         "transitions": [record_dict(t) for t in plan.transitions],

@@ -15,6 +15,7 @@ from footplan.dynamics.surface import ComSurface
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import Phase
 from footplan.motion.swing_path import Swing
+from footplan.results.replanning import Adjustment, ReplanOrigin
 from footplan.results.sampling import sample_motion, sample_times
 from footplan.results.trajectory import Trajectory
 from footplan.scenario.model import Scenario, Side
@@ -147,8 +148,11 @@ class PlanDiagnostics:
 class Plan:
     """A solved plan.
 
-    ``stances[k]`` is the single-support motion over foot k (time relative to apex k);
-    ``motion`` the contact schedule, footholds and swings, which :meth:`sample` evaluates.
+    ``stances[i]`` is the single-support motion over the foot of ``steps[i]`` (time relative
+    to its apex); ``motion`` the contact schedule, footholds and swings, which :meth:`sample`
+    evaluates. A plan made by :func:`footplan.replan` starts at ``replanned_from.time_s`` with
+    the stance step (its ``steps`` keep their indices), its first stance's time is relative to
+    that instant, and ``adjustments`` lists what it changed (``docs/method.md`` §11).
     """
 
     scenario: Scenario
@@ -157,6 +161,8 @@ class Plan:
     diagnostics: PlanDiagnostics
     motion: PlanMotion = field(repr=False)
     stances: tuple[StanceMotion, ...] = field(repr=False)
+    replanned_from: ReplanOrigin | None = None
+    adjustments: tuple[Adjustment, ...] = ()
 
     @property
     def surface(self) -> ComSurface:
@@ -176,16 +182,24 @@ class Plan:
 
     @property
     def duration_s(self) -> float:
+        """The time of the last apex (s; absolute, like every time of a plan)."""
         return self.steps[-1].apex_time_s
+
+    @property
+    def start_time_s(self) -> float:
+        """When the plan's motion starts: 0 (apex 0), or the replanning instant."""
+        return self.motion.phases[0].start_time_s
 
     @property
     def method(self) -> str:
         return self.diagnostics.method
 
     def sample(self, rate_hz: float = 1000.0) -> Trajectory:
-        """CoM, forces and feet at ``rate_hz`` from apex 0 to the last apex (included)."""
-        return sample_motion(self.motion, sample_times(self.duration_s, rate_hz), rate_hz)
+        """CoM, forces and feet at ``rate_hz`` from the start (apex 0, or the replanning
+        instant) to the last apex (included)."""
+        times = sample_times(self.duration_s, rate_hz, start_s=self.start_time_s)
+        return sample_motion(self.motion, times, rate_hz)
 
     def sample_times(self, times: Sequence[float] | NDArray[np.float64]) -> Trajectory:
-        """Evaluate the plan at arbitrary times in [0, duration]."""
+        """Evaluate the plan at arbitrary times in [start_time_s, duration_s]."""
         return sample_motion(self.motion, times, 0.0)

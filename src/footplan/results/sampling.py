@@ -19,12 +19,13 @@ from footplan.results.trajectory import Trajectory
 FloatArray = NDArray[np.float64]
 
 
-def sample_times(duration_s: float, rate_hz: float) -> FloatArray:
-    """0, 1/rate, 2/rate, … up to ``duration_s``, which is always the last sample."""
+def sample_times(duration_s: float, rate_hz: float, *, start_s: float = 0.0) -> FloatArray:
+    """``start_s``, ``start_s`` + 1/rate, … up to ``duration_s`` (the end time), which is
+    always the last sample."""
     if not rate_hz > 0.0:
         raise ValueError("rate_hz must be positive")
-    count = int(np.floor(duration_s * rate_hz + 1e-9)) + 1
-    times = np.arange(count) / rate_hz
+    count = int(np.floor((duration_s - start_s) * rate_hz + 1e-9)) + 1
+    times = start_s + np.arange(count) / rate_hz
     if times[-1] < duration_s - 1e-12:
         times = np.append(times, duration_s)
     return times

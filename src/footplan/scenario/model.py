@@ -170,6 +170,18 @@ class LegSettings:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ReplanSettings:
+    """Replanning from a measured state (``docs/method.md`` §11): ``reach`` is the interval
+    (m) of shifts x' − x_{k+1} of the next foothold from its planned x that the ``step_x``
+    adjustment may use; ``min_touchdown_delay_s`` the least time after the measured instant at
+    which an adjusted next foot may take load (the adjustments aim at the planned switch time,
+    or this much later when that has passed)."""
+
+    reach: tuple[float, float] = (-0.2, 0.3)
+    min_touchdown_delay_s: float = 0.02
+
+
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
     """A whole planning request."""
 
@@ -185,6 +197,7 @@ class Scenario:
     terrain: Terrain | None = None
     swing: SwingSettings = field(default_factory=SwingSettings)
     legs: LegSettings = field(default_factory=LegSettings)
+    replan: ReplanSettings = field(default_factory=ReplanSettings)
 
     def friction_of(self, k: int) -> float:
         """μ of step k (its own, else the scenario's; terrain values are filled in when the

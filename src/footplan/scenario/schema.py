@@ -22,6 +22,7 @@ from footplan.scenario.model import (
     DualSupportSettings,
     LateralSettings,
     LegSettings,
+    ReplanSettings,
     Scenario,
     StepSpec,
     SwingSettings,
@@ -317,6 +318,23 @@ class LegsModel(_Model):
         return self
 
 
+class ReplanModel(_Model):
+    reach: tuple[float, float] = (-0.2, 0.3)
+    min_touchdown_delay_s: float = Field(default=0.02, ge=0.0, le=1.0)
+
+    @field_validator("reach")
+    @classmethod
+    def _reach(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not all(math.isfinite(w) and -5.0 <= w <= 5.0 for w in v):
+            raise ValueError(f"reach must be two shifts within [-5, 5] m, not {list(v)}")
+        if not v[0] <= 0.0 <= v[1]:
+            raise ValueError(
+                f"reach = [{v[0]}, {v[1]}] must contain 0 (the planned foothold): "
+                "[shortest shift, longest shift] in m"
+            )
+        return v
+
+
 class ScenarioModel(_Model):
     name: str = "scenario"
     generator: dict[str, Any] | None = None  # provenance of generated files; not used
@@ -331,6 +349,7 @@ class ScenarioModel(_Model):
     terrain: TerrainModel | None = None
     swing: SwingModel = SwingModel()
     legs: LegsModel = LegsModel()
+    replan: ReplanModel = ReplanModel()
 
     _normal = field_validator("normal")(_unit_normal)
 
@@ -404,6 +423,7 @@ class ScenarioModel(_Model):
             terrain=None if self.terrain is None else self.terrain.to_terrain(),
             swing=SwingSettings(**self.swing.model_dump()),
             legs=LegSettings(**self.legs.model_dump()),
+            replan=ReplanSettings(**self.replan.model_dump()),
         )
 
 
