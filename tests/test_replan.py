@@ -54,6 +54,11 @@ def state(plan: footplan.Plan, t: float) -> tuple[float, float, float, float]:
     )
 
 
+def new(result: footplan.Plan) -> list:
+    """The steps a replan planned (from its stance step on; the earlier ones are history)."""
+    return [s for s in result.steps if s.index >= result.replanned_from.step]
+
+
 def pushed(plan: footplan.Plan, t: float, dvx: float, dvy: float = 0.0):
     x, vx, y, vy = state(plan, t)
     return (x, vx + dvx, y, vy + dvy)
@@ -89,7 +94,8 @@ def test_the_unpushed_state_reproduces_the_plan(which, step, fraction):
     t = at(plan, step, fraction)
     result = footplan.replan(plan, time_s=t, com_state=state(plan, t))
     assert result.adjustments == ()
-    assert [s.index for s in result.steps] == list(range(step, len(plan.steps)))
+    assert [s.index for s in result.steps] == list(range(len(plan.steps)))
+    assert result.steps[:step] == plan.steps[:step]  # the history, as the plan had it
     nominal = {s.index: s for s in plan.steps}
     for s in result.steps:
         n = nominal[s.index]
@@ -141,8 +147,8 @@ def test_a_push_matches_an_independent_integration(step, dvx, dvy):
     result = footplan.replan(plan, time_s=t, com_state=com)
     assert result.adjustments == ()
     surface = _reference_surface(plan)
-    a, b = result.steps[0], result.steps[1]
-    tr = result.transitions[0]
+    a, b = new(result)[0], new(result)[1]
+    tr = result.transitions[a.index]
     assert tr.dual_support is not None
     t0, t1 = tr.dual_support.start_time_s, tr.dual_support.end_time_s
     s0 = integrate_smooth(surface, a.foot_position_world, com, t0 - t)
@@ -165,8 +171,8 @@ def test_an_instant_switch_push_matches_the_closed_forms_reference():
     step, t = 3, at(plan, 3, 0.4)
     com = pushed(plan, t, 0.12, -0.04)
     result = footplan.replan(plan, time_s=t, com_state=com)
-    a, b = result.steps[0], result.steps[1]
-    tr = result.transitions[0]
+    a, b = new(result)[0], new(result)[1]
+    tr = result.transitions[a.index]
     points = list(plan.surface.points)
     s0 = integrate(points, a.foot_position_world, com, tr.switch_time_s - t)
     assert s0[0] == pytest.approx(tr.switch_x, abs=1e-9)
@@ -244,8 +250,8 @@ def _agree_after(result: footplan.Plan, step_index: int) -> None:
 def _check_first_transition(plan: footplan.Plan, result: footplan.Plan, t: float, com) -> None:
     """The independent integration of the replanned transition k (dual or instant)."""
     surface = _reference_surface(plan)
-    a, b = result.steps[0], result.steps[1]
-    tr = result.transitions[0]
+    a, b = new(result)[0], new(result)[1]
+    tr = result.transitions[a.index]
     if tr.dual_support is None:
         s1 = integrate_smooth(surface, a.foot_position_world, com, tr.switch_time_s - t)
         t1 = tr.switch_time_s
@@ -292,12 +298,12 @@ def test_step_x_moves_the_next_foothold_within_reach():
     lo, hi = plan.scenario.replan.reach
     assert moved.from_value + lo <= moved.to_value <= moved.from_value + hi
     assert moved.to_value > moved.from_value  # pushed forward: a longer step
-    x, y, z = result.steps[1].foot_position_world
+    x, y, z = new(result)[1].foot_position_world
     assert x == moved.to_value
     assert z == pytest.approx(float(plan.scenario.terrain.height(x, y)), abs=1e-12)
     assert result.scenario.steps[3].x == moved.to_value
     assert outcome(result.adjustments) == "step_x"
-    landing = result.steps[1].contact_start_time_s - t
+    landing = new(result)[1].contact_start_time_s - t
     assert landing >= plan.scenario.replan.min_touchdown_delay_s - 1e-12
     _check_first_transition(plan, result, t, com)
     _agree_after(result, 3)
@@ -310,7 +316,7 @@ def test_apex_velocity_takes_a_speed_inside_its_exact_interval():
     )
     (adj,) = [a for a in result.adjustments if a.kind == "apex_velocity"]
     assert adj.step == 3 and adj.from_value == 0.6 and adj.to_value > 0.6
-    assert result.steps[1].apex_velocity == adj.to_value
+    assert new(result)[1].apex_velocity == adj.to_value
     assert result.scenario.steps[3].apex_velocity == adj.to_value
     _check_first_transition(plan, result, t, com)
     _agree_after(result, 3)
@@ -327,7 +333,7 @@ def test_timing_shortens_the_dual_phase_to_the_longest_that_fits():
     planned = plan.transitions[2].dual_support
     assert adj.from_value == pytest.approx(planned.duration_s, abs=1e-15)
     assert 0.0 < adj.to_value < adj.from_value
-    dual = result.transitions[0].dual_support
+    dual = result.transitions[2].dual_support
     assert dual.duration_s == pytest.approx(adj.to_value, abs=1e-12)
     assert result.scenario.steps[3].dual_support.duration_s == adj.to_value
     assert math.isfinite(result.diagnostics.min_friction_margin)
@@ -419,9 +425,9 @@ def test_the_next_foot_is_re_solved_for_zero_lateral_apex_speed():
     t = at(plan, 2, 0.5)
     result = footplan.replan(plan, time_s=t, com_state=pushed(plan, t, 0.0, 0.06))
     assert result.adjustments == ()
-    for s in result.steps[1:]:
+    for s in new(result)[1:]:
         assert abs(s.apex_com_velocity_y) < 1e-12
-    assert result.steps[1].foot_position_world[1] > plan.steps[3].foot_position_world[1]
+    assert new(result)[1].foot_position_world[1] > plan.steps[3].foot_position_world[1]
 
 
 def test_a_lateral_push_one_step_cannot_absorb_is_spread_over_two():
@@ -432,10 +438,10 @@ def test_a_lateral_push_one_step_cannot_absorb_is_spread_over_two():
     (adj,) = result.adjustments
     assert adj.kind == "step_y" and adj.step == 3
     settings_ = plan.scenario.lateral
-    width = result.steps[1].step_width
+    width = new(result)[1].step_width
     assert width == pytest.approx(settings_.max_step_width, abs=1e-12)
-    assert abs(result.steps[1].apex_com_velocity_y) > 1e-3  # step 3 keeps some ẏ
-    assert abs(result.steps[2].apex_com_velocity_y) < 1e-12  # step 4 takes the rest
+    assert abs(new(result)[1].apex_com_velocity_y) > 1e-3  # step 3 keeps some ẏ
+    assert abs(new(result)[2].apex_com_velocity_y) < 1e-12  # step 4 takes the rest
     assert outcome(result.adjustments) == "lateral spread"
     with pytest.raises(footplan.NotRecoverableError) as err:
         footplan.replan(plan, time_s=t, com_state=com, horizon=1, contacts=False)
@@ -461,12 +467,12 @@ def test_a_horizon_plans_a_prefix_of_the_full_replan(horizon):
     com = pushed(plan, t, 0.05, 0.02)
     full = footplan.replan(plan, time_s=t, com_state=com, contacts=False)
     short = footplan.replan(plan, time_s=t, com_state=com, horizon=horizon, contacts=False)
-    assert [s.index for s in short.steps] == list(range(1, 2 + horizon))
-    assert len(short.transitions) == horizon
+    assert [s.index for s in short.steps] == list(range(2 + horizon))
+    assert [t.from_step for t in short.transitions] == list(range(1 + horizon))
     for a, b in zip(short.steps, full.steps, strict=False):
         assert a.foot_position_world == pytest.approx(b.foot_position_world, abs=1e-13)
         assert a.apex_time_s == pytest.approx(b.apex_time_s, abs=1e-13)
-    assert short.duration_s == pytest.approx(full.steps[horizon].apex_time_s, abs=1e-13)
+    assert short.duration_s == pytest.approx(full.steps[1 + horizon].apex_time_s, abs=1e-13)
     assert short.replanned_from.horizon == horizon
     trajectory = short.sample(500.0)
     assert trajectory.time_s[0] == t and trajectory.time_s[-1] == short.duration_s
@@ -478,7 +484,7 @@ def test_a_replanned_plan_can_be_replanned_again():
     first = footplan.replan(plan, time_s=t1, com_state=pushed(plan, t1, 0.05, 0.02))
     t2 = at(first, 3, 0.7)
     second = footplan.replan(first, time_s=t2, com_state=pushed(first, t2, -0.04, 0.0))
-    assert second.steps[0].index == 3
+    assert new(second)[0].index == 3
     assert second.replanned_from.previous == first.replanned_from
     assert second.replanned_from.time_s == t2
 
@@ -497,7 +503,7 @@ def test_the_plan_records_where_it_was_replanned_from_in_plan_json():
     assert len(data["replanned_from"]["com_state"]) == 4
     assert data["adjustments"][0]["kind"] == "timing"
     assert data["start_time_s"] == t
-    assert [s["index"] for s in data["steps"]] == list(range(2, 8))
+    assert [s["index"] for s in data["steps"]] == list(range(8))
     nominal = json.loads(plan_json(plan))
     assert nominal["replanned_from"] is None and nominal["adjustments"] == []
 
@@ -509,18 +515,18 @@ def test_the_swing_foot_in_the_air_is_re_aimed_without_a_jump():
     t = at(plan, 2, 0.9)
     result = footplan.replan(plan, time_s=t, com_state=pushed(plan, t, 0.3), adjust=("step_x",))
     assert outcome(result.adjustments) == "step_x"
-    side = result.steps[1].side
+    side = new(result)[1].side
     a, b = plan.sample_times([t]), result.sample_times([t])
     name = f"{side}_foot"
     assert np.allclose(getattr(a, name + "_position"), getattr(b, name + "_position"), atol=1e-12)
     assert np.allclose(getattr(a, name + "_velocity"), getattr(b, name + "_velocity"), atol=1e-10)
-    land = result.steps[1].contact_start_time_s
+    land = new(result)[1].contact_start_time_s
     at_land = result.sample_times([land - 1e-9])
     assert np.allclose(
-        getattr(at_land, name + "_position")[0], result.steps[1].foot_position_world, atol=1e-6
+        getattr(at_land, name + "_position")[0], new(result)[1].foot_position_world, atol=1e-6
     )
     swing = next(w for w in result.swings if w.to_step == 3)
-    assert swing.end_position_world == result.steps[1].foot_position_world
+    assert swing.end_position_world == new(result)[1].foot_position_world
     assert swing.min_clearance >= plan.scenario.swing.clearance - 1e-9
     assert swing.peak_speed <= plan.scenario.swing.max_speed
 
@@ -533,11 +539,11 @@ def test_replanning_on_laterally_sloped_terrain_settles_the_footholds():
     t = at(plan, 2, 0.5)
     result = footplan.replan(plan, time_s=t, com_state=pushed(plan, t, 0.0, 0.05), contacts=False)
     terrain = plan.scenario.terrain
-    for s in result.steps[1:]:
+    for s in new(result)[1:]:
         x, y, z = s.foot_position_world
         assert z == pytest.approx(float(terrain.height(x, y)), abs=1e-9)
     assert result.diagnostics.foothold_iterations > 1
-    for s in result.steps[1:]:
+    for s in new(result)[1:]:
         assert abs(s.apex_com_velocity_y) < 1e-8
 
 
@@ -567,9 +573,9 @@ def test_a_replan_keeps_what_it_can_and_says_what_it_changed(step, fraction, dvx
         assert all(math.isfinite(c) for c in err.capture_point)
         return
     assert np.allclose(state(result, t), com, rtol=0, atol=1e-12)
-    assert result.steps[0].foot_position_world == plan.steps[step].foot_position_world
+    assert new(result)[0].foot_position_world == plan.steps[step].foot_position_world
     changed = {(a.kind, a.step) for a in result.adjustments}
-    for s in result.steps[1:]:
+    for s in new(result)[1:]:
         n = plan.steps[s.index]
         if ("step_x", s.index) not in changed:
             assert s.foot_position_world[0] == n.foot_position_world[0]
@@ -577,7 +583,7 @@ def test_a_replan_keeps_what_it_can_and_says_what_it_changed(step, fraction, dvx
             assert s.apex_velocity == n.apex_velocity
         if ("step_y", s.index) not in changed:
             assert abs(s.apex_com_velocity_y) < 1e-10
-    times = [s.apex_time_s for s in result.steps[1:]]
+    times = [s.apex_time_s for s in new(result)[1:]]
     assert all(b > a for a, b in zip([t, *times], times, strict=False))
 
 

@@ -222,10 +222,12 @@ def _root(
 
 def _register_extras() -> None:
     from footplan.cli.figures import register
+    from footplan.cli.replan import register as register_replan
     from footplan.cli.view import register as register_view
 
     register(app)
     register_view(app)
+    register_replan(app)
 
 
 _register_extras()

@@ -2,7 +2,8 @@
 
 plan.json holds results, not the plan object, so the directory also holds the scenario copied
 there as ``scenario.<ext>``; it is re-planned with the method and time step recorded in
-plan.json (a method given explicitly overrides them).
+plan.json (a method given explicitly overrides them), and replanned again with the requests
+its ``replanned_from`` records (:mod:`footplan.io.replan_file`).
 """
 
 from __future__ import annotations
@@ -90,4 +91,9 @@ def load_plan(path: Path, method: str | None = None) -> Plan:
             location="--method",
             remedy=f"use one of {', '.join(METHODS)}",
         )
-    return plan(load_scenario(scenario_path), method=method, time_step=time_step)
+    result = plan(load_scenario(scenario_path), method=method, time_step=time_step)
+    if path.is_dir():  # a directory written by ``footplan replan``: replan it again
+        from footplan.io.replan_file import recorded_origin, replay
+
+        result = replay(result, recorded_origin(path / "plan.json"))
+    return result

@@ -122,6 +122,7 @@ def replan(
         com_state=state,
         horizon=horizon,
         adjust=order,
+        contacts=contacts,
         previous=plan.replanned_from,
     )
     diagnostics = replace(
@@ -141,6 +142,29 @@ def validate(
 ) -> tuple[int, ComState, int, tuple[str, ...]]:
     """(stance step k, the state as floats, steps to plan, the adjustment order), or the one
     :class:`ReplanInputError` naming the field that is wrong."""
+    k, order = check_request(plan, time_s, horizon, adjust)
+    n = len(plan.scenario.steps)
+    state = _state(com_state)
+    surface = plan.surface
+    nxt = [s for s in plan.steps if s.index == k + 1]
+    x_next = nxt[0].foot_position_world[0] if nxt else plan.scenario.steps[k + 1].x
+    if not surface.x_min <= state[0] < x_next:
+        raise ReplanInputError(
+            f"x = {state[0]:.4f} m is not in the single support of step {k}: the replan needs "
+            f"the CoM on the CoM surface (x ≥ {surface.x_min:.4f} m) and behind the next "
+            f"foothold (x < {x_next:.4f} m)",
+            field="com_state",
+            remedy=f"give com_state[0] within [{surface.x_min:.4f}, {x_next:.4f}) m",
+        )
+    steps_ahead = n - 1 - k if horizon is None else min(int(horizon), n - 1 - k)
+    return k, state, steps_ahead, order
+
+
+def check_request(
+    plan: Plan, time_s: Any, horizon: Any, adjust: Any
+) -> tuple[int, tuple[str, ...]]:
+    """(stance step, adjustment order) of a request's plan, time, horizon and adjustments
+    (the state aside), or the one :class:`ReplanInputError` naming the field that is wrong."""
     if plan.method != "exact":
         raise ReplanInputError(
             f"the plan was made with the {plan.method} method; replanning uses the exact "
@@ -184,23 +208,7 @@ def validate(
             field="time_s",
             remedy=f"replan before {single.start_time_s:.4f} s",
         )
-    state = _state(com_state)
-    surface = plan.surface
-    x_next = (
-        next(s for s in plan.steps if s.index == k + 1).foot_position_world[0]
-        if any(s.index == k + 1 for s in plan.steps)
-        else plan.scenario.steps[k + 1].x
-    )
-    if not surface.x_min <= state[0] < x_next:
-        raise ReplanInputError(
-            f"x = {state[0]:.4f} m is not in the single support of step {k}: the replan needs "
-            f"the CoM on the CoM surface (x ≥ {surface.x_min:.4f} m) and behind the next "
-            f"foothold (x < {x_next:.4f} m)",
-            field="com_state",
-            remedy=f"give com_state[0] within [{surface.x_min:.4f}, {x_next:.4f}) m",
-        )
-    steps_ahead = n - 1 - k if horizon is None else min(int(horizon), n - 1 - k)
-    return k, state, steps_ahead, order
+    return k, order
 
 
 def _adjust(adjust: Any) -> tuple[str, ...]:
@@ -501,7 +509,7 @@ def _assemble(
         compute_time_s=0.0,
         timings_s={},
         vertical_velocity_jumps=velocity_jumps(motion),
-        max_lateral_apex_speed=max(abs(s.apex_com_velocity_y) for s in steps[1:]),
+        max_lateral_apex_speed=max(abs(s.apex_com_velocity_y) for s in steps[1:]),  # (new ones)
         min_friction_margin=friction.min_margin,
         leg_length_range=checks.leg_length_range,
         min_com_terrain_clearance=checks.min_com_terrain_clearance,
@@ -513,13 +521,17 @@ def _assemble(
         max_load_time_s=load.max_time_s,
         max_load_step=load.max_step,
     )
+    # the steps before the stance step, and their transitions, as the plan had them: every
+    # step's index stays its position (the motion starts at the measured instant)
+    k = sagittal.first
+    past = [i for i, s in enumerate(plan.steps) if s.index < k]
     return Plan(
         scenario=scenario,
-        steps=steps,
-        transitions=transitions,
+        steps=tuple(plan.steps[i] for i in past) + steps,
+        transitions=tuple(t for t in plan.transitions if t.from_step < k) + transitions,
         diagnostics=diagnostics,
         motion=motion,
-        stances=sagittal.stances,
+        stances=tuple(plan.stances[i] for i in past) + sagittal.stances,
         adjustments=sagittal.adjustments + lateral.adjustments,
     )
 

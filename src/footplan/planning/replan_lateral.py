@@ -12,8 +12,11 @@ state is not recoverable laterally.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from footplan.dynamics.exact_curve import prepare_lateral
 from footplan.dynamics.moving_pivot import fill_node_kinematics
@@ -22,7 +25,6 @@ from footplan.errors import LateralSpeedError, NotRecoverableError
 from footplan.planning.lateral import (
     DualSpeedCheck,
     LateralRule,
-    allowed_y,
     dual_speed_peaks,
     signed_width,
 )
@@ -55,6 +57,103 @@ def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
     return phi[0] * e + phi[1] * ve, phi[2] * e + phi[3] * ve
 
 
+@dataclass
+class _Sweep:
+    """The feet and CoM lateral states of one pass over the steps (the first next foot's y
+    forced, or every y by the rule), before any check."""
+
+    feet: list[float]
+    solved: list[bool]
+    states: list[tuple[float, float]]
+    widths: list[float | None]
+    outs: list[tuple[float, float]]
+    ins: list[tuple[float, float]]
+    rules: list[LateralRule]
+
+
+def _sweep(
+    sagittal: SagittalReplan,
+    given_y: Sequence[float | None],
+    sides: Sequence[Side],
+    foot_y: float,
+    measured: tuple[float, float],
+    first_y: float | None,
+) -> _Sweep:
+    """Every foot's y in turn: ``given_y`` where the scenario gives it, foot k+1 at
+    ``first_y`` when forced, else the rule (ẏ = 0 at its apex, ``docs/method.md`` §7)."""
+    stances, transitions = sagittal.stances, sagittal.transitions
+    out = _Sweep([foot_y], [False], [measured], [None], [], [], [])
+    for i in range(len(stances) - 1):
+        h = transitions[i].handover
+        feet, states = out.feet, out.states
+        e, ve = states[i][0] - feet[i], states[i][1]
+        e_out, ve_out = _apply(stances[i].lateral_transfer(0.0, h.out_time_s), e, ve)
+        y_out = feet[i] + e_out
+        if h.dual is None:
+            a, b, c, d = y_out, 0.0, ve_out, 0.0
+        else:
+            a, b, c, d = h.dual.lateral_end_affine(y_out, ve_out, feet[i])
+        rule = LateralRule(a, b, c, d, stances[i + 1].lateral_transfer(h.in_time_s, 0.0))
+        given = given_y[i + 1]
+        if given is not None:
+            y_next = given
+        elif i == 0 and first_y is not None:
+            y_next = first_y
+        else:
+            y_next = rule.zero_apex_speed_y()
+        y_in, vy_in = a + b * y_next, c + d * y_next
+        e_apex, vy_apex = _apply(rule.phi, y_in - y_next, vy_in)
+        feet.append(y_next)
+        out.solved.append(given is None)
+        out.widths.append(signed_width(sides[i + 1], feet[i], y_next))
+        out.outs.append((y_out, ve_out))
+        out.ins.append((y_in, vy_in))
+        out.rules.append(rule)
+        states.append((y_next + e_apex, vy_apex))
+    return out
+
+
+def _violations(sweep: _Sweep, settings: LateralSettings) -> list[int]:
+    """The positions (in the replan) of the feet outside the width bounds."""
+    return [
+        i
+        for i, w in enumerate(sweep.widths)
+        if w is not None and not settings.min_step_width <= w <= settings.max_step_width
+    ]
+
+
+def _spread(
+    sagittal: SagittalReplan,
+    given_y: Sequence[float | None],
+    sides: Sequence[Side],
+    foot_y: float,
+    measured: tuple[float, float],
+    settings: LateralSettings,
+    rule_sweep: _Sweep,
+) -> tuple[float, float] | None:
+    """(the rule's y of foot k+1, the y closest to it that keeps every later width within
+    bounds), or ``None`` when no y does. Every later foot's y — and so every width — is affine
+    in foot k+1's (the lateral motion is linear), so two passes give the interval in closed
+    form."""
+    y_rule = rule_sweep.feet[1]
+    other = _sweep(sagittal, given_y, sides, foot_y, measured, y_rule + 0.01)
+    lo, hi = -math.inf, math.inf
+    for w0, w1 in zip(rule_sweep.widths[1:], other.widths[1:], strict=True):
+        assert w0 is not None and w1 is not None
+        slope = (w1 - w0) / 0.01
+        a, b = settings.min_step_width - w0, settings.max_step_width - w0
+        if abs(slope) < 1e-12:
+            if not a <= 0.0 <= b:
+                return None
+            continue
+        # min ≤ w0 + slope·(y − y_rule) ≤ max
+        low, high = sorted((a / slope, b / slope))
+        lo, hi = max(lo, y_rule + low), min(hi, y_rule + high)
+    if not lo <= hi:
+        return None
+    return y_rule, min(max(y_rule, lo), hi)
+
+
 def replan_lateral(
     sagittal: SagittalReplan,
     *,
@@ -67,72 +166,67 @@ def replan_lateral(
 ) -> LateralReplan:
     """Solve the feet's y from the measured lateral state (the module docstring); ``sides``
     and ``given_y`` (the scenario's y, ``None``: solved) are those of the replan's steps,
-    ``foot_y`` the stance foot's y. Raises :class:`NotRecoverableError` ("lateral") when the
-    width bounds cannot absorb the correction, :class:`LateralSpeedError` when the lateral
-    speed exceeds ``max_com_speed_y``."""
+    ``foot_y`` the stance foot's y. When the rule leaves a width bound, foot k+1 takes the y
+    nearest the rule's that keeps every width within bounds (the correction spread over two
+    steps: ẏ = 0 again from apex k+2). Raises :class:`NotRecoverableError` ("lateral") when
+    none does, :class:`LateralSpeedError` when the lateral speed exceeds
+    ``max_com_speed_y``."""
     k = sagittal.first
     stances, transitions, origins = sagittal.stances, sagittal.transitions, sagittal.origins_s
     n = len(stances)
     prepare_lateral(stances)  # the transfers over new blend pieces, in one stacked solve
-    feet, solved = [foot_y], [False]
-    states = [(measured[0], measured[1])]
-    widths: list[float | None] = [None]
-    outs: list[tuple[float, float]] = []
-    ins: list[tuple[float, float]] = []
+    sweep = _sweep(sagittal, given_y, sides, foot_y, measured, None)
+    adjustments: list[Adjustment] = []
+    bad = _violations(sweep, settings)
+    if bad:
+        spread = (
+            _spread(sagittal, given_y, sides, foot_y, measured, settings, sweep)
+            if given_y[1] is None and n > 2
+            else None
+        )
+        if spread is None:
+            i = bad[0]
+            raise _lateral_error(
+                k + i,
+                sides[i],
+                sweep.feet[i],
+                sweep.widths[i] or 0.0,
+                sweep.feet[i - 1],
+                settings,
+                capture_point,
+                n,
+            )
+        wanted, held = spread
+        adjustments.append(
+            Adjustment(
+                kind="step_y",
+                step=k + 1,
+                from_value=float(wanted),
+                to_value=float(held),
+                unit=ADJUSTMENT_UNITS["step_y"],
+            )
+        )
+        sweep = _sweep(sagittal, given_y, sides, foot_y, measured, held)
+    feet, states = sweep.feet, sweep.states
     parts: list[tuple[float, float]] = []
     dual_checks: list[tuple[int, DualSpeedCheck]] = []
-    adjustments: list[Adjustment] = []
     peaks: list[tuple[float, float]] = [(0.0, origins[0])] * n
     for i in range(n - 1):
-        j = k + i
         h = transitions[i].handover
         e, ve = states[i][0] - feet[i], states[i][1]
-        e_out, ve_out = _apply(stances[i].lateral_transfer(0.0, h.out_time_s), e, ve)
-        y_out = feet[i] + e_out
-        if h.dual is None:
-            a, b, c, d = y_out, 0.0, ve_out, 0.0
-        else:
-            a, b, c, d = h.dual.lateral_end_affine(y_out, ve_out, feet[i])
-        rule = LateralRule(a, b, c, d, stances[i + 1].lateral_transfer(h.in_time_s, 0.0))
-        given = given_y[i + 1]
-        y_next = rule.zero_apex_speed_y() if given is None else given
-        side = sides[i + 1]
-        width = signed_width(side, feet[i], y_next)
-        if not settings.min_step_width <= width <= settings.max_step_width:
-            spread_now = given is None and i == 0 and n > 2
-            if not spread_now:
-                raise _lateral_error(
-                    j + 1, side, y_next, width, feet[i], settings, adjustments, capture_point, n
-                )
-            allowed = allowed_y(side, feet[i], settings)
-            held = min(max(y_next, allowed.low), allowed.high)
-            adjustments.append(
-                Adjustment(
-                    kind="step_y",
-                    step=j + 1,
-                    from_value=y_next,
-                    to_value=held,
-                    unit=ADJUSTMENT_UNITS["step_y"],
-                )
-            )
-            y_next, width = held, signed_width(side, feet[i], held)
-        y_in, vy_in = a + b * y_next, c + d * y_next
-        e_apex, vy_apex = _apply(rule.phi, y_in - y_next, vy_in)
+        y_in, vy_in = sweep.ins[i]
         peak_out = stances[i].lateral_speed_peak(e, ve, 0.0, h.out_time_s)
-        peak_in = stances[i + 1].lateral_speed_peak(y_in - y_next, vy_in, h.in_time_s, 0.0)
+        peak_in = stances[i + 1].lateral_speed_peak(y_in - feet[i + 1], vy_in, h.in_time_s, 0.0)
         parts.append((peak_out[0], peak_out[1] + origins[i]))
         peaks[i] = max(peaks[i], parts[-1])
         peaks[i + 1] = (peak_in[0], peak_in[1] + origins[i + 1])
         parts.append(peaks[i + 1])
         if h.dual is not None:
+            y_out, ve_out = sweep.outs[i]
             start = origins[i] + h.out_time_s
-            dual_checks.append((i, DualSpeedCheck(start, h.dual, y_out, ve_out, feet[i], y_next)))
-        feet.append(y_next)
-        solved.append(given is None)
-        widths.append(width)
-        outs.append((y_out, ve_out))
-        ins.append((y_in, vy_in))
-        states.append((y_next + e_apex, vy_apex))
+            dual_checks.append(
+                (i, DualSpeedCheck(start, h.dual, y_out, ve_out, feet[i], feet[i + 1]))
+            )
     checks = [c for _, c in dual_checks]
     fill_node_kinematics([(c.motion, *c.key) for c in checks])
     for (i, _), peak in zip(dual_checks, dual_speed_peaks(checks), strict=True):
@@ -155,17 +249,17 @@ def replan_lateral(
     if stances[0].x_low < spec.x <= stances[0].x_high:
         tau = stances[0].time_at(spec.x)
         e0 = measured[0] - foot_y
-        ea, vea, _ = stances[0].lateral_state_at(e0, measured[1], 0.0, [tau])  # type: ignore[arg-type]
+        ea, vea, _ = stances[0].lateral_state_at(e0, measured[1], 0.0, np.array([tau]))
         first_apex = (foot_y + float(ea[0]), float(vea[0]))
     return LateralReplan(
         foot_y=tuple(feet),
-        solved=tuple(solved),
+        solved=tuple(sweep.solved),
         origin_state=tuple(states),
         first_apex_state=first_apex,
-        step_width=tuple(widths),
+        step_width=tuple(sweep.widths),
         peaks=tuple(peaks),
-        out_state=tuple(outs),
-        in_state=tuple(ins),
+        out_state=tuple(sweep.outs),
+        in_state=tuple(sweep.ins),
         adjustments=tuple(adjustments),
     )
 
@@ -177,26 +271,18 @@ def _lateral_error(
     width: float,
     y_prev: float,
     settings: LateralSettings,
-    spread: Sequence[Adjustment],
     capture_point: tuple[float, float],
     n: int,
 ) -> NotRecoverableError:
     bound = "min_step_width" if width < settings.min_step_width else "max_step_width"
     limit = getattr(settings, bound)
-    if spread:
-        how = (
-            f"with step {spread[0].step} held at y = {spread[0].to_value:.4f} m (the rule "
-            f"wanted {spread[0].from_value:.4f} m), step {step}"
-        )
-    elif n <= 2:
-        how = f"planning one step only (horizon 1), step {step}"
-    else:
-        how = f"step {step}"
+    how = "planning one step only (horizon 1), " if n <= 2 else ""
     return NotRecoverableError(
-        f"{how} ({side}) would need y = {y_needed:.4f} m for zero lateral speed at its apex: "
-        f"a step width of {width:.4f} m from the foot at y = {y_prev:.4f} m, "
+        f"{how}step {step} ({side}) would need y = {y_needed:.4f} m for zero lateral speed at "
+        f"its apex: a step width of {width:.4f} m from the foot at y = {y_prev:.4f} m, "
         f"{abs(width - limit):.4f} m {'below' if width < limit else 'above'} lateral.{bound} = "
-        f"{limit:.4f} m; the lateral correction exceeds the width bounds (capture point "
+        f"{limit:.4f} m, and no y of the next foot keeps every later width within bounds: the "
+        f"lateral correction exceeds them even spread over two steps (capture point "
         f"y = {capture_point[1]:.4f} m)",
         step=step - 1,
         reason="lateral",

@@ -150,9 +150,11 @@ class Plan:
 
     ``stances[i]`` is the single-support motion over the foot of ``steps[i]`` (time relative
     to its apex); ``motion`` the contact schedule, footholds and swings, which :meth:`sample`
-    evaluates. A plan made by :func:`footplan.replan` starts at ``replanned_from.time_s`` with
-    the stance step (its ``steps`` keep their indices), its first stance's time is relative to
-    that instant, and ``adjustments`` lists what it changed (``docs/method.md`` §11).
+    evaluates. A plan made by :func:`footplan.replan` starts at ``replanned_from.time_s``
+    during the stance of step ``replanned_from.step``: the steps, transitions and stances
+    before it are the replanned plan's (``steps[i].index == i`` always), that stance's time
+    is relative to the replanning instant, and ``adjustments`` lists what the replan changed
+    (``docs/method.md`` §11).
     """
 
     scenario: Scenario

@@ -21,14 +21,15 @@ ADJUSTMENT_UNITS = {
 class ReplanOrigin:
     """Where a replanned plan starts: the measured CoM ``com_state`` = (x, ẋ, y, ẏ) at
     ``time_s`` (absolute, s) during the single support of ``step``; the request's ``horizon``
-    (None: to the end of the walk) and ``adjust`` order; ``previous`` is the origin of the plan
-    it was replanned from, when that was itself replanned."""
+    (None: to the end of the walk), ``adjust`` order and ``contacts``; ``previous`` is the
+    origin of the plan it was replanned from, when that was itself replanned."""
 
     time_s: float
     step: int
     com_state: ComState
     horizon: int | None
     adjust: tuple[str, ...]
+    contacts: bool = True
     previous: ReplanOrigin | None = None
 
 
