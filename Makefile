@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: demo test test-quick lint bench clean
+.PHONY: demo test test-quick lint bench bench-replan clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -38,6 +38,9 @@ test-quick: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-fast
 	FOOTPLAN_NUMBA=1 $(BIN)/python benchmarks/bench_plan.py
+
+bench-replan: $(VENV)/.installed-fast
+	FOOTPLAN_NUMBA=1 $(BIN)/python benchmarks/bench_replan.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -206,12 +206,30 @@ class BasisCache:
         """The bases solved so far, by segment index (a copy)."""
         return dict(self._bases)
 
+    def adopt(self, bases: dict[int, PivotBasis]) -> None:
+        """Take bases solved for another phase of the same feet, length and surface (a
+        replan reuses its plan's), by segment index."""
+        for index, basis in bases.items():
+            segment = self.surface.segment(index)
+            same = (
+                basis.segment == segment
+                and basis.duration == self.duration
+                and basis.gravity == self.gravity
+                and (basis.height_trailing, basis.height_leading)
+                == _heights(segment, self.trailing, self.leading)
+            )
+            if same:
+                self._bases.setdefault(index, basis)
+
 
 def prepare_caches(caches: Sequence[BasisCache]) -> None:
     """Fill the caches of several transitions with the bases of their likely segments, in one
-    stacked solve (:func:`solve_bases`): the shooting then finds them ready."""
+    stacked solve (:func:`solve_bases`), those not there yet: the shooting then finds them ready."""
     requests = [
-        (c, i, c._job(seg, hk, hk1)) for c in caches for i, seg, hk, hk1 in c.likely_segments()
+        (c, i, c._job(seg, hk, hk1))
+        for c in caches
+        for i, seg, hk, hk1 in c.likely_segments()
+        if i not in c._bases  # (adopted ones stay)
     ]
     bases = solve_bases([job for _, _, job in requests])
     for (cache, index, _), basis in zip(requests, bases, strict=True):

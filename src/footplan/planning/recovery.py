@@ -44,7 +44,7 @@ from footplan.dynamics.exact_curve import (
     build_exact_curves,
     join_exact_curves,
 )
-from footplan.dynamics.pivot_bases import BasisCache, prepare_caches
+from footplan.dynamics.pivot_bases import BasisCache, PivotBasis, prepare_caches
 from footplan.dynamics.surface import ComSurface
 from footplan.errors import (
     DualSupportTooLongError,
@@ -130,15 +130,22 @@ class PlannedStep:
     dual_start_s: float | None = None
 
 
-def planned_steps(plan: Plan) -> dict[int, PlannedStep]:
-    """The reusable parts of ``plan`` by step index: stance curves anchored at their apex,
-    and each transition's hand-over rebuilt from the contact schedule."""
+def planned_steps(plan: Plan, steps: range) -> dict[int, PlannedStep]:
+    """The reusable parts of ``plan`` for ``steps``, by step index: stance curves anchored
+    at their apex, and each transition's hand-over rebuilt from the contact schedule."""
     singles = {ph.step: ph for ph in plan.phases if isinstance(ph, SinglePhase)}
     duals = {ph.step: ph for ph in plan.phases if isinstance(ph, DualPhase)}
-    stances = {s.index: c for s, c in zip(plan.steps, plan.stances, strict=True)}
-    transitions = {t.from_step: t for t in plan.transitions}
+    stances = {
+        s.index: c for s, c in zip(plan.steps, plan.stances, strict=True) if s.index in steps
+    }
+    stances.update(
+        {s.index: c for s, c in zip(plan.steps, plan.stances, strict=True) if s.index == steps.stop}
+    )
+    transitions = {t.from_step: t for t in plan.transitions if t.from_step in steps}
     out: dict[int, PlannedStep] = {}
     for j, curve in stances.items():
+        if j not in steps:
+            continue
         own = curve if isinstance(curve, ExactCurve) and curve.anchor_x == curve.foot_x else None
         h = None
         nxt = stances.get(j + 1)
@@ -189,7 +196,7 @@ class Context:
         self.scenario: Scenario = plan.scenario
         self.gravity = plan.scenario.gravity
         self.measured = measured
-        self.planned = planned_steps(plan)
+        self.planned = planned_steps(plan, range(measured.step, max(original) + 1))
         self.original = original
         self.foot_y = foot_y  # updated as the replan solves them (terrain that varies with y)
         self.planned_y = dict(foot_y)
@@ -405,7 +412,8 @@ def dual_handover(
     switch: Switch,
 ) -> Handover:
     """The dual phase of ``duration`` joining ``curves`` (the shooting of ``docs/method.md``
-    §6, started from the instant ``switch``)."""
+    §6, started from ``switch``); the pivot bases the plan's phase of this transition solved
+    are reused (the same feet, length and surface), the others solved together first."""
     a, b = specs
     cache = BasisCache(
         surface=ctx.surface,
@@ -415,6 +423,15 @@ def dual_handover(
         gravity=ctx.gravity,
         step=step,
     )
+    part = ctx.planned.get(step)
+    if part is not None and part.handover is not None and part.handover.dual is not None:
+        cache.adopt(
+            {
+                p.basis.segment.number: p.basis
+                for p in part.handover.dual.pieces
+                if isinstance(p.basis, PivotBasis)
+            }
+        )
     prepare_caches([cache])
     return solve_dual_transitions([DualJob(curves, switch, cache)])[0]
 
@@ -878,17 +895,17 @@ def not_recoverable(
     failures: Sequence[tuple[tuple[str, ...], InfeasiblePlanError]],
 ) -> NotRecoverableError:
     """No set of adjustments recovers the measured state: each attempt's reason, the capture
-    point, and what would recover it (the apex speed interval, a longer reach). ``reason``
-    follows the plan as planned: ``"lateral"`` when its lateral correction is what failed,
-    ``"no_transition"`` when its transition did, ``"infeasible"`` when a check of the plan
-    did (vertical load, friction, swing, legs)."""
+    point, and what would recover it (the apex speed interval, a longer reach). ``reason`` and
+    remedy follow the attempt with the most adjustments: ``"lateral"`` when its lateral
+    correction is what failed, ``"no_transition"`` when its transition did, ``"infeasible"``
+    when a check of the plan did (vertical load, friction, swing, legs)."""
     m = ctx.measured
     cp = capture_point(ctx, specs[0])
     by_message: dict[str, list[str]] = {}
     for allowed, err in failures:  # attempts that failed alike are named together
         by_message.setdefault(err.message, []).append("+".join(allowed) or "as planned")
     tried = "; ".join(f"{', '.join(names)}: {message}" for message, names in by_message.items())
-    first = failures[0][1]
+    first = failures[-1][1]  # the attempt with the most adjustments says what is left to fix
     if isinstance(first, NotRecoverableError):
         reason = first.reason
     elif isinstance(first, TransitionError | DualSupportTooLongError | TouchdownTooSoonError):

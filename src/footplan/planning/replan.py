@@ -314,8 +314,14 @@ def _plan_specs(plan: Plan, k: int, count: int) -> tuple[dict[int, StepSpec], di
         if j in results:
             r = results[j]
             x, y, z = r.foot_position_world
-            specs[j] = replace(
-                given, x=x, z=z, apex_velocity=r.apex_velocity, normal=r.normal, friction=r.friction
+            specs[j] = StepSpec(  # (a constructor: cheaper than dataclasses.replace)
+                x=x,
+                z=z,
+                apex_velocity=r.apex_velocity,
+                y=given.y,
+                friction=r.friction,
+                normal=r.normal,
+                dual_support=given.dual_support,
             )
             feet[j] = y
         else:
@@ -442,12 +448,17 @@ def _replan_with(
                 for s, m in zip(specs[1:], moved[1:], strict=True)
             ),
         )
-    result = clock.run(
-        "assemble", _assemble, plan, measured, sagittal, lateral, sides, contacts, clock
-    )
-    return replace(
-        result,
-        diagnostics=replace(result.diagnostics, foothold_iterations=iterations),
+    return clock.run(
+        "assemble",
+        _assemble,
+        plan,
+        measured,
+        sagittal,
+        lateral,
+        sides,
+        contacts=contacts,
+        clock=clock,
+        iterations=iterations,
     )
 
 
@@ -485,8 +496,10 @@ def _assemble(
     sagittal: SagittalReplan,
     lateral: LateralReplan,
     sides: tuple[Side, ...],
+    *,
     contacts: bool,
     clock: StageClock,
+    iterations: int,
 ) -> Plan:
     """The replanned plan's records (steps, motion, swings, contact checks, transitions,
     diagnostics), and its scenario with the adjusted steps."""
@@ -520,6 +533,7 @@ def _assemble(
         max_load=load.max_load,
         max_load_time_s=load.max_time_s,
         max_load_step=load.max_step,
+        foothold_iterations=iterations,
     )
     # the steps before the stance step, and their transitions, as the plan had them: every
     # step's index stays its position (the motion starts at the measured instant)
@@ -539,6 +553,8 @@ def _assemble(
 def _adjusted_scenario(scenario: Scenario, sagittal: SagittalReplan) -> Scenario:
     """The scenario with the adjusted next step (x, apex speed; z when it was given; the
     shortened dual phase into it)."""
+    if not sagittal.adjustments:
+        return scenario
     k = sagittal.first
     steps = list(scenario.steps)
     for a in sagittal.adjustments:
