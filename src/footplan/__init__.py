@@ -7,7 +7,7 @@ The method is the prismatic-inverted-pendulum phase-space planner of Zhao & Sent
     scenario = footplan.load_scenario("examples/rough_blocks_random.toml")
     result = footplan.plan(scenario)            # method="exact" | "paper"
     trajectory = result.sample(1000.0)          # 1 kHz CoM, forces and feet
-    pushed = footplan.replan(result, time_s=1.5, com_state=(1.2, 0.75, 0.0, 0.05))
+    pushed = footplan.replan(result, time_s=1.892, com_state=(1.2852, 0.984, 0.016, 0.113))
 
 The package is a computing core (``scenario``, ``terrain``, ``dynamics``, ``motion``,
 ``contact``, ``results``, ``planning``, ``analysis``, ``kernels``) and edges that talk to the

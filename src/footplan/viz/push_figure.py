@@ -138,7 +138,7 @@ def recovery_map_figure(recovery: RecoveryMap) -> Figure:
         for o in row:
             if o.outcome not in names:
                 names.append(o.outcome)
-    colours = [OUTCOME_COLOURS.get(n, "#bdbdbd") for n in names]
+    colours = [outcome_colour(n) for n in names]
     codes = np.array([[names.index(o.outcome) for o in row] for row in recovery.outcomes])
     fig = Figure(figsize=(7.5, 5.5), layout="constrained")
     ax = fig.subplots()
@@ -171,6 +171,16 @@ def recovery_map_figure(recovery: RecoveryMap) -> Figure:
         fontsize=8,
     )
     return fig
+
+
+def outcome_colour(name: str) -> str:
+    """The colour of an outcome; a combination (``timing+lateral spread``) the mean of its
+    parts' colours; grey for anything else."""
+    parts = [OUTCOME_COLOURS[p] for p in name.split("+") if p in OUTCOME_COLOURS]
+    if not parts:
+        return "#bdbdbd"
+    rgb = np.mean([[int(c[i : i + 2], 16) for i in (1, 3, 5)] for c in parts], axis=0)
+    return "#" + "".join(f"{round(float(v)):02x}" for v in rgb)
 
 
 def _edges(centres: np.ndarray) -> np.ndarray:
