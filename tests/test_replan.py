@@ -489,6 +489,23 @@ def test_a_replanned_plan_can_be_replanned_again():
     assert second.replanned_from.time_s == t2
 
 
+def test_a_replan_beyond_a_horizon_plans_what_the_whole_replan_has():
+    """Replanning a one-step replan in its last stance builds the transitions it did not plan
+    from the scenario — dual lengths by the planner's own rule — and agrees with the replan of
+    the whole walk (to the re-shot dual phases' tolerance)."""
+    plan = default_plan()
+    t = at(plan, 2, 0.7)
+    com = pushed(plan, t, 0.05, 0.02)
+    short = footplan.replan(plan, time_s=t, com_state=com, horizon=1)
+    assert [s.index for s in short.steps] == [0, 1, 2, 3]
+    t2 = at(short, 3, 0.5)
+    later = footplan.replan(short, time_s=t2, com_state=state(short, t2))
+    full = footplan.replan(plan, time_s=t, com_state=com)
+    for a, b in zip(new(later), full.steps[3:], strict=True):
+        assert a.apex_time_s == pytest.approx(b.apex_time_s, abs=1e-11)
+        assert a.foot_position_world == pytest.approx(b.foot_position_world, abs=1e-11)
+
+
 def test_the_plan_records_where_it_was_replanned_from_in_plan_json():
     import json
 

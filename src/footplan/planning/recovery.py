@@ -637,7 +637,7 @@ def planned_first_duration(ctx: Context, specs: Sequence[StepSpec]) -> float | N
     part = ctx.planned.get(ctx.measured.step)
     if part is not None and part.handover is not None:
         return planned_duration(ctx, ctx.measured.step, None)
-    return _duration_without_plan(ctx, measured_curve(ctx, specs[0], specs[1].x), specs)
+    return _duration_without_plan(ctx, specs)
 
 
 def replan_sagittal(
@@ -687,23 +687,22 @@ def capture_point(ctx: Context, spec: StepSpec) -> tuple[float, float]:
     return m.x + m.velocity / omega, m.y + m.velocity_y / omega
 
 
-def _duration_without_plan(
-    ctx: Context, forward: ExactCurve, specs: Sequence[StepSpec]
-) -> float | None:
-    """The dual length of transition k when the plan has none recorded (its last step): the
-    scenario's rule on the measured state's step."""
+def _duration_without_plan(ctx: Context, specs: Sequence[StepSpec]) -> float | None:
+    """The dual length of transition k when the plan holds none (it ends at step k): the
+    scenario's rule as the planner applies it — ``duration_s``, else ``fraction`` of the
+    instant-switch step from apex k to apex k+1 at their planned speeds (the length the walk's
+    own plan has)."""
     k = ctx.measured.step
     settings = ctx.scenario.dual_support_of(k)
     if not settings.enabled or settings.model != "dynamic":
         return None
     if settings.duration_s is not None:
         return settings.duration_s
+    a = replace(specs[0], apex_velocity=ctx.scenario.steps[k].apex_velocity)
     b = specs[1]
-    (backward,) = ctx.curves([apex_request(k + 1, b, x_low_of(ctx, specs[0]), b.x)])
-    x = crossing(forward, backward, x_low_of(ctx, specs[0]), b.x)
-    if x is None:
-        return None
-    return settings.fraction * (forward.time_at(x) - backward.time_at(x))
+    forward, backward = ctx.curves([apex_request(k, a, a.x, b.x), apex_request(k + 1, b, a.x, b.x)])
+    switch = find_switch_exact(forward, backward, step=k, next_apex_velocity=b.apex_velocity)
+    return settings.fraction * switch.step_duration_s
 
 
 def _attempt(
