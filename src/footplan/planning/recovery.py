@@ -647,15 +647,21 @@ def replan_sagittal(
     the adjustments ``allowed`` (the module docstring); :class:`NotRecoverableError`
     ("falls_back") when the CoM falls back first, another :class:`InfeasiblePlanError` when
     this set of adjustments does not recover it."""
-    forward = measured_curve(ctx, specs[0], specs[1].x)
+    a, b = specs[0], specs[1]
+    # F and the next foot's backward curve in one build (their blend profiles together)
+    with_next = [apex_request(ctx.measured.step + 1, b, x_low_of(ctx, a), b.x)]
+    forward = measured_curve(ctx, a, b.x, also=with_next)
     return _attempt(ctx, forward, specs, planned_first_duration(ctx, specs), allowed)
 
 
-def measured_curve(ctx: Context, spec: StepSpec, x_high: float) -> ExactCurve:
-    """F: the phase curve of foot k through the measured state, to ``x_high``;
-    :class:`NotRecoverableError` ("falls_back") when the CoM stops on it first."""
+def measured_curve(
+    ctx: Context, spec: StepSpec, x_high: float, *, also: Sequence[CurveRequest] = ()
+) -> ExactCurve:
+    """F: the phase curve of foot k through the measured state, to ``x_high`` (built with the
+    curves ``also``); :class:`NotRecoverableError` ("falls_back") when the CoM stops on it
+    first."""
     try:
-        (curve,) = ctx.curves([forward_request(ctx, spec, x_high)])
+        curve = ctx.curves([forward_request(ctx, spec, x_high), *also])[0]
     except InfeasiblePlanError as err:
         if type(err) is not InfeasiblePlanError:  # a pendulum-height error: not a push
             raise
