@@ -6,7 +6,8 @@ plan. :func:`replan` plans again from that state, as stages:
 1. **validate** — the request (:class:`~footplan.errors.ReplanInputError`, exit 2);
 2. **sagittal** — the new phase curve of foot k through the measured (x, ẋ), its transition
    to step k+1 and, only where an adjusted apex k+1 requires it, the later ones; everything
-   else taken from the plan (:mod:`footplan.planning.recovery`);
+   else taken from the plan (:mod:`footplan.planning.replan_transition`), adjusted when the
+   planned next apex is out of reach (:mod:`footplan.planning.recovery`);
 3. **lateral** — the feet's y from the measured (y, ẏ) (:mod:`footplan.planning.replan_lateral`);
    on terrain whose height varies with y, stages 2–3 repeat until the footholds settle;
 4. **schedule**, **swings**, **contacts**, **assemble** — the plan's records from the measured
@@ -46,13 +47,9 @@ from footplan.planning.lateral import sides as alternate_sides
 from footplan.planning.pipeline import StageClock, check_contacts
 from footplan.planning.recovery import (
     ADJUSTMENTS,
-    Context,
-    Measured,
-    SagittalReplan,
     capture_point,
     escalation,
     not_recoverable,
-    planned_first_duration,
     replan_sagittal,
 )
 from footplan.planning.replan_lateral import LateralReplan, replan_lateral
@@ -61,6 +58,12 @@ from footplan.planning.replan_schedule import (
     replanned_steps,
     replanned_swings,
     transition_results,
+)
+from footplan.planning.replan_transition import (
+    Context,
+    Measured,
+    SagittalReplan,
+    planned_first_duration,
 )
 from footplan.results.records import Plan, PlanDiagnostics
 from footplan.results.replanning import ComState, ReplanOrigin

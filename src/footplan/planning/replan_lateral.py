@@ -28,7 +28,7 @@ from footplan.planning.lateral import (
     dual_speed_peaks,
     signed_width,
 )
-from footplan.planning.recovery import SagittalReplan
+from footplan.planning.replan_transition import SagittalReplan
 from footplan.results.replanning import ADJUSTMENT_UNITS, Adjustment
 from footplan.scenario.model import LateralSettings, Side
 

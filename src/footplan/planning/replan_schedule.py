@@ -26,8 +26,8 @@ from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase, Phase, SinglePhase, quintic_coefficients
 from footplan.motion.swing_path import Swing, lift_bump
 from footplan.motion.swing_retarget import RetargetedSwing
-from footplan.planning.recovery import Measured, SagittalReplan
 from footplan.planning.replan_lateral import LateralReplan
+from footplan.planning.replan_transition import Measured, SagittalReplan
 from footplan.planning.swing import SwingSpec, plan_batch
 from footplan.results.records import DualSupportResult, Plan, StepResult, TransitionResult
 from footplan.scenario.model import Scenario, Side
