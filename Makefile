@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: demo test test-quick lint bench bench-sim clean
+.PHONY: demo test test-quick lint bench bench-sim bench-replan clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -45,6 +45,9 @@ bench: $(VENV)/.installed-fast
 
 bench-sim: $(VENV)/.installed-dev
 	MPLBACKEND=Agg $(BIN)/python benchmarks/bench_sim.py
+
+bench-replan: $(VENV)/.installed-fast
+	FOOTPLAN_NUMBA=1 $(BIN)/python benchmarks/bench_replan.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache .hypothesis

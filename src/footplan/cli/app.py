@@ -222,11 +222,14 @@ def _root(
 
 def _register_extras() -> None:
     from footplan.cli.figures import register
+    from footplan.cli.replan import register as register_replan
+    from footplan.cli.sim import register as register_sim
     from footplan.cli.view import register as register_view
 
     register(app)
     register_view(app)
-    __import__("footplan.cli.sim", fromlist=["register"]).register(app)
+    register_sim(app)
+    register_replan(app)
 
 
 _register_extras()
