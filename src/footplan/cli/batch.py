@@ -126,7 +126,7 @@ def report_section(sweep_dir: Path, *, dpi: float) -> str:
     from footplan.viz.sweep_maps import sweep_section
 
     results = load_results(sweep_dir)
-    return sweep_section(
+    return "<h2>Sweep</h2>\n" + sweep_section(
         results.columns(),
         name=results.name,
         parameters=results.parameters,

@@ -221,9 +221,18 @@ def register(app: typer.Typer) -> None:
         _check_dpi(dpi)
         try:
             _check_out(out)
-            extra = [] if sweep is None else [("Sweep", report_section(sweep, dpi=dpi))]
+            extra = [] if sweep is None else [report_section(sweep, dpi=dpi)]
             result = load_plan(plan_source, method)
-            path = write_report(result, out, dpi=dpi, interactive=interactive, extra_sections=extra)
+            from footplan.sim.report_section import simulation_section  # the simulation's, if any
+
+            sections = [simulation_section(plan_source), *extra]
+            path = write_report(
+                result,
+                out,
+                dpi=dpi,
+                interactive=interactive,
+                extra_sections=[s for s in sections if s],
+            )
         except FootplanError as err:
             raise fail(err) from None
         out_console.print(f"wrote {path}", highlight=False)

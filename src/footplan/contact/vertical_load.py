@@ -25,16 +25,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.blend_pivot import BlendBasis
-from footplan.dynamics.exact_curve import BlendPiece, ExactCurve
-from footplan.dynamics.pivot_bases import load_ratio
+from footplan.dynamics.blend_profile import speed_terms, tangent_heights
+from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
+from footplan.dynamics.exact_curve import ExactCurve
+from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER, load_ratio
 from footplan.dynamics.surface import ComSurface, Segment
 from footplan.errors import VerticalLoadError
 from footplan.motion.kinematics import Kinematics
 from footplan.motion.plan_motion import PlanMotion
-from footplan.motion.schedule import DualPhase, SinglePhase
+from footplan.motion.schedule import DualPhase
+from footplan.motion.stance_table import BlendPanels
 
 FloatArray = NDArray[np.float64]
 TOLERANCE = 1e-9  # of the load, (g + z̈)/g
+REMEDY_MARGIN = 1.05  # the widths a load error suggests: 5 % above the need at the speed found
 
 
 @dataclass(frozen=True)
@@ -81,10 +85,10 @@ def check_vertical_load(
     hi = int(np.argmax(grid))
     worst_low = _Sample(float(grid[lo]), float(kin.time_s[lo]), int(kin.stance_step[lo]))
     worst_high = _Sample(float(grid[hi]), float(kin.time_s[hi]), int(kin.stance_step[hi]))
-    for sample_low, sample_high in _blend_extremes(motion):
-        if sample_low.load < worst_low.load:
+    for sample_low, sample_high in _blend_extremes(motion):  # (they know their blend)
+        if sample_low.load < worst_low.load + TOLERANCE:
             worst_low = sample_low
-        if sample_high.load > worst_high.load:
+        if sample_high.load > worst_high.load - TOLERANCE:
             worst_high = sample_high
     if worst_low.load < min_load - TOLERANCE:
         raise _load_error(motion, worst_low, min_load, low=True)
@@ -101,112 +105,166 @@ def check_vertical_load(
 
 
 def _blend_extremes(motion: PlanMotion) -> list[tuple[_Sample, _Sample]]:
-    """(least, largest) load on every blend crossing of every phase."""
+    """(least, largest) load over the single-support and over the dual-support blend pieces of
+    the plan, each family evaluated for all its pieces at once."""
+    duals = [
+        (ph, p.basis, p.time_start, p.time_end)
+        for ph in motion.phases
+        if isinstance(ph, DualPhase)
+        for p in ph.motion.pieces
+        if isinstance(p.basis, BlendBasis)
+    ]
     out = []
-    surface = motion.surface
-    for ph in motion.phases:
-        if isinstance(ph, SinglePhase) and isinstance(ph.stance, ExactCurve):
-            for piece in ph.stance.pieces:
-                if isinstance(piece, BlendPiece):
-                    out.append(_single_blend(surface, ph, ph.stance, piece, motion.gravity))
-        elif isinstance(ph, DualPhase):
-            for p in ph.motion.pieces:
-                if isinstance(p.basis, BlendBasis):
-                    out.append(_dual_blend(ph, p.basis, (p.time_start, p.time_end)))
+    table = motion.stance_table
+    if table is not None and table.blends is not None:
+        out.append(_single_blends(motion.surface, table.blends, motion.gravity))
+    if duals:
+        out.append(_dual_blends(duals))
     return out
 
 
-def _single_blend(
-    surface: ComSurface, ph: SinglePhase, stance: ExactCurve, piece: BlendPiece, g: float
-) -> tuple[_Sample, _Sample]:
-    """The load over a single-support blend piece as a function of x (explicit): at the
-    profile's nodes inside the piece, the extremes refined by parabolic steps."""
-    seg = surface.segment(piece.segment)
-    dyn = piece.dynamics
-    nodes = piece.profile.x.ravel()
-    inside = nodes[(nodes > piece.x_start) & (nodes < piece.x_end)]
-    xs = np.unique(np.concatenate(([piece.x_start, piece.x_end], inside)))
+def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[_Sample, _Sample]:
+    """The load over the single-support blend pieces, explicit in x: on the nodes of their
+    profiles' panels (clipped to each piece's part), the extremes refined by parabolic steps."""
+    params, geometry, z_f = panels.params, panels.geometry, panels.foot_z
 
-    def load(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        u = dyn.speed_squared(x)
-        h = seg.intercept + seg.slope * x + 0.5 * seg.curvature * (x - seg.x_start) ** 2
-        lam = (g + seg.curvature * u) / dyn.height(x)
-        return lam * (h - stance.foot_z) / g, u, (h - stance.foot_z) / dyn.height(x)
+    def load(x: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
+        par, (x0, slope, intercept, c) = params[:, sel], geometry[:, sel]
+        a, b = speed_terms(par, x)
+        u = a * par[5] + b
+        h = intercept + slope * x + 0.5 * c * (x - x0) ** 2
+        height = tangent_heights(par, x)[0]
+        return (g + c * u) / height * (h - z_f[sel]) / g, u, (h - z_f[sel]) / height
 
-    values = load(xs)[0]
+    xs = np.clip(panels.x, panels.x_range[:, :1], panels.x_range[:, 1:])
+    values = load(xs.T)[0].T
     results = []
     for sign in (1.0, -1.0):  # least, then largest
-        x_best = _refine(functools.partial(_signed, load, sign), xs, sign * values)
-        value, u, factor = (float(a[0]) for a in load(np.array([x_best])))
-        t = ph.apex_time_s + stance.time_at(x_best)
-        results.append(_Sample(value, t, ph.step, seg, u, factor, x_best, stance))
+        x_best, _ = _refine_rows(functools.partial(_signed, load, sign), xs, sign * values)
+        best = int(np.argmin(sign * load(x_best)[0]))
+        value, u, factor = (float(a[best]) for a in load(x_best))
+        ph, stance, piece = panels.pieces[int(panels.piece[best])]
+        x = float(x_best[best])
+        t = ph.apex_time_s + stance.time_at(x)
+        seg = surface.segment(piece.segment)
+        results.append(_Sample(value, t, ph.step, seg, u, factor, x, stance))
     return results[0], results[1]
 
 
-def _dual_blend(
-    ph: DualPhase, basis: BlendBasis, span: tuple[float, float]
+def _dual_blends(
+    pieces: list[tuple[DualPhase, BlendBasis, float, float]],
 ) -> tuple[_Sample, _Sample]:
-    """The load over a dual-support blend piece as a function of time (its collocation
-    solution): at its nodes inside [span], the extremes refined by parabolic steps."""
-    seg = basis.segment
-    motion = ph.motion
-    g = basis.gravity
-    c = seg.curvature
+    """The load over dual-support blend pieces as a function of time (their collocation
+    solutions): at their nodes inside each piece, the extremes refined by parabolic steps."""
+    bases = [b for _, b, _, _ in pieces]
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    lo = np.array([p[2] for p in pieces])
+    hi = np.array([p[3] for p in pieces])
+    xv = np.array([b.sagittal_nodes for b in bases])  # (n, 2, M+1)
+    geometry = np.array(
+        [
+            (b.segment.x_start, b.segment.slope, b.segment.intercept, b.segment.curvature)
+            for b in bases
+        ]
+    ).T
+    motions = [ph.motion for ph, _, _, _ in pieces]
+    feet = np.array([(m.trailing[0], m.leading[0], m.trailing[2], m.leading[2]) for m in motions]).T
+    duration = np.array([m.duration for m in motions])
+    g = np.array([b.gravity for b in bases])
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
 
-    def load(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        x, v = basis.sagittal_at(t)
-        s = load_ratio(t / motion.duration)
-        x_q = motion.trailing[0] + s * (motion.leading[0] - motion.trailing[0])
-        z_q = motion.trailing[2] + s * (motion.leading[2] - motion.trailing[2])
-        h = seg.intercept + seg.slope * x + 0.5 * c * (x - seg.x_start) ** 2
-        slope = seg.slope + c * (x - seg.x_start)
-        height = h - z_q - slope * (x - x_q)
+    def load(t: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
+        w = interpolation_matrix(grid, (t - start[sel]) / span[sel])
+        x = np.einsum("nj,nj->n", w, xv[sel, 0])
+        v = np.einsum("nj,nj->n", w, xv[sel, 1])
+        x0, slope, intercept, c = geometry[:, sel]
+        s = load_ratio(t / duration[sel])
+        x_q = feet[0, sel] + s * (feet[1, sel] - feet[0, sel])
+        z_q = feet[2, sel] + s * (feet[3, sel] - feet[2, sel])
+        h = intercept + slope * x + 0.5 * c * (x - x0) ** 2
+        height = h - z_q - (slope + c * (x - x0)) * (x - x_q)
         u = v * v
-        return (g + c * u) / height * (h - z_q) / g, u, (h - z_q) / height
+        return (g[sel] + c * u) / height * (h - z_q) / g[sel], u, (h - z_q) / height
 
-    nodes = basis.node_times
-    ts = np.unique(np.concatenate((span, nodes[(nodes > span[0]) & (nodes < span[1])])))
-    values = load(ts)[0]
+    ts = np.clip(start[:, None] + span[:, None] * grid.nodes, lo[:, None], hi[:, None])
+    values = load(ts.ravel(), np.repeat(np.arange(len(bases)), grid.nodes.size))[0].reshape(
+        ts.shape
+    )
     results = []
     for sign in (1.0, -1.0):
-        t_best = _refine(functools.partial(_signed, load, sign), ts, sign * values)
-        value, u, factor = (float(a[0]) for a in load(np.array([t_best])))
-        results.append(_Sample(value, ph.start_time_s + t_best, ph.step, seg, u, factor))
+        t_best, _ = _refine_rows(functools.partial(_signed, load, sign), ts, sign * values)
+        best = int(np.argmin(sign * load(t_best)[0]))
+        value, u, factor = (float(a[best]) for a in load(t_best))
+        ph = pieces[best][0]
+        seg = bases[best].segment
+        results.append(
+            _Sample(value, ph.start_time_s + float(t_best[best]), ph.step, seg, u, factor)
+        )
     return results[0], results[1]
 
 
 def _signed(
-    load: Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]],
-    sign: float,
-    at: FloatArray,
+    load: Callable[..., tuple[FloatArray, ...]], sign: float, at: FloatArray, sel: NDArray[np.intp]
 ) -> FloatArray:
-    return np.asarray(sign * load(at)[0])
+    return np.asarray(sign * load(at, sel)[0])
 
 
-def _refine(f: Callable[[FloatArray], FloatArray], xs: FloatArray, values: FloatArray) -> float:
-    """The argmin of f near its least sampled value: two parabolic steps through the sample and
-    its neighbours, kept inside their bracket (the sample itself when no step improves)."""
-    i = int(np.argmin(values))
-    if i == 0 or i == xs.size - 1:
-        return float(xs[i])
-    a, b, c = float(xs[i - 1]), float(xs[i]), float(xs[i + 1])
-    fa, fb, fc = float(values[i - 1]), float(values[i]), float(values[i + 1])
+def _refine_rows(
+    f: Callable[[FloatArray, NDArray[np.intp]], FloatArray], xs: FloatArray, values: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Per row of (``xs``, ``values``) (points in increasing order), the argmin of f near the
+    least sampled value: two parabolic steps through it and its neighbours, kept inside their
+    bracket, each taken only where it lowers f (the sample itself at a row's ends)."""
+    n, k = xs.shape
+    rows = np.arange(n)
+    i = np.argmin(values, axis=1)
+    x_b, f_b = xs[rows, i], values[rows, i]
+    inner = np.flatnonzero((i > 0) & (i < k - 1))
+    if not inner.size:
+        return x_b, f_b
+    a, c = xs[inner, i[inner] - 1], xs[inner, i[inner] + 1]
+    fa, fc = values[inner, i[inner] - 1], values[inner, i[inner] + 1]
+    b, fb = x_b[inner], f_b[inner]
     for _ in range(2):
         den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
-        if den == 0.0:
-            break
-        x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / den
-        if not a < x < c:
-            break
-        fx = float(f(np.array([x]))[0])
-        if fx >= fb:
-            break
-        if x < b:
-            c, fc = b, fb
-        else:
-            a, fa = b, fb
-        b, fb = x, fx
-    return b
+        safe = np.where(den == 0.0, 1.0, den)
+        x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / safe
+        ok = (den != 0.0) & (a < x) & (x < c)
+        x = np.where(ok, x, b)
+        fx = f(x, inner)
+        better = ok & (fx < fb)
+        left = better & (x < b)
+        right = better & (x >= b)
+        c, fc = np.where(left, b, c), np.where(left, fb, fc)
+        a, fa = np.where(right, b, a), np.where(right, fb, fa)
+        b, fb = np.where(better, x, b), np.where(better, fx, fb)
+    x_b[inner], f_b[inner] = b, fb
+    return x_b, f_b
+
+
+def _apex_speed_bound(
+    stance: ExactCurve, seg: Segment, bound: float, g: float, *, low: bool
+) -> float | None:
+    """The apex speed below which the load meets ``bound`` all over the blend ``seg`` in this
+    single-support stance (None if none does): with F(x) = (h − z_f)/H(x) the lines' load and
+    ẋ² = α(x)v² + β(x) along the stance, the load (1 + c ẋ²/g)·F ≥ min_load (concave, c < 0)
+    or ≤ max_load (convex) ⇔ ẋ² ≤ g·(1 − bound/F)/|c| or g·(bound/F − 1)/c; the least v over
+    65 points of the piece, lowered by 0.1 % and rounded down as printed."""
+    lo, hi = max(seg.x_start, stance.x_low), min(seg.x_end, stance.x_high)
+    if not hi > lo:
+        return None
+    c = seg.curvature
+    best = math.inf
+    for x in np.linspace(lo, hi, 65).tolist():
+        h = seg.height(x) - stance.foot_z
+        factor = h / (h - seg.slope_at(x) * (x - stance.foot_x))
+        room = (1.0 - bound / factor) if low else (bound / factor - 1.0)
+        alpha, beta = stance.affine_at(x)
+        best = min(best, (g * room / abs(c) - beta) / alpha)
+    if not best > 0.0:
+        return None
+    return math.floor(math.sqrt(best) * (1.0 - 1e-3) * 1e4) / 1e4
 
 
 def _load_error(
@@ -224,17 +282,16 @@ def _load_error(
         u, factor = worst.speed_sq, worst.factor
         room = (1.0 - bound / factor) if low else (bound / factor - 1.0)
         if room > 0.0 and u > 0.0:
-            width = delta * u / (g * room)
+            # the width meeting the bound at this speed, with the margin "auto" uses (a wider
+            # blend changes the speed over it a little), rounded up as printed
+            width = math.ceil(REMEDY_MARGIN * delta * u / (g * room) * 1e4) / 1e4
             fixes.append(
-                f"widen the blend at com_surface point {corner} to at least "
-                f"{math.ceil(width * 1e4) / 1e4:.4f} m (com_surface.blend)"
+                f"widen the blend at com_surface point {corner} to at least {width:.4f} m "
+                "(com_surface.blend)"
             )
-            allowed_u = g * room / abs(seg.curvature)
             if worst.stance is not None and not math.isnan(worst.x):
-                alpha, beta = worst.stance.affine_at(worst.x)
-                v_sq = (allowed_u - beta) / alpha
-                if v_sq > 0.0:
-                    v_max = math.floor(math.sqrt(v_sq) * 1e4) / 1e4
+                v_max = _apex_speed_bound(worst.stance, seg, bound, g, low=low)
+                if v_max is not None:
                     fixes.append(
                         f"or lower steps[{worst.step}].apex_velocity below {v_max:.4f} m/s"
                     )

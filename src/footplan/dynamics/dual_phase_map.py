@@ -30,7 +30,16 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.dynamics.blend_pivot import BlendBasis, BlendJob, fill_lateral, solve_blends
+from footplan.dynamics.blend_pivot import (
+    LOOKAHEAD,
+    NEWTON_ITERATIONS,
+    STALL_BELOW,
+    STEP_TOLERANCE,
+    BlendBasis,
+    BlendJob,
+    fill_lateral,
+    solve_blends,
+)
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.moving_pivot import (
     Boundary,
@@ -54,8 +63,11 @@ from footplan.kernels import compiled
 
 FloatArray = NDArray[np.float64]
 _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
+_GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
+# the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead
+BLEND_SETTINGS = np.array([NEWTON_ITERATIONS, STEP_TOLERANCE, STALL_BELOW, LOOKAHEAD], dtype=float)
 
 
 class Piece(NamedTuple):
@@ -104,7 +116,6 @@ def phase_map(
         kernel is None
         or not caches
         or any(c.surface is not caches[0].surface for c in caches)  # (a bank: one surface)
-        or caches[0].surface.blends  # the compiled loop knows lines only
     ):
         return phase_map_numpy(caches, x0, v0, record=record)
     if bank is None or bank.caches != list(caches):
@@ -358,54 +369,94 @@ def _advance_blends(
     bases = solve_blends(jobs)
     if record:
         fill_lateral(bases)
+    members = active.tolist()
+    x_b = np.array([job.segment.x_end for job in jobs])
+    xv = np.array([b.sagittal_nodes for b in bases])  # (m, 2, M+1)
+    stays = xv[:, 0, -1] < x_b  # the phase ends on the blend (its time_end is T)
+    t_to = duration[active].copy()
+    leave = np.flatnonzero(~stays)
+    if leave.size:
+        t_to[leave] = _blend_crossings([bases[i] for i in leave.tolist()], x_b[leave], xv[leave])
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    weights = interpolation_matrix(_GRID, (t_to - start) / span)  # (m, M+1)
+    v_at = np.einsum("mn,mn->m", weights, xv[:, 1])
+    lam_at = np.einsum("mn,mn->m", weights, np.array([b.lam_nodes for b in bases]))
+    sens = np.einsum("mrcn,mn->mrc", np.array([b.sensitivity for b in bases]), weights)
+    dstate = _mul(sens.reshape(-1, 4), jac[active])
+    if record:
+        lateral = np.einsum("mkn,mn->mk", np.array([b.stacked for b in bases]), weights)
     out = []
-    for j, job, basis in zip(active.tolist(), jobs, bases, strict=True):
-        x_b = job.segment.x_end
-        stays = bool(basis.sagittal_nodes[0, -1] < x_b)
-        if stays:  # the phase ends on the blend (time_end is T)
-            x_end[j], v_end[j] = basis.sagittal_nodes[0, -1], basis.sagittal_nodes[1, -1]
-            sens = basis.sensitivity[:, :, -1]
-            jac_end[j] = _mul(np.array([sens.ravel()]), jac[j : j + 1])[0]
-            t_to = float(duration[j])
+    for i, j in enumerate(members):
+        if stays[i]:
+            x_end[j], v_end[j] = xv[i, 0, -1], xv[i, 1, -1]
+            jac_end[j] = dstate[i]
         else:
-            t_to = _blend_crossing(basis, x_b, float(t_from[j]))
-            _, v_c = basis.sagittal_at(np.array([t_to]))
-            lam_old = float(basis.lam(np.array([t_to]))[0])
-            sens = basis.sensitivity_at(t_to)
-            dstate = _mul(np.array([sens.ravel()]), jac[j : j + 1])[0]
-            old = None
-            if record:
-                values, rates = basis.at(np.array([t_to]))
-                old = (_quad(values[0]), _quad(rates[0]))
-            out.append(_Crossing(j, t_to, x_b, float(v_c[0]), lam_old, _quad(dstate), old))
+            old = (_quad(lateral[i, :4]), _quad(lateral[i, 4:])) if record else None
+            crossing = _Crossing(
+                j,
+                float(t_to[i]),
+                float(x_b[i]),
+                float(v_at[i]),
+                float(lam_at[i]),
+                _quad(dstate[i]),
+                old,
+            )
+            out.append(crossing)
         if record:
             pieces[j].append(
-                Piece(float(t_from[j]), t_to, seg[j], _quad(coef[j]), boundary[j], basis)
+                Piece(
+                    float(t_from[j]), float(t_to[i]), seg[j], _quad(coef[j]), boundary[j], bases[i]
+                )
             )
-            here = (node_times[j] >= t_from[j]) & ((node_times[j] < t_to) | stays)
-            if here.any():
-                x, v = basis.sagittal_at(node_times[j, here])
-                nodes[j, 0, here], nodes[j, 1, here] = x, v
-                nodes[j, 2, here] = basis.lam(node_times[j, here])
+    if record:
+        here = (node_times[active] >= t_from[active, None]) & (
+            (node_times[active] < t_to[:, None]) | stays[:, None]
+        )
+        w_nodes = _interpolation_rows(node_times[active], start, span)  # (m, N, M+1)
+        values = np.concatenate(
+            (
+                np.einsum("mtn,mrn->mrt", w_nodes, xv),
+                np.einsum("mtn,mn->mt", w_nodes, np.array([b.lam_nodes for b in bases]))[:, None],
+            ),
+            axis=1,
+        )
+        nodes[active] = np.where(here[:, None, :], values, nodes[active])
     return out
 
 
-def _blend_crossing(basis: BlendBasis, x_b: float, t_from: float) -> float:
-    """The time in [t_from, time_end] where the blend solution reaches x_b (it does by its
-    end): the chord of the bracketing node interval, then Newton on the interpolant."""
-    times = basis.node_times
-    x = basis.sagittal_nodes[0]
-    j = int(np.argmax(x >= x_b))
-    lo, hi = (times[j - 1], times[j]) if j > 0 else (times[0], times[0])
-    xa, xb = x[max(j - 1, 0)], x[j]
-    t = lo + (x_b - xa) / (xb - xa) * (hi - lo) if xb != xa else hi
+def _interpolation_rows(times: FloatArray, start: FloatArray, span: FloatArray) -> FloatArray:
+    """(m, N, M+1): row i's interpolation weights at its ``times`` (m, N) on its own grid
+    [start, start + span] (times outside it are not used)."""
+    m, n = times.shape
+    u = np.clip((times - start[:, None]) / span[:, None], 0.0, 1.0)
+    return interpolation_matrix(_GRID, u.ravel()).reshape(m, n, -1)
+
+
+def _blend_crossings(bases: list[BlendBasis], x_b: FloatArray, xv: FloatArray) -> FloatArray:
+    """The times where the blend solutions reach x_b (they do by their ends), all together:
+    the chord of the bracketing node interval, then Newton on the interpolants."""
+    times = np.array([b.node_times for b in bases])
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    x = xv[:, 0]
+    j = np.argmax(x >= x_b[:, None], axis=1)
+    rows = np.arange(len(bases))
+    lo = times[rows, np.maximum(j - 1, 0)]
+    hi = times[rows, j]
+    xa, xb = x[rows, np.maximum(j - 1, 0)], x[rows, j]
+    chord = np.where(xb != xa, (x_b - xa) / np.where(xb != xa, xb - xa, 1.0), 1.0)
+    t = lo + chord * (hi - lo)
+    duration = np.array([b.duration for b in bases])
     for _ in range(CROSSING_ITERATIONS):
-        xt, vt = basis.sagittal_at(np.array([t]))
-        dt = (x_b - float(xt[0])) / float(vt[0]) if vt[0] > 0.0 else 0.0
-        t = min(max(t + dt, lo, t_from), hi)
-        if abs(dt) <= 1e-14 * basis.duration:
+        w = interpolation_matrix(_GRID, (t - start) / span)
+        xt = np.einsum("mn,mn->m", w, x)
+        vt = np.einsum("mn,mn->m", w, xv[:, 1])
+        dt = np.where(vt > 0.0, (x_b - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
+        t = np.clip(t + dt, lo, hi)
+        if np.all(np.abs(dt) <= 1e-14 * duration):
             break
-    return float(t)
+    return np.asarray(t, dtype=float)
 
 
 def _crossings(
@@ -514,17 +565,24 @@ def _phase_map_compiled(
     kernel: Any, bank: BasisBank, start: tuple[FloatArray, FloatArray], *, record: bool
 ) -> PhaseMap:
     """:func:`phase_map` by the compiled loop; segments missing from the caches are solved
-    (with :meth:`BasisCache.get`'s height check) as the loop asks for them."""
+    (with :meth:`BasisCache.get`'s height check) as the loop asks for them; the blend pieces it
+    recorded are wrapped as :class:`BlendBasis` (their lateral solutions solved together)."""
     x0, v0 = start
     n = len(bank.caches)
     x0 = np.ascontiguousarray(x0, dtype=float)
     v0 = np.ascontiguousarray(v0, dtype=float)
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    m = grid.nodes.size
     x_end, v_end, jac, status = np.empty(n), np.empty(n), np.empty((n, 4)), np.empty(n, np.int64)
     count = np.zeros(n, dtype=np.int64)
     p = bank.rows.shape[1] if record else 1  # pieces: at most one per segment
     times, seg = np.empty((n, p, 2)), np.empty((n, p), dtype=np.int64)
     coef, bound = np.empty((n, p, 4)), np.empty((n, p, 16))
+    blend_xv, blend_sens, blend_lam = (
+        np.empty((n, p, 3, m)),
+        np.empty((n, p, 4, m)),
+        np.empty((n, p, m)),
+    )
     nodes = np.full((n, 3, _NODES.size), np.nan)
     todo = np.arange(n)
     while True:
@@ -555,6 +613,15 @@ def _phase_map_compiled(
             coef,
             bound,
             nodes,
+            bank.geometry,
+            bank.feet_z,
+            bank.gravity,
+            grid.diff,
+            grid.diff2,
+            BLEND_SETTINGS,
+            blend_xv,
+            blend_sens,
+            blend_lam,
         )
         todo = todo[status[todo] >= 0]
         if not todo.size:
@@ -564,13 +631,57 @@ def _phase_map_compiled(
         bank.refresh()
     pieces: list[list[Piece]] = [[] for _ in range(n)]
     if record:
-        k = int(count.max())
-        ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
-        cs, bs = coef[:, :k].tolist(), bound[:, :k].tolist()
-        for j, c in enumerate(count.tolist()):
-            pieces[j] = [Piece(ts[j][0][0], ts[j][0][1], ss[j][0], _quad(cs[j][0]), None)]
-            for i in range(1, c):
-                b = bs[j][i]
-                edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
-                pieces[j].append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge))
+        pieces = _compiled_pieces(
+            bank, count, (times, seg, coef, bound), (blend_xv, blend_sens, blend_lam)
+        )
     return PhaseMap(x_end, v_end, jac, pieces, nodes)
+
+
+def _compiled_pieces(
+    bank: BasisBank,
+    count: NDArray[np.int64],
+    recorded: tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray],
+    blends: tuple[FloatArray, FloatArray, FloatArray],
+) -> list[list[Piece]]:
+    """The pieces the compiled loop recorded: blend pieces wrapped as :class:`BlendBasis`
+    (lateral solutions solved together), and the boundaries after a blend completed with its
+    lateral solutions at the crossing."""
+    times, seg, coef, bound = recorded
+    blend_xv, blend_sens, blend_lam = blends
+    surface = bank.caches[0].surface
+    k = int(count.max())
+    ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
+    cs = coef[:, :k].tolist()
+    out: list[list[Piece]] = []
+    wrapped: list[BlendBasis] = []
+    for j, c in enumerate(count.tolist()):
+        cache = bank.caches[j]
+        row: list[Piece] = []
+        for i in range(c):
+            segment = surface.segment(ss[j][i])
+            basis = None
+            if segment.is_blend:
+                basis = BlendBasis(
+                    segment=segment,
+                    duration=cache.duration,
+                    gravity=cache.gravity,
+                    time_start=float(blend_xv[j, i, 2, 0]),
+                    time_end=float(blend_xv[j, i, 2, 1]),
+                    sagittal_nodes=blend_xv[j, i, :2].copy(),
+                    sensitivity=blend_sens[j, i].reshape(2, 2, -1).copy(),
+                    lam_nodes=blend_lam[j, i].copy(),
+                )
+                wrapped.append(basis)
+            row.append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), None, basis))
+        out.append(row)
+    fill_lateral(wrapped)
+    for j, row in enumerate(out):
+        for i in range(1, len(row)):
+            b = bound[j, i].tolist()
+            before = row[i - 1].blend
+            if before is not None:  # the blend's lateral solutions where the CoM left it
+                values, rates = before.at(np.array([row[i].time_from]))
+                b[0:8] = [*values[0].tolist(), *rates[0].tolist()]
+            edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
+            row[i] = row[i]._replace(boundary=edge)
+    return out

@@ -59,8 +59,7 @@ class CurvePiece(NamedTuple):
     beta_start: float = 0.0
 
 
-@dataclass(frozen=True, kw_only=True)
-class BlendPiece:
+class BlendPiece(NamedTuple):
     """The curve over (part of) one blend: the fields of :class:`CurvePiece` but ω and σ, the
     blend's ``dynamics`` (referenced at x_start) and its time/lateral ``profile``, which may
     cover more than this piece; ``profile_offset`` is the profile's time at x_start."""
@@ -85,6 +84,23 @@ class BlendPiece:
         return self.profile.x_at_time(
             np.asarray(t, dtype=float) - self.time_start + self.profile_offset
         )
+
+    def x_at(self, t: float) -> float:
+        """x at one time (relative to the curve's anchor); the piece's ends exactly."""
+        if t == self.time_start:
+            return self.x_start
+        if t == self.time_end:
+            return self.x_end
+        return self.profile.x_at(t - self.time_start + self.profile_offset)
+
+    def transfer_from_start(self, x: float) -> Matrix2:
+        """The profile's lateral transfer Φ(x) from its x_low."""
+        return self.profile.transfer_at_x(x)
+
+    @property
+    def time_shift(self) -> float:
+        """The curve's time minus the profile's: t = profile time + time_shift."""
+        return self.time_start - self.profile_offset
 
 
 Piece = CurvePiece | BlendPiece
@@ -135,11 +151,9 @@ IDENTITY: Matrix2 = (1.0, 0.0, 0.0, 1.0)
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
     """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile."""
-    phi = piece.profile.transfer(np.array([x_a, x_b]))
-    a, b = phi[0], phi[1]
-    det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
-    inv = (a[1, 1] / det, -a[0, 1] / det, -a[1, 0] / det, a[0, 0] / det)
-    return compose((float(b[0, 0]), float(b[0, 1]), float(b[1, 0]), float(b[1, 1])), inv)
+    a11, a12, a21, a22 = piece.transfer_from_start(x_a)
+    det = a11 * a22 - a12 * a21
+    return compose(piece.transfer_from_start(x_b), (a22 / det, -a12 / det, -a21 / det, a11 / det))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -219,13 +233,12 @@ class ExactCurve:
                     )
                 )
             else:
-                offset = float(p.profile.time_at(lo)[0])
+                offset = p.profile.time_at_x(lo)
                 dyn = (
-                    replace(p.dynamics, x_ref=lo, u_ref=v0 * v0) if lo != p.x_start else p.dynamics
+                    p.dynamics._replace(x_ref=lo, u_ref=v0 * v0) if lo != p.x_start else p.dynamics
                 )
                 pieces.append(
-                    replace(
-                        p,
+                    p._replace(
                         x_start=lo,
                         x_end=hi,
                         velocity_start=v0,
@@ -270,7 +283,7 @@ class ExactCurve:
         """Time (relative to the anchor) at which the CoM is at x."""
         p = self._piece_at_x(x)
         if isinstance(p, BlendPiece):
-            return float(p.time_at(x)[0])
+            return p.time_start + p.profile.time_at_x(x) - p.profile_offset
         return p.time_start + hyperbolic_time(
             p.omega,
             (p.x_start - self.foot_x, p.velocity_start),
@@ -281,7 +294,7 @@ class ExactCurve:
         """(x, ẋ) at one time (relative to the anchor), in plain floats."""
         p = self._piece_at_time(t)
         if isinstance(p, BlendPiece):
-            x = float(p.x_at_time(t)[0])
+            x = p.profile.x_at(t - p.time_start + p.profile_offset)
             return x, p.dynamics.scalar_speed(x)
         d, v = propagate(p.omega, p.x_start - self.foot_x, p.velocity_start, t - p.time_start)
         return self.foot_x + d, v
@@ -342,9 +355,7 @@ class ExactCurve:
 
     def _transfer(self, p: Piece, t_a: float, t_b: float) -> Matrix2:
         if isinstance(p, BlendPiece):
-            xa = p.x_start if t_a == p.time_start else float(p.x_at_time(t_a)[0])
-            xb = p.x_end if t_b == p.time_end else float(p.x_at_time(t_b)[0])
-            return _blend_transfer(p, xa, xb)
+            return _blend_transfer(p, p.x_at(t_a), p.x_at(t_b))
         return transfer_matrix(p.omega, t_b - t_a)
 
     def lateral_transfer(self, t_from: float, t_to: float) -> Matrix2:
@@ -374,7 +385,7 @@ class ExactCurve:
             mask = after & ((times < p.time_end) | (p is last))
             first = False
             if isinstance(p, BlendPiece):
-                x_lo = p.x_start if lo == p.time_start else float(p.x_at_time(lo)[0])
+                x_lo = p.x_at(lo)
                 if mask.any():
                     xs = p.x_at_time(np.clip(times[mask], p.time_start, p.time_end))
                     phi = p.profile.transfer(np.concatenate(([x_lo], xs)))
@@ -396,29 +407,15 @@ class ExactCurve:
     def lateral_speed_peak(
         self, e0: float, ve0: float, t_from: float, t_to: float
     ) -> tuple[float, float]:
-        """(max |ẏ|, time of it) over [t_from, t_to], exactly.
+        """(max |ẏ|, time of it) over [t_from, t_to], exactly: at a piece end.
 
-        On a piece λ > 0, so |ė| is extremal at its ends or where ë = λ e = 0 inside it: in
-        closed form on a line (tanh ωτ* = −e0 ω/ė0), by bisection on the interpolant of e on a
-        blend.
+        On every piece ë = λe with λ > 0, so d|ė|/dt = sign(ė)·λe: an interior extremum of |ė|
+        is where e = 0 (or ė = 0), and there d²|ė|/dt² = λ|ė| ≥ 0 (λ is smooth inside a
+        piece) — a minimum. |ė| is largest at the ends of the pieces.
         """
         best, best_t = abs(ve0), t_from
         d, vd = e0, ve0
         for p, lo, hi in self._spans(t_from, t_to):
-            if isinstance(p, BlendPiece):
-                found = _blend_zero_crossing(p, (d, vd), lo, hi)
-                if found is not None and found[0] > best:
-                    best, best_t = found
-            elif vd != 0.0:
-                # interior extremum of ė where e(τ*) = 0: tanh(ωτ*) = −e0 ω / ė0
-                omega, tau = p.omega, hi - lo
-                r = -d * omega / vd
-                if -1.0 < r < 1.0:
-                    ts = math.atanh(r) / omega
-                    if 0.0 < ts < tau:
-                        _, vs = propagate(omega, d, vd, ts)
-                        if abs(vs) > best:
-                            best, best_t = abs(vs), lo + ts
             d, vd = _apply(self._transfer(p, lo, hi), d, vd)
             if abs(vd) > best:
                 best, best_t = abs(vd), hi
@@ -427,36 +424,6 @@ class ExactCurve:
 
 def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
     return phi[0] * e + phi[1] * ve, phi[2] * e + phi[3] * ve
-
-
-def _blend_zero_crossing(
-    p: BlendPiece, state: tuple[float, float], t_a: float, t_b: float
-) -> tuple[float, float] | None:
-    """(|ė|, t) at the largest |ė| where e changes sign inside [t_a, t_b] of a blend piece
-    (None if it does not): sign changes on the profile's nodes, each refined by Newton's
-    method in x (de/dx = ė/√u), kept in its bracket."""
-    x_a = p.x_start if t_a == p.time_start else float(p.x_at_time(t_a)[0])
-    x_b = p.x_end if t_b == p.time_end else float(p.x_at_time(t_b)[0])
-    prof = p.profile
-    nodes = prof.x.ravel()
-    xs = np.concatenate(([x_a], nodes[(nodes > x_a) & (nodes < x_b)], [x_b]))
-    phi = prof.transfer(xs)
-    base = np.linalg.inv(phi[0]) @ np.array(state)
-    e = phi[:, 0, :] @ base
-    best: tuple[float, float] | None = None
-    for i in np.flatnonzero(np.signbit(e[:-1]) != np.signbit(e[1:])).tolist():
-        lo, hi = float(xs[i]), float(xs[i + 1])
-        x = lo - float(e[i]) * (hi - lo) / float(e[i + 1] - e[i])
-        for _ in range(20):
-            row = prof.transfer(x)[0] @ base
-            step = float(row[0]) * p.dynamics.scalar_speed(x) / float(row[1])
-            x = min(max(x - step, lo), hi)
-            if abs(step) < 1e-15 * (1.0 + abs(x)):
-                break
-        ve = abs(float((prof.transfer(x)[0] @ base)[1]))
-        if best is None or ve > best[0]:
-            best = (ve, float(p.time_at(x)[0]))
-    return best
 
 
 @dataclass(frozen=True)
@@ -552,12 +519,12 @@ def _sweep(
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
         for seg, x0, x1 in surface.spans(req.anchor_x, req.x_high):
             d0, d1 = x0 - fx, x1 - fx
-            if seg.is_blend:
-                dyn = _blend_dynamics(seg, (x0, x1), fx, fz, gravity, step)
-                dyn = replace(dyn, x_ref=x0, u_ref=v * v)
+            if seg.curvature != 0.0:
+                height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
+                dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v * v)
                 _check_moving(dyn, (x0, x1), step, v, forward=True)
                 a, b = dyn.scalar_affine(x1)
-                v1 = dyn.scalar_speed(x1)
+                v1 = math.sqrt(a * dyn.u_ref + b)
                 right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
                 v, alpha, beta = v1, a * alpha, a * beta + b
                 continue
@@ -574,14 +541,14 @@ def _sweep(
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
         for seg, x0, x1 in reversed(surface.spans(req.x_low, req.anchor_x)):
             d0, d1 = x0 - fx, x1 - fx
-            if seg.is_blend:
-                dyn = _blend_dynamics(seg, (x0, x1), fx, fz, gravity, step)
-                dyn_end = replace(dyn, x_ref=x1, u_ref=v * v)
+            if seg.curvature != 0.0:
+                height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
+                dyn_end = BlendDynamics(seg.curvature, fx, height, gravity, x1, v * v)
                 _check_moving(dyn_end, (x0, x1), step, v, forward=False)
-                v0 = dyn_end.scalar_speed(x0)
                 a, b = dyn_end.scalar_affine(x0)  # u(x0) = a u(x1) + b
+                v0 = math.sqrt(a * dyn_end.u_ref + b)
                 alpha, beta = a * alpha, a * beta + b
-                dyn = replace(dyn, x_ref=x0, u_ref=v0 * v0)
+                dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
                 left.append(_BlendDraft(seg, dyn, x0, x1, v0, v, alpha, beta))
                 v = v0
                 continue
@@ -632,13 +599,6 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
     return out
 
 
-def _blend_dynamics(
-    seg: Segment, span: tuple[float, float], foot_x: float, foot_z: float, gravity: float, step: int
-) -> BlendDynamics:
-    height = check_blend_height(seg, span, foot_x, foot_z, step=step)
-    return BlendDynamics(seg.curvature, foot_x, height, gravity, span[0], 0.0)
-
-
 def _check_moving(
     dyn: BlendDynamics, span: tuple[float, float], step: int, v: float, *, forward: bool
 ) -> None:
@@ -646,7 +606,7 @@ def _check_moving(
     in both cases at the point of the span closest to the foot."""
     x0, x1 = span
     closest = min(max(dyn.foot_x, x0), x1)
-    u = float(np.min(dyn.speed_squared(np.array([x0, x1, closest]))))
+    u = min(a * dyn.u_ref + b for a, b in map(dyn.scalar_affine, (x0, x1, closest)))
     if u <= 0.0:
         where = "after" if forward else "before"
         x_from = x0 if forward else x1

@@ -11,7 +11,15 @@ import math
 import warnings
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from footplan.errors import FootplanDeprecationWarning, ScenarioError
 from footplan.scenario.generators import rough_blocks
@@ -22,6 +30,7 @@ from footplan.scenario.model import (
     DualSupportSettings,
     LateralSettings,
     LegSettings,
+    ReplanSettings,
     Scenario,
     StepSpec,
     SwingSettings,
@@ -122,7 +131,7 @@ class ComSurfaceModel(_Model):
     min_clearance: float = Field(default=0.3, ge=0.0, le=5.0)
     blend: Any = None  # "auto", a width (m) or a list of widths; checked by _blend
     min_load: float = Field(default=0.2, ge=0.0, lt=1.0)
-    max_load: float = Field(default=3.0, gt=1.0, le=20.0)
+    max_load: float = Field(default=2.0, gt=1.0, le=20.0)
     allow_impulses: bool = False
 
     @field_validator("blend")
@@ -141,17 +150,20 @@ class ComSurfaceModel(_Model):
                 raise ValueError(f"{where}a blend width must be within [0, 10] m, not {w!r}")
         return [float(w) for w in v] if isinstance(v, list) else float(v)
 
-    @model_validator(mode="after")
-    def _impulses(self) -> ComSurfaceModel:
-        if self.allow_impulses and self.blend is not None and self.blend != "auto":
-            widths = self.blend if isinstance(self.blend, list) else [self.blend]
+    @field_validator("allow_impulses")
+    @classmethod
+    def _impulses(cls, v: bool, info: ValidationInfo) -> bool:
+        blend = info.data.get("blend")  # (validated before: it is declared first)
+        if v and blend is not None and blend != "auto":
+            widths = blend if isinstance(blend, list) else [blend]
             if any(w > 0.0 for w in widths):
                 raise ValueError(
-                    "allow_impulses keeps the surface's kinks: it needs blend = 0 (or no blend)"
+                    "true keeps the surface's kinks: it needs com_surface.blend = 0 (or no "
+                    "blend); a blended surface has no impulses to allow"
                 )
-        if self.allow_impulses and self.blend == "auto":
-            raise ValueError('allow_impulses keeps the kinks: it cannot go with blend = "auto"')
-        return self
+        if v and blend == "auto":
+            raise ValueError('true keeps the kinks: it cannot go with com_surface.blend = "auto"')
+        return v
 
     def blend_setting(self) -> float | tuple[float, ...] | str:
         """The blend widths as the planner takes them (no blend given: "auto", or 0 — the
@@ -317,6 +329,23 @@ class LegsModel(_Model):
         return self
 
 
+class ReplanModel(_Model):
+    reach: tuple[float, float] = (-0.2, 0.3)
+    min_touchdown_delay_s: float = Field(default=0.02, ge=0.0, le=1.0)
+
+    @field_validator("reach")
+    @classmethod
+    def _reach(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not all(math.isfinite(w) and -5.0 <= w <= 5.0 for w in v):
+            raise ValueError(f"reach must be two shifts within [-5, 5] m, not {list(v)}")
+        if not v[0] <= 0.0 <= v[1]:
+            raise ValueError(
+                f"reach = [{v[0]}, {v[1]}] must contain 0 (the planned foothold): "
+                "[shortest shift, longest shift] in m"
+            )
+        return v
+
+
 class ScenarioModel(_Model):
     name: str = "scenario"
     generator: dict[str, Any] | None = None  # provenance of generated files; not used
@@ -331,6 +360,7 @@ class ScenarioModel(_Model):
     terrain: TerrainModel | None = None
     swing: SwingModel = SwingModel()
     legs: LegsModel = LegsModel()
+    replan: ReplanModel = ReplanModel()
 
     _normal = field_validator("normal")(_unit_normal)
 
@@ -404,6 +434,7 @@ class ScenarioModel(_Model):
             terrain=None if self.terrain is None else self.terrain.to_terrain(),
             swing=SwingSettings(**self.swing.model_dump()),
             legs=LegSettings(**self.legs.model_dump()),
+            replan=ReplanSettings(**self.replan.model_dump()),
         )
 
 
@@ -421,7 +452,8 @@ def format_validation_error(err: ValidationError) -> str:
     lines = []
     for e in err.errors(include_url=False):
         msg = e["msg"].removeprefix("Value error, ")
-        lines.append(f"{_field_path(tuple(e['loc']))}: {msg}")
+        # the whole-scenario checks name their own fields (steps[k].x, com_surface.blend, …)
+        lines.append(f"{_field_path(tuple(e['loc']))}: {msg}" if e["loc"] else msg)
     return "\n  ".join(lines)
 
 
