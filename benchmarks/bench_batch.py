@@ -20,7 +20,8 @@ processes, connecting and the first task left out: on a loaded machine start-up 
 seconds). The baseline's rate is N over the loop's time. On a machine shared with other jobs
 the rates swing with their load; the processor time per plan over the same stretch (this
 process, its threads and every process below it, read from /proc) swings far less, and is what
-the overheads compare. Medians over R repeats, the engines alternating in each; the
+the overheads compare; their product, ``cores``, is how many processors the engine had: two
+workers scale only if they got two. Medians over R repeats, the engines alternating in each; the
 first-result time is the start-up plus one task. Tasks are chunks of 8 runs (a sweep of this
 size would take 40 by default: fewer tasks, a noisier steady rate; a larger chunk only shares
 each task's cost among more plans).
@@ -217,14 +218,15 @@ def main(argv: list[str] | None = None) -> int:
     print()
     header = (
         f"{'engine':34} {'wall s':>7} {'plans/s':>8} {'steady plans/s':>15} {'× loop':>7} "
-        f"{'first result s':>15} {'cpu ms/plan':>12}"
+        f"{'first result s':>15} {'cpu ms/plan':>12} {'cores':>6}"
     )
     print(header)
     print("-" * len(header))
     for name, t in timings.items():
         print(
             f"{name:34} {t.wall_s:7.2f} {runs / t.wall_s:8.1f} {t.steady_rate:15.1f} "
-            f"{t.steady_rate / base:7.2f} {t.first_s:15.2f} {t.cpu_per_plan_s * 1e3:12.2f}"
+            f"{t.steady_rate / base:7.2f} {t.first_s:15.2f} {t.cpu_per_plan_s * 1e3:12.2f} "
+            f"{t.steady_rate * t.cpu_per_plan_s:6.2f}"
         )
     one, two, dask = (timings[n] for n in (POOL1, POOL2, DASK2))
     print()
