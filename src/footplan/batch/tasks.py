@@ -2,7 +2,7 @@
 
 A task is a chunk of consecutive run numbers, never a single plan unless the sweep is small:
 the default chunk keeps every worker busy with about four tasks (so that a slow chunk does not
-leave the others idle at the end) and holds at most 64 runs (about half a second of planning).
+leave the others idle at the end) and holds at most 64 runs (under a second of planning).
 
 The retry rule, the same for every engine: a task whose worker dies (or whose result is lost)
 is retried once, run by run — each of its runs becomes a task of its own, so that the run that
