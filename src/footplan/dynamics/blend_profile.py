@@ -171,6 +171,7 @@ class BlendProfile:
         self,
         dynamics: BlendDynamics,
         x: FloatArray,
+        *,
         speed: FloatArray,
         lam: FloatArray,
         time: FloatArray,
@@ -340,7 +341,7 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     offsets = before[:-1] - before[bounds[:-1]][own]
     time = local + offsets[:, None]
     return [
-        BlendProfile(req.dynamics, x[lo:hi], speed[lo:hi], lam[lo:hi], time[lo:hi])
+        BlendProfile(req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi])
         for req, lo, hi in zip(requests, bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)
     ]
 
@@ -415,7 +416,7 @@ def x_on_panels(
 
 
 def panel_kinematics(
-    nodes: FloatArray, times: FloatArray, params: FloatArray, t: FloatArray, phi: FloatArray
+    nodes: FloatArray, times: FloatArray, params: FloatArray, t: FloatArray, *, phi: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """(x, ẋ, ẍ, λ, Φ) at times t, each on its own panel (:func:`x_on_panels`); ``phi``
     (n, M+1, 4) the lateral transfer at the panel's nodes, interpolated at x(t) → (n, 4)."""

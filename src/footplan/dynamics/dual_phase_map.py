@@ -144,56 +144,37 @@ def phase_map_numpy(
     x0 = np.asarray(x0, dtype=float)
     v0 = np.asarray(v0, dtype=float)
     surfaces = [c.surface for c in caches]
-    seg = [s.segment_index_at(x, side="right") for s, x in zip(surfaces, x0.tolist(), strict=True)]
-    last = [s.segment_count - 1 for s in surfaces]
     duration = np.array([c.duration for c in caches])
     feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(n, 2)
-    coef = np.column_stack((x0, v0, feet))
-    t_from = np.zeros(n)
-    jac = np.tile((1.0, 0.0, 0.0, 1.0), (n, 1))  # ∂(c₁, c₂)/∂(x₀, ẋ₀) of the current piece
-    boundary: list[Boundary | None] = [None] * n
-    pieces: list[list[Piece]] = [[] for _ in range(n)]
-    x_end, v_end, jac_end = np.empty(n), np.empty(n), np.empty((n, 4))
-    node_times = _NODES[None, :] * duration[:, None]
-    nodes = np.full((n, 3, _NODES.size), np.nan)
+    st = _MapState(
+        caches=caches,
+        record=record,
+        duration=duration,
+        node_times=_NODES[None, :] * duration[:, None],
+        seg=[
+            s.segment_index_at(x, side="right") for s, x in zip(surfaces, x0.tolist(), strict=True)
+        ],
+        last=[s.segment_count - 1 for s in surfaces],
+        coef=np.column_stack((x0, v0, feet)),
+        jac=np.tile((1.0, 0.0, 0.0, 1.0), (n, 1)),
+        t_from=np.zeros(n),
+        boundary=[None] * n,
+        pieces=[[] for _ in range(n)],
+        x_end=np.empty(n),
+        v_end=np.empty(n),
+        jac_end=np.empty((n, 4)),
+        nodes=np.full((n, 3, _NODES.size), np.nan),
+    )
+    seg, coef, jac, t_from, boundary = st.seg, st.coef, st.jac, st.t_from, st.boundary
     active = np.arange(n)
     while active.size:
         on_blend = np.array([surfaces[j].segment(seg[j]).is_blend for j in active.tolist()])
         crossed: list[_Crossing] = []
         lines, blends = active[~on_blend], active[on_blend]
         if lines.size:
-            crossed += _advance_lines(
-                lines,
-                caches,
-                seg,
-                last,
-                coef,
-                jac,
-                t_from,
-                duration,
-                record,
-                (x_end, v_end, jac_end),
-                pieces,
-                boundary,
-                nodes,
-                node_times,
-            )
+            crossed += _advance_lines(lines, st)
         if blends.size:
-            crossed += _advance_blends(
-                blends,
-                caches,
-                seg,
-                coef,
-                jac,
-                t_from,
-                duration,
-                record,
-                (x_end, v_end, jac_end),
-                pieces,
-                boundary,
-                nodes,
-                node_times,
-            )
+            crossed += _advance_blends(blends, st)
         if not crossed:
             break
         for cr in crossed:  # saltation at the crossing, then onto the next piece
@@ -224,7 +205,31 @@ def phase_map_numpy(
                 boundary[j] = (cr.old[0], cr.old[1], new[0], new[1])
             t_from[j] = cr.time
         active = np.array([cr.transition for cr in crossed], dtype=np.intp)
-    return PhaseMap(x_end, v_end, jac_end, pieces, nodes)
+    return PhaseMap(st.x_end, st.v_end, st.jac_end, st.pieces, st.nodes)
+
+
+@dataclass
+class _MapState:
+    """The batched phase map's working state: per transition its current segment ``seg`` (the
+    last one ``last``), the coefficients of x on it (the entry state on a blend), J =
+    ∂(coefficients)/∂(x₀, ẋ₀), the time it entered, the boundary there and the pieces so far;
+    the outputs (end states, Jacobians, node states); and what does not change."""
+
+    caches: Sequence[BasisCache]
+    record: bool
+    duration: FloatArray
+    node_times: FloatArray
+    seg: list[int]
+    last: list[int]
+    coef: FloatArray
+    jac: FloatArray
+    t_from: FloatArray
+    boundary: list[Boundary | None]
+    pieces: list[list[Piece]]
+    x_end: FloatArray
+    v_end: FloatArray
+    jac_end: FloatArray
+    nodes: FloatArray
 
 
 @dataclass(frozen=True)
@@ -256,25 +261,13 @@ def _lam_on(cache: BasisCache, segment: Segment, s: float, velocity: float) -> f
     return (cache.gravity + segment.curvature * velocity * velocity) / height
 
 
-def _advance_lines(
-    active: NDArray[np.intp],
-    caches: Sequence[BasisCache],
-    seg: list[int],
-    last: list[int],
-    coef: FloatArray,
-    jac: FloatArray,
-    t_from: FloatArray,
-    duration: FloatArray,
-    record: bool,
-    ends_out: tuple[FloatArray, FloatArray, FloatArray],
-    pieces: list[list[Piece]],
-    boundary: list[Boundary | None],
-    nodes: FloatArray,
-    node_times: FloatArray,
-) -> list[_Crossing]:
+def _advance_lines(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
     """One round for the transitions on lines: finish those whose CoM stays on its line, find
     where the others leave it."""
-    x_end, v_end, jac_end = ends_out
+    caches, seg, last, coef, jac, t_from = st.caches, st.seg, st.last, st.coef, st.jac, st.t_from
+    duration, record, pieces, boundary = st.duration, st.record, st.pieces, st.boundary
+    nodes, node_times = st.nodes, st.node_times
+    x_end, v_end, jac_end = st.x_end, st.v_end, st.jac_end
     members = active.tolist()
     bases = [caches[j].get(seg[j]) for j in members]
     ends = np.array([(*b.end[0], *b.end[1]) for b in bases])  # (m, 8): h, p at T, rates
@@ -331,25 +324,14 @@ def _advance_lines(
     return out
 
 
-def _advance_blends(
-    active: NDArray[np.intp],
-    caches: Sequence[BasisCache],
-    seg: list[int],
-    coef: FloatArray,
-    jac: FloatArray,
-    t_from: FloatArray,
-    duration: FloatArray,
-    record: bool,
-    ends_out: tuple[FloatArray, FloatArray, FloatArray],
-    pieces: list[list[Piece]],
-    boundary: list[Boundary | None],
-    nodes: FloatArray,
-    node_times: FloatArray,
-) -> list[_Crossing]:
+def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
     """One round for the transitions on blends: solve their motion there
     (:func:`~footplan.dynamics.blend_pivot.solve_blends`), finish those that stay on the blend,
     find where the others leave it."""
-    x_end, v_end, jac_end = ends_out
+    caches, seg, coef, jac, t_from = st.caches, st.seg, st.coef, st.jac, st.t_from
+    duration, record, pieces, boundary = st.duration, st.record, st.pieces, st.boundary
+    nodes, node_times = st.nodes, st.node_times
+    x_end, v_end, jac_end = st.x_end, st.v_end, st.jac_end
     jobs = []
     for j in active.tolist():
         c = caches[j]

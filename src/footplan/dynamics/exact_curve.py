@@ -22,7 +22,7 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -219,38 +219,16 @@ class ExactCurve:
             t0 = p.time_start if lo == p.x_start else self.time_at(lo)
             t1 = p.time_end if hi == p.x_end else self.time_at(hi)
             alpha, beta = (p.alpha_start, p.beta_start) if lo == p.x_start else self.affine_at(lo)
+            ends = ((lo, hi), (v0, v1), (t0, t1))
             if isinstance(p, CurvePiece):
-                pieces.append(
-                    p._replace(
-                        x_start=lo,
-                        x_end=hi,
-                        velocity_start=v0,
-                        velocity_end=v1,
-                        time_start=t0,
-                        time_end=t1,
-                        alpha_start=alpha,
-                        beta_start=beta,
-                    )
-                )
-            else:
-                offset = p.profile.time_at_x(lo)
-                dyn = (
-                    p.dynamics._replace(x_ref=lo, u_ref=v0 * v0) if lo != p.x_start else p.dynamics
-                )
-                pieces.append(
-                    p._replace(
-                        x_start=lo,
-                        x_end=hi,
-                        velocity_start=v0,
-                        velocity_end=v1,
-                        time_start=t0,
-                        time_end=t1,
-                        dynamics=dyn,
-                        profile_offset=offset,
-                        alpha_start=alpha,
-                        beta_start=beta,
-                    )
-                )
+                pieces.append(_cut(p, *ends, affine=(alpha, beta)))
+                continue
+            dyn = p.dynamics if lo == p.x_start else p.dynamics._replace(x_ref=lo, u_ref=v0 * v0)
+            # a blend piece keeps its profile, re-referenced at its new start
+            blend = _cut(p, *ends, affine=(alpha, beta))._replace(
+                dynamics=dyn, profile_offset=p.profile.time_at_x(lo)
+            )
+            pieces.append(blend)
         return replace(self, pieces=tuple(pieces))
 
     def velocity_at(self, x: float) -> float:
@@ -420,6 +398,30 @@ class ExactCurve:
             if abs(vd) > best:
                 best, best_t = abs(vd), hi
         return best, best_t
+
+
+_P = TypeVar("_P", CurvePiece, BlendPiece)
+
+
+def _cut(
+    p: _P,
+    x: tuple[float, float],
+    v: tuple[float, float],
+    t: tuple[float, float],
+    *,
+    affine: tuple[float, float],
+) -> _P:
+    """Piece ``p`` over [x₀, x₁] with those end speeds and times and (α, β) at x₀."""
+    return p._replace(
+        x_start=x[0],
+        x_end=x[1],
+        velocity_start=v[0],
+        velocity_end=v[1],
+        time_start=t[0],
+        time_end=t[1],
+        alpha_start=affine[0],
+        beta_start=affine[1],
+    )
 
 
 def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:

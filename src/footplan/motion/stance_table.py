@@ -56,7 +56,7 @@ class BlendPanels:
         ``last`` (a time shared with the next row belongs to this one)."""
         p = np.clip(np.searchsorted(self.start_time, times, side="right") - 1, 0, last)
         x, v, a, lam, phi = panel_kinematics(
-            self.x[p], self.time[p], self.params[:, p], times, self.phi[p]
+            self.x[p], self.time[p], self.params[:, p], times, phi=self.phi[p]
         )
         b0, b1 = self.lateral[p, 0], self.lateral[p, 1]
         e = phi[:, 0] * b0 + phi[:, 1] * b1

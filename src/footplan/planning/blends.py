@@ -64,7 +64,7 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             # the blend reaches the switch (or the dual phase around it): both curves may
             # carry the CoM over it, and every pivot between the feet
             near = reach + 0.5 * width
-            pivots = _pivots(feet, k, x_i, x_sw, near)
+            pivots = _pivots(feet, k, x_i, x_switch=x_sw, reach=near)
             carriers = [
                 c
                 for c, carries in (
@@ -81,7 +81,7 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             factor = min(factors) if low else max(factors)
             share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
             if share <= 0.0:
-                raise _line_load_error(scenario, i, k, factor, bound, low=low)
+                raise _line_load_error(scenario, i, k, factor=factor, bound=bound, low=low)
             lo, hi = max(x_i - width / 2, feet[k][0]), min(x_i + width / 2, feet[k + 1][0])
             u = max(c.velocity_at(x) ** 2 for c in carriers for x in (lo, x_i, hi))
             width = MARGIN * abs(delta) * u / (g * share)
@@ -120,7 +120,7 @@ def _rough_widths(scenario: Scenario) -> tuple[float, ...]:
 
 
 def _pivots(
-    feet: Sequence[tuple[float, float]], k: int, x: float, x_switch: float, reach: float
+    feet: Sequence[tuple[float, float]], k: int, x: float, *, x_switch: float, reach: float
 ) -> list[tuple[float, float]]:
     """The (x, z) of the pivots that can carry the CoM at x during transition k: the stance
     foot away from the switch, the moving pivot between the feet near it."""
@@ -147,7 +147,7 @@ def _dual_reach(scenario: Scenario, k: int, switches: Sequence[object]) -> float
 
 
 def _line_load_error(
-    scenario: Scenario, corner: int, k: int, factor: float, bound: float, *, low: bool
+    scenario: Scenario, corner: int, k: int, *, factor: float, bound: float, low: bool
 ) -> VerticalLoadError:
     word = "min_load" if low else "max_load"
     return VerticalLoadError(
