@@ -259,3 +259,21 @@ def test_the_report_shows_the_least_load_and_the_blends():
     kinked["com_surface"]["allow_impulses"] = True
     page = report_html(plan(kinked), interactive=False)
     assert "impulses: not executable" in page and "kinks kept: allow_impulses" in page
+
+
+def test_a_corner_that_widening_cannot_mend_is_one_load_error():
+    """Steps 3.5 times the authors' at 0.6 m/s: the automatic widths are widened plan after
+    plan, but near that corner the lines themselves ask for about the load (found by a sweep:
+    it used to end in an AssertionError). One infeasibility, with the knobs that can help."""
+    from footplan.scenario.generators import rough_blocks
+
+    data = rough_blocks(8, 4)
+    terrain = data["terrain"]
+    terrain["base_height"] = 3.5 * terrain.get("base_height", 0.0)
+    for block in terrain["blocks"]:
+        block["top"] = 3.5 * block["top"]
+    with pytest.raises(VerticalLoadError) as info:
+        plan(data)
+    msg = str(info.value)
+    assert "did not bring it within bounds" in msg and info.value.exit_code == 1
+    assert "apex velocities" in (info.value.remedy or "")

@@ -148,6 +148,7 @@ def plan_resolved(
         return _plan_stages(scenario, widths, **options)
     widths = auto_widths(scenario)
     polyline = [p[0] for p in surface_points(scenario.com_surface, scenario.steps)]
+    last: VerticalLoadError | None = None
     for _ in range(MAX_WIDTH_ROUNDS):
         try:
             result = _plan_stages(scenario, widths, **options)
@@ -158,11 +159,32 @@ def plan_resolved(
             wider[err.corner - 1] = max(wider[err.corner - 1], MARGIN * err.required_width)
             if blend_room(polyline, wider):
                 raise
-            widths = tuple(wider)
+            widths, last = tuple(wider), err
             continue
         diagnostics = replace(result.diagnostics, compute_time_s=time.perf_counter() - start)
         return replace(result, diagnostics=diagnostics)
-    raise AssertionError("unreachable: the load check widens a corner at most once per round")
+    assert last is not None  # (every round that did not return widened a corner)
+    raise _widening_failed(last, widths)
+
+
+def _widening_failed(err: VerticalLoadError, widths: tuple[float, ...]) -> VerticalLoadError:
+    """The load error of the last plan, once widening blends stopped helping: near that corner
+    the lines themselves (with the moving pivot of a dual phase) need about that load."""
+    assert err.corner is not None
+    return VerticalLoadError(
+        f"{err.message}; widening the blend at com_surface point {err.corner} to "
+        f"{widths[err.corner - 1]:.4f} m over {MAX_WIDTH_ROUNDS} plans did not bring it "
+        "within bounds: the CoM surface's lines there ask for nearly that load themselves",
+        step=err.step if err.step is not None else 0,
+        time_s=err.time_s,
+        load=err.load,
+        bound=err.bound,
+        corner=err.corner,
+        remedy=(
+            f"lower the apex velocities around step {err.step}, reshape the CoM surface near "
+            "that point (a smaller change of slope), or relax com_surface.min_load / max_load"
+        ),
+    )
 
 
 def _plan_stages(
