@@ -163,3 +163,32 @@ def test_the_project_cites_only_what_it_contains(path):
     sections = set(re.findall(r"^## (\d+)\.", (ROOT / "docs" / "method.md").read_text(), re.M))
     for cited in re.findall(r"method\.md`*\)? §(\d+)", text):
         assert cited in sections, f"{path.name} cites docs/method.md §{cited}, which is not there"
+
+
+# Exempt: typer commands (their parameters are the command line's options) and callbacks
+# whose signature another library fixes; the numba kernels take plain arrays positionally.
+_SIGNATURE_FIXED_ELSEWHERE = {"_show_warning"}
+
+
+def _is_cli_command(node: ast.FunctionDef) -> bool:
+    return node.name.endswith("_command")
+
+
+def test_functions_take_keyword_only_arguments_past_four():
+    offenders = []
+    for path in sorted(SRC.rglob("*.py")):
+        if "kernels" in path.parts:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            if node.name in _SIGNATURE_FIXED_ELSEWHERE or _is_cli_command(node):
+                continue
+            positional = [
+                a.arg
+                for a in node.args.posonlyargs + node.args.args
+                if a.arg not in ("self", "cls")
+            ]
+            if len(positional) > 4:
+                offenders.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name}")
+    assert not offenders, "more than four positional parameters: " + ", ".join(offenders)

@@ -386,7 +386,7 @@ def _parameter(entry: dict[str, Any], *, index: int, where: str, generator: str 
     elif form == "range":
         values = _range(entry["range"], kind, at)
     else:
-        values = _random(entry["random"], kind, at, where.split(": ")[0], index)
+        values = _random(entry["random"], kind, at, where.split(": ")[0], index=index)
     if path.choices:
         bad = [v for v in values if v not in path.choices]
         if bad:
@@ -506,7 +506,7 @@ def _range(spec: Any, kind: str, where: str) -> tuple[Value, ...]:
     return tuple(float(v) for v in grid)
 
 
-def _random(spec: Any, kind: str, where: str, source: str, index: int) -> tuple[Value, ...]:
+def _random(spec: Any, kind: str, where: str, source: str, *, index: int) -> tuple[Value, ...]:
     if kind not in ("float", "int"):
         raise SweepError(f"random draws need a numeric field (this one is {kind})", location=where)
     if not isinstance(spec, dict):

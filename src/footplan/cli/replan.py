@@ -258,7 +258,9 @@ def register(app: typer.Typer) -> None:
             paths = write_plan(
                 result, out / "recovered", rate_hz=rate, scenario_source=scenario_file
             )
-            figure = _push_figure(nominal, result, at, (push[0], push[1]), out / "push.png", dpi)
+            figure = _push_figure(
+                nominal, result, at, (push[0], push[1]), path=out / "push.png", dpi=dpi
+            )
         except FootplanError as err:
             raise fail(cli_error(err)) from None
         _report(
@@ -368,7 +370,7 @@ def _symbol(name: str) -> str:
 
 
 def _push_figure(
-    nominal: Plan, result: Plan, at: float, dv: tuple[float, float], path: Path, dpi: int
+    nominal: Plan, result: Plan, at: float, dv: tuple[float, float], *, path: Path, dpi: int
 ) -> Path:
     from footplan.viz import save_figure
     from footplan.viz.push_figure import push_figure

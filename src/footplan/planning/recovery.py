@@ -73,7 +73,7 @@ def replan_sagittal(
     # F and the next foot's backward curve in one build (their blend profiles together)
     with_next = [apex_request(ctx.measured.step + 1, b, x_low_of(ctx, a), b.x)]
     forward = measured_curve(ctx, a, b.x, also=with_next)
-    return _attempt(ctx, forward, specs, planned_first_duration(ctx, specs), allowed)
+    return _attempt(ctx, forward, specs, planned_first_duration(ctx, specs), allowed=allowed)
 
 
 def measured_curve(
@@ -120,6 +120,7 @@ def _attempt(
     forward: ExactCurve,
     specs: tuple[StepSpec, ...],
     duration: float | None,
+    *,
     allowed: tuple[str, ...],
 ) -> SagittalReplan:
     """One set of allowed adjustments, applied in its order while the transition still
@@ -138,14 +139,14 @@ def _attempt(
             if kind == "timing":
                 if length is None or error is None or isinstance(error, TransitionError):
                     continue  # no dual phase to shorten, or no crossing to shorten it around
-                first, length = _shorten(ctx, forward, (a, b), length, error)
+                first, length = _shorten(ctx, forward, (a, b), length, err=error)
             elif kind == "step_x":
-                x = _aim_step(ctx, forward, specs, b, switch_target(ctx, forward, length))
+                x = _aim_step(ctx, forward, specs, b, target=switch_target(ctx, forward, length))
                 if x is None or x == b.x:
                     continue
                 b = ctx.moved(k + 1, b, x)
             elif kind == "apex_velocity":
-                v = _aim_speed(ctx, forward, specs, b, switch_target(ctx, forward, length))
+                v = _aim_speed(ctx, forward, specs, b, target=switch_target(ctx, forward, length))
                 if v is None or v == b.apex_velocity:
                     continue
                 b = replace(b, apex_velocity=v)
@@ -154,7 +155,9 @@ def _attempt(
             adjustments = _changes(specs[1], b, k + 1)
             if length != duration:
                 adjustments.append(_adjustment("timing", k + 1, duration or 0.0, length or 0.0))
-            return assemble_sagittal(ctx, forward, (a, b, *specs[2:]), first, tuple(adjustments))
+            return assemble_sagittal(
+                ctx, forward, (a, b, *specs[2:]), first, adjustments=tuple(adjustments)
+            )
         except InfeasiblePlanError as err:
             error = err
     assert error is not None
@@ -202,6 +205,7 @@ def _shorten(
     forward: ExactCurve,
     specs: tuple[StepSpec, StepSpec],
     duration: float,
+    *,
     err: InfeasiblePlanError,
 ) -> tuple[TransitionSolve, float | None]:
     """Transition k with the longest dual phase that fits (``timing``): the shooting's own
@@ -240,7 +244,7 @@ def switch_target(ctx: Context, forward: ExactCurve, duration: float | None) -> 
 
 
 def _aim_speed(
-    ctx: Context, forward: ExactCurve, specs: Sequence[StepSpec], b: StepSpec, target: float
+    ctx: Context, forward: ExactCurve, specs: Sequence[StepSpec], b: StepSpec, *, target: float
 ) -> float | None:
     """v' with the curve through (x_{k+1}, v') passing through the measured curve at the
     target (α v'² + β = u_F(ξ*), closed form), held inside the exact interval of transition
@@ -273,7 +277,7 @@ def _aim_speed(
 
 
 def _aim_step(
-    ctx: Context, forward: ExactCurve, specs: Sequence[StepSpec], b: StepSpec, target: float
+    ctx: Context, forward: ExactCurve, specs: Sequence[StepSpec], b: StepSpec, *, target: float
 ) -> float | None:
     """x' whose curve through (x', v_{k+1}) passes through the measured curve at the target
     — the root of u_B(ξ*; x') = u_F(ξ*), u_B growing with x' — within the reach bounds (the

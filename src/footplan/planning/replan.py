@@ -105,7 +105,7 @@ def replan(
     start = time.perf_counter()
     clock = StageClock()
     k, state, steps_ahead, order = clock.run(
-        "validate", validate, plan, time_s, com_state, horizon, adjust
+        "validate", validate, plan, time_s, com_state, horizon, adjust=adjust
     )
     t = float(time_s)
     measured = Measured(t, k, *state)
@@ -141,6 +141,7 @@ def validate(
     time_s: Any,
     com_state: Any,
     horizon: Any,
+    *,
     adjust: Any,
 ) -> tuple[int, ComState, int, tuple[str, ...]]:
     """(stance step k, the state as floats, steps to plan, the adjustment order), or the one
@@ -458,7 +459,7 @@ def _replan_with(
         measured,
         sagittal,
         lateral,
-        sides,
+        sides=sides,
         contacts=contacts,
         clock=clock,
         iterations=iterations,
@@ -498,8 +499,8 @@ def _assemble(
     measured: Measured,
     sagittal: SagittalReplan,
     lateral: LateralReplan,
-    sides: tuple[Side, ...],
     *,
+    sides: tuple[Side, ...],
     contacts: bool,
     clock: StageClock,
     iterations: int,
@@ -508,16 +509,16 @@ def _assemble(
     diagnostics), and its scenario with the adjusted steps."""
     scenario = _adjusted_scenario(plan.scenario, sagittal)
     steps = replanned_steps(plan, sagittal, lateral, sides=sides, measured=measured)
-    motion = replanned_motion(plan, sagittal, lateral, steps, measured)
+    motion = replanned_motion(plan, sagittal, lateral, steps, measured=measured)
     checks = ContactChecks.skipped()
     if contacts:
         swings = clock.run(
-            "swings", replanned_swings, plan, motion, steps, scenario, measured.time_s
+            "swings", replanned_swings, plan, motion, steps, scenario, time_s=measured.time_s
         )
         motion = replace(motion, swings=swings)
         checks = clock.run("contacts", check_contacts, motion, scenario.com_surface)
     friction: FrictionSummary = checks.friction
-    transitions = transition_results(sagittal, lateral, steps, motion, friction)
+    transitions = transition_results(sagittal, lateral, steps, motion, friction=friction)
     load = checks.load
     diagnostics = PlanDiagnostics(
         method="exact",

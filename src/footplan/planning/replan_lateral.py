@@ -76,6 +76,7 @@ def _sweep(
     given_y: Sequence[float | None],
     sides: Sequence[Side],
     foot_y: float,
+    *,
     measured: tuple[float, float],
     first_y: float | None,
 ) -> _Sweep:
@@ -127,6 +128,7 @@ def _spread(
     given_y: Sequence[float | None],
     sides: Sequence[Side],
     foot_y: float,
+    *,
     measured: tuple[float, float],
     settings: LateralSettings,
     rule_sweep: _Sweep,
@@ -136,7 +138,7 @@ def _spread(
     in foot k+1's (the lateral motion is linear), so two passes give the interval in closed
     form."""
     y_rule = rule_sweep.feet[1]
-    other = _sweep(sagittal, given_y, sides, foot_y, measured, y_rule + 0.01)
+    other = _sweep(sagittal, given_y, sides, foot_y, measured=measured, first_y=y_rule + 0.01)
     lo, hi = -math.inf, math.inf
     for w0, w1 in zip(rule_sweep.widths[1:], other.widths[1:], strict=True):
         assert w0 is not None and w1 is not None
@@ -175,12 +177,20 @@ def replan_lateral(
     stances, transitions, origins = sagittal.stances, sagittal.transitions, sagittal.origins_s
     n = len(stances)
     prepare_lateral(stances)  # the transfers over new blend pieces, in one stacked solve
-    sweep = _sweep(sagittal, given_y, sides, foot_y, measured, None)
+    sweep = _sweep(sagittal, given_y, sides, foot_y, measured=measured, first_y=None)
     adjustments: list[Adjustment] = []
     bad = _violations(sweep, settings)
     if bad:
         spread = (
-            _spread(sagittal, given_y, sides, foot_y, measured, settings, sweep)
+            _spread(
+                sagittal,
+                given_y,
+                sides,
+                foot_y,
+                measured=measured,
+                settings=settings,
+                rule_sweep=sweep,
+            )
             if given_y[1] is None and n > 2
             else None
         )
@@ -191,10 +201,10 @@ def replan_lateral(
                 sides[i],
                 sweep.feet[i],
                 sweep.widths[i] or 0.0,
-                sweep.feet[i - 1],
-                settings,
-                capture_point,
-                n,
+                y_prev=sweep.feet[i - 1],
+                settings=settings,
+                capture_point=capture_point,
+                n=n,
             )
         wanted, held = spread
         adjustments.append(
@@ -206,7 +216,7 @@ def replan_lateral(
                 unit=ADJUSTMENT_UNITS["step_y"],
             )
         )
-        sweep = _sweep(sagittal, given_y, sides, foot_y, measured, held)
+        sweep = _sweep(sagittal, given_y, sides, foot_y, measured=measured, first_y=held)
     feet, states = sweep.feet, sweep.states
     parts: list[tuple[float, float]] = []
     dual_checks: list[tuple[int, DualSpeedCheck]] = []
@@ -269,6 +279,7 @@ def _lateral_error(
     side: Side,
     y_needed: float,
     width: float,
+    *,
     y_prev: float,
     settings: LateralSettings,
     capture_point: tuple[float, float],

@@ -112,6 +112,7 @@ def replanned_motion(
     sagittal: SagittalReplan,
     lateral: LateralReplan,
     steps: Sequence[StepResult],
+    *,
     measured: Measured,
 ) -> PlanMotion:
     """The contact schedule from the measured instant, and the footholds (the plan's earlier
@@ -171,7 +172,12 @@ def replanned_motion(
 
 
 def replanned_swings(
-    plan: Plan, motion: PlanMotion, steps: Sequence[StepResult], scenario: Scenario, time_s: float
+    plan: Plan,
+    motion: PlanMotion,
+    steps: Sequence[StepResult],
+    scenario: Scenario,
+    *,
+    time_s: float,
 ) -> tuple[Swing, ...]:
     """The swings from the measured instant on: the foot in the air then, re-aimed at its new
     foothold and touch-down; the swings onto every later step; and the last one — beside the
@@ -339,6 +345,7 @@ def transition_results(
     lateral: LateralReplan,
     steps: Sequence[StepResult],
     motion: PlanMotion,
+    *,
     friction: FrictionSummary,
 ) -> tuple[TransitionResult, ...]:
     """The transition results of the replan, as :mod:`footplan.planning.assemble` makes a

@@ -528,6 +528,7 @@ def assemble_sagittal(
     forward: ExactCurve,
     specs: tuple[StepSpec, ...],
     first: TransitionSolve,
+    *,
     adjustments: tuple[Adjustment, ...],
 ) -> SagittalReplan:
     """The whole sagittal replan once transition k is solved: later transitions kept from the

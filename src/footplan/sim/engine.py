@@ -394,7 +394,7 @@ def simulate(
                 force=sim.contact_forces(),
                 cmd=cmd,
             )
-        fall_reason = _fallen(sim, state, plan_ref.at(t).com_position, trunk_down, settings)
+        fall_reason = _fallen(sim, state, plan_ref.at(t).com_position, trunk_down, s=settings)
         if fall_reason:
             fall_time = t
             break
@@ -421,7 +421,7 @@ def simulate(
 
 
 def _fallen(
-    sim: _Sim, state: SensedState, com_ref: FloatArray, trunk_down: bool, s: SimulationSettings
+    sim: _Sim, state: SensedState, com_ref: FloatArray, trunk_down: bool, *, s: SimulationSettings
 ) -> str:
     """Why the body has fallen ('' if it has not)."""
     if trunk_down:
