@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -257,10 +256,20 @@ def test_cli_plot_scenario_file(app, tmp_path, flat_file):
 
 
 def test_cli_plan_directory_is_replanned(app, tmp_path, flat_file):
+    """A plan directory is re-planned with the method and time step its plan.json records (a
+    hand-made plan.json is no longer accepted: tests/test_plan_dirs.py)."""
+    from footplan.cli.app import app as main_app
+
     plan_dir = tmp_path / "run"
-    plan_dir.mkdir()
-    shutil.copy(flat_file, plan_dir / "scenario.json")
-    (plan_dir / "plan.json").write_text(json.dumps({"method": "paper", "time_step_s": 1e-3}))
+    made = runner.invoke(
+        main_app,
+        [
+            *("plan", str(flat_file), "--out", str(plan_dir)),
+            *("--method", "paper", "--time-step", "1e-3", "--rate", "50", "-q"),
+        ],
+    )
+    assert made.exit_code == 0, _all_output(made)
+    assert json.loads((plan_dir / "plan.json").read_text())["time_step_s"] == 1e-3
     result = runner.invoke(app, ["gait-metrics", str(plan_dir), "--json"])
     assert result.exit_code == 0, _all_output(result)
     metrics = json.loads(result.output)

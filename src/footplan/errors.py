@@ -380,3 +380,9 @@ class SweepError(FootplanError):
         full = f"{location}: {message}" if location else message
         super().__init__(full, remedy=remedy)
         self.location = location
+
+
+class PlanDirectoryError(ScenarioError):
+    """A plan directory whose files do not belong together (``docs/outputs.md``, "Plan
+    directories"): plan.json missing, of an unknown format, or disagreeing with its trajectory,
+    its scenario copy or the plan that copy gives. ``location`` names the file. Exit code 2."""

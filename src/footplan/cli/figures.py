@@ -9,10 +9,10 @@
 * ``compare-human [--out DIR]`` — flat-ground walks against human figures, with the source.
 
 PLAN_DIR_OR_SCENARIO is either a scenario file (.toml, .yaml/.yml, .json), planned with
-``--method`` (default exact), or a directory written by ``footplan plan``: plan.json holds
-results, not the plan object, so the directory must also hold the scenario copied there as
-``scenario.<ext>``; it is re-planned with the method and time step recorded in plan.json
-(``--method`` overrides them).
+``--method`` (default exact), or a directory written by ``footplan plan``, read back by
+:func:`footplan.io.plan_dir.load_plan`: its trajectory and scenario copy must be the ones its
+plan.json lists, and the copy re-planned with the recorded method must give the recorded plan;
+anything else is refused (exit 2) with the command that rebuilds the directory.
 
 Exit codes as everywhere in footplan: 0 ok, 1 infeasible plan, 2 invalid input; errors are one
 message (and a fix) on stderr, never a traceback.
@@ -20,7 +20,6 @@ message (and a fix) on stderr, never a traceback.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -260,12 +259,10 @@ def register(app: typer.Typer) -> None:
             raise fail(err) from None
         steady = (skip_first, skip_last)
         if as_json:
+            from footplan.io.json_text import strict_dumps
+
             values: dict[str, Any] = gait_metrics(result, steady=steady).as_dict()
-            clean = {
-                k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                for k, v in values.items()
-            }
-            typer.echo(json.dumps(clean, indent=2))
+            typer.echo(strict_dumps(values))  # strict JSON: NaN (no such metric) is null
             return
         table, notes = metrics_table(result, steady)
         out_console.print(table)

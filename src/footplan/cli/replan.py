@@ -298,6 +298,7 @@ def register(app: typer.Typer) -> None:
         adjustment, which are not recoverable (DIR/recovery_map.json and .png)."""
         from footplan.analysis.recovery_map import grid, map_dict, recovery_map
         from footplan.io.export import atomic_write_text
+        from footplan.io.json_text import strict_dumps
         from footplan.io.plan_dir import load_plan
         from footplan.planning.replan import check_request
 
@@ -329,7 +330,7 @@ def register(app: typer.Typer) -> None:
             )
             seconds = time.perf_counter() - tic
             data = map_dict(recovery)
-            atomic_write_text(out / "recovery_map.json", json.dumps(data, indent=2) + "\n")
+            atomic_write_text(out / "recovery_map.json", strict_dumps(data) + "\n")
             figure = _map_figure(recovery, out / "recovery_map.png", dpi)
         except FootplanError as err:
             raise fail(cli_error(err)) from None

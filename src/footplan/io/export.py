@@ -1,16 +1,31 @@
-"""Write a plan to disk: ``plan.json`` and ``trajectory.csv``, atomically (never half a file)."""
+"""Write a plan to disk: the plan set (``plan.json``, ``trajectory.csv``, the scenario copy
+and its grid) as one unit, and single files atomically (never half a file)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from footplan.errors import OutputError
-from footplan.io.plan_json import plan_json
+from footplan.io.dir_lock import exclusive_lock
+from footplan.io.json_text import strict_dumps
+from footplan.io.plan_json import FORMAT_VERSION, plan_json
+from footplan.io.plan_set import (
+    FileRecord,
+    ManifestFormatError,
+    digest,
+    manifest_dict,
+    manifest_from_dict,
+    record,
+)
+from footplan.io.toml_writer import to_toml
 from footplan.results.records import Plan
 from footplan.results.trajectory import CSV_COLUMNS, Trajectory
 
@@ -67,61 +82,314 @@ def trajectory_csv(trajectory: Trajectory) -> str:
     return ",".join(CSV_COLUMNS) + "\n" + "\n".join(rows) + "\n"
 
 
+PLAN_NAME = "plan.json"
+TRAJECTORY_NAME = "trajectory.csv"
+GRID_STEM = "scenario_grid"
+
+
+def write_trajectory(trajectory: Trajectory, path: Path) -> int:
+    """Write the trajectory file at ``path``; the number of rows (samples) written.
+
+    The one place the trajectory is serialised: the plan set records the rows this returns
+    and the SHA-256 of the file as written (streamed back from disk)."""
+    with path.open("w", encoding="utf-8", newline="") as fh:
+        fh.write(trajectory_csv(trajectory))
+    return len(trajectory.time_s)
+
+
+@dataclass(frozen=True)
+class ScenarioCopy:
+    """What a plan set holds of its scenario: ``name`` of the copy in the directory, its
+    ``data`` (``None``: the scenario is planned where it lies and is not rewritten), and the
+    terrain grid file it refers to (``grid_source`` copied as ``grid_name``), if any."""
+
+    name: str
+    data: bytes | None
+    source: Path | None = None
+    grid_source: Path | None = None
+    grid_name: str | None = None
+
+
+def scenario_copy(scenario_source: Path | None, out_dir: Path) -> ScenarioCopy:
+    """The self-contained copy of a scenario for ``out_dir``: the file's text as it is, or —
+    when its terrain grid file would not be found from the copy (an absolute path, one
+    through ``..``, or a name the set uses itself) — the scenario rewritten in its own format
+    with ``terrain.grid.file`` naming a copy of the grid beside it, ``scenario_grid.<ext>``."""
+    if scenario_source is None:
+        from footplan.scenario.schema import DEFAULT_SCENARIO
+
+        text = strict_dumps(DEFAULT_SCENARIO) + "\n"
+        return ScenarioCopy(name="scenario.json", data=text.encode("utf-8"))
+    from footplan.io.scenario_file import read_mapping
+
+    name = f"scenario{scenario_source.suffix.lower()}"
+    in_place = _same_file(scenario_source, out_dir / name)
+    mapping = read_mapping(scenario_source)
+    grid_file = _grid_file(mapping)
+    if grid_file is None:
+        data = None if in_place else _read_source(scenario_source)
+        return ScenarioCopy(name=name, data=data, source=scenario_source)
+    rel = Path(grid_file)
+    grid_source = scenario_source.parent / rel
+    if (
+        not rel.is_absolute()
+        and ".." not in rel.parts
+        and rel.as_posix()
+        not in (
+            PLAN_NAME,
+            TRAJECTORY_NAME,
+            name,
+        )
+    ):
+        data = None if in_place else _read_source(scenario_source)
+        return ScenarioCopy(name, data, scenario_source, grid_source, rel.as_posix())
+    if in_place:  # the user's own file stays as it is, its grid where it points
+        return ScenarioCopy(name=name, data=None, source=scenario_source)
+    grid_name = GRID_STEM + rel.suffix.lower()
+    mapping["terrain"]["grid"]["file"] = grid_name
+    data = _serialise(mapping, name, f"{scenario_source.name}, its grid file as {grid_name}")
+    return ScenarioCopy(name, data, scenario_source, grid_source, grid_name)
+
+
+def _grid_file(mapping: Any) -> str | None:
+    try:
+        name = mapping["terrain"]["grid"]["file"]
+    except (KeyError, TypeError):
+        return None
+    return name if isinstance(name, str) else None
+
+
+def _read_source(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError as err:
+        raise OutputError(f"cannot read {path} to copy it: {err.strerror or err}") from None
+
+
+def _serialise(mapping: dict[str, Any], name: str, what: str) -> bytes:
+    """``mapping`` as the text of a scenario file called ``name`` (TOML, YAML or JSON)."""
+    header = f"footplan plan: a copy of {what}"
+    if name.endswith(".toml"):
+        return to_toml(mapping, header).encode("utf-8")
+    if name.endswith((".yaml", ".yml")):
+        import yaml
+
+        body = yaml.safe_dump(mapping, sort_keys=False, allow_unicode=True)
+        return f"# {header}\n{body}".encode()
+    return (strict_dumps(mapping) + "\n").encode("utf-8")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
 def write_plan(
     plan: Plan, out_dir: Path, *, rate_hz: float = 1000.0, scenario_source: Path | None = None
 ) -> dict[str, Path]:
-    """Write ``plan.json``, ``trajectory.csv`` (sampled at ``rate_hz``) and a copy of the
-    scenario (``scenario.<ext>``, or ``scenario.json`` for the built-in one) into ``out_dir``,
-    so that the directory can be re-planned, plotted and reported on later."""
+    """Write the plan set — ``plan.json``, ``trajectory.csv`` (sampled at ``rate_hz``), the
+    scenario's self-contained copy ``scenario.<ext>`` (``scenario.json`` for the built-in one)
+    and its grid file — into ``out_dir``, as one unit (``docs/outputs.md``, "Plan
+    directories"):
+
+    1. every file is written to a temporary name in ``out_dir`` and synced, the trajectory by
+       :func:`write_trajectory`, and digested by streaming it back (:mod:`footplan.io.plan_set`);
+    2. holding the directory's exclusive lock (:mod:`footplan.io.dir_lock`), the files are
+       renamed into place, ``plan.json`` — the manifest naming the others with their SHA-256 —
+       last; then the files of the previous set that this one does not replace are removed,
+       if plan.json listed them as written and they are unchanged.
+
+    Files the run did not write are never removed or overwritten: a scenario copy or grid
+    name taken by a file no plan set wrote is an :class:`OutputError`, as is a directory at a
+    name of the set. A failure (a full disk) removes the temporary files and leaves the
+    previous set as it was. Returns the paths by role (``plan``, ``trajectory``, ``scenario``
+    and ``grid`` when there is one)."""
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"--out {out_dir} exists and is not a directory")
-    if scenario_source is not None:
-        scenario_path = out_dir / f"scenario{scenario_source.suffix.lower()}"
-        scenario_text = scenario_source.read_text(encoding="utf-8")
-    else:
-        from footplan.scenario.schema import DEFAULT_SCENARIO
-
-        scenario_path = out_dir / "scenario.json"
-        scenario_text = json.dumps(DEFAULT_SCENARIO, indent=2) + "\n"
-    paths = {
-        "plan": out_dir / "plan.json",
-        "trajectory": out_dir / "trajectory.csv",
-        "scenario": scenario_path,
-    }
-    csv_text = trajectory_csv(plan.sample(rate_hz))
-    for stale in out_dir.glob("scenario.*") if out_dir.is_dir() else ():
-        if stale != scenario_path:
-            stale.unlink()
-    atomic_write_text(paths["plan"], plan_json(plan))
-    atomic_write_text(paths["trajectory"], csv_text)
-    if scenario_source is None or scenario_source.resolve() != scenario_path.resolve():
-        atomic_write_text(scenario_path, scenario_text)
-        if scenario_source is not None:
-            _copy_grid_file(scenario_source, out_dir)
+    copy = scenario_copy(scenario_source, out_dir)
+    names = [PLAN_NAME, TRAJECTORY_NAME, copy.name] + ([copy.grid_name] if copy.grid_name else [])
+    for name in names:
+        _check_target(out_dir, name)
+    trajectory = plan.sample(rate_hz)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"cannot write into {out_dir}: {err.strerror or err}") from None
+    staging = _Staging(out_dir)
+    try:
+        files = {"trajectory": _stage_trajectory(staging, trajectory)}
+        files["scenario"] = _stage_copy(staging, copy.name, copy.data, copy.source)
+        if copy.grid_name is not None and copy.grid_source is not None:
+            in_place = _same_file(copy.grid_source, out_dir / copy.grid_name)
+            data = None if in_place else _read_source(copy.grid_source)
+            files["grid"] = _stage_copy(staging, copy.grid_name, data, copy.grid_source)
+        with exclusive_lock(out_dir):
+            previous = _previous_set(out_dir)
+            files = _settle(out_dir, files, previous)
+            text = plan_json(plan, files=manifest_dict(files))
+            staging.stage(PLAN_NAME, text.encode("utf-8"))
+            staging.commit()
+            _remove_stale(out_dir, previous, files)
+    except OSError as err:
+        staging.discard()
+        raise OutputError(
+            f"cannot write the plan set into {out_dir}: {err.strerror or err}",
+            remedy=f"free space or permissions on {out_dir}, or choose another --out; the "
+            "files there are as before the run",
+        ) from None
+    except BaseException:
+        staging.discard()
+        raise
+    paths = {"plan": out_dir / PLAN_NAME, "trajectory": out_dir / TRAJECTORY_NAME}
+    paths["scenario"] = out_dir / copy.name
+    if copy.grid_name is not None:
+        paths["grid"] = out_dir / copy.grid_name
     return paths
 
 
-def _copy_grid_file(scenario_source: Path, out_dir: Path) -> None:
-    """Copy a terrain height-grid file the scenario refers to, so the copy stays loadable."""
-    from footplan.io.scenario_file import read_mapping
+def _check_target(out_dir: Path, name: str) -> None:
+    target = out_dir / name
+    if target.is_symlink() or (target.exists() and not target.is_file()):
+        kind = "a directory" if target.is_dir() else "not a regular file"
+        raise OutputError(
+            f"{target} is {kind}, where the plan set writes its file {name}",
+            remedy=f"move {target} away, or choose another --out",
+        )
 
-    data = read_mapping(scenario_source)
-    try:
-        name = data["terrain"]["grid"]["file"]
-    except (KeyError, TypeError):
-        return
-    if not isinstance(name, str):
-        return
-    rel = Path(name)
-    if rel.is_absolute() or ".." in rel.parts:
-        return  # the copy refers to the same place as the original
-    source = scenario_source.parent / rel
-    target = out_dir / rel
-    if source.resolve() == target.resolve():
-        return
-    try:
+
+@dataclass
+class _Staging:
+    """The temporary files of a plan set being written (``.NAME.XXXX.tmp`` beside each
+    target), renamed into place by :meth:`commit` in the order they were staged."""
+
+    directory: Path
+    staged: list[tuple[Path, Path]] = field(default_factory=list)
+
+    def temporary(self, name: str) -> Path:
+        target = self.directory / name
         target.parent.mkdir(parents=True, exist_ok=True)
-        data = source.read_bytes()
-    except OSError as err:
-        raise OutputError(f"cannot copy the grid file {source} to {target}: {err}") from None
-    atomic_write_bytes(target, data)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        os.close(fd)
+        self.staged.append((Path(tmp), target))
+        return Path(tmp)
+
+    def stage(self, name: str, data: bytes) -> Path:
+        tmp = self.temporary(name)
+        with tmp.open("wb") as fh:
+            fh.write(data)
+        _sync(tmp)
+        return tmp
+
+    def commit(self) -> None:
+        mode = 0o666 & ~_umask()  # mkstemp makes 0600; give the usual permissions
+        for tmp, _ in self.staged:
+            os.chmod(tmp, mode)
+        for tmp, target in self.staged:
+            os.replace(tmp, target)
+        self.staged.clear()
+        _sync_directory(self.directory)
+
+    def discard(self) -> None:
+        for tmp, _ in self.staged:
+            tmp.unlink(missing_ok=True)
+        self.staged.clear()
+
+
+def _stage_trajectory(staging: _Staging, trajectory: Trajectory) -> FileRecord:
+    tmp = staging.temporary(TRAJECTORY_NAME)
+    rows = write_trajectory(trajectory, tmp)
+    _sync(tmp)
+    return record(tmp, TRAJECTORY_NAME, rows=rows)
+
+
+def _stage_copy(
+    staging: _Staging, name: str, data: bytes | None, source: Path | None
+) -> FileRecord:
+    """Stage ``data`` as ``name``; ``None``: the file is already there (recorded, not written)."""
+    if data is None:
+        assert source is not None
+        return record(source, name, written=False)
+    return record(staging.stage(name, data), name)
+
+
+def _previous_set(out_dir: Path) -> dict[str, FileRecord] | None:
+    """The manifest of the plan set in ``out_dir`` (``{}``: a plan.json of format 2, which
+    had none; ``None``: no plan.json of footplan's)."""
+    try:
+        data = json.loads((out_dir / PLAN_NAME).read_bytes())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("format_version") not in (2, FORMAT_VERSION):
+        return None
+    try:
+        return manifest_from_dict(data.get("files", {}))
+    except ManifestFormatError:
+        return None
+
+
+def _settle(
+    out_dir: Path, files: dict[str, FileRecord], previous: dict[str, FileRecord] | None
+) -> dict[str, FileRecord]:
+    """Check that the set overwrites no file another set did not write, and keep the
+    ``written`` mark of a file planned in place that an earlier set wrote."""
+    wrote = {r.name: r for r in (previous or {}).values() if r.written}
+    out = {}
+    for role, rec in files.items():
+        if not rec.written:
+            before = wrote.get(rec.name)
+            if before is not None and before.sha256 == rec.sha256:
+                rec = dataclasses.replace(rec, written=True)
+        elif (
+            (out_dir / rec.name).exists()
+            and rec.name not in (PLAN_NAME, TRAJECTORY_NAME)
+            and rec.name not in wrote
+            and previous != {}  # format 2 listed nothing: its scenario.* were footplan's
+        ):
+            raise OutputError(
+                f"{out_dir / rec.name} was not written by footplan (the plan.json there does "
+                "not list it), and the plan set would overwrite it with its "
+                f"{'scenario copy' if role == 'scenario' else 'grid file'}",
+                remedy=f"move {out_dir / rec.name} away, or choose another --out",
+            )
+        out[role] = rec
+    return out
+
+
+def _remove_stale(
+    out_dir: Path, previous: dict[str, FileRecord] | None, files: dict[str, FileRecord]
+) -> None:
+    """Remove the files the previous set wrote that this one does not list, if unchanged."""
+    keep = {r.name for r in files.values()}
+    for rec in (previous or {}).values():
+        path = out_dir / rec.name
+        if (
+            rec.written
+            and rec.name not in keep
+            and path.is_file()
+            and not path.is_symlink()
+            and digest(path).sha256 == rec.sha256
+        ):
+            path.unlink()
+
+
+def _sync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _sync_directory(directory: Path) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # not every file system syncs directories
+    finally:
+        os.close(fd)

@@ -4,14 +4,17 @@ names (:mod:`footplan.results.records`), strict JSON (NaN and inf become ``null`
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
 from typing import Any
 
 from footplan._version import __version__
+from footplan.io.json_text import finite, strict_dumps
 from footplan.results.records import DualSupportResult, Plan
 
-FORMAT_VERSION = 2  # plan.json layout: 2 = field names as in Python (footplan 0.2)
+# plan.json layout: 2 = field names as in Python (footplan 0.2); 3 = with ``files``, the
+# manifest of the plan set (:mod:`footplan.io.plan_set`)
+FORMAT_VERSION = 3
+
+__all__ = ["FORMAT_VERSION", "finite", "plan_json", "plan_to_dict", "record_dict"]
 
 
 def record_dict(record: Any) -> dict[str, Any]:
@@ -64,17 +67,10 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     }
 
 
-def finite(obj: Any) -> Any:
-    """JSON has no NaN/inf: replace them by null, everywhere in ``obj``."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [finite(v) for v in obj]
-    return obj
-
-
-def plan_json(plan: Plan) -> str:
-    """``plan.json`` text (indented, strict JSON)."""
-    return json.dumps(finite(plan_to_dict(plan)), indent=2, allow_nan=False) + "\n"
+def plan_json(plan: Plan, *, files: dict[str, Any] | None = None) -> str:
+    """``plan.json`` text (indented, strict JSON); ``files`` the manifest of the plan set
+    (:func:`footplan.io.plan_set.manifest_dict`), recorded last."""
+    data = plan_to_dict(plan)
+    if files is not None:
+        data["files"] = files
+    return strict_dumps(data) + "\n"
