@@ -31,7 +31,9 @@ SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml", ".json")
 PLAN_NAME = "plan.json"
 READ_FORMATS = (2, 3)
 # plan.json entries that differ between two runs of the same plan
-UNRECORDED = frozenset({"footplan_version", "files", "compute_time_s", "timings_s"})
+UNRECORDED = frozenset(
+    {"footplan_version", "format_version", "files", "compute_time_s", "timings_s"}
+)
 REL_TOL = 1e-6
 ABS_TOL = 1e-9
 
@@ -185,17 +187,12 @@ def _check_file(directory: Path, role: str, rec: FileRecord, recorded: dict[str,
 def _check_format2_trajectory(directory: Path, recorded: dict[str, Any]) -> None:
     """A format-2 set has no digests: its trajectory.csv must at least reach the plan's end."""
     path = directory / "trajectory.csv"
-    start, duration = recorded.get("start_time_s", 0.0), recorded.get("duration_s")
+    end = recorded.get("duration_s")  # the time of the last apex, absolute
     last = _last_time(path)
-    if (
-        last is None
-        or not isinstance(duration, int | float)
-        or not isinstance(start, int | float)
-        or abs(last - (start + duration)) > 1e-5
-    ):
-        end = "?" if not isinstance(duration, int | float) else f"{start + duration:.6f} s"
+    if last is None or not _is_number(end) or abs(last - end) > 1e-5:
         raise PlanDirectoryError(
-            f"does not reach the end of the plan plan.json records ({end}; last time "
+            f"does not reach the end of the plan plan.json records ("
+            f"{f'{end:.6f} s' if _is_number(end) else '?'}; last time "
             f"{'unreadable' if last is None else f'{last:.6f} s'}): it is truncated or from "
             "another run",
             location=str(path),
