@@ -473,14 +473,6 @@ def test_gait_metrics_json_is_strict(tmp_path):
     assert data["step_length_m"] is None
 
 
-def test_every_json_footplan_writes_is_strict(tmp_path):
-    """plan.json and the built-in scenario's copy parse with a parser that rejects NaN."""
-    out = tmp_path / "out"
-    assert runner.invoke(app, ["plan", "-q", "--rate", "20", "--out", str(out)]).exit_code == 0
-    for name in ("plan.json", "scenario.json"):
-        _strict((out / name).read_text())
-
-
 def test_strict_dumps_maps_non_finite_numbers_to_null():
     from footplan.io.json_text import strict_dumps
 
@@ -496,5 +488,7 @@ def test_write_plan_records_what_is_on_disk(tmp_path):
     assert files["trajectory"]["sha256"] == sha256(paths["trajectory"])
     assert files["trajectory"]["size_bytes"] == paths["trajectory"].stat().st_size
     assert files["scenario"]["sha256"] == sha256(paths["scenario"])
+    for name in ("plan.json", "scenario.json"):  # strict JSON, both
+        _strict((tmp_path / "o" / name).read_text())
     with pytest.raises(OutputError, match="not a directory"):
         export.write_plan(result, paths["plan"], rate_hz=30.0)

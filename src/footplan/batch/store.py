@@ -43,6 +43,7 @@ from footplan.batch.runs import RunRecord, SweepJob
 from footplan.errors import OutputError, SweepError
 from footplan.extras import require
 from footplan.io.export import atomic_write_bytes
+from footplan.io.json_text import strict_dumps
 
 MANIFEST = "sweep.json"
 PARTS = "parts"
@@ -106,7 +107,7 @@ def table_schema(job: SweepJob) -> Any:
     fields = [pa.field("run", pa.int64(), nullable=False)]
     fields += [pa.field(p.column, _arrow_type(pa, p.kind)) for p in job.spec.parameters]
     fields += [pa.field(name, _arrow_type(pa, kind)) for name, kind in RESULT_COLUMNS]
-    meta = json.dumps({k: v for k, v in sweep_metadata(job).items() if k != "spec"})
+    meta = strict_dumps({k: v for k, v in sweep_metadata(job).items() if k != "spec"}, indent=None)
     return pa.schema(fields, metadata={METADATA_KEY: meta.encode("utf-8")})
 
 
@@ -208,7 +209,7 @@ class ResultStore:
                     location=where,
                     remedy="choose another --out",
                 )
-            atomic_write_bytes(manifest_path, (json.dumps(mine, indent=2) + "\n").encode())
+            atomic_write_bytes(manifest_path, (strict_dumps(mine) + "\n").encode())
 
     def _read_parts(self, directory: Path) -> int:
         """Mark the runs of every part as done (and remove half-written temporary files)."""
@@ -356,7 +357,7 @@ def _empty_like(manifest: dict[str, Any]) -> Any:
     fields = [pa.field("run", pa.int64(), nullable=False)]
     fields += [pa.field(p["column"], _arrow_type(pa, p["kind"])) for p in manifest["parameters"]]
     fields += [pa.field(name, _arrow_type(pa, kind)) for name, kind in RESULT_COLUMNS]
-    meta = json.dumps({k: v for k, v in manifest.items() if k != "spec"})
+    meta = strict_dumps({k: v for k, v in manifest.items() if k != "spec"}, indent=None)
     return pa.schema(fields, metadata={METADATA_KEY: meta.encode("utf-8")}).empty_table()
 
 

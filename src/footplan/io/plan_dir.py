@@ -187,12 +187,13 @@ def _check_file(directory: Path, role: str, rec: FileRecord, recorded: dict[str,
 def _check_format2_trajectory(directory: Path, recorded: dict[str, Any]) -> None:
     """A format-2 set has no digests: its trajectory.csv must at least reach the plan's end."""
     path = directory / "trajectory.csv"
-    end = recorded.get("duration_s")  # the time of the last apex, absolute
+    value = recorded.get("duration_s")  # the time of the last apex, absolute
+    end = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
     last = _last_time(path)
-    if last is None or not _is_number(end) or abs(last - end) > 1e-5:
+    if last is None or end is None or abs(last - end) > 1e-5:
         raise PlanDirectoryError(
             f"does not reach the end of the plan plan.json records ("
-            f"{f'{end:.6f} s' if _is_number(end) else '?'}; last time "
+            f"{'?' if end is None else f'{end:.6f} s'}; last time "
             f"{'unreadable' if last is None else f'{last:.6f} s'}): it is truncated or from "
             "another run",
             location=str(path),
