@@ -492,3 +492,19 @@ def test_write_plan_records_what_is_on_disk(tmp_path):
         _strict((tmp_path / "o" / name).read_text())
     with pytest.raises(OutputError, match="not a directory"):
         export.write_plan(result, paths["plan"], rate_hz=30.0)
+
+
+def test_the_lock_falls_back_inside_when_the_parent_is_not_writable(tmp_path, monkeypatch):
+    """``--out /tmp`` as a user: no lock file can be made beside it; the set is still written,
+    locked by ``DIR/.footplan.lock``, and read back under that lock."""
+    from footplan.io import dir_lock
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setattr(dir_lock, "lock_path", lambda directory: blocker / "x.lock")
+    out = tmp_path / "out"
+    src = tmp_path / "walk.toml"
+    src.write_text(walk_toml("walk"))
+    assert plan_cli(src, "--out", out).exit_code == 0
+    assert (out / ".footplan.lock").is_file()
+    assert load_plan(out).scenario.name == "walk"
