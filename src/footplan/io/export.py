@@ -209,8 +209,15 @@ def write_plan(
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"--out {out_dir} exists and is not a directory")
     copy = scenario_copy(scenario_source, out_dir)
-    names = [PLAN_NAME, TRAJECTORY_NAME, copy.name] + ([copy.grid_name] if copy.grid_name else [])
-    for name in names:
+    names = [PLAN_NAME, TRAJECTORY_NAME] + ([copy.name] if copy.data is not None else [])
+    grid_in_place = (
+        copy.grid_name is not None
+        and copy.grid_source is not None
+        and _same_file(copy.grid_source, out_dir / copy.grid_name)
+    )
+    if copy.grid_name is not None and not grid_in_place:
+        names.append(copy.grid_name)
+    for name in names:  # the names the run writes (a file planned in place is not rewritten)
         _check_target(out_dir, name)
     trajectory = plan.sample(rate_hz)
     try:
@@ -222,8 +229,7 @@ def write_plan(
         files = {"trajectory": _stage_trajectory(staging, trajectory)}
         files["scenario"] = _stage_copy(staging, copy.name, copy.data, copy.source)
         if copy.grid_name is not None and copy.grid_source is not None:
-            in_place = _same_file(copy.grid_source, out_dir / copy.grid_name)
-            data = None if in_place else _read_source(copy.grid_source)
+            data = None if grid_in_place else _read_source(copy.grid_source)
             files["grid"] = _stage_copy(staging, copy.grid_name, data, copy.grid_source)
         with exclusive_lock(out_dir):
             previous = _previous_set(out_dir)

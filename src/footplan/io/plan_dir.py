@@ -165,10 +165,10 @@ def _check_file(directory: Path, role: str, rec: FileRecord, recorded: dict[str,
         )
     found = digest(path)
     problem = None
-    if rec.rows is not None and path.suffix.lower() == ".csv" and found.newlines - 1 != rec.rows:
+    rows = max(found.lines - 1, 0)  # below the header line
+    if rec.rows is not None and path.suffix.lower() == ".csv" and rows != rec.rows:
         problem = (
-            f"has {max(found.newlines - 1, 0)} rows, plan.json records {rec.rows}: it is "
-            "truncated or from another run"
+            f"has {rows} rows, plan.json records {rec.rows}: it is truncated or from another run"
         )
     elif found.size_bytes != rec.size_bytes:
         problem = (

@@ -23,11 +23,12 @@ ROLES = ("trajectory", "scenario", "grid")
 
 @dataclass(frozen=True)
 class FileDigest:
-    """SHA-256 (hex), size in bytes and number of newline characters of a file."""
+    """SHA-256 (hex), size in bytes and number of lines of a file (a last line without its
+    newline counted too)."""
 
     sha256: str
     size_bytes: int
-    newlines: int
+    lines: int
 
 
 @dataclass(frozen=True)
@@ -55,12 +56,15 @@ def digest(path: Path) -> FileDigest:
     """Stream ``path`` once (1 MiB chunks: memory independent of its size)."""
     h = hashlib.sha256()
     size = newlines = 0
+    last = b"\n"
     with path.open("rb") as fh:
         while chunk := fh.read(CHUNK_BYTES):
             h.update(chunk)
             size += len(chunk)
             newlines += chunk.count(b"\n")
-    return FileDigest(sha256=h.hexdigest(), size_bytes=size, newlines=newlines)
+            last = chunk[-1:]
+    lines = newlines + (last != b"\n")
+    return FileDigest(sha256=h.hexdigest(), size_bytes=size, lines=lines)
 
 
 def record(path: Path, name: str, *, rows: int | None = None, written: bool = True) -> FileRecord:
