@@ -153,6 +153,9 @@ def test_two_concurrent_writers_never_leave_a_mixed_set(tmp_path):
     assert seen <= {"walk-a", "walk-b"}
     gait = runner.invoke(app, ["gait-metrics", str(out), "--json"])  # the commands accept it
     assert gait.exit_code == 0, gait.output
+    plot = runner.invoke(app, ["plot", str(out), "--out", str(out / "figures"), "--dpi", "20"])
+    assert plot.exit_code == 0, plot.output
+    assert (out / "figures" / "mine.png").read_bytes() == b"not the run's"
 
 
 # --------------------------------------------------------------------------- full disk

@@ -113,6 +113,7 @@ def read_plan_directory(directory: Path) -> PlanDirectory:
         raise PlanDirectoryError("plan.json is not a JSON object", location=str(path))
     version = recorded.get("format_version")
     if version not in READ_FORMATS or isinstance(version, bool):
+        find_scenario_file(directory)  # no scenario either: say that first
         newer = isinstance(version, int) and not isinstance(version, bool) and version > 3
         raise PlanDirectoryError(
             f"format_version is {version!r}; this footplan reads plan.json of format "
