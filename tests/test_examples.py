@@ -33,7 +33,7 @@ def test_example_plans(path, tmp_path):
     assert all(abs(s.apex_com_velocity_y) < 1e-12 for s in result.steps if s.y_solved)
     paper = footplan.plan(sc, method="paper", time_step=1e-3)
     assert abs(paper.duration_s - result.duration_s) < 0.02 * result.duration_s
-    paths = write_plan(result, tmp_path, rate_hz=200.0)
+    paths = write_plan(result, tmp_path, rate_hz=200.0, scenario_source=path)
     table = np.loadtxt(paths["trajectory"], delimiter=",", skiprows=1, usecols=range(11))
     assert table[0, 0] == 0.0 and table[-1, 0] == pytest.approx(result.duration_s, abs=1e-6)
     # the CoM stays on its surface: z = h(x) at every sample, h the designer's polyline with

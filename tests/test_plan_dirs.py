@@ -485,7 +485,7 @@ def test_strict_dumps_maps_non_finite_numbers_to_null():
 
 def test_write_plan_records_what_is_on_disk(tmp_path):
     """The manifest's digest is of the file as written (streamed back), not of a string."""
-    result = footplan.plan(footplan.load_scenario(EXAMPLES / "flat_walk.toml"))
+    result = footplan.plan(footplan.default_scenario())
     paths = export.write_plan(result, tmp_path / "o", rate_hz=30.0)
     files = json.loads(paths["plan"].read_text())["files"]
     assert files["trajectory"]["sha256"] == sha256(paths["trajectory"])
@@ -495,6 +495,20 @@ def test_write_plan_records_what_is_on_disk(tmp_path):
         _strict((tmp_path / "o" / name).read_text())
     with pytest.raises(OutputError, match="not a directory"):
         export.write_plan(result, paths["plan"], rate_hz=30.0)
+
+
+def test_write_plan_without_a_scenario_file_needs_the_built_in_plan(tmp_path):
+    """Without ``scenario_source`` the copy is the built-in scenario: a plan of another one
+    is refused (main wrote the built-in scenario beside it, a directory of two walks)."""
+    result = footplan.plan(footplan.load_scenario(EXAMPLES / "flat_walk.toml"))
+    with pytest.raises(OutputError, match="not of the built-in scenario") as err:
+        export.write_plan(result, tmp_path / "o", rate_hz=30.0)
+    assert err.value.remedy is not None and "scenario_source" in err.value.remedy
+    assert not (tmp_path / "o").exists()
+    paths = export.write_plan(
+        result, tmp_path / "o", rate_hz=30.0, scenario_source=EXAMPLES / "flat_walk.toml"
+    )
+    assert load_plan(paths["plan"].parent).scenario.name == "flat-walk"
 
 
 def test_the_lock_falls_back_inside_when_the_parent_is_not_writable(tmp_path, monkeypatch):

@@ -208,6 +208,8 @@ def write_plan(
     and ``grid`` when there is one)."""
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"--out {out_dir} exists and is not a directory")
+    if scenario_source is None:
+        _check_built_in(plan)
     copy = scenario_copy(scenario_source, out_dir)
     names = [PLAN_NAME, TRAJECTORY_NAME] + ([copy.name] if copy.data is not None else [])
     grid_in_place = (
@@ -253,6 +255,22 @@ def write_plan(
     if copy.grid_name is not None:
         paths["grid"] = out_dir / copy.grid_name
     return paths
+
+
+def _check_built_in(plan: Plan) -> None:
+    """Without a scenario file the copy is the built-in scenario: the plan must be of it (its
+    name and footholds), or the directory would hold another scenario than its plan's."""
+    from footplan.scenario.schema import default_scenario
+
+    built_in = default_scenario()
+    if plan.scenario.name != built_in.name or [s.x for s in plan.scenario.steps] != [
+        s.x for s in built_in.steps
+    ]:
+        raise OutputError(
+            f"the plan of {plan.scenario.name!r} is not of the built-in scenario, and no "
+            "scenario file was given to copy beside it",
+            remedy="pass scenario_source=the file it was planned from",
+        )
 
 
 def _check_target(out_dir: Path, name: str) -> None:
