@@ -8,11 +8,10 @@ from pathlib import Path
 from typing import Annotated, TextIO
 
 import typer
-from rich.markup import escape
 from rich.table import Table
 
 from footplan._version import __version__
-from footplan.cli.console import err_console, fail, out_console
+from footplan.cli.console import OK, cell, error, fail, out_console, say, warn
 from footplan.errors import FootplanDeprecationWarning, FootplanError
 from footplan.planning.pipeline import DEFAULT_TIME_STEP, METHODS, plan
 from footplan.results.records import Plan
@@ -46,14 +45,15 @@ def _load(path: Path | None) -> Scenario:
 
 def _check_method(method: str) -> None:
     if method not in METHODS:
-        err_console.print(f"[bold red]error:[/] --method must be one of {', '.join(METHODS)}")
-        raise typer.Exit(2)
+        raise error(f"--method must be one of {', '.join(METHODS)}, not {method!r}")
 
 
 def summary_tables(result: Plan) -> list[Table]:
     steps = Table(
-        title=f"{result.scenario.name}: {len(result.steps)} steps, "
-        f"{result.duration_s:.3f} s ({result.method} method)"
+        title=cell(
+            f"{result.scenario.name}: {len(result.steps)} steps, "
+            f"{result.duration_s:.3f} s ({result.method} method)"
+        )
     )
     steps.caption = "foot x, y, z and width in m; apex t in s; apex vx, vy in m/s"
     for col in ("k", "side", "x", "y", "z", "apex t", "apex vx", "apex vy", "width"):
@@ -116,8 +116,7 @@ def plan_command(
 
     _check_method(method)
     if not 1.0 <= rate <= 100_000.0:
-        err_console.print("[bold red]error:[/] --rate must be within [1, 100000] Hz")
-        raise typer.Exit(2)
+        raise error("--rate must be within [1, 100000] Hz")
     try:
         result = plan(_load(scenario), method=method, time_step=time_step)
         paths = write_plan(result, out, rate_hz=rate, scenario_source=scenario)
@@ -126,8 +125,8 @@ def plan_command(
     if not quiet:
         for table in summary_tables(result):
             out_console.print(table)
-        out_console.print("* y given in the scenario; other y solved for zero lateral apex speed")
-        out_console.print(
+        say("* y given in the scenario; other y solved for zero lateral apex speed")
+        say(
             f"planned in {result.diagnostics.compute_time_s * 1e3:.3f} ms; wrote "
             f"{paths['plan']} and {paths['trajectory']} ({rate:g} Hz)"
         )
@@ -154,12 +153,12 @@ def check_command(
         if d.foothold_iterations == 1
         else f", footholds settled in {d.foothold_iterations} plans"
     )
-    out_console.print(
-        f"[green]ok[/]: {scenario} is valid and feasible: {len(result.steps)} steps, "
+    say(
+        OK,
+        f": {scenario} is valid and feasible: {len(result.steps)} steps, "
         f"{result.duration_s:.3f} s, {duals} dual-support phases, lateral apex speed ≤ "
         f"{d.max_lateral_apex_speed:.1e} m/s, legs {legs[0]:.3f}–{legs[1]:.3f} m in contact"
         f"{extra}",
-        highlight=False,
     )
 
 
@@ -174,13 +173,9 @@ def generate_command(
     from footplan.scenario.generators import KINDS, generate
 
     if kind not in KINDS:
-        err_console.print(
-            f"[bold red]error:[/] unknown kind {kind!r}: use one of {', '.join(KINDS)}"
-        )
-        raise typer.Exit(2)
+        raise error(f"unknown kind {kind!r}: use one of {', '.join(KINDS)}")
     if not 2 <= steps <= 10_000:
-        err_console.print("[bold red]error:[/] --steps must be within [2, 10000]")
-        raise typer.Exit(2)
+        raise error("--steps must be within [2, 10000]")
     data = generate(kind, steps, seed)
     header = f"footplan {__version__}: `footplan generate {kind} --steps {steps} --seed {seed}`"
     sys.stdout.write(to_toml(data, header))
@@ -188,7 +183,7 @@ def generate_command(
 
 def _version(value: bool) -> None:
     if value:
-        out_console.print(f"footplan {__version__}")
+        say(f"footplan {__version__}")
         raise typer.Exit(0)
 
 
@@ -202,7 +197,7 @@ def _show_warning(
 ) -> None:
     """Deprecations of scenario names as one ``warning:`` line; others as Python shows them."""
     if issubclass(category, FootplanDeprecationWarning):
-        err_console.print(f"[bold yellow]warning:[/] {escape(str(message))}", highlight=False)
+        warn(str(message))
     else:
         _PYTHON_SHOWWARNING(message, category, filename, lineno, file, line)
 

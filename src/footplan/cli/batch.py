@@ -26,7 +26,7 @@ import typer
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from footplan.cli.console import err_console, fail, out_console
+from footplan.cli.console import Label, err_console, fail, say, shown
 from footplan.errors import FootplanError, SweepError
 
 if TYPE_CHECKING:
@@ -49,7 +49,7 @@ class _Bar:
 
     def __init__(self, name: str) -> None:
         self.progress = Progress(
-            TextColumn("{task.description}"),
+            TextColumn("{task.description}", markup=False),
             BarColumn(),
             MofNCompleteColumn(),
             TextColumn("{task.fields[rate]}"),
@@ -65,7 +65,7 @@ class _Bar:
         if self.task is None:
             self.progress.start()
             self.task = self.progress.add_task(
-                escape(self.name),
+                shown(self.name),
                 total=state.total_runs,
                 completed=state.done_runs,
                 rate=rate,
@@ -90,24 +90,17 @@ def _outcomes(table: Any) -> str:
 def _summary(outcome: SweepOutcome, out: Path) -> None:
     p = outcome.progress
     table = outcome.table
-    out_console.print(
-        f"{p.done_runs} of {p.total_runs} runs done: {_outcomes(table)}", highlight=False
-    )
+    say(f"{p.done_runs} of {p.total_runs} runs done: {_outcomes(table)}")
     if p.session_runs:
-        out_console.print(
-            f"planned {p.session_runs} runs in {p.elapsed_s:.1f} s on {escape(outcome.engine)}: "
-            f"{p.plans_per_s:.1f} plans/s",
-            highlight=False,
+        say(
+            f"planned {p.session_runs} runs in {p.elapsed_s:.1f} s on {outcome.engine}: "
+            f"{p.plans_per_s:.1f} plans/s"
         )
-    out_console.print(
-        f"wrote {escape(str(out / 'results.parquet'))} and {escape(str(out / 'results.csv'))}",
-        highlight=False,
-    )
+    say(f"wrote {out / 'results.parquet'} and {out / 'results.csv'}")
     if not outcome.complete:
-        out_console.print(
+        say(
             f"{p.total_runs - p.done_runs} runs to go: run the same command with --resume to "
-            "continue",
-            highlight=False,
+            "continue"
         )
 
 
@@ -206,10 +199,10 @@ def register(app: typer.Typer) -> None:
         except KeyboardInterrupt:
             if bar is not None:
                 bar.stop()
-            err_console.print(
-                f"[bold red]interrupted:[/] the finished runs are in {escape(str(out))}; run the "
-                "same command with --resume to continue",
-                highlight=False,
+            say(
+                Label("interrupted:", "bold red"),
+                f" the finished runs are in {out}; run the same command with --resume to continue",
+                console=err_console,
             )
             raise typer.Exit(130) from None
         bar.stop()
@@ -270,9 +263,8 @@ def register(app: typer.Typer) -> None:
             save_figure(fig, out, dpi)
         except FootplanError as err:
             raise fail(err) from None
-        out_console.print(
-            f"wrote {escape(str(out))} ({metric} over {escape(x)}"
-            + (f" × {escape(y)}" if y else "")
-            + f", {len(columns['run'])} runs)",
-            highlight=False,
+        say(
+            f"wrote {out} ({metric} over {x}"
+            + (f" × {y}" if y else "")
+            + f", {len(columns['run'])} runs)"
         )

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from rich.table import Table
 
-from footplan.cli.console import err_console, fail, out_console
+from footplan.cli.console import cell, error, fail, out_console, say
 from footplan.errors import FootplanError, ScenarioError
 
 if TYPE_CHECKING:
@@ -66,8 +66,7 @@ def load_plan(path: Path, method: str | None = None) -> Plan:
 
 
 def _usage(message: str) -> typer.Exit:
-    err_console.print(f"[bold red]error:[/] {message}", highlight=False)
-    return typer.Exit(2)
+    return error(message)
 
 
 def _check_out(out: Path) -> None:
@@ -106,10 +105,12 @@ def metrics_table(result: Plan, steady: tuple[int, int]) -> tuple[Table, list[st
     m = gait_metrics(result, steady=steady)
     values = m.as_dict()
     table = Table(
-        title=f"gait metrics — {result.scenario.name} "
-        f"(steady footholds {m.steady_steps[0] if m.steady_steps else '-'}–"
-        f"{m.steady_steps[-1] if m.steady_steps else '-'}, "
-        f"{m.stride_count} strides)"
+        title=cell(
+            f"gait metrics — {result.scenario.name} "
+            f"(steady footholds {m.steady_steps[0] if m.steady_steps else '-'}–"
+            f"{m.steady_steps[-1] if m.steady_steps else '-'}, "
+            f"{m.stride_count} strides)"
+        )
     )
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -190,10 +191,7 @@ def register(app: typer.Typer) -> None:
             paths = save_all(result, out, formats=formats, dpi=dpi)
         except FootplanError as err:
             raise fail(err) from None
-        out_console.print(
-            f"wrote {len(paths)} figures to {out}: " + ", ".join(p.name for p in paths),
-            highlight=False,
-        )
+        say(f"wrote {len(paths)} figures to {out}: " + ", ".join(p.name for p in paths))
 
     @app.command("report")
     def report_command(
@@ -235,7 +233,7 @@ def register(app: typer.Typer) -> None:
             )
         except FootplanError as err:
             raise fail(err) from None
-        out_console.print(f"wrote {path}", highlight=False)
+        say(f"wrote {path}")
 
     @app.command("gait-metrics")
     def gait_metrics_command(
@@ -270,7 +268,7 @@ def register(app: typer.Typer) -> None:
         table, notes = metrics_table(result, steady)
         out_console.print(table)
         for note in notes:
-            out_console.print(f"note: {note}", highlight=False)
+            say(f"note: {note}")
 
     @app.command("compare-human")
     def compare_human_command(
@@ -313,7 +311,4 @@ def register(app: typer.Typer) -> None:
             raise fail(err) from None
         out_console.print(comparison_table(rows, surface))
         if out is not None:
-            out_console.print(
-                f"wrote {out / 'human_comparison.png'} and {out / 'human_comparison.csv'}",
-                highlight=False,
-            )
+            say(f"wrote {out / 'human_comparison.png'} and {out / 'human_comparison.csv'}")

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.table import Table
 
-from footplan.cli.console import fail, out_console
+from footplan.cli.console import cell, fail, out_console, say
 from footplan.errors import FootplanError, ReplanInputError, ScenarioError
 
 if TYPE_CHECKING:
@@ -138,7 +138,7 @@ def replan_table(result: Plan) -> Table:
     origin = result.replanned_from
     assert origin is not None
     nominal = {a.step: a for a in result.adjustments}
-    table = Table(title=f"{result.scenario.name}: replanned from t = {origin.time_s:.4f} s")
+    table = Table(title=cell(f"{result.scenario.name}: replanned from t = {origin.time_s:.4f} s"))
     table.caption = (
         "foot x, y, z in m; apex t in s; apex vx in m/s; step k's apex is the plan's when the "
         "CoM had passed it"
@@ -168,11 +168,8 @@ def _report(result: Plan, seconds: float, wrote: str) -> None:
 
     out_console.print(replan_table(result))
     for a in result.adjustments:
-        out_console.print(f"  adjusted {a}", highlight=False)
-    out_console.print(
-        f"outcome: {outcome(result.adjustments)}; replanned in {seconds * 1e3:.3f} ms; {wrote}",
-        highlight=False,
-    )
+        say(f"  adjusted {a}")
+    say(f"outcome: {outcome(result.adjustments)}; replanned in {seconds * 1e3:.3f} ms; {wrote}")
 
 
 def register(app: typer.Typer) -> None:
@@ -333,12 +330,11 @@ def register(app: typer.Typer) -> None:
             figure = _map_figure(recovery, out / "recovery_map.png", dpi)
         except FootplanError as err:
             raise fail(cli_error(err)) from None
-        out_console.print(map_text(recovery), highlight=False, markup=False)
+        say(map_text(recovery), layout=True)
         counts = ", ".join(f"{k} {v}" for k, v in recovery.counts().items())
-        out_console.print(
+        say(
             f"{counts}; {len(recovery.dvx) * len(recovery.dvy)} pushes replanned in "
-            f"{seconds:.2f} s (one process); wrote {out / 'recovery_map.json'} and {figure}",
-            highlight=False,
+            f"{seconds:.2f} s (one process); wrote {out / 'recovery_map.json'} and {figure}"
         )
 
 

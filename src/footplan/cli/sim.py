@@ -14,9 +14,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.markup import escape
 
-from footplan.cli.console import fail, out_console
+from footplan.cli.console import Label, fail, say
 from footplan.cli.figures import MethodOpt, PlanArg, load_plan
 from footplan.errors import FootplanError, ScenarioError
 
@@ -94,18 +93,16 @@ def register(app: typer.Typer) -> None:
             raise fail(err) from None
         m = result.metrics
         fall = (
-            f"[bold red]fell[/] at {m.fall_time_s:.3f} s ({escape(m.fall_reason)})"
+            (Label("fell", "bold red"), f" at {m.fall_time_s:.3f} s ({m.fall_reason})")
             if m.fell and m.fall_time_s is not None
-            else "[green]no fall[/]"
+            else (Label("no fall", "green"),)
         )
-        out_console.print(
-            f"{escape(result_plan.scenario.name)}: {m.sim_time_s:.3f} s simulated in "
+        say(
+            f"{result_plan.scenario.name}: {m.sim_time_s:.3f} s simulated in "
             f"{m.wall_time_s:.2f} s ({m.real_time_factor:.2f}× real time); CoM error max "
             f"{m.com_error_max_m * 1e3:.2f} mm, RMS {m.com_error_rms_m * 1e3:.2f} mm; trunk "
             f"tilt ≤ {m.trunk_tilt_max_rad:.3f} rad; slip ≤ {m.slip_max_m * 1e3:.2f} mm; "
-            f"{m.lift_offs} lift-offs; force error RMS {m.force_error_rms_n:.1f} N; {fall}",
-            highlight=False,
+            f"{m.lift_offs} lift-offs; force error RMS {m.force_error_rms_n:.1f} N; ",
+            *fall,
         )
-        out_console.print(
-            "wrote " + ", ".join(escape(str(p)) for p in paths.values()), highlight=False
-        )
+        say("wrote " + ", ".join(str(p) for p in paths.values()))

@@ -21,9 +21,8 @@ from types import FrameType
 from typing import Annotated
 
 import typer
-from rich.markup import escape
 
-from footplan.cli.console import err_console, fail, out_console
+from footplan.cli.console import error, fail, say, warn
 from footplan.cli.figures import MethodOpt, PlanArg, load_plan
 from footplan.errors import FootplanError
 from footplan.extras import require
@@ -31,7 +30,7 @@ from footplan.io.simulation_file import SimulatedMotion, find_simulation, read_s
 
 
 def _warn(text: str) -> None:
-    err_console.print(f"[bold yellow]warning:[/] {escape(text)}", highlight=False)
+    warn(text)
 
 
 def _stop_on_signal(signum: int, frame: FrameType | None) -> None:
@@ -85,19 +84,17 @@ def register(app: typer.Typer) -> None:
         except FootplanError as err:
             raise fail(err) from None
         except typer.BadParameter as err:
-            err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False)
-            raise typer.Exit(2) from None
+            raise error(str(err)) from None
         if not address.loopback:
             _warn(
                 f"serving on {host}, reachable from other machines: anyone who can reach "
                 f"port {port} can see this plan"
             )
         extra = f", with the simulated walk of {simulation.source}" if simulation else ""
-        out_console.print(
-            f"footplan view: {escape(scene.title)}{escape(extra)}\n"
+        say(f"footplan view: {scene.title}{extra}")
+        say(
             f"open {address.url} in a browser (ready in {time.perf_counter() - started:.2f} s; "
-            "Ctrl-C to stop)",
-            highlight=False,
+            "Ctrl-C to stop)"
         )
         # Ctrl-C and SIGTERM stop the viewer cleanly (SIGINT too when a shell started it in
         # the background, which ignores SIGINT in its children)
@@ -112,7 +109,7 @@ def register(app: typer.Typer) -> None:
             viewer.stop()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-        out_console.print("footplan view: stopped", highlight=False)
+        say("footplan view: stopped")
 
     @app.command("animate")
     def animate_command(
@@ -146,10 +143,9 @@ def register(app: typer.Typer) -> None:
             count = write_animation(result, out, settings)
         except FootplanError as err:
             raise fail(err) from None
-        out_console.print(
-            f"wrote {escape(str(out))}: {count} frames at {fps:g} fps "
-            f"({width}×{height}, {time.perf_counter() - started:.1f} s)",
-            highlight=False,
+        say(
+            f"wrote {out}: {count} frames at {fps:g} fps "
+            f"({width}×{height}, {time.perf_counter() - started:.1f} s)"
         )
 
 
