@@ -380,3 +380,31 @@ class SweepError(FootplanError):
         full = f"{location}: {message}" if location else message
         super().__init__(full, remedy=remedy)
         self.location = location
+
+
+class InputFileError(ScenarioError):
+    """A scenario or grid file that cannot be taken as an input: not a regular file (a
+    directory, a FIFO, a device such as ``/dev/zero``, a socket), or unreadable. ``location``
+    names the file. Exit code 2."""
+
+
+class InputLimitError(ScenarioError):
+    """An input past one of footplan's caps (``footplan.scenario.limits``: the size of a
+    scenario or grid file, the steps of a scenario, the cells of a height grid). ``size`` is
+    what was given and ``limit`` the cap, in the cap's unit; ``variable`` the environment
+    variable that raises it. Exit code 2."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        location: str,
+        size: float,
+        limit: float,
+        variable: str,
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, location=location, remedy=remedy)
+        self.size = size
+        self.limit = limit
+        self.variable = variable

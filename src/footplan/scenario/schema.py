@@ -15,6 +15,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    Strict,
     ValidationError,
     ValidationInfo,
     field_validator,
@@ -23,6 +24,7 @@ from pydantic import (
 
 from footplan.errors import FootplanDeprecationWarning, ScenarioError
 from footplan.scenario.generators import rough_blocks
+from footplan.scenario.limits import check_grid_cells, check_step_count
 from footplan.scenario.model import (
     AutoSurface,
     ComSurfaceSettings,
@@ -44,11 +46,17 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
+# Numbers must be numbers: an integer is a float, but a bool (``apex_velocity = true``) or a
+# string (``x = "0.6"``) is refused, as is anything but true/false for a switch. Every number
+# and switch of the schema, in lists, tuples and nested tables too, is one of these two.
+Real = Annotated[float, Strict()]
+Flag = Annotated[bool, Strict()]
+
 # Coordinates beyond ±10 km are a unit mistake, not a walk; bounding them keeps cosh/sinh finite.
-Coordinate = Annotated[float, Field(ge=-1e4, le=1e4)]
+Coordinate = Annotated[Real, Field(ge=-1e4, le=1e4)]
 
 
-Friction = Annotated[float, Field(gt=0.0, le=10.0)]
+Friction = Annotated[Real, Field(gt=0.0, le=10.0)]
 
 
 def _renamed(data: Any, old: str, new: str, where: str) -> Any:
@@ -67,9 +75,9 @@ def _renamed(data: Any, old: str, new: str, where: str) -> Any:
 
 
 class DualOverrideModel(_Model):
-    enabled: bool | None = None
-    fraction: float | None = Field(default=None, gt=0.0, lt=1.0)
-    duration_s: float | None = Field(default=None, gt=0.0, le=10.0)
+    enabled: Flag | None = None
+    fraction: Real | None = Field(default=None, gt=0.0, lt=1.0)
+    duration_s: Real | None = Field(default=None, gt=0.0, le=10.0)
 
     @model_validator(mode="before")
     @classmethod
@@ -100,10 +108,10 @@ def _unit_normal(v: tuple[float, float, float] | None) -> tuple[float, float, fl
 class StepModel(_Model):
     x: Coordinate
     z: Coordinate | None = None
-    apex_velocity: float = Field(ge=1e-3, le=20.0)
+    apex_velocity: Real = Field(ge=1e-3, le=20.0)
     y: Coordinate | None = None
     friction: Friction | None = None
-    normal: tuple[float, float, float] | None = None
+    normal: tuple[Real, Real, Real] | None = None
     dual_support: DualOverrideModel | None = None
 
     _normal = field_validator("normal")(_unit_normal)
@@ -121,18 +129,18 @@ class StepModel(_Model):
 
 
 class AutoSurfaceModel(_Model):
-    height: float = Field(default=1.1, ge=0.05, le=10.0)
-    dip: float = Field(default=0.03, ge=-1.0, le=1.0)
+    height: Real = Field(default=1.1, ge=0.05, le=10.0)
+    dip: Real = Field(default=0.03, ge=-1.0, le=1.0)
 
 
 class ComSurfaceModel(_Model):
     points: list[tuple[Coordinate, Coordinate]] | None = None
     auto: AutoSurfaceModel | None = None
-    min_clearance: float = Field(default=0.3, ge=0.0, le=5.0)
+    min_clearance: Real = Field(default=0.3, ge=0.0, le=5.0)
     blend: Any = None  # "auto", a width (m) or a list of widths; checked by _blend
-    min_load: float = Field(default=0.2, ge=0.0, lt=1.0)
-    max_load: float = Field(default=2.0, gt=1.0, le=20.0)
-    allow_impulses: bool = False
+    min_load: Real = Field(default=0.2, ge=0.0, lt=1.0)
+    max_load: Real = Field(default=2.0, gt=1.0, le=20.0)
+    allow_impulses: Flag = False
 
     @field_validator("blend")
     @classmethod
@@ -195,10 +203,10 @@ class ComSurfaceModel(_Model):
 
 class LateralModel(_Model):
     com_y: Coordinate = 0.0
-    com_vy: float = Field(default=0.0, ge=-10.0, le=10.0)
-    min_step_width: float = Field(default=0.0, ge=-1.0, le=5.0)
-    max_step_width: float = Field(default=0.6, gt=0.0, le=5.0)
-    max_com_speed_y: float = Field(default=1.0, gt=0.0)
+    com_vy: Real = Field(default=0.0, ge=-10.0, le=10.0)
+    min_step_width: Real = Field(default=0.0, ge=-1.0, le=5.0)
+    max_step_width: Real = Field(default=0.6, gt=0.0, le=5.0)
+    max_com_speed_y: Real = Field(default=1.0, gt=0.0)
     first_side: Literal["left", "right"] | None = None
 
     @model_validator(mode="after")
@@ -212,11 +220,11 @@ class LateralModel(_Model):
 
 
 class DualSupportModel(_Model):
-    enabled: bool = True
-    fraction: float = Field(default=0.2, gt=0.0, lt=1.0)
-    duration_s: float | None = Field(default=None, gt=0.0, le=10.0)
+    enabled: Flag = True
+    fraction: Real = Field(default=0.2, gt=0.0, lt=1.0)
+    duration_s: Real | None = Field(default=None, gt=0.0, le=10.0)
     model: Literal["dynamic", "quintic"] = "dynamic"
-    quintic_window: float = Field(default=0.4, gt=0.0, lt=1.0)
+    quintic_window: Real = Field(default=0.4, gt=0.0, lt=1.0)
 
     @model_validator(mode="before")
     @classmethod
@@ -257,8 +265,8 @@ class RampModel(_Model):
 class GridModel(_Model):
     x0: Coordinate
     y0: Coordinate
-    dx: float = Field(gt=0.0, le=100.0)
-    dy: float = Field(gt=0.0, le=100.0)
+    dx: Real = Field(gt=0.0, le=100.0)
+    dy: Real = Field(gt=0.0, le=100.0)
     heights: list[list[Coordinate]] | None = None
     file: str | None = None
     friction: Friction | None = None
@@ -279,7 +287,7 @@ class GridModel(_Model):
 
 class TerrainModel(_Model):
     base_height: Coordinate = 0.0
-    lateral_slope: float = Field(default=0.0, ge=-5.0, le=5.0)
+    lateral_slope: Real = Field(default=0.0, ge=-5.0, le=5.0)
     friction: Friction | None = None
     blocks: list[BlockModel] = []
     ramps: list[RampModel] = []
@@ -307,16 +315,16 @@ class TerrainModel(_Model):
 
 
 class SwingModel(_Model):
-    clearance: float = Field(default=0.1, ge=0.0, le=2.0)
-    max_speed: float = Field(default=10.0, gt=0.0, le=50.0)
-    contact_radius: float = Field(default=0.05, ge=0.0, le=1.0)
+    clearance: Real = Field(default=0.1, ge=0.0, le=2.0)
+    max_speed: Real = Field(default=10.0, gt=0.0, le=50.0)
+    contact_radius: Real = Field(default=0.05, ge=0.0, le=1.0)
 
 
 class LegsModel(_Model):
-    max_length: float | None = Field(default=None, gt=0.0, le=10.0)
-    min_length: float | None = Field(default=None, ge=0.0, le=10.0)
-    hip_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    hip_width: float = Field(default=0.0, ge=0.0, le=2.0)
+    max_length: Real | None = Field(default=None, gt=0.0, le=10.0)
+    min_length: Real | None = Field(default=None, ge=0.0, le=10.0)
+    hip_offset: tuple[Real, Real, Real] = (0.0, 0.0, 0.0)
+    hip_width: Real = Field(default=0.0, ge=0.0, le=2.0)
 
     @model_validator(mode="after")
     def _bounds(self) -> LegsModel:
@@ -330,8 +338,8 @@ class LegsModel(_Model):
 
 
 class ReplanModel(_Model):
-    reach: tuple[float, float] = (-0.2, 0.3)
-    min_touchdown_delay_s: float = Field(default=0.02, ge=0.0, le=1.0)
+    reach: tuple[Real, Real] = (-0.2, 0.3)
+    min_touchdown_delay_s: Real = Field(default=0.02, ge=0.0, le=1.0)
 
     @field_validator("reach")
     @classmethod
@@ -349,10 +357,10 @@ class ReplanModel(_Model):
 class ScenarioModel(_Model):
     name: str = "scenario"
     generator: dict[str, Any] | None = None  # provenance of generated files; not used
-    gravity: float = Field(default=9.81, gt=0.0, le=100.0)
-    mass: float = Field(default=60.0, gt=0.0, le=1e5)
+    gravity: Real = Field(default=9.81, gt=0.0, le=100.0)
+    mass: Real = Field(default=60.0, gt=0.0, le=1e5)
     friction: Friction = 0.6
-    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    normal: tuple[Real, Real, Real] = (0.0, 0.0, 1.0)
     steps: list[StepModel] = Field(min_length=2)
     com_surface: ComSurfaceModel | None = None
     lateral: LateralModel = LateralModel()
@@ -457,6 +465,20 @@ def format_validation_error(err: ValidationError) -> str:
     return "\n  ".join(lines)
 
 
+def _check_caps(data: dict[str, Any], source: str) -> None:
+    """The caps of :mod:`footplan.scenario.limits` on the raw mapping, before the (per-item)
+    validation: the number of steps and of inline grid cells."""
+    steps = data.get("steps")
+    if isinstance(steps, list):
+        check_step_count(len(steps), location=f"{source}: steps")
+    terrain = data.get("terrain")
+    grid = terrain.get("grid") if isinstance(terrain, dict) else None
+    heights = grid.get("heights") if isinstance(grid, dict) else None
+    if isinstance(heights, list | tuple) and heights:
+        columns = max(len(row) if isinstance(row, list | tuple) else 1 for row in heights)
+        check_grid_cells(len(heights), columns, location=f"{source}: terrain.grid.heights")
+
+
 def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
     """Validate a parsed scenario mapping; raise :class:`ScenarioError` naming source and fields."""
     if not isinstance(data, dict):
@@ -464,6 +486,7 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
             f"the scenario must be a table/mapping at the top level, not {type(data).__name__}",
             location=source,
         )
+    _check_caps(data, source)
     try:
         model = ScenarioModel.model_validate(data)
     except ValidationError as err:
