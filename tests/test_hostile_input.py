@@ -14,12 +14,20 @@ Every error is one message on stderr with exit code 2, never a traceback.
 
 from __future__ import annotations
 
+import copy
+import os
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner, Result
 
+import footplan
+from footplan import InputLimitError, ScenarioError, load_scenario, scenario_from_dict
 from footplan.cli.app import app
+from footplan.scenario.generators import rough_blocks
 
 runner = CliRunner()
 
@@ -156,3 +164,411 @@ def test_shown_escapes_every_control_character() -> None:
         assert shown(f"a{c}b") == f"a{code}b"
     assert shown("line\n  next\ttab", layout=True) == "line\n  next\ttab"
     assert shown("plain [x] é ✓ \\") == "plain [x] é ✓ \\"
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. Strict input: numbers must be numbers
+
+# A scenario that sets every number and switch of the schema (docs: README "Scenario files"),
+# valid as it is; each leaf is then replaced by a bool or a string.
+FULL: dict[str, Any] = {
+    "name": "every-field",
+    "gravity": 9.81,
+    "mass": 60,
+    "friction": 0.6,
+    "normal": [0.0, 0.0, 1.0],
+    "steps": [
+        {"x": 0.0, "y": -0.1, "z": 0.0, "apex_velocity": 0.5, "friction": 0.7},
+        {
+            "x": 0.5,
+            "z": 0.0,
+            "apex_velocity": 0.5,
+            "normal": [0.0, 0.0, 1.0],
+            "dual_support": {"enabled": True, "fraction": 0.3},
+        },
+        {"x": 1.0, "apex_velocity": 0.4, "dual_support": {"duration_s": 0.1}},
+    ],
+    "com_surface": {
+        "auto": {"height": 1.1, "dip": 0.03},
+        "min_clearance": 0.3,
+        "min_load": 0.2,
+        "max_load": 2.0,
+        "allow_impulses": False,
+    },
+    "lateral": {
+        "com_y": 0.0,
+        "com_vy": 0.0,
+        "min_step_width": 0.0,
+        "max_step_width": 0.6,
+        "max_com_speed_y": 1.0,
+    },
+    "dual_support": {"enabled": True, "fraction": 0.2, "duration_s": 0.1, "quintic_window": 0.4},
+    "terrain": {
+        "base_height": 0.0,
+        "lateral_slope": 0.0,
+        "friction": 0.8,
+        "blocks": [{"x": [2.0, 3.0], "top": 0.1, "y": [-1.0, 1.0], "friction": 0.5}],
+        "ramps": [{"x": [4.0, 5.0], "z": [0.0, 0.2], "y": [-1.0, 1.0], "friction": 0.5}],
+        "grid": {
+            "x0": 6.0,
+            "y0": -1.0,
+            "dx": 0.5,
+            "dy": 0.5,
+            "heights": [[0.0, 0.0], [0.0, 0.1]],
+            "friction": 0.5,
+        },
+    },
+    "swing": {"clearance": 0.1, "max_speed": 10.0, "contact_radius": 0.05},
+    "legs": {"max_length": 2.0, "min_length": 0.1, "hip_offset": [0.0, 0.0, 0.0], "hip_width": 0.2},
+    "replan": {"reach": [-0.2, 0.3], "min_touchdown_delay_s": 0.02},
+}
+POINTS = {"com_surface": {"points": [[-1.0, 1.0], [10.0, 1.0]]}}
+
+
+def leaves(data: Any, path: tuple[str | int, ...] = ()) -> list[tuple[str | int, ...]]:
+    """The paths of every number and bool in ``data`` (``blend`` has its own validator)."""
+    if isinstance(data, dict):
+        return [p for k, v in data.items() for p in leaves(v, (*path, k))]
+    if isinstance(data, list):
+        return [p for i, v in enumerate(data) for p in leaves(v, (*path, i))]
+    return [path] if isinstance(data, bool | int | float) else []
+
+
+def field_path(path: tuple[str | int, ...]) -> str:
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + part
+    return out
+
+
+def replaced(data: Any, path: tuple[str | int, ...], value: Any) -> Any:
+    out = copy.deepcopy(data)
+    node = out
+    for part in path[:-1]:
+        node = node[part]
+    node[path[-1]] = value
+    return out
+
+
+def points_scenario() -> dict[str, Any]:
+    data = {k: v for k, v in FULL.items() if k != "com_surface"}
+    return {**copy.deepcopy(data), **POINTS}
+
+
+CASES = [(FULL, p) for p in leaves(FULL)] + [(points_scenario(), p) for p in leaves(POINTS)]
+
+
+def test_the_full_scenario_is_valid_and_names_every_number_of_the_schema() -> None:
+    """FULL sets every number and switch of the schema (so the test below covers them all),
+    and each is declared strict."""
+    from pydantic import BaseModel
+
+    from footplan.scenario import schema
+
+    scenario_from_dict(FULL)
+    scenario_from_dict(points_scenario())
+    named = {q for _, path in CASES for q in path if isinstance(q, str)}
+    models = [
+        m
+        for m in vars(schema).values()
+        if isinstance(m, type) and issubclass(m, BaseModel) and m.__module__ == schema.__name__
+    ]
+    for model in models:
+        for name, info in model.model_fields.items():
+            text = str(info.annotation)
+            if ("float" in text or "bool" in text) and name != "blend":
+                assert name in named, f"{model.__name__}.{name} is not tested"
+                assert "Strict(strict=True)" in text + str(info.metadata), (
+                    f"{model.__name__}.{name} is not strict: {text}"
+                )
+
+
+@pytest.mark.parametrize(("data", "path"), CASES, ids=[field_path(p) for _, p in CASES])
+@pytest.mark.parametrize("kind", ["bool", "string"])
+def test_numbers_and_switches_are_not_coerced(
+    data: dict[str, Any], path: tuple[str | int, ...], kind: str
+) -> None:
+    value = _value_at(data, path)
+    if isinstance(value, bool):
+        wrong: Any = int(value) if kind == "bool" else str(value).lower()
+        expected = "Input should be a valid boolean"
+    else:
+        wrong = value > 0 if kind == "bool" else str(value)
+        expected = "Input should be a valid number"
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(replaced(data, path, wrong), source="s.toml")
+    assert f"{field_path(path)}: {expected}" in info.value.message
+
+
+def _value_at(data: Any, path: tuple[str | int, ...]) -> Any:
+    for part in path:
+        data = data[part]
+    return data
+
+
+def test_a_bool_apex_velocity_is_refused_by_the_cli(tmp_path: Path) -> None:
+    path = scenario_file(tmp_path / "s.toml")
+    path.write_text(path.read_text().replace("apex_velocity = 0.4", "apex_velocity = true"))
+    result = invoke("check", path)
+    assert result.exit_code == 2, result.output
+    assert "steps[2].apex_velocity: Input should be a valid number" in result.stderr
+    path.write_text(path.read_text().replace("x = 0.5", 'x = "0.5"'))
+    assert "steps[1].x: Input should be a valid number" in invoke("check", path).stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. Strict input: duplicate keys
+
+
+@pytest.mark.parametrize(
+    ("suffix", "text", "fragment"),
+    [
+        (
+            ".yaml",
+            "name: a\nname: b\nsteps: []\n",
+            "duplicate key 'name' on line 2 (first given on line 1)",
+        ),
+        (
+            ".yaml",
+            "steps:\n  - x: 0\n    apex_velocity: 0.5\n    x: 1\n",
+            "duplicate key 'x' on line 4 (first given on line 2)",
+        ),
+        (".json", '{"name": "a", "steps": [], "name": "b"}', "duplicate key 'name'"),
+        (".json", '{"steps": [{"x": 0, "x": 1}]}', "duplicate key 'x'"),
+    ],
+)
+def test_duplicate_keys_are_refused(tmp_path: Path, suffix: str, text: str, fragment: str) -> None:
+    path = tmp_path / f"s{suffix}"
+    path.write_text(text, encoding="utf-8")
+    result = invoke("check", path)
+    assert result.exit_code == 2, result.output
+    assert fragment in result.stderr
+    assert result.stderr.count("\n") <= 2  # one message (and a fix at most)
+
+
+def test_yaml_merge_keys_still_override(tmp_path: Path) -> None:
+    """A merged (``<<``) key may be overridden, as YAML defines; a key twice is still refused."""
+    step = "{x: 0.0, y: -0.1, z: 0.0, apex_velocity: 0.5}"
+    text = f"base: &b {step}\nsteps:\n  - *b\n  - {{<<: *b, x: 0.5}}\n"
+    path = tmp_path / "s.yaml"
+    path.write_text(text.replace("base:", "generator:"), encoding="utf-8")
+    assert load_scenario(path).steps[1].x == 0.5
+    path.write_text(text.replace("base:", "generator:") + "name: a\nname: b\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match="duplicate key 'name'"):
+        load_scenario(path)
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. Strict input: command-line options
+
+
+def test_a_negative_seed_is_an_error_message() -> None:
+    result = invoke("generate", "rough", "--seed", "-1")
+    assert result.exit_code == 2, result.output
+    assert "--seed must be a whole number within [0, 2^63 - 1], not -1" in result.stderr
+    assert invoke("generate", "rough", "--seed", str(2**63)).exit_code == 2
+    assert invoke("generate", "rough", "--seed", "0", "--steps", "3").exit_code == 0
+
+
+OUT_COMMANDS = [
+    ["plan", "{s}"],
+    ["plot", "{s}"],
+    ["report", "{s}"],
+    ["compare-human"],
+    ["replan", "{s}", "--at", "0.5", "--com", "0.1,0.5,0,0"],
+    ["push", "{s}", "--at", "0.5", "--dv", "0.1,0"],
+    ["push-map", "{s}", "--at", "0.5", "--dv-range", "0,0.1,0,0.1"],
+    ["simulate", "{s}"],
+    ["animate", "{s}"],
+    ["sweep", "{s}"],
+    ["sweep-plot", "{s}", "--x", "a"],
+]
+
+
+@pytest.mark.parametrize("command", OUT_COMMANDS, ids=[c[0] for c in OUT_COMMANDS])
+@pytest.mark.parametrize("out", ["", "  "])
+def test_an_empty_out_is_refused_by_every_command(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, command: list[str], out: str
+) -> None:
+    source = scenario_file(tmp_path / "s.toml")
+    work = tmp_path / "cwd"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    result = invoke(*[a.format(s=source) for a in command], "--out", out)
+    assert result.exit_code == 2, result.output
+    assert "Invalid value for '--out'" in result.output
+    assert "must name a path, not an empty string" in result.output
+    assert list(work.iterdir()) == []  # nothing written into the current directory
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. Strict input: what a scenario or grid file may be
+
+
+def grid_scenario(tmp_path: Path, grid_name: str) -> Path:
+    path = scenario_file(tmp_path / "g.toml")
+    path.write_text(
+        path.read_text()
+        + f'\n[terrain.grid]\nx0 = -0.5\ny0 = -0.5\ndx = 0.5\ndy = 0.5\nfile = "{grid_name}"\n',
+        encoding="utf-8",
+    )
+    return path
+
+
+def test_a_directory_is_not_a_scenario_or_grid_file(tmp_path: Path) -> None:
+    (tmp_path / "d.toml").mkdir()
+    result = invoke("check", tmp_path / "d.toml")
+    assert result.exit_code == 2, result.output
+    assert "d.toml: is a directory, not a scenario file" in result.stderr
+    (tmp_path / "heights.csv").mkdir()
+    result = invoke("check", grid_scenario(tmp_path, "heights.csv"))
+    assert result.exit_code == 2, result.output
+    assert "terrain.grid.file" in result.stderr
+    assert "heights.csv): is a directory, not a grid file" in result.stderr
+
+
+def run_cli(*args: str | Path, cwd: Path, **env: str) -> subprocess.CompletedProcess[str]:
+    """The console script in a subprocess: a read that never ends fails by the timeout."""
+    return subprocess.run(
+        [str(Path(sys.executable).parent / "footplan"), *(str(a) for a in args)],
+        cwd=cwd,
+        env={**os.environ, "COLUMNS": "10000", **env},
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero", "grid-dev-zero"])
+def test_fifos_and_devices_are_refused_without_reading(tmp_path: Path, kind: str) -> None:
+    if kind == "fifo":
+        os.mkfifo(tmp_path / "s.toml")  # no writer: reading it would wait for ever
+        target, expected = tmp_path / "s.toml", "s.toml: is a FIFO (named pipe), not a scenario"
+    elif kind == "dev-zero":
+        (tmp_path / "s.yaml").symlink_to("/dev/zero")  # endless: reading it would never end
+        target, expected = tmp_path / "s.yaml", "s.yaml: is a character device, not a scenario"
+    else:
+        (tmp_path / "g.csv").symlink_to("/dev/zero")
+        target, expected = grid_scenario(tmp_path, "g.csv"), "is a character device, not a grid"
+    proc = run_cli("check", target, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert expected in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_files_past_the_size_cap_are_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = scenario_file(tmp_path / "s.toml")
+    size = path.stat().st_size
+    monkeypatch.setenv("FOOTPLAN_MAX_INPUT_MB", str((size - 1) / 1e6))
+    result = invoke("check", path)
+    assert result.exit_code == 2, result.output
+    assert f"s.toml: the scenario file holds {size / 1e6:g} MB, past the cap of" in result.stderr
+    assert "FOOTPLAN_MAX_INPUT_MB=1" in result.stderr
+    monkeypatch.setenv("FOOTPLAN_MAX_INPUT_MB", str(size / 1e6))
+    assert invoke("check", path).exit_code == 0  # at the cap: read
+    # a grid file past the cap, the scenario under it
+    (tmp_path / "h.csv").write_text("0,0\n0,0\n" + "#" * 2000 + "\n", encoding="utf-8")
+    grid = grid_scenario(tmp_path, "h.csv")
+    monkeypatch.setenv("FOOTPLAN_MAX_INPUT_MB", str((grid.stat().st_size + 10) / 1e6))
+    result = invoke("check", grid)
+    assert result.exit_code == 2, result.output
+    assert "terrain.grid.file" in result.stderr
+    assert "the grid file holds" in result.stderr
+
+
+def test_the_read_is_bounded_even_when_the_size_lies(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """/proc files say they are empty; the reader takes at most cap + 1 bytes of one."""
+    from footplan.io import scenario_file as module
+
+    (tmp_path / "s.toml").symlink_to("/proc/self/maps")  # a regular file of size 0, kB long
+    monkeypatch.setenv("FOOTPLAN_MAX_INPUT_MB", "0.0001")  # 100 bytes
+    read: list[int] = []
+    real_read = os.read
+
+    def counting_read(fd: int, n: int) -> bytes:
+        data = real_read(fd, n)
+        read.append(len(data))
+        return data
+
+    monkeypatch.setattr(module.os, "read", counting_read)
+    with pytest.raises(InputLimitError) as info:
+        load_scenario(tmp_path / "s.toml")
+    assert sum(read) == 101
+    assert info.value.limit == 0.0001
+    assert info.value.variable == "FOOTPLAN_MAX_INPUT_MB"
+
+
+@pytest.mark.parametrize("value", ["abc", "0", "-5", "nan", "inf"])
+def test_a_cap_set_to_nonsense_is_an_error_naming_the_variable(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, value: str
+) -> None:
+    path = scenario_file(tmp_path / "s.toml")
+    for variable in ("FOOTPLAN_MAX_INPUT_MB", "FOOTPLAN_MAX_STEPS"):
+        monkeypatch.setenv(variable, value)
+        result = invoke("check", path)
+        assert result.exit_code == 2, result.output
+        assert f"environment variable {variable}: must be a positive" in result.stderr
+        assert repr(value) in result.stderr
+        monkeypatch.delenv(variable)
+
+
+# ---------------------------------------------------------------------------------------------
+# 3. Caps on steps and grid cells
+
+
+def test_the_step_cap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    many = {"steps": [{"x": 0.01 * k, "z": 0.0, "apex_velocity": 0.5} for k in range(100_001)]}
+    many["steps"][0]["y"] = -0.05
+    with pytest.raises(InputLimitError) as info:
+        scenario_from_dict(many, source="big.json")  # the default cap: 100,000
+    assert info.value.message == (
+        "big.json: steps: the scenario lists 100,001 steps, past the cap of 100,000 steps"
+    )
+    assert info.value.remedy is not None
+    assert "FOOTPLAN_MAX_STEPS=100001" in info.value.remedy
+    assert len(scenario_from_dict(rough_blocks(10_000, 1)).steps) == 10_000  # below: loads
+    path = scenario_file(tmp_path / "s.toml")
+    monkeypatch.setenv("FOOTPLAN_MAX_STEPS", "2")
+    result = invoke("check", path)
+    assert result.exit_code == 2, result.output
+    assert "steps: the scenario lists 3 steps, past the cap of 2 steps" in result.stderr
+    assert "FOOTPLAN_MAX_STEPS=3" in result.stderr
+    monkeypatch.setenv("FOOTPLAN_MAX_STEPS", "3")
+    assert invoke("check", path).exit_code == 0
+
+
+def test_the_grid_cap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    inline = copy.deepcopy(FULL)
+    inline["terrain"]["grid"]["heights"] = [[0.0] * 3 for _ in range(4)]
+    monkeypatch.setenv("FOOTPLAN_MAX_GRID_CELLS", "11")
+    with pytest.raises(InputLimitError) as info:
+        scenario_from_dict(inline, source="s.json")
+    assert info.value.message == (
+        "s.json: terrain.grid.heights: the grid (4 × 3) has 12 cells, past the cap of 11 cells"
+    )
+    assert info.value.remedy is not None and "FOOTPLAN_MAX_GRID_CELLS=12" in info.value.remedy
+    (tmp_path / "h.csv").write_text("0,0,0\n" * 4, encoding="utf-8")
+    path = grid_scenario(tmp_path, "h.csv")
+    result = invoke("check", path)
+    assert result.exit_code == 2, result.output
+    assert "terrain.grid.file: the grid (4 × 3) has 12 cells, past the cap of 11" in result.stderr
+    monkeypatch.setenv("FOOTPLAN_MAX_GRID_CELLS", "12")
+    scenario_from_dict(inline)
+    assert invoke("check", path).exit_code == 0
+
+
+def test_the_caps_defaults() -> None:
+    from footplan.scenario import limits
+
+    assert (limits.INPUT_FILE_MB.default, limits.STEPS.default, limits.GRID_CELLS.default) == (
+        64,
+        100_000,
+        4_000_000,
+    )
+    assert issubclass(InputLimitError, footplan.ScenarioError)
+    assert issubclass(footplan.InputFileError, footplan.ScenarioError)

@@ -12,6 +12,7 @@ from rich.table import Table
 
 from footplan._version import __version__
 from footplan.cli.console import OK, cell, error, fail, out_console, say, warn
+from footplan.cli.options import SEED_MAX, nonempty_path
 from footplan.errors import FootplanDeprecationWarning, FootplanError
 from footplan.planning.pipeline import DEFAULT_TIME_STEP, METHODS, plan
 from footplan.results.records import Plan
@@ -105,7 +106,9 @@ def summary_tables(result: Plan) -> list[Table]:
 @app.command("plan")
 def plan_command(
     scenario: ScenarioArg = None,
-    out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path("out"),
+    out: Annotated[
+        Path, typer.Option("--out", parser=nonempty_path, help="Output directory.")
+    ] = Path("out"),
     method: MethodOpt = "exact",
     time_step: TimeStepOpt = DEFAULT_TIME_STEP,
     rate: Annotated[float, typer.Option("--rate", help="Trajectory sample rate, Hz.")] = 1000.0,
@@ -166,7 +169,9 @@ def check_command(
 def generate_command(
     kind: Annotated[str, typer.Argument(help="rough | stairs | slope")],
     steps: Annotated[int, typer.Option("--steps", help="Number of steps (≥ 2).")] = 8,
-    seed: Annotated[int, typer.Option("--seed", help="Random seed (recorded in the file).")] = 2012,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Random seed ≥ 0 (recorded in the file).")
+    ] = 2012,
 ) -> None:
     """Print a generated scenario as TOML (redirect it to a file)."""
     from footplan.io.toml_writer import to_toml
@@ -176,6 +181,8 @@ def generate_command(
         raise error(f"unknown kind {kind!r}: use one of {', '.join(KINDS)}")
     if not 2 <= steps <= 10_000:
         raise error("--steps must be within [2, 10000]")
+    if not 0 <= seed <= SEED_MAX:
+        raise error(f"--seed must be a whole number within [0, 2^63 - 1], not {seed}")
     data = generate(kind, steps, seed)
     header = f"footplan {__version__}: `footplan generate {kind} --steps {steps} --seed {seed}`"
     sys.stdout.write(to_toml(data, header))

@@ -27,6 +27,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from footplan.cli.console import Label, err_console, fail, say, shown
+from footplan.cli.options import nonempty_path
 from footplan.errors import FootplanError, SweepError
 
 if TYPE_CHECKING:
@@ -141,7 +142,12 @@ def register(app: typer.Typer) -> None:
                 show_default=False,
             ),
         ],
-        out: Annotated[Path, typer.Option("--out", help="Results directory.", show_default=False)],
+        out: Annotated[
+            Path,
+            typer.Option(
+                "--out", parser=nonempty_path, help="Results directory.", show_default=False
+            ),
+        ],
         workers: Annotated[
             int | None,
             typer.Option("--workers", help="Local worker processes (default: every processor)."),
@@ -220,7 +226,10 @@ def register(app: typer.Typer) -> None:
         ],
         x: Annotated[str, typer.Option("--x", help="Parameter along x.", show_default=False)],
         out: Annotated[
-            Path, typer.Option("--out", help="Image file (.png or .svg).", show_default=False)
+            Path,
+            typer.Option(
+                "--out", parser=nonempty_path, help="Image file (.png or .svg).", show_default=False
+            ),
         ],
         y: Annotated[str | None, typer.Option("--y", help="Parameter along y.")] = None,
         metric: Annotated[

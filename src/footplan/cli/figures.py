@@ -29,6 +29,7 @@ import typer
 from rich.table import Table
 
 from footplan.cli.console import cell, error, fail, out_console, say
+from footplan.cli.options import nonempty_path
 from footplan.errors import FootplanError, ScenarioError
 
 if TYPE_CHECKING:
@@ -45,7 +46,7 @@ PlanArg = Annotated[
         metavar="PLAN_DIR_OR_SCENARIO",
     ),
 ]
-OutOpt = Annotated[Path, typer.Option("--out", help="Output directory.")]
+OutOpt = Annotated[Path, typer.Option("--out", parser=nonempty_path, help="Output directory.")]
 MethodOpt = Annotated[
     str | None,
     typer.Option(
@@ -274,7 +275,9 @@ def register(app: typer.Typer) -> None:
     def compare_human_command(
         out: Annotated[
             Path | None,
-            typer.Option("--out", help="Also write human_comparison.png and .csv here."),
+            typer.Option(
+                "--out", parser=nonempty_path, help="Also write human_comparison.png and .csv here."
+            ),
         ] = None,
         surface: Annotated[
             str, typer.Option("--surface", help="CoM surface: 'auto' (with a dip) or 'constant'.")

@@ -27,6 +27,7 @@ import typer
 from rich.table import Table
 
 from footplan.cli.console import cell, fail, out_console, say
+from footplan.cli.options import nonempty_path
 from footplan.errors import FootplanError, ReplanInputError, ScenarioError
 
 if TYPE_CHECKING:
@@ -44,7 +45,9 @@ SourceArg = Annotated[
 AtOpt = Annotated[
     float, typer.Option("--at", help="Time of the measured state or push, s.", show_default=False)
 ]
-OutOpt = Annotated[Path, typer.Option("--out", help="Output directory.", show_default=False)]
+OutOpt = Annotated[
+    Path, typer.Option("--out", parser=nonempty_path, help="Output directory.", show_default=False)
+]
 HorizonOpt = Annotated[
     int | None,
     typer.Option("--horizon", help="Plan only the next N steps (default: to the walk's end)."),

@@ -17,6 +17,7 @@ import typer
 
 from footplan.cli.console import Label, fail, say
 from footplan.cli.figures import MethodOpt, PlanArg, load_plan
+from footplan.cli.options import nonempty_path
 from footplan.errors import FootplanError, ScenarioError
 
 
@@ -26,7 +27,9 @@ def register(app: typer.Typer) -> None:
     @app.command("simulate")
     def simulate_command(
         plan_source: PlanArg,
-        out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path("sim"),
+        out: Annotated[
+            Path, typer.Option("--out", parser=nonempty_path, help="Output directory.")
+        ] = Path("sim"),
         video: Annotated[
             bool, typer.Option("--video", help="Also render DIR/walk.mp4 (offscreen, 30 fps).")
         ] = False,

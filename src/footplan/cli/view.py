@@ -24,6 +24,7 @@ import typer
 
 from footplan.cli.console import error, fail, say, warn
 from footplan.cli.figures import MethodOpt, PlanArg, load_plan
+from footplan.cli.options import nonempty_path
 from footplan.errors import FootplanError
 from footplan.extras import require
 from footplan.io.simulation_file import SimulatedMotion, find_simulation, read_simulation_csv
@@ -115,7 +116,12 @@ def register(app: typer.Typer) -> None:
     def animate_command(
         plan_source: PlanArg,
         out: Annotated[
-            Path, typer.Option("--out", help="Output file: FILE.gif or FILE.mp4 (the viz extra).")
+            Path,
+            typer.Option(
+                "--out",
+                parser=nonempty_path,
+                help="Output file: FILE.gif or FILE.mp4 (the viz extra).",
+            ),
         ],
         method: MethodOpt = None,
         fps: Annotated[float, typer.Option("--fps", help="Frames per second of the file.")] = 20.0,

@@ -189,10 +189,10 @@ def _read_grid_file(data: Any, scenario_path: Path) -> None:
     if "heights" in grid:
         raise ScenarioError("give 'file' or 'heights', not both", location=where)
     file = (scenario_path.parent / name).resolve()
-    suffix = file.suffix.lower()
+    suffix = Path(name).suffix.lower()  # as named (a symlink's target may have none)
     if suffix not in (".npy", ".csv", ".txt"):
         raise ScenarioError(
-            f"unknown grid format '{file.suffix}'",
+            f"unknown grid format '{Path(name).suffix}'",
             location=where,
             remedy="use a .csv (comma-separated, rows along x) or .npy file",
         )

@@ -77,7 +77,7 @@ GRID_CELLS = Cap("FOOTPLAN_MAX_GRID_CELLS", 4_000_000, "cells")
 
 def max_input_bytes() -> int:
     """The size cap of a scenario or grid file, bytes (``FOOTPLAN_MAX_INPUT_MB`` · 10⁶)."""
-    return int(INPUT_FILE_MB.value() * 1e6)
+    return round(INPUT_FILE_MB.value() * 1e6)
 
 
 def check_step_count(count: int, *, location: str) -> None:
