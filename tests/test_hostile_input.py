@@ -15,6 +15,7 @@ Every error is one message on stderr with exit code 2, never a traceback.
 from __future__ import annotations
 
 import copy
+import json
 import os
 import subprocess
 import sys
@@ -27,6 +28,7 @@ from typer.testing import CliRunner, Result
 import footplan
 from footplan import InputLimitError, ScenarioError, load_scenario, scenario_from_dict
 from footplan.cli.app import app
+from footplan.cli.console import shown
 from footplan.scenario.generators import rough_blocks
 
 runner = CliRunner()
@@ -154,8 +156,6 @@ def test_markup_in_the_generate_kind_is_an_error_message_not_a_crash() -> None:
 
 
 def test_shown_escapes_every_control_character() -> None:
-    from footplan.cli.console import shown
-
     controls = [chr(c) for c in (*range(0x20), *range(0x7F, 0xA0))]
     controls += ["\u061c", "\u200e", "\u200f", "\u2028", "\u2029", *map(chr, range(0x202A, 0x202F))]
     controls += [chr(c) for c in range(0x2066, 0x206A)]
@@ -572,3 +572,33 @@ def test_the_caps_defaults() -> None:
     )
     assert issubclass(InputLimitError, footplan.ScenarioError)
     assert issubclass(footplan.InputFileError, footplan.ScenarioError)
+
+
+def test_a_key_with_a_newline_cannot_fake_a_line_of_the_message(tmp_path: Path) -> None:
+    path = tmp_path / "s.json"
+    path.write_text(
+        '{"steps": [{"x": 0, "y": 0, "z": 0, "apex_velocity": 0.5}, '
+        '{"x": 1, "z": 0, "apex_velocity": 0.5}], "a\\nok: fine\\u001b": 1}',
+        encoding="utf-8",
+    )
+    result = invoke("check", path)
+    assert result.exit_code == 2, result.output
+    assert "  'a\\nok: fine\\x1b': Extra inputs are not permitted\n" in result.stderr
+    assert not any(line.startswith("ok") for line in result.output.splitlines())
+
+
+@pytest.mark.parametrize("name", ["g\u0000.csv", "g\n.csv", " "])
+def test_a_grid_file_name_with_control_characters_is_an_error(tmp_path: Path, name: str) -> None:
+    path = tmp_path / "g.json"
+    path.write_text(
+        json.dumps(
+            {
+                "steps": [{"x": 0, "y": 0, "apex_velocity": 0.5}, {"x": 1, "apex_velocity": 0.5}],
+                "terrain": {"grid": {"x0": 0, "y0": 0, "dx": 1, "dy": 1, "file": name}},
+            }
+        ),
+        encoding="utf-8",
+    )
+    result = invoke("check", path)
+    assert result.exit_code == 2, result.output
+    assert f"terrain.grid.file: must be a file name, not {shown(repr(name))}" in result.stderr

@@ -188,6 +188,8 @@ def _read_grid_file(data: Any, scenario_path: Path) -> None:
         raise ScenarioError("must be a file name", location=where)
     if "heights" in grid:
         raise ScenarioError("give 'file' or 'heights', not both", location=where)
+    if not name.isprintable() or not name.strip():
+        raise ScenarioError(f"must be a file name, not {name!r}", location=where)
     file = (scenario_path.parent / name).resolve()
     suffix = Path(name).suffix.lower()  # as named (a symlink's target may have none)
     if suffix not in (".npy", ".csv", ".txt"):
