@@ -15,14 +15,18 @@ Every error is one message on stderr with exit code 2, never a traceback.
 from __future__ import annotations
 
 import copy
+import io
 import json
 import os
 import subprocess
 import sys
+import unicodedata
 from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner, Result
 
 import footplan
@@ -602,3 +606,24 @@ def test_a_grid_file_name_with_control_characters_is_an_error(tmp_path: Path, na
     result = invoke("check", path)
     assert result.exit_code == 2, result.output
     assert f"terrain.grid.file: must be a file name, not {shown(repr(name))}" in result.stderr
+
+
+@settings(max_examples=300)
+@given(st.text(alphabet=st.characters(codec=None), max_size=60))
+def test_any_text_is_printed_exactly_as_shown(value: str) -> None:
+    """Whatever a user string holds, the console prints :func:`shown` of it, character for
+    character (no markup, emoji or highlighting applied, nothing dropped), and no control
+    character reaches the terminal."""
+    from rich.console import Console
+
+    from footplan.cli.console import say
+
+    buffer = io.StringIO()
+    console = Console(file=buffer, width=40, color_system=None, force_terminal=False)
+    say(value, console=console)
+    assert buffer.getvalue() == shown(value) + "\n"
+    assert not any(
+        unicodedata.category(c) == "Cc"
+        or c in "\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069"
+        for c in buffer.getvalue()[:-1]
+    )
