@@ -337,6 +337,7 @@ def test_a_bool_apex_velocity_is_refused_by_the_cli(tmp_path: Path) -> None:
             "steps:\n  - x: 0\n    apex_velocity: 0.5\n    x: 1\n",
             "duplicate key 'x' on line 4 (first given on line 2)",
         ),
+        (".yaml", "steps: [{x: 0, x: 1}]\n", "duplicate key 'x' on line 1 (first given on line 1)"),
         (".json", '{"name": "a", "steps": [], "name": "b"}', "duplicate key 'name'"),
         (".json", '{"steps": [{"x": 0, "x": 1}]}', "duplicate key 'x'"),
     ],

@@ -99,9 +99,7 @@ def _json_object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise _DuplicateKeyError(
-                f"duplicate key {key!r} in one object (keys: {', '.join(k for k, _ in pairs)})"
-            )
+            raise _DuplicateKeyError(f"duplicate key {key!r} in one object")
         out[key] = value
     return out
 
@@ -112,23 +110,24 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 
     def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict[Any, Any]:
         if isinstance(node, yaml.MappingNode):
-            first: dict[Any, int] = {}
+            first: dict[Any, int] = {}  # key → the line it was first given on
             for key_node, _ in node.value:
                 if key_node.tag == "tag:yaml.org,2002:merge":
                     continue
                 key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
                 try:
-                    line = first.setdefault(key, key_node.start_mark.line + 1)
+                    seen = key in first
                 except TypeError:
                     continue  # an unhashable key: the base loader reports it
-                if line != key_node.start_mark.line + 1:
+                if seen:
                     raise yaml.constructor.ConstructorError(
                         None,
                         None,
-                        f"duplicate key {key!r} on line {key_node.start_mark.line + 1} "
-                        f"(first given on line {line})",
+                        f"duplicate key {key!r} on line {line} (first given on line {first[key]})",
                         None,
                     )
+                first[key] = line
         return super().construct_mapping(node, deep=deep)  # type: ignore[arg-type]
 
 
