@@ -110,6 +110,35 @@ def test_hostile_scenario_name_is_printed_whole_and_escaped(tmp_path: Path) -> N
     assert_safe(result.output)
 
 
+def test_hostile_name_in_the_gait_metrics_table(tmp_path: Path) -> None:
+    result = invoke(
+        "gait-metrics", scenario_file(tmp_path / "s.toml", HOSTILE), "--skip-first", "0"
+    )
+    assert result.exit_code == 0, result.output
+    # a table's title wraps at the table's width: compare the words
+    assert f"gait metrics — {HOSTILE_SHOWN} (steady" in " ".join(result.stdout.split())
+    assert_safe(result.output)
+
+
+def test_hostile_sweep_name_in_the_progress_bar(monkeypatch: pytest.MonkeyPatch) -> None:
+    from rich.console import Console
+
+    from footplan.batch.sweep import SweepProgress
+    from footplan.cli import batch
+
+    buffer = io.StringIO()
+    console = Console(file=buffer, width=200, color_system=None, force_terminal=False)
+    monkeypatch.setattr(batch, "err_console", console)
+    bar = batch._Bar(f"sweep {HOSTILE}")
+    state = SweepProgress(
+        total_runs=4, done_runs=1, session_total=4, session_runs=1, feasible_runs=1, elapsed_s=1.0
+    )
+    bar(state)
+    bar.stop()
+    assert f"sweep {HOSTILE_SHOWN}" in buffer.getvalue()
+    assert_safe(buffer.getvalue())
+
+
 def test_hostile_key_and_value_are_printed_whole_and_escaped(tmp_path: Path) -> None:
     """An unknown key, a wrong value and the program's own bracketed words ("[terrain]") in
     one message: none of it lost, no control character raw."""
