@@ -148,7 +148,8 @@ def test_hostile_key_and_value_are_printed_whole_and_escaped(tmp_path: Path) -> 
     path.write_text(text, encoding="utf-8")
     result = invoke("check", path)
     assert result.exit_code == 2, result.output
-    assert f"{HOSTILE_SHOWN}: Extra inputs are not permitted" in result.stderr
+    # a key that is not printable is quoted (repr) in the field path
+    assert f"{shown(repr(HOSTILE))}: Extra inputs are not permitted" in result.stderr
     assert "com_surface.blend: " in result.stderr
     assert "not '[/x][bold]w'" in result.stderr
     assert_safe(result.output)
