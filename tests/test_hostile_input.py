@@ -436,6 +436,28 @@ def test_an_empty_out_is_refused_by_every_command(
     assert list(work.iterdir()) == []  # nothing written into the current directory
 
 
+PATH_COMMANDS = [
+    ["plan", "{p}", "--out", "o"],
+    ["check", "{p}"],
+    ["plot", "{p}"],
+    ["gait-metrics", "{p}"],
+    ["replan", "{p}", "--at", "0.5", "--com", "0.1,0.5,0,0", "--out", "o"],
+    ["sweep", "{p}", "--out", "o"],
+    ["sweep-plot", "{p}", "--x", "a", "--out", "o.png"],
+]
+
+
+@pytest.mark.parametrize("command", PATH_COMMANDS, ids=[c[0] for c in PATH_COMMANDS])
+def test_an_empty_path_argument_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, command: list[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = invoke(*[a.format(p="") for a in command])
+    assert result.exit_code == 2, result.output
+    assert "must name a path, not an empty string" in result.output
+    assert list(tmp_path.iterdir()) == []
+
+
 # ---------------------------------------------------------------------------------------------
 # 2. Strict input: what a scenario or grid file may be
 

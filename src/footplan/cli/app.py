@@ -27,7 +27,10 @@ app = typer.Typer(
 
 ScenarioArg = Annotated[
     Path | None,
-    typer.Argument(help="Scenario file (.toml, .yaml, .json); the built-in default if omitted."),
+    typer.Argument(
+        parser=nonempty_path,
+        help="Scenario file (.toml, .yaml, .json); the built-in default if omitted.",
+    ),
 ]
 MethodOpt = Annotated[
     str, typer.Option("--method", help="'exact' (closed forms) or 'paper' (Eqs. 15-16).")
@@ -137,7 +140,10 @@ def plan_command(
 
 @app.command("check")
 def check_command(
-    scenario: Annotated[Path, typer.Argument(help="Scenario file to validate and plan.")],
+    scenario: Annotated[
+        Path,
+        typer.Argument(parser=nonempty_path, help="Scenario file to validate and plan."),
+    ],
     method: MethodOpt = "exact",
     time_step: TimeStepOpt = DEFAULT_TIME_STEP,
 ) -> None:

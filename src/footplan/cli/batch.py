@@ -137,6 +137,7 @@ def register(app: typer.Typer) -> None:
         sweep_file: Annotated[
             Path,
             typer.Argument(
+                parser=nonempty_path,
                 help=escape("The sweep file (SWEEP.toml): a [base] scenario, [[vary]] parameters."),
                 metavar="SWEEP.toml",
                 show_default=False,
@@ -219,6 +220,7 @@ def register(app: typer.Typer) -> None:
         results: Annotated[
             Path,
             typer.Argument(
+                parser=nonempty_path,
                 help="A sweep's results directory (or its results.parquet).",
                 metavar="DIR",
                 show_default=False,

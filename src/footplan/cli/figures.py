@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 PlanArg = Annotated[
     Path,
     typer.Argument(
+        parser=nonempty_path,
         help="A scenario file (.toml, .yaml, .json), or a directory written by 'footplan plan' "
         "that holds plan.json and the scenario copied as scenario.<ext>.",
         show_default=False,

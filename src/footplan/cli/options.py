@@ -2,8 +2,9 @@
 command of :mod:`footplan.cli`).
 
 typer turns ``--out ""`` into ``Path("")``, which is ``Path(".")``: a run would write into the
-current directory. :func:`nonempty_path` is the ``parser`` of every ``--out`` option and
-refuses the empty (or blank) text itself, a usage error with exit code 2.
+current directory. :func:`nonempty_path` is the ``parser`` of every ``--out`` option and of
+every path argument (scenario, plan directory, sweep file) and refuses the empty (or blank)
+text itself, a usage error with exit code 2.
 """
 
 from __future__ import annotations
@@ -21,6 +22,6 @@ def nonempty_path(value: str | Path) -> Path:
         return value  # a default value
     if not value.strip():
         raise typer.BadParameter(
-            "must name a path, not an empty string (write --out . for the current directory)"
+            "must name a path, not an empty string ('.' is the current directory)"
         )
     return Path(value)

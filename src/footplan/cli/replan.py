@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 SourceArg = Annotated[
     Path,
     typer.Argument(
+        parser=nonempty_path,
         help="A directory written by 'footplan plan' (or 'footplan replan'), or a scenario "
         "file (.toml, .yaml, .json).",
         show_default=False,
