@@ -386,3 +386,31 @@ class PlanDirectoryError(ScenarioError):
     """A plan directory whose files do not belong together (``docs/outputs.md``, "Plan
     directories"): plan.json missing, of an unknown format, or disagreeing with its trajectory,
     its scenario copy or the plan that copy gives. ``location`` names the file. Exit code 2."""
+
+
+class InputFileError(ScenarioError):
+    """A scenario or grid file that cannot be taken as an input: not a regular file (a
+    directory, a FIFO, a device such as ``/dev/zero``, a socket), or unreadable. ``location``
+    names the file. Exit code 2."""
+
+
+class InputLimitError(ScenarioError):
+    """An input past one of footplan's caps (``footplan.scenario.limits``: the size of a
+    scenario or grid file, the steps of a scenario, the cells of a height grid). ``size`` is
+    what was given and ``limit`` the cap, in the cap's unit; ``variable`` the environment
+    variable that raises it. Exit code 2."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        location: str,
+        size: float,
+        limit: float,
+        variable: str,
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, location=location, remedy=remedy)
+        self.size = size
+        self.limit = limit
+        self.variable = variable

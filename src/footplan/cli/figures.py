@@ -27,7 +27,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from rich.table import Table
 
-from footplan.cli.console import err_console, fail, out_console
+from footplan.cli.console import cell, error, fail, out_console, say
+from footplan.cli.options import nonempty_path
 from footplan.errors import FootplanError, ScenarioError
 
 if TYPE_CHECKING:
@@ -38,13 +39,14 @@ if TYPE_CHECKING:
 PlanArg = Annotated[
     Path,
     typer.Argument(
+        parser=nonempty_path,
         help="A scenario file (.toml, .yaml, .json), or a directory written by 'footplan plan' "
         "that holds plan.json and the scenario copied as scenario.<ext>.",
         show_default=False,
         metavar="PLAN_DIR_OR_SCENARIO",
     ),
 ]
-OutOpt = Annotated[Path, typer.Option("--out", help="Output directory.")]
+OutOpt = Annotated[Path, typer.Option("--out", parser=nonempty_path, help="Output directory.")]
 MethodOpt = Annotated[
     str | None,
     typer.Option(
@@ -65,8 +67,7 @@ def load_plan(path: Path, method: str | None = None) -> Plan:
 
 
 def _usage(message: str) -> typer.Exit:
-    err_console.print(f"[bold red]error:[/] {message}", highlight=False)
-    return typer.Exit(2)
+    return error(message)
 
 
 def _check_out(out: Path) -> None:
@@ -105,10 +106,12 @@ def metrics_table(result: Plan, steady: tuple[int, int]) -> tuple[Table, list[st
     m = gait_metrics(result, steady=steady)
     values = m.as_dict()
     table = Table(
-        title=f"gait metrics — {result.scenario.name} "
-        f"(steady footholds {m.steady_steps[0] if m.steady_steps else '-'}–"
-        f"{m.steady_steps[-1] if m.steady_steps else '-'}, "
-        f"{m.stride_count} strides)"
+        title=cell(
+            f"gait metrics — {result.scenario.name} "
+            f"(steady footholds {m.steady_steps[0] if m.steady_steps else '-'}–"
+            f"{m.steady_steps[-1] if m.steady_steps else '-'}, "
+            f"{m.stride_count} strides)"
+        )
     )
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -189,10 +192,7 @@ def register(app: typer.Typer) -> None:
             paths = save_all(result, out, formats=formats, dpi=dpi)
         except FootplanError as err:
             raise fail(err) from None
-        out_console.print(
-            f"wrote {len(paths)} figures to {out}: " + ", ".join(p.name for p in paths),
-            highlight=False,
-        )
+        say(f"wrote {len(paths)} figures to {out}: " + ", ".join(p.name for p in paths))
 
     @app.command("report")
     def report_command(
@@ -234,7 +234,7 @@ def register(app: typer.Typer) -> None:
             )
         except FootplanError as err:
             raise fail(err) from None
-        out_console.print(f"wrote {path}", highlight=False)
+        say(f"wrote {path}")
 
     @app.command("gait-metrics")
     def gait_metrics_command(
@@ -267,13 +267,15 @@ def register(app: typer.Typer) -> None:
         table, notes = metrics_table(result, steady)
         out_console.print(table)
         for note in notes:
-            out_console.print(f"note: {note}", highlight=False)
+            say(f"note: {note}")
 
     @app.command("compare-human")
     def compare_human_command(
         out: Annotated[
             Path | None,
-            typer.Option("--out", help="Also write human_comparison.png and .csv here."),
+            typer.Option(
+                "--out", parser=nonempty_path, help="Also write human_comparison.png and .csv here."
+            ),
         ] = None,
         surface: Annotated[
             str, typer.Option("--surface", help="CoM surface: 'auto' (with a dip) or 'constant'.")
@@ -310,7 +312,4 @@ def register(app: typer.Typer) -> None:
             raise fail(err) from None
         out_console.print(comparison_table(rows, surface))
         if out is not None:
-            out_console.print(
-                f"wrote {out / 'human_comparison.png'} and {out / 'human_comparison.csv'}",
-                highlight=False,
-            )
+            say(f"wrote {out / 'human_comparison.png'} and {out / 'human_comparison.csv'}")
