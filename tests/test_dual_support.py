@@ -348,9 +348,10 @@ def test_internal_force_maximises_the_worst_margin(implementation):
 
 
 def test_friction_summary_per_transition_matches_a_loop_and_keeps_nan_quiet():
-    """The per-transition minimum margin and largest internal force equal a loop over the
-    transitions; a NaN internal force propagates without a floating-point error, under the
-    planner's errstate, as np.max does."""
+    """The per-transition least margin of a loaded foot (≥ 5 % of M·g: not the 0 of an
+    unloading foot) is positive and at most that of the check grid's loaded feet, and the
+    largest internal force equals a loop over the transitions; a NaN internal force propagates
+    without a floating-point error, under the planner's errstate, as np.max does."""
     import dataclasses
 
     from footplan.contact.check_grid import check_kinematics
@@ -364,7 +365,15 @@ def test_friction_summary_per_transition_matches_a_loop_and_keeps_nan_quiet():
     two = kin.phase != "single"
     for k in np.unique(kin.stance_step[two]).tolist():
         mask = two & (kin.stance_step == k)
-        assert summary.dual_min_margin[k] == np.nanmin(loads.friction_margin_min[mask])
+        floor = 0.05 * result.scenario.mass * result.scenario.gravity
+        loaded = [
+            np.where(force[:, 2] >= floor, margin, np.inf)[mask]  # flat ground: n = e_z
+            for force, margin in (
+                (loads.force_left, loads.friction_margin_left),
+                (loads.force_right, loads.friction_margin_right),
+            )
+        ]
+        assert 0.0 < summary.dual_min_margin[k] <= min(np.min(m) for m in loaded) + 1e-9
         assert summary.dual_max_internal[k] == np.max(np.abs(loads.internal_force[mask]))
     internal = loads.internal_force.copy()
     first = int(np.flatnonzero(two)[0])

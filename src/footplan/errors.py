@@ -16,7 +16,29 @@ which the transition exists).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
+
+
+def round_up(value: float, digits: int = 4) -> str:
+    """``value`` printed with ``digits`` decimals, rounded towards +∞ (from its shortest
+    repr, which reads back as the same float): a printed lower bound ("at least …") that still
+    holds when applied as printed."""
+    return _rounded(value, digits, ROUND_CEILING)
+
+
+def round_down(value: float, digits: int = 4) -> str:
+    """``value`` printed with ``digits`` decimals, rounded towards −∞: a printed upper bound
+    ("at most …") that still holds when applied as printed."""
+    return _rounded(value, digits, ROUND_FLOOR)
+
+
+def _rounded(value: float, digits: int, rounding: str) -> str:
+    if not math.isfinite(value):
+        return str(value)
+    q = Decimal(repr(value)).quantize(Decimal(1).scaleb(-digits), rounding=rounding)
+    return f"{q:.{digits}f}" if q != 0 else f"{0:.{digits}f}"
 
 
 class FootplanError(Exception):

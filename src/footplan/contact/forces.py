@@ -31,7 +31,7 @@ FloatArray = NDArray[np.float64]
 
 def net_force(mass: float, gravity: float, acceleration: FloatArray) -> FloatArray:
     """F = M (p̈ + g e_z), rows per sample."""
-    f = mass * np.asarray(acceleration, dtype=float).copy()
+    f: FloatArray = mass * np.asarray(acceleration, dtype=float).copy()
     f[:, 2] += mass * gravity
     return f
 

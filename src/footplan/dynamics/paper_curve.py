@@ -16,6 +16,10 @@ first order in ε (measured in the tests).
 from __future__ import annotations
 
 import bisect
+import itertools
+import math
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,11 +28,119 @@ from numpy.typing import NDArray
 from footplan.dynamics.exact_curve import IDENTITY, compose
 from footplan.dynamics.pendulum import check_blend_height, omega_squared
 from footplan.dynamics.surface import ComSurface
-from footplan.errors import InfeasiblePlanError
+from footplan.errors import InfeasiblePlanError, ScenarioError
 
 FloatArray = NDArray[np.float64]
 
 MAX_NODES = 20_000_000
+MAX_PAPER_NODES = 5_000_000  # per plan (~0.3 GB, under a minute); FOOTPLAN_MAX_PAPER_NODES
+MAX_TIME_STEP_S = 0.05  # the largest ε plan() accepts
+
+
+COARSE_TIME_STEP_S = 1e-3  # the estimate of a plan's node count steps at this ε
+ESTIMATE_MARGIN = 1.1  # the estimate's allowance for the scheme's first-order time error
+
+Foothold = tuple[float, float, float]  # (x, z of the foot, apex velocity)
+
+
+def paper_node_bound(steps: Sequence[Foothold], time_step: float) -> float:
+    """An upper bound on the nodes the paper integration of a plan steps through.
+
+    Transition k integrates forward from apex k over Δx_k = x_{k+1} − x_k and backward from apex
+    k+1 over the same Δx_k; away from its apex the CoM speeds up (ẍ = ω² (x − x_f) points away
+    from the foot), so each curve lasts at most Δx_k / v and takes at most Δx_k / (v ε) + 2
+    nodes, v its apex velocity.
+    """
+    total = 0.0
+    for (xa, _, va), (xb, _, vb) in itertools.pairwise(steps):
+        total += abs(xb - xa) * (1.0 / va + 1.0 / vb) / time_step + 4.0
+    return total
+
+
+def paper_node_estimate(
+    surface: ComSurface, steps: Sequence[Foothold], *, gravity: float, time_step: float
+) -> float:
+    """The nodes the paper integration at ε = ``time_step`` steps through, estimated as
+    ``ESTIMATE_MARGIN`` · Σ T_c / ε from the duration T_c of every curve integrated at
+    ``COARSE_TIME_STEP_S`` (a curve that cannot be integrated so coarsely counts its
+    :func:`paper_node_bound`). Proportional to 1/ε."""
+    coarse = COARSE_TIME_STEP_S
+    total = 0.0
+    for a, b in itertools.pairwise(steps):
+        for (foot_x, foot_z, v), limit in ((a, b[0]), (b, a[0])):
+            try:
+                curve = integrate_paper_curve(
+                    surface,
+                    step=0,
+                    foot_x=foot_x,
+                    foot_z=foot_z,
+                    gravity=gravity,
+                    anchor_x=foot_x,
+                    anchor_velocity=v,
+                    x_limit=limit,
+                    time_step=coarse,
+                )
+                total += abs(curve.time_high - curve.time_low) + 2.0 * coarse
+            except InfeasiblePlanError:  # the real integration will say why, if it fails too
+                total += abs(limit - foot_x) / v + 2.0 * coarse
+    return ESTIMATE_MARGIN * total / time_step
+
+
+def node_cap() -> int:
+    """``MAX_PAPER_NODES``, or the value of the environment variable FOOTPLAN_MAX_PAPER_NODES
+    (a positive integer)."""
+    raw = os.environ.get("FOOTPLAN_MAX_PAPER_NODES")
+    if raw is None:
+        return MAX_PAPER_NODES
+    try:
+        cap = int(raw)
+    except ValueError:
+        cap = 0
+    if cap <= 0:
+        raise ScenarioError(
+            f"FOOTPLAN_MAX_PAPER_NODES = {raw!r} is not a positive integer",
+            location="FOOTPLAN_MAX_PAPER_NODES",
+            remedy=f"unset it (the cap is then {MAX_PAPER_NODES:,} nodes) or give a count",
+        )
+    return cap
+
+
+def check_paper_nodes(
+    surface: ComSurface, steps: Sequence[Foothold], *, gravity: float, time_step: float
+) -> None:
+    """Refuse (:class:`~footplan.errors.ScenarioError`, exit 2) a paper-method plan whose node
+    count passes the cap (:func:`node_cap`), before integrating it, naming the ε that fits.
+
+    The cheap :func:`paper_node_bound` clears most plans; past the cap, the estimate
+    :func:`paper_node_estimate` decides. It falls as 1/ε, so ε · estimate / cap, rounded up
+    to two significant digits, fits.
+    """
+    cap = node_cap()
+    if paper_node_bound(steps, time_step) <= cap:
+        return
+    nodes = paper_node_estimate(surface, steps, gravity=gravity, time_step=time_step)
+    if nodes <= cap:
+        return
+    fit = time_step * nodes / cap
+    digits = -math.floor(math.log10(fit)) + 1
+    suggestion = math.ceil(fit * 10**digits) / 10**digits
+    if suggestion > MAX_TIME_STEP_S:
+        remedy = (
+            f"no time step up to {MAX_TIME_STEP_S} s fits these {len(steps)} steps under the "
+            "cap: use the exact method, or raise the cap with FOOTPLAN_MAX_PAPER_NODES"
+        )
+    else:
+        remedy = (
+            f"use a time step of at least {suggestion:.2g} s (--time-step {suggestion:.2g}), "
+            "the exact method, or raise the cap with FOOTPLAN_MAX_PAPER_NODES"
+        )
+    raise ScenarioError(
+        f"the paper integration at ε = {time_step:g} s would step through about "
+        f"{nodes:,.0f} nodes, more than the cap of {cap:,} (its memory and time grow with "
+        "the node count)",
+        location="time_step",
+        remedy=remedy,
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

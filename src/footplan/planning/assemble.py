@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footplan.contact.friction import FrictionSummary
+from footplan.contact.friction import FrictionSummary, friction_diagnostics
 from footplan.contact.vertical_load import LoadSummary
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER
 from footplan.motion.kinematics import kinematics_at
@@ -76,7 +76,7 @@ def assemble_plan(
         timings_s=dict(timings_s),
         vertical_velocity_jumps=velocity_jumps(stages.motion),
         max_lateral_apex_speed=max(abs(s.apex_com_vy) for s in stages.lateral.steps[1:]),
-        min_friction_margin=stages.checks.friction.min_margin,
+        **friction_diagnostics(stages.checks.friction),
         leg_length_range=stages.checks.leg_length_range,
         min_com_terrain_clearance=stages.checks.min_com_terrain_clearance,
         blend_widths=stages.motion.surface.widths,

@@ -39,6 +39,7 @@ from footplan.contact.friction import check_friction
 from footplan.contact.legs import check_legs, leg_lengths
 from footplan.contact.loads import contact_loads
 from footplan.contact.vertical_load import check_vertical_load
+from footplan.dynamics.paper_curve import check_paper_nodes
 from footplan.dynamics.surface import surface_points
 from footplan.errors import InfeasiblePlanError, ScenarioError, VerticalLoadError
 from footplan.motion.footholds import feet_at
@@ -198,6 +199,9 @@ def _plan_stages(
     """The stages of the module docstring on the surface with these blend widths."""
     clock = StageClock()
     surface = clock.run("surface", surface_with, scenario, widths)
+    if method == "paper":  # a node count past the cap is refused before the integration
+        feet = [(st.x, st.foot_z, st.apex_velocity) for st in scenario.steps]
+        check_paper_nodes(surface, feet, gravity=scenario.gravity, time_step=time_step_s)
     curves = clock.run(
         "phase_curves", phase_curves, surface, scenario, method=method, time_step_s=time_step_s
     )

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from footplan.contact.friction import FrictionSummary
+from footplan.contact.friction import FrictionSummary, friction_diagnostics
 from footplan.errors import (
     FrictionError,
     InfeasiblePlanError,
@@ -526,7 +526,7 @@ def _assemble(
         timings_s={},
         vertical_velocity_jumps=velocity_jumps(motion),
         max_lateral_apex_speed=max(abs(s.apex_com_velocity_y) for s in steps[1:]),  # (new ones)
-        min_friction_margin=friction.min_margin,
+        **friction_diagnostics(friction),
         leg_length_range=checks.leg_length_range,
         min_com_terrain_clearance=checks.min_com_terrain_clearance,
         blend_widths=motion.surface.widths,

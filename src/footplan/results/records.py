@@ -49,8 +49,9 @@ class StepResult:
 
 @dataclass(frozen=True, kw_only=True)
 class DualSupportResult:
-    """The dual-support phase of a transition (times absolute, x of the CoM), its least friction
-    margin (N) and largest |internal force| (N) at the checked samples."""
+    """The dual-support phase of a transition (times absolute, x of the CoM), the least friction
+    margin (N) of a loaded foot in it (≥ 5 % of M·g, ``docs/method.md`` §6.2) and its largest
+    |internal force| (N) at the checked samples."""
 
     start_time_s: float
     end_time_s: float
@@ -120,10 +121,13 @@ class VelocityJump:
 class PlanDiagnostics:
     """How the plan was made and what it checked: method and time step, compute time and stage
     timings (s), the vertical-velocity jumps at surface kinks, the largest lateral apex speed
-    (m/s), the least friction margin (N), the number of plans the terrain footholds took, the
-    leg-length range in contact (m), the least CoM height above the terrain (m), the blend
-    width of every interior corner of the CoM surface (m), and the least and largest vertical
-    load (g + z̈)/g with their times (s) and steps (-1: not checked)."""
+    (m/s), the least friction margin μ f_n − ‖f_t‖ (N) of a loaded foot (one carrying at least
+    5 % of M·g: the defined zero of an unloading foot is left out) and the largest ‖f_t‖/f_n of
+    any foot in contact (the μ the plan uses; its limit where a foot unloads included), each with
+    its time (s), step and foot side (``docs/method.md`` §6.2), the number of plans the terrain
+    footholds took, the leg-length range in contact (m), the least CoM height above the terrain
+    (m), the blend width of every interior corner of the CoM surface (m), and the least and
+    largest vertical load (g + z̈)/g with their times (s) and steps (-1: not checked)."""
 
     method: str
     time_step_s: float | None
@@ -132,6 +136,13 @@ class PlanDiagnostics:
     vertical_velocity_jumps: tuple[VelocityJump, ...]
     max_lateral_apex_speed: float
     min_friction_margin: float
+    min_friction_margin_time_s: float = float("nan")
+    min_friction_margin_step: int = -1
+    min_friction_margin_foot: str = ""
+    required_friction: float = float("nan")
+    required_friction_time_s: float = float("nan")
+    required_friction_step: int = -1
+    required_friction_foot: str = ""
     foothold_iterations: int = 1
     leg_length_range: tuple[float, float] = (float("nan"), float("nan"))
     min_com_terrain_clearance: float = float("nan")
