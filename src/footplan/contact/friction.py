@@ -29,6 +29,7 @@ from footplan.contact.cone_search import (
     LOADED_SHARE,
     ConeRows,
     loaded_margins,
+    phase_rows,
     search_cones,
     zoom_minimum,
 )
@@ -129,9 +130,10 @@ def _summary(motion: PlanMotion, rows: ConeRows) -> FrictionSummary:
         j = int(np.argmin(loaded))
         i, foot = divmod(j, 2)
         k = int(rows.step[i]) + foot
+        t, least = _refine_loaded(motion, rows, int(rows.phase[i]), foot)
         out = FrictionSummary(
-            float(loaded[j]),
-            min_margin_time_s=float(rows.time_s[i]),
+            min(least, float(loaded[j])),
+            min_margin_time_s=t if least < loaded[j] else float(rows.time_s[i]),
             min_margin_step=k,
             min_margin_foot=side[k],
         )
@@ -162,6 +164,23 @@ def _summary(motion: PlanMotion, rows: ConeRows) -> FrictionSummary:
         )  # both feet's columns
         out.dual_min_margin[int(k)] = float(np.min(np.where(dual, loaded, np.inf)))
     return out
+
+
+def _refine_loaded(
+    motion: PlanMotion, rows: ConeRows, index: int, foot: int
+) -> tuple[float, float]:
+    """(t, margin): the least margin (N) of ``foot`` (0 trailing, 1 leading) of phase ``index``
+    while it carries at least ``LOADED_SHARE``·M·g, refined between the probe points (it often
+    lies where the unloading foot's share crosses that floor)."""
+    floor = LOADED_SHARE * motion.mass * motion.gravity
+
+    def margin(t: FloatArray) -> FloatArray:
+        r = phase_rows(motion, index, t)
+        fn = np.nan_to_num(r.normal_force[:, foot], nan=-np.inf)
+        return np.where(fn >= floor, r.margin_n[:, foot], np.inf)
+
+    times = np.unique(rows.time_s[rows.phase == index])
+    return zoom_minimum(margin, times, margin(times))
 
 
 def friction_needed(motion: PlanMotion, index: int, times: FloatArray) -> FloatArray:
