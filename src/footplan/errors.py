@@ -41,6 +41,75 @@ def _rounded(value: float, digits: int, rounding: str) -> str:
     return f"{q:.{digits}f}" if q != 0 else f"{0:.{digits}f}"
 
 
+@dataclass(frozen=True)
+class SchemaLimit:
+    """The bounds the scenario schema (:mod:`footplan.scenario.schema`) puts on a field;
+    ``*_open``: the bound itself is not allowed (gt / lt)."""
+
+    low: float | None
+    high: float | None
+    low_open: bool = False
+    high_open: bool = False
+
+    def admits(self, value: float) -> bool:
+        if self.low is not None and (value <= self.low if self.low_open else value < self.low):
+            return False
+        return self.high is None or (value >= self.high if self.high_open else value <= self.high)
+
+
+# the schema's limits on the fields remedies suggest values for (tests/test_remedies.py checks
+# them against the schema): a remedy outside them is not offered
+SCHEMA_LIMITS: dict[str, SchemaLimit] = {
+    "friction": SchemaLimit(0.0, 10.0, low_open=True),
+    "steps[].apex_velocity": SchemaLimit(1e-3, 20.0),
+    "lateral.min_step_width": SchemaLimit(-1.0, 5.0),
+    "lateral.max_step_width": SchemaLimit(0.0, 5.0, low_open=True),
+    "lateral.max_com_speed_y": SchemaLimit(0.0, None, low_open=True),
+    "swing.max_speed": SchemaLimit(0.0, 50.0, low_open=True),
+    "legs.max_length": SchemaLimit(0.0, 10.0, low_open=True),
+    "legs.min_length": SchemaLimit(0.0, 10.0),
+    "dual_support.duration_s": SchemaLimit(0.0, 10.0, low_open=True),
+    "com_surface.min_clearance": SchemaLimit(0.0, 5.0),
+}
+
+
+def beyond_schema(field: str, value: str | float) -> str | None:
+    """None if the schema admits ``value`` (as printed) for ``field`` (a key of
+    ``SCHEMA_LIMITS``), else the sentence that says which limit blocks it."""
+    limit = SCHEMA_LIMITS[field]
+    if limit.admits(float(value)):
+        return None
+    if limit.high is not None and float(value) >= limit.high:
+        word = "below" if limit.high_open else "at most"
+        return (
+            f"{field} = {value} is not possible: the scenario schema allows {word} {limit.high:g}"
+        )
+    word = "above" if limit.low_open else "at least"
+    return f"{field} = {value} is not possible: the scenario schema allows {word} {limit.low:g}"
+
+
+def inside(interval: tuple[float, float], field: str, *, digits: int = 4) -> tuple[str, str] | None:
+    """The open interval (low, high) for ``field`` as printed, rounded inwards at ``digits``
+    decimals (a printed end that equals the exact end moves one unit inwards) and cut to the
+    schema's limits (:data:`SCHEMA_LIMITS`): every value strictly between the printed ends is
+    inside both. None when nothing is left."""
+    low, high = interval
+    limit = SCHEMA_LIMITS.get(field)
+    if limit is not None:
+        if limit.low is not None:
+            low = max(low, limit.low)
+        if limit.high is not None:
+            high = min(high, limit.high)
+    unit = 10.0**-digits
+    lo_text, hi_text = round_up(low, digits), round_down(high, digits)
+    lo = float(lo_text) if float(lo_text) > low else float(lo_text) + unit
+    hi = float(hi_text) if float(hi_text) < high else float(hi_text) - unit
+    lo_text, hi_text = f"{lo:.{digits}f}", f"{hi:.{digits}f}"
+    if not float(lo_text) < float(hi_text):
+        return None
+    return lo_text, hi_text
+
+
 class FootplanError(Exception):
     """Root of all footplan errors."""
 
@@ -114,7 +183,12 @@ class Interval:
         return isinstance(value, int | float) and self.low <= value <= self.high
 
     def __str__(self) -> str:
-        return f"[{self.low:.4f}, {self.high:.4f}]"
+        """Rounded inwards (low up, high down) at 4 decimals: a value chosen from the printed
+        interval lies in the interval (when it is at least 1e-4 wide)."""
+        low, high = round_up(self.low, 4), round_down(self.high, 4)
+        if float(low) > float(high):  # narrower than the printed precision: its midpoint
+            low = high = f"{self.midpoint:.6f}"
+        return f"[{low}, {high}]"
 
 
 class SurfaceCoverageError(InfeasiblePlanError):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.errors import TerrainClearanceError
+from footplan.errors import TerrainClearanceError, round_down, round_up
 from footplan.motion.kinematics import Kinematics
 from footplan.terrain import Terrain
 
@@ -29,8 +29,10 @@ def check_com_clearance(terrain: Terrain | None, kin: Kinematics, min_clearance:
             f"{min_clearance:.4f} m",
             step=k,
             remedy=(
-                f"raise the CoM surface there by at least {min_clearance - gap[i]:.4f} m (e.g. a "
-                "larger com_surface.auto.height), or lower com_surface.min_clearance"
+                f"raise the CoM surface there by at least "
+                f"{round_up(max(min_clearance - gap[i], 1e-4), 4)} m (e.g. a larger "
+                "com_surface.auto.height), or lower com_surface.min_clearance"
+                + (f" to {round_down(gap[i], 4)} m" if gap[i] >= 0.0 else "")
             ),
         )
     return float(gap[i])

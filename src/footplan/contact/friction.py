@@ -35,7 +35,7 @@ from footplan.contact.cone_search import (
 )
 from footplan.contact.forces import net_force, split_dual
 from footplan.contact.loads import ContactLoads
-from footplan.errors import FrictionError, round_up
+from footplan.errors import FrictionError, beyond_schema, round_up
 from footplan.motion.kinematics import Kinematics, phase_kinematics
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import SinglePhase
@@ -274,6 +274,12 @@ def _friction_error(motion: PlanMotion, rows: ConeRows, bad: NDArray[np.intp]) -
         )
     # a hair above the located need: the refinement locates it to ~1e-10
     mu_here, mu_all = round_up(need_here + 1e-7, 3), round_up(need_all + 1e-7, 3)
+    blocked = beyond_schema("friction", mu_all)
+    raise_mu = (
+        f"set friction (or steps[].friction where it fails) to at least {mu_all}, or"
+        if blocked is None
+        else f"{blocked}, so"
+    )
     return FrictionError(
         f"{where} at t = {t:.4f} s: the contact force leaves its friction cone by "
         f"{-margin:.3g} N even with the best internal force ({mus}); it needs μ ≥ {mu_here} "
@@ -283,8 +289,7 @@ def _friction_error(motion: PlanMotion, rows: ConeRows, bad: NDArray[np.intp]) -
         margin_n=margin,
         required_friction=need_all,
         remedy=(
-            f"set friction (or steps[].friction where it fails) to at least {mu_all}, or "
-            "soften the motion there (lower apex speeds, a flatter CoM surface, a longer "
-            "dual-support phase)"
+            f"{raise_mu} soften the motion there (lower apex speeds, a flatter CoM surface, a "
+            "longer dual-support phase)"
         ),
     )

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.errors import LegLengthError
+from footplan.errors import LegLengthError, beyond_schema, round_down, round_up
 from footplan.motion.footholds import FeetState
 from footplan.scenario.model import LegSettings
 
@@ -88,11 +88,23 @@ def check_legs(
             time_s=t,
             length=float(both[i]),
             bound=bound,
-            remedy=(
-                f"set legs.{key}_length to "
-                f"{worst:.4f} m or {'more' if word == 'longer' else 'less'}, or "
-                f"{'lower' if word == 'longer' else 'raise'} the CoM surface near step "
-                f"{step} by {abs(worst - bound):.4f} m"
-            ),
+            remedy=_leg_remedy(key, worst=worst, bound=bound, step=step),
         )
     return lo, hi
+
+
+def _leg_remedy(key: str, *, worst: float, bound: float, step: int) -> str:
+    """The bound that admits the plan's extreme leg, rounded in the safe direction (up for
+    max_length, down for min_length), when the schema allows it; and the CoM-surface change,
+    a lower bound (a leg that is not vertical needs more), at least the printed resolution."""
+    longer = key == "max"
+    printed = round_up(worst, 4) if longer else round_down(worst, 4)
+    blocked = beyond_schema(f"legs.{key}_length", printed)
+    shift = round_up(max(abs(worst - bound), 1e-4), 4)
+    surface = (
+        f"{'lower' if longer else 'raise'} the CoM surface near step {step} by more than "
+        f"{shift} m (the leg is not vertical: it takes a little more)"
+    )
+    if blocked is not None:
+        return f"{blocked} m, so {surface}"
+    return f"set legs.{key}_length to {printed} m or {'more' if longer else 'less'}, or {surface}"

@@ -30,7 +30,7 @@ from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.exact_curve import ExactCurve
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER, load_ratio
 from footplan.dynamics.surface import ComSurface, Segment
-from footplan.errors import VerticalLoadError
+from footplan.errors import SCHEMA_LIMITS, VerticalLoadError
 from footplan.motion.kinematics import Kinematics
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase
@@ -291,7 +291,7 @@ def _load_error(
             )
             if worst.stance is not None and not math.isnan(worst.x):
                 v_max = _apex_speed_bound(worst.stance, seg, bound, g, low=low)
-                if v_max is not None:
+                if v_max is not None and SCHEMA_LIMITS["steps[].apex_velocity"].admits(v_max):
                     fixes.append(
                         f"or lower steps[{worst.step}].apex_velocity below {v_max:.4f} m/s"
                     )

@@ -29,7 +29,7 @@ from footplan.dynamics.moving_pivot import check_moving_forward
 from footplan.dynamics.pivot_bases import BasisBank, BasisCache, prepare_caches
 from footplan.dynamics.stance_motion import StanceMotion
 from footplan.dynamics.surface import ComSurface
-from footplan.errors import DualSupportTooLongError
+from footplan.errors import DualSupportTooLongError, beyond_schema, round_down
 from footplan.kernels import compiled
 from footplan.planning.curves import CurvePair
 from footplan.planning.transition import Handover, Switch
@@ -276,10 +276,7 @@ def _fallback(job: DualJob) -> float:
             step=step,
             duration_s=duration,
             longest_duration_s=longest,
-            remedy=(
-                f"set steps[{step + 1}].dual_support.duration_s (or dual_support.duration_s) "
-                f"to at most {longest:.4f} s, or a smaller fraction"
-            ),
+            remedy=_shorter_remedy(step, longest),
         )
     lo, hi = bracket
 
@@ -310,3 +307,16 @@ def _longest_phase(job: DualJob) -> float:
         else:
             lo = mid
     return lo
+
+
+def _shorter_remedy(step: int, longest: float) -> str:
+    """The longest phase that fits, rounded down (a shorter phase fits too), when the schema
+    admits it (> 0); else switch dual support off for this transition."""
+    printed = round_down(longest, 4)
+    off = f"set steps[{step + 1}].dual_support.enabled = false (an instant switch)"
+    if float(printed) <= 0.0 or beyond_schema("dual_support.duration_s", printed) is not None:
+        return f"no dual-support phase of at least 0.0001 s fits: {off}"
+    return (
+        f"set steps[{step + 1}].dual_support.duration_s (or dual_support.duration_s) to at "
+        f"most {printed} s, a smaller fraction, or {off}"
+    )

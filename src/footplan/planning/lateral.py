@@ -30,7 +30,14 @@ from footplan.dynamics.exact_curve import ExactCurve, prepare_lateral
 from footplan.dynamics.moving_pivot import DualPhaseMotion, fill_node_kinematics
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER
 from footplan.dynamics.stance_motion import Matrix2
-from footplan.errors import Interval, LateralPlacementError, LateralSpeedError
+from footplan.errors import (
+    Interval,
+    LateralPlacementError,
+    LateralSpeedError,
+    beyond_schema,
+    round_down,
+    round_up,
+)
 from footplan.planning.curves import Timeline
 from footplan.scenario.model import LateralSettings, Scenario, Side, StepSpec
 
@@ -318,8 +325,8 @@ def _check_speed(k: int, speed: float, t: float, settings: LateralSettings) -> N
             speed=speed,
             time_s=t,
             remedy=(
-                f"raise lateral.max_com_speed_y to at least {speed:.4f} m/s, or reduce the "
-                "initial lateral offset/speed (lateral.com_y, lateral.com_vy, steps[0].y)"
+                f"raise lateral.max_com_speed_y to at least {round_up(speed, 4)} m/s, or reduce "
+                "the initial lateral offset/speed (lateral.com_y, lateral.com_vy, steps[0].y)"
             ),
         )
 
@@ -346,10 +353,19 @@ def _width_error(
             f"y = {y_next:.4f} m, a step width of {width:.4f} m, {by:.4f} m "
             f"{'below' if width < limit else 'above'} lateral.{bound} = {limit:.4f} m"
         )
+        # printed in the safe direction: a bound that admits the width, a y inside the bounds
+        below = width < limit
+        printed = round_down(width, 4) if below else round_up(width, 4)
+        fixed = round_up(nearest, 4) if nearest <= allowed.low else round_down(nearest, 4)
+        blocked = beyond_schema(f"lateral.{bound}", printed)
+        widen = (
+            f"set lateral.{bound} to {printed} m or {'less' if below else 'more'}, or "
+            if blocked is None
+            else f"{blocked} m, so "
+        )
         remedy = (
-            f"set lateral.{bound} to {width:.4f} m or {'less' if width < limit else 'more'}, "
-            f"or fix steps[{step}].y = {nearest:.4f} (the nearest allowed) and accept a lateral "
-            f"apex speed of {rule.apex_speed(nearest):.4f} m/s"
+            f"{widen}fix steps[{step}].y = {fixed} (the nearest allowed) and accept a lateral "
+            f"apex speed of {rule.apex_speed(float(fixed)):.4f} m/s"
         )
     else:
         what = (

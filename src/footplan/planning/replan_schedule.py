@@ -249,10 +249,10 @@ def replanned_swings(
         elif later is not None:
             shift = end_time - next(s for s in plan.steps if s.index == last.index).apex_time_s
             specs.append(
-                SwingSpec(
+                SwingSpec(  # named by the last step of this plan: `later` is beyond it
                     a.index,
                     later.index,
-                    later.index,
+                    last.index,
                     later.side,
                     a.contact_end_time_s,
                     max(later.contact_start_time_s + shift, end_time),

@@ -9,7 +9,7 @@ A surface with kinks (every width 0) is the paper's idealised model: it is plann
 from __future__ import annotations
 
 from footplan.dynamics.surface import ComSurface, build_surface, surface_points
-from footplan.errors import SurfaceCoverageError
+from footplan.errors import SurfaceCoverageError, round_down, round_up
 from footplan.scenario.model import Scenario
 
 
@@ -39,9 +39,10 @@ def surface_with(scenario: Scenario, widths: tuple[float, ...]) -> ComSurface:
                 f"step {k}: the CoM surface covers x in [{surface.x_min:.4f}, "
                 f"{surface.x_max:.4f}] m but foothold {k} is at x = {st.x:.4f} m",
                 step=k,
-                remedy=(
-                    f"extend com_surface.points to cover x in [{lo:.4f}, {hi:.4f}] m "
-                    f"(first point x <= {lo:.4f}, last point x >= {hi:.4f})"
+                remedy=(  # the ends rounded outwards: the printed points cover the steps
+                    f"extend com_surface.points to cover x in [{round_down(lo)}, "
+                    f"{round_up(hi)}] m (first point x <= {round_down(lo)}, last point "
+                    f"x >= {round_up(hi)})"
                 ),
             )
     return surface

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.errors import SwingError
+from footplan.errors import SwingError, beyond_schema, round_up
 from footplan.motion.swing_path import LIFT_FRACTION, Point, Swing, lift_bump, minimum_jerk
 from footplan.results.records import StepResult
 from footplan.scenario.model import Side, SwingSettings
@@ -57,6 +57,8 @@ class SwingSpec:
         """How an error names the swing."""
         if self.to_step is None:
             return f"step {self.step}: the closing swing of the {self.side} foot"
+        if self.to_step != self.step:  # a replan's swing towards a foothold beyond its steps
+            return f"step {self.step}: the {self.side} foot's swing towards the next foothold"
         return f"step {self.step}: the {self.side} foot"
 
 
@@ -222,9 +224,19 @@ def _too_fast(
         f"swing.max_speed = {settings.max_speed:.2f} m/s: {shortfall:.4f} s too short",
         step=sp.step,
         shortfall_s=shortfall,
-        remedy=(
-            f"allow swing.max_speed ≥ {peak:.2f} m/s, lower swing.clearance, or slow "
-            f"the steps around step {sp.step} (lower apex velocities) to give the swing "
-            f"{shortfall:.4f} s more"
-        ),
+        remedy=_swing_remedy(peak, shortfall, step=sp.step),
     )
+
+
+def _swing_remedy(peak: float, shortfall: float, *, step: int) -> str:
+    """The foot speed to allow, rounded up, when the schema admits it (else which limit
+    blocks it), and the other knobs."""
+    speed = round_up(peak, 2)
+    blocked = beyond_schema("swing.max_speed", speed)
+    slower = (
+        f"slow the steps around step {step} (lower apex velocities) to give the swing "
+        f"{round_up(shortfall, 4)} s more"
+    )
+    if blocked is not None:
+        return f"{blocked} m/s, so lower swing.clearance or {slower}"
+    return f"allow swing.max_speed ≥ {speed} m/s, lower swing.clearance, or {slower}"

@@ -28,7 +28,7 @@ from footplan.dynamics.exact_curve import CurvePiece, ExactCurve, Piece
 from footplan.dynamics.moving_pivot import DualPhaseMotion
 from footplan.dynamics.paper_curve import PaperCurve
 from footplan.dynamics.stance_motion import StanceMotion
-from footplan.errors import Interval, TransitionError
+from footplan.errors import Interval, TransitionError, inside
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -287,16 +287,19 @@ def transition_error(
             f"{v_n:.4f} m/s: it would pass foot {step + 1} too fast wherever it switched"
         )
     fixes = []
-    if next_range is not None:
-        suggested = math.sqrt(0.5 * (max(next_low, 0.0) + next_high))
+    # the ranges as printed: rounded inwards and cut to the schema's apex velocities
+    field = "steps[].apex_velocity"
+    shown = None if next_range is None else inside((next_range.low, next_range.high), field)
+    if shown is not None:
+        low, high = float(shown[0]), float(shown[1])
+        suggested = min(max(math.sqrt(0.5 * (max(next_low, 0.0) + next_high)), low), high)
         fixes.append(
-            f"steps[{step + 1}].apex_velocity in ({next_range.low:.4f}, {next_range.high:.4f}) "
-            f"m/s, e.g. {suggested:.4f}"
+            f"steps[{step + 1}].apex_velocity in ({shown[0]}, {shown[1]}) m/s, e.g. "
+            f"{min(max(float(f'{suggested:.4f}'), low), high):.4f}"
         )
-    if this_range is not None:
-        fixes.append(
-            f"steps[{step}].apex_velocity in ({this_range.low:.4f}, {this_range.high:.4f}) m/s"
-        )
+    shown = None if this_range is None else inside((this_range.low, this_range.high), field)
+    if shown is not None:
+        fixes.append(f"steps[{step}].apex_velocity in ({shown[0]}, {shown[1]}) m/s")
     remedy = " or ".join(fixes) if fixes else "move the footholds or reshape the CoM surface"
     return TransitionError(
         f"transition {step} → {step + 1}: the phase curves do not cross: {why}",
