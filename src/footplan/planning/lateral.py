@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import bisect
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -136,6 +136,30 @@ class DualSpeedCheck:
         return (self.y0, self.vy0, self.y_trailing, self.y_leading)
 
 
+@dataclass(frozen=True)
+class PlanWideNeeds:
+    """What the whole plan needs from the lateral bounds (solved with them lifted): the largest
+    lateral CoM speed (m/s) and the least and largest step width (m). A remedy that asks for
+    these fixes every step at once, not only the first that fails."""
+
+    max_speed: float
+    min_width: float
+    max_width: float
+
+
+def plan_wide_needs(scenario: Scenario, timeline: Timeline) -> PlanWideNeeds:
+    """:class:`PlanWideNeeds` of ``scenario`` from a solve without speed and width bounds."""
+    inf = float("inf")
+    free = replace(scenario.lateral, max_com_speed_y=inf, min_step_width=-inf, max_step_width=inf)
+    solution = solve_lateral(replace(scenario, lateral=free), timeline)
+    widths = [s.step_width for s in solution.steps if s.step_width is not None]
+    return PlanWideNeeds(
+        max_speed=max(s.peak_com_speed_y for s in solution.steps),
+        min_width=min(widths),
+        max_width=max(widths),
+    )
+
+
 def solve_lateral(scenario: Scenario, timeline: Timeline) -> LateralSolution:
     """Solve y_1 … y_{N−1} step by step, through dual phases where there are any.
 
@@ -168,7 +192,9 @@ def solve_lateral(scenario: Scenario, timeline: Timeline) -> LateralSolution:
             if dual is not None:
                 parts.append(next(dual_peaks))
             for speed, t_peak in parts:
-                _check_speed(k, speed, t_peak, settings)
+                if speed > settings.max_com_speed_y:
+                    needs = plan_wide_needs(scenario, timeline)
+                    _check_speed(k, speed, t_peak, settings, needed=needs.max_speed)
             peaks[k] = max(peaks[k], parts[0], *parts[2:])
             peaks[k + 1] = parts[1]
         pending.clear()
@@ -197,6 +223,7 @@ def solve_lateral(scenario: Scenario, timeline: Timeline) -> LateralSolution:
                 solved=given is None,
                 settings=settings,
                 rule=rule,
+                needs=plan_wide_needs(scenario, timeline),
             )
         y_in, vy_in = a + b * y_next, c + d * y_next
         e_apex, vy_apex = _apply(phi, y_in - y_next, vy_in)
@@ -316,7 +343,11 @@ def _shift(peak: tuple[float, float], t0: float) -> tuple[float, float]:
     return peak[0], peak[1] + t0
 
 
-def _check_speed(k: int, speed: float, t: float, settings: LateralSettings) -> None:
+def _check_speed(
+    k: int, speed: float, t: float, settings: LateralSettings, *, needed: float
+) -> None:
+    """Raise :class:`LateralSpeedError` if ``speed`` passes the bound; its remedy asks for
+    ``needed`` (the plan's largest speed), rounded up."""
     if speed > settings.max_com_speed_y:
         raise LateralSpeedError(
             f"transition {k} → {k + 1}: the lateral CoM speed reaches {speed:.4f} m/s at "
@@ -325,7 +356,8 @@ def _check_speed(k: int, speed: float, t: float, settings: LateralSettings) -> N
             speed=speed,
             time_s=t,
             remedy=(
-                f"raise lateral.max_com_speed_y to at least {round_up(speed, 4)} m/s, or reduce "
+                f"raise lateral.max_com_speed_y to at least {round_up(max(needed, speed), 4)} "
+                "m/s (the plan's largest lateral speed), or reduce "
                 "the initial lateral offset/speed (lateral.com_y, lateral.com_vy, steps[0].y)"
             ),
         )
@@ -340,7 +372,10 @@ def _width_error(
     solved: bool,
     settings: LateralSettings,
     rule: LateralRule,
+    needs: PlanWideNeeds,
 ) -> LateralPlacementError:
+    """The step-width error; the bound its remedy asks for is the plan's extreme width
+    (``needs``), so that applying it fixes every step."""
     width = signed_width(side, y_prev, y_next)
     allowed = allowed_y(side, y_prev, settings)
     bound = "min_step_width" if width < settings.min_step_width else "max_step_width"
@@ -355,7 +390,11 @@ def _width_error(
         )
         # printed in the safe direction: a bound that admits the width, a y inside the bounds
         below = width < limit
-        printed = round_down(width, 4) if below else round_up(width, 4)
+        printed = (
+            round_down(min(width, needs.min_width), 4)
+            if below
+            else round_up(max(width, needs.max_width), 4)
+        )
         fixed = round_up(nearest, 4) if nearest <= allowed.low else round_down(nearest, 4)
         blocked = beyond_schema(f"lateral.{bound}", printed)
         widen = (

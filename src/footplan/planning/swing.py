@@ -158,7 +158,14 @@ def plan_batch(
     for i, sp in enumerate(specs):
         if peak[i] > settings.max_speed:
             worst_x = float(x[i, worst[i]]) if raised[i] else float("nan")
-            raise _too_fast(sp, settings, lift=float(lift[i]), worst_x=worst_x, peak=float(peak[i]))
+            raise _too_fast(
+                sp,
+                settings,
+                lift=float(lift[i]),
+                worst_x=worst_x,
+                peak=float(peak[i]),
+                needed=float(peak.max()),
+            )
     return tuple(
         Swing(
             from_step=sp.from_step,
@@ -207,8 +214,16 @@ def _batch_grid(
 
 
 def _too_fast(
-    sp: SwingSpec, settings: SwingSettings, *, lift: float, worst_x: float, peak: float
+    sp: SwingSpec,
+    settings: SwingSettings,
+    *,
+    lift: float,
+    worst_x: float,
+    peak: float,
+    needed: float,
 ) -> SwingError:
+    """The error of the first swing too fast for swing.max_speed; its remedy asks for
+    ``needed``, the largest foot speed of all the swings, so that it fixes every one."""
     duration = sp.t1 - sp.t0
     p0, p1 = np.asarray(sp.start), np.asarray(sp.end)
     shortfall = duration * (peak / settings.max_speed - 1.0)
@@ -224,7 +239,7 @@ def _too_fast(
         f"swing.max_speed = {settings.max_speed:.2f} m/s: {shortfall:.4f} s too short",
         step=sp.step,
         shortfall_s=shortfall,
-        remedy=_swing_remedy(peak, shortfall, step=sp.step),
+        remedy=_swing_remedy(max(peak, needed), shortfall, step=sp.step),
     )
 
 
