@@ -20,7 +20,8 @@ The search, per plan:
 2. every phase whose least screened ρ is below ``SCREEN_SLACK`` (and the phases holding the
    plan's least ρ and least loaded margin) is evaluated the way trajectory sampling evaluates it
    (:func:`footplan.motion.kinematics.phase_kinematics` and the phase's own load ratio, so the
-   check and the samples agree) at ``DENSE_POINTS`` times, and the least ρ is refined by
+   check and the samples agree) at ``DENSE_POINTS`` times; where the least dense ρ is below
+   ``ZOOM_SLACK`` (and in the phase holding the plan's least ρ) it is refined by
    ``ZOOM_ROUNDS`` rounds of a ``ZOOM_POINTS`` grid around the best point (each round shrinks the
    bracket 8-fold: the minimum is located to ~1e-7 of the phase duration).
 
@@ -49,6 +50,7 @@ SCREEN_SLACK = 0.1
 DENSE_POINTS = 129
 ZOOM_POINTS = 17
 ZOOM_ROUNDS = 7
+ZOOM_SLACK = 0.01
 LOADED_SHARE = 0.05
 
 
@@ -232,14 +234,16 @@ def zoom_minimum(
     return best_t, best_v
 
 
-def dense_phase_rows(motion: PlanMotion, index: int) -> ConeRows:
+def dense_phase_rows(motion: PlanMotion, index: int, *, refine: bool) -> ConeRows:
     """Step 2 of the module docstring for phase ``index``: ``DENSE_POINTS`` times (ends
-    included) and the refined least-ρ point, all evaluated as sampling does."""
+    included) and — when ``refine`` or the least dense ρ is below ``ZOOM_SLACK`` — the refined
+    least-ρ point, all evaluated as sampling does."""
     ph = motion.phases[index]
     times = np.linspace(ph.start_time_s, ph.end_time_s, DENSE_POINTS)
     dense = phase_rows(motion, index, times)
     worst = dense.worst()
-    if not np.isfinite(np.nanmin(worst)):
+    least = np.nanmin(worst)
+    if not np.isfinite(least) or (not refine and least >= ZOOM_SLACK):
         return dense
 
     def least(t: FloatArray) -> FloatArray:
@@ -258,12 +262,15 @@ def search_cones(motion: PlanMotion) -> ConeRows:
         return screen
     worst = screen.worst()
     close = set(np.unique(screen.phase[worst < SCREEN_SLACK]).tolist())
+    least = -1
     if np.isfinite(worst).any():
-        close.add(int(screen.phase[int(np.nanargmin(worst))]))
+        least = int(screen.phase[int(np.nanargmin(worst))])
+        close.add(least)
     loaded = loaded_margins(motion, screen)
     if np.isfinite(loaded).any():
         close.add(int(screen.phase[int(np.argmin(loaded) // 2)]))
-    return ConeRows.join([screen, *(dense_phase_rows(motion, i) for i in sorted(close))])
+    dense = [dense_phase_rows(motion, i, refine=i == least) for i in sorted(close)]
+    return ConeRows.join([screen, *dense])
 
 
 def loaded_margins(motion: PlanMotion, rows: ConeRows) -> FloatArray:
