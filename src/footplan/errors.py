@@ -292,8 +292,10 @@ class DualSupportTooLongError(InfeasiblePlanError):
 class FrictionError(InfeasiblePlanError):
     """A contact force must leave its friction cone.
 
-    ``margin_n`` is the best achievable worst margin μ f_n − ‖f_t‖ (N, negative), at
-    ``time_s``; ``required_friction`` the μ that every checked contact force of the plan needs.
+    ``margin_n`` is the best achievable worst margin μ f_n − ‖f_t‖ (N, negative) of the worst
+    foot at ``time_s``; ``required_friction`` the least common μ that keeps every failing phase
+    inside its cones over its whole length (the remedy prints it rounded up; ``inf`` when a foot
+    would have to pull). ``docs/method.md`` §6.
     """
 
     def __init__(

@@ -242,8 +242,8 @@ def dense_phase_rows(motion: PlanMotion, index: int, *, refine: bool) -> ConeRow
     times = np.linspace(ph.start_time_s, ph.end_time_s, DENSE_POINTS)
     dense = phase_rows(motion, index, times)
     worst = dense.worst()
-    least = np.nanmin(worst)
-    if not np.isfinite(least) or (not refine and least >= ZOOM_SLACK):
+    lowest = float(np.nanmin(worst))
+    if not np.isfinite(lowest) or (not refine and lowest >= ZOOM_SLACK):
         return dense
 
     def least(t: FloatArray) -> FloatArray:

@@ -115,10 +115,12 @@ def check_friction(motion: PlanMotion, kin: Kinematics, loads: ContactLoads) -> 
     with np.errstate(invalid="ignore"):  # NaN propagates quietly, as np.max does
         np.maximum.at(largest, which, np.abs(loads.internal_force[two]))
     summary.dual_max_internal.update(zip(steps.tolist(), largest.tolist(), strict=True))
-    blend = kin.phase == "blend"
-    for k in np.unique(kin.stance_step[blend]).tolist():  # measured, not searched
-        margin = loads.friction_margin_min[blend & (kin.stance_step == k)]
-        summary.dual_min_margin[int(k)] = float(np.nanmin(margin))
+    blend = kin.phase == "blend"  # the quintic comparison: measured, not searched
+    steps, which = np.unique(kin.stance_step[blend], return_inverse=True)
+    lowest = np.full(steps.size, np.nan)
+    with np.errstate(invalid="ignore"):
+        np.fmin.at(lowest, which, loads.friction_margin_min[blend])
+    summary.dual_min_margin.update(zip(steps.tolist(), lowest.tolist(), strict=True))
     return summary
 
 
@@ -158,11 +160,11 @@ def _summary(motion: PlanMotion, rows: ConeRows) -> FrictionSummary:
             required_friction_step=k,
             required_friction_foot=side[k],
         )
-    for k in np.unique(rows.step[np.isfinite(rows.ratio_margin[:, 1])]).tolist():
-        dual = np.repeat(
-            (rows.step == k) & np.isfinite(rows.ratio_margin[:, 1]), 2
-        )  # both feet's columns
-        out.dual_min_margin[int(k)] = float(np.min(np.where(dual, loaded, np.inf)))
+    two = ~np.isnan(rows.ratio_margin[:, 1])  # dual-phase rows (a leading foot in contact)
+    steps, which = np.unique(rows.step[two], return_inverse=True)
+    per_dual = np.full(steps.size, np.inf)
+    np.minimum.at(per_dual, which, loaded.reshape(-1, 2)[two].min(axis=1))
+    out.dual_min_margin.update(zip(steps.tolist(), per_dual.tolist(), strict=True))
     return out
 
 
