@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -75,6 +76,7 @@ def test_safe_rounding_helpers():
     assert round_up(0.258, 3) == "0.258"  # a value that prints exactly stays
     assert round_up(1.17700001, 4) == "1.1771" and round_down(1.78729999, 4) == "1.7872"
     assert round_up(-1e-9, 4) == "0.0000" and round_down(-1e-9, 4) == "-0.0001"
+    assert round_up(np.float64(0.2585), 3) == "0.259"  # numpy scalars too (their repr differs)
 
 
 def test_schema_limits_are_the_schema_s():

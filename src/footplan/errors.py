@@ -37,7 +37,7 @@ def round_down(value: float, digits: int = 4) -> str:
 def _rounded(value: float, digits: int, rounding: str) -> str:
     if not math.isfinite(value):
         return str(value)
-    q = Decimal(repr(value)).quantize(Decimal(1).scaleb(-digits), rounding=rounding)
+    q = Decimal(repr(float(value))).quantize(Decimal(1).scaleb(-digits), rounding=rounding)
     return f"{q:.{digits}f}" if q != 0 else f"{0:.{digits}f}"
 
 
