@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.errors import SwingError
+from footplan.errors import SwingError, beyond_schema, round_up
 from footplan.motion.swing_path import LIFT_FRACTION, Point, Swing, lift_bump, minimum_jerk
 from footplan.results.records import StepResult
 from footplan.scenario.model import Side, SwingSettings
@@ -57,6 +57,8 @@ class SwingSpec:
         """How an error names the swing."""
         if self.to_step is None:
             return f"step {self.step}: the closing swing of the {self.side} foot"
+        if self.to_step != self.step:  # a replan's swing towards a foothold beyond its steps
+            return f"step {self.step}: the {self.side} foot's swing towards the next foothold"
         return f"step {self.step}: the {self.side} foot"
 
 
@@ -156,7 +158,14 @@ def plan_batch(
     for i, sp in enumerate(specs):
         if peak[i] > settings.max_speed:
             worst_x = float(x[i, worst[i]]) if raised[i] else float("nan")
-            raise _too_fast(sp, settings, lift=float(lift[i]), worst_x=worst_x, peak=float(peak[i]))
+            raise _too_fast(
+                sp,
+                settings,
+                lift=float(lift[i]),
+                worst_x=worst_x,
+                peak=float(peak[i]),
+                needed=float(peak.max()),
+            )
     return tuple(
         Swing(
             from_step=sp.from_step,
@@ -205,8 +214,16 @@ def _batch_grid(
 
 
 def _too_fast(
-    sp: SwingSpec, settings: SwingSettings, *, lift: float, worst_x: float, peak: float
+    sp: SwingSpec,
+    settings: SwingSettings,
+    *,
+    lift: float,
+    worst_x: float,
+    peak: float,
+    needed: float,
 ) -> SwingError:
+    """The error of the first swing too fast for swing.max_speed; its remedy asks for
+    ``needed``, the largest foot speed of all the swings, so that it fixes every one."""
     duration = sp.t1 - sp.t0
     p0, p1 = np.asarray(sp.start), np.asarray(sp.end)
     shortfall = duration * (peak / settings.max_speed - 1.0)
@@ -222,9 +239,19 @@ def _too_fast(
         f"swing.max_speed = {settings.max_speed:.2f} m/s: {shortfall:.4f} s too short",
         step=sp.step,
         shortfall_s=shortfall,
-        remedy=(
-            f"allow swing.max_speed ≥ {peak:.2f} m/s, lower swing.clearance, or slow "
-            f"the steps around step {sp.step} (lower apex velocities) to give the swing "
-            f"{shortfall:.4f} s more"
-        ),
+        remedy=_swing_remedy(max(peak, needed), shortfall, step=sp.step),
     )
+
+
+def _swing_remedy(peak: float, shortfall: float, *, step: int) -> str:
+    """The foot speed to allow, rounded up, when the schema admits it (else which limit
+    blocks it), and the other knobs."""
+    speed = round_up(peak, 2)
+    blocked = beyond_schema("swing.max_speed", speed)
+    slower = (
+        f"slow the steps around step {step} (lower apex velocities) to give the swing "
+        f"{round_up(shortfall, 4)} s more"
+    )
+    if blocked is not None:
+        return f"{blocked} m/s, so lower swing.clearance or {slower}"
+    return f"allow swing.max_speed ≥ {speed} m/s, lower swing.clearance, or {slower}"
