@@ -1,7 +1,8 @@
 """``footplan simulate`` (the ``sim`` extra): the MJCF model against the scenario's terrain, the
 force distribution and balance design against independent computations, the controller's
 reference swap, the metrics on hand-made logs, every bad-input path of the command, and —
-marked slow — whole MuJoCo runs: the flat walk within 1 mm, low friction detected, a push, the
+marked slow — whole MuJoCo runs: the flat walk within 1 mm, low friction detected, a push, a
+push survived by replanning that the old plan falls from, an unrecoverable push recorded, the
 video.
 """
 
@@ -181,6 +182,72 @@ def test_the_reference_can_be_swapped_mid_run():
         Controller(ref_a, gains=gains, mass_kg=60.0, balance=bal).command(state).torques,
         fresh.command(state).torques,
     )
+
+
+# --- replanning after a push (docs/simulation.md §2.5) ---------------------------------------
+
+
+def test_a_replanned_plans_reference_starts_at_the_replanning_instant():
+    """The tabulated reference of a replanned plan runs from its replanning instant, where it
+    is the measured state (on main it started at t = 0, outside the replanned plan)."""
+    from footplan.analysis.recovery_map import pushed_state
+    from footplan.sim.reference import PlanReference
+
+    plan = footplan.plan(footplan.load_scenario(FLAT))
+    state = pushed_state(plan, 2.2, (0.3, 0.0))
+    new = footplan.replan(plan, time_s=2.2, com_state=state)
+    ref = PlanReference(new, 5e-4)
+    assert ref.start_s == pytest.approx(2.2)
+    assert ref.end_s == pytest.approx(new.duration_s, abs=5e-4)
+    first = ref.at(2.2)
+    assert first.com_position[[0, 1]] == pytest.approx([state[0], state[2]], abs=1e-9)
+    assert first.com_velocity[[0, 1]] == pytest.approx([state[1], state[3]], abs=1e-9)
+    assert first.contact.tolist() == [
+        any(s.side == side and s.contact_start_time_s <= 2.2 <= s.contact_end_time_s
+            for s in new.steps)
+        for side in ("left", "right")
+    ]  # fmt: skip
+
+
+def test_replanning_waits_for_single_support_and_skips_the_last_step():
+    from footplan.motion.schedule import DualPhase, SinglePhase
+    from footplan.sim.replanning import single_support_step, too_late
+
+    plan = footplan.plan(footplan.default_scenario())
+    dual = next(ph for ph in plan.phases if isinstance(ph, DualPhase))
+    single = next(ph for ph in plan.phases if isinstance(ph, SinglePhase) and ph.step == 2)
+    assert single_support_step(plan, 0.5 * (dual.start_time_s + dual.end_time_s)) is None
+    assert single_support_step(plan, 0.5 * (single.start_time_s + single.end_time_s)) == 2
+    last = len(plan.scenario.steps) - 1
+    assert single_support_step(plan, plan.duration_s) == last
+    record = too_late(plan.duration_s - 0.1, last)
+    assert record.enabled and not record.attempted and not record.replanned
+    assert f"last step {last}" in record.reason
+
+
+def test_an_unrecoverable_state_is_recorded_not_raised():
+    from footplan.analysis.recovery_map import pushed_state
+    from footplan.sim.replanning import replan_from_measurement
+
+    plan = footplan.plan(footplan.load_scenario(FLAT))
+    state = pushed_state(plan, 2.2, (1.0, 0.0))
+    out = replan_from_measurement(plan, time_s=2.2, step=3, com_state=state)
+    assert out.plan is None
+    r = out.record
+    assert r.attempted and not r.replanned and r.recoverable is False
+    assert "no adjustment recovers" in r.reason and "capture point" in r.reason
+    assert r.compute_time_s is not None and r.compute_time_s > 0.0
+    ok = replan_from_measurement(
+        plan, time_s=2.2, step=3, com_state=pushed_state(plan, 2.2, (0.3, 0.0))
+    )
+    assert ok.plan is not None and ok.record.replanned and ok.record.recoverable is True
+    assert ok.record.summary is not None and ok.record.summary.first_step == 3
+
+
+@pytest.mark.parametrize("delay", [-0.1, 2.0, math.nan])
+def test_the_replan_delay_is_checked(delay):
+    with pytest.raises(SimulationSetupError, match="replan_delay_s"):
+        SimulationSettings(replan_delay_s=delay)
 
 
 # --- metrics on hand-made logs -------------------------------------------------------------
@@ -508,10 +575,57 @@ def test_a_push_changes_the_com_velocity(flat_run):
     from footplan.sim.engine import simulate
 
     plan = flat_run[0]
-    result = simulate(plan, SimulationSettings(push=Push(time_s=2.0, delta_vx=0.1, delta_vy=0.05)))
+    push = Push(time_s=2.0, delta_vx=0.1, delta_vy=0.05)
+    result = simulate(plan, SimulationSettings(push=push, replan=False))
     dv = np.array(result.push_delta_v)
     assert dv[:2] == pytest.approx([0.1, 0.05], abs=0.01)
     assert result.metrics.com_error_max_m > flat_run[1].metrics.com_error_max_m
+
+
+@pytest.mark.slow
+def test_replanning_after_a_push_keeps_the_body_up(flat_run):
+    """+0.3 m/s forward late in step 3's stance: tracking the old plan the body falls; replanned
+    from the measured CoM one tick after the push it walks on and tracks the new plan."""
+    _mujoco()
+    from footplan.sim.engine import simulate
+
+    plan = flat_run[0]
+    push = Push(time_s=2.2, delta_vx=0.3, delta_vy=0.0)
+    old = simulate(plan, SimulationSettings(push=push, replan=False))
+    assert old.metrics.fell and not old.replan.enabled and old.replanned_plan is None
+    new = simulate(plan, SimulationSettings(push=push))
+    r = new.replan
+    assert r.enabled and r.attempted and r.replanned and r.recoverable is True
+    assert r.time_s == pytest.approx(2.2 + 5e-4)
+    assert r.step == 3 and r.summary is not None and r.summary.first_step == 3
+    assert r.com_state is not None
+    nominal_vx = float(plan.sample_times([r.time_s]).com_velocity[0, 0])
+    assert r.com_state[1] == pytest.approx(nominal_vx + 0.3, abs=0.03)
+    assert r.compute_time_s is not None and r.compute_time_s > 0.0
+    assert new.replanned_plan is not None
+    m = new.metrics
+    assert not m.fell
+    assert m.sim_time_s == pytest.approx(new.replanned_plan.duration_s, abs=1e-3)
+    assert m.com_error_max_m < 0.01  # against the plan tracked: the new one after the push
+    assert m.lift_offs == 0
+
+
+@pytest.mark.slow
+def test_an_unrecoverable_push_keeps_the_old_plan_and_reports_the_fall(tmp_path):
+    """+1 m/s at 2.2 s: no adjustment recovers it; the command records why, keeps the old
+    plan, and the run honestly reports the fall (exit 0: a fall is a result)."""
+    _mujoco()
+    out = tmp_path / "sim"
+    r = runner.invoke(app, ["simulate", str(FLAT), "--out", str(out), "--push", "2.2,1.0,0"])
+    assert r.exit_code == 0, r.output
+    assert "not replanned" in r.output
+    data = json.loads((out / "simulation.json").read_text())
+    rp = data["replan"]
+    assert rp["enabled"] and rp["attempted"] and not rp["replanned"]
+    assert rp["recoverable"] is False and "no adjustment recovers" in rp["reason"]
+    assert rp["summary"] is None
+    assert data["settings"]["replan"] is True
+    assert data["metrics"]["fell"] is True
 
 
 @pytest.mark.slow
@@ -535,6 +649,7 @@ def test_simulate_writes_metrics_log_figure_and_a_video(tmp_path):
     r = runner.invoke(app, ["simulate", str(plan_dir), "--out", str(plan_dir), "--video"])
     assert r.exit_code == 0, r.output
     data = json.loads((plan_dir / "simulation.json").read_text())
+    assert data["replan"]["enabled"] is False and data["replan"]["attempted"] is False
     for key in (
         "com_error_max_m", "com_error_rms_m", "trunk_tilt_max_rad", "slip_max_m", "lift_offs",
         "fell", "fall_time_s", "force_error_rms_n", "sim_time_s", "wall_time_s",

@@ -1,11 +1,13 @@
 """The ``simulate`` command: a torque-controlled biped walks a plan in MuJoCo (``footplan[sim]``).
 
 ``footplan simulate PLAN_DIR_OR_SCENARIO --out DIR [--video] [--friction-scale S]
-[--push T,DVX,DVY] [--seed N]`` writes ``DIR/simulation.json`` (metrics), ``simulation.csv``
-(the log), ``simulation.png`` (planned vs simulated CoM and forces) and, with ``--video``,
-``walk.mp4``. Exit codes: 0 the run finished (a fall is a result, reported in the metrics and
-on the console), 1 the scenario does not plan, 2 invalid input or a missing extra; nothing is
-written unless the whole run succeeded.
+[--push T,DVX,DVY [--no-replan]] [--seed N]`` writes ``DIR/simulation.json`` (metrics),
+``simulation.csv`` (the log), ``simulation.png`` (planned vs simulated CoM and forces) and,
+with ``--video``, ``walk.mp4``. After a push the controller replans from the measured CoM
+(``--no-replan`` keeps the old plan, to compare). Exit codes: 0 the run finished (a fall is a
+result, reported in the metrics and on the console; so is a push the replanner cannot
+recover, recorded in ``simulation.json``'s ``replan``), 1 the scenario does not plan, 2
+invalid input or a missing extra; nothing is written unless the whole run succeeded.
 """
 
 from __future__ import annotations
@@ -41,6 +43,14 @@ def register(app: typer.Typer) -> None:
                 "--push", help="T,DVX,DVY: change the CoM velocity by (DVX, DVY) m/s at T s."
             ),
         ] = None,
+        replan: Annotated[
+            bool,
+            typer.Option(
+                "--replan/--no-replan",
+                help="After a --push, replan from the measured CoM and track the new plan "
+                "(--no-replan: keep tracking the old one, to compare).",
+            ),
+        ] = True,
         seed: Annotated[
             int | None,
             typer.Option(
@@ -62,6 +72,7 @@ def register(app: typer.Typer) -> None:
             settings = SimulationSettings(
                 friction_scale=friction_scale,
                 push=None if push is None else Push.parse(push),
+                replan=replan,
                 seed=seed,
                 video_fps=30.0 if video else 0.0,
             )
@@ -106,6 +117,19 @@ def register(app: typer.Typer) -> None:
             f"{m.lift_offs} lift-offs; force error RMS {m.force_error_rms_n:.1f} N; {fall}",
             highlight=False,
         )
+        rp = result.replan
+        if rp.replanned and rp.summary is not None and rp.time_s is not None:
+            out_console.print(
+                f"replanned at {rp.time_s:.4f} s from the measured CoM in "
+                f"{(rp.compute_time_s or 0.0) * 1e3:.1f} ms: {escape(rp.summary.outcome)}",
+                highlight=False,
+            )
+        elif rp.attempted or rp.reason:
+            first = rp.reason.splitlines()[0] if rp.reason else ""
+            out_console.print(
+                f"[bold yellow]not replanned[/]: {escape(first)}; kept the old plan",
+                highlight=False,
+            )
         out_console.print(
             "wrote " + ", ".join(escape(str(p)) for p in paths.values()), highlight=False
         )

@@ -103,7 +103,8 @@ def cross3(a: FloatArray, b: FloatArray) -> FloatArray:
 def upright_error(rotation: FloatArray) -> FloatArray:
     """e_R = −½ vee(R − Rᵀ): the rotation vector back to upright (exact for small angles)."""
     d = rotation - rotation.T
-    return -0.5 * np.array([d[2, 1], d[0, 2], d[1, 0]])
+    out: FloatArray = -0.5 * np.array([d[2, 1], d[0, 2], d[1, 0]])
+    return out
 
 
 class Controller:

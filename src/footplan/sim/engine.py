@@ -24,6 +24,12 @@ from footplan.sim.controller import Command, Controller, LegState, SensedState
 from footplan.sim.metrics import SimulationLog, SimulationMetrics, simulation_metrics
 from footplan.sim.mjcf import BipedModel, biped_model
 from footplan.sim.reference import SIDES, PlanReference, Reference, ReferenceTable
+from footplan.sim.replanning import (
+    ReplanRecord,
+    replan_from_measurement,
+    single_support_step,
+    too_late,
+)
 from footplan.sim.settings import SimulationSettings, check_push
 
 if TYPE_CHECKING:
@@ -47,7 +53,9 @@ def load_mujoco() -> ModuleType:
 class SimulationResult:
     """A finished run: its settings, metrics, log, the model it ran, and the video frames'
     joint positions (``frame_qpos``, one row per frame at ``settings.video_fps``; empty
-    without a video). ``push_delta_v`` is the CoM velocity change the push made (m/s)."""
+    without a video). ``push_delta_v`` is the CoM velocity change the push made (m/s);
+    ``replan`` what the replanning after it did, ``replanned_plan`` the plan the controller
+    switched to (``None``: it kept the original)."""
 
     settings: SimulationSettings
     metrics: SimulationMetrics
@@ -56,6 +64,8 @@ class SimulationResult:
     frame_qpos: FloatArray
     frame_times_s: FloatArray
     push_delta_v: tuple[float, float, float] | None
+    replan: ReplanRecord
+    replanned_plan: Plan | None = None
 
 
 @dataclass(frozen=True)
@@ -352,12 +362,16 @@ def simulate(
     push = settings.push
     push_step = -1 if push is None else round(push.time_s / dt)
     push_dv: tuple[float, float, float] | None = None
+    replan_record = ReplanRecord(enabled=push is not None and settings.replan)
+    replan_step = push_step + 1 + math.ceil(settings.replan_delay_s / dt - 1e-9)
+    replan_pending = replan_record.enabled
+    replanned: Plan | None = None
     v_before = np.zeros(3)
     fall_time: float | None = None
     fall_reason = ""
     wall0 = time.perf_counter()
     step = 0
-    for step in range(n_steps + 1):
+    while step <= n_steps:
         t = step * dt
         mj.mj_step1(sim.m, sim.d)
         noise = None
@@ -367,6 +381,21 @@ def simulate(
                 rng.normal(0.0, settings.sensor_noise_m_s, 3),
             )
         state = sim.sense(t, noise)
+        if replan_pending and step >= replan_step:
+            k = single_support_step(plan, t)
+            if k is not None and k == len(plan.scenario.steps) - 1:
+                replan_record, replan_pending = too_late(t, k), False
+            elif k is not None:  # (None: a dual phase; wait for the next single support)
+                c, v = state.com_position, state.com_velocity
+                measured = (float(c[0]), float(v[0]), float(c[1]), float(v[1]))
+                outcome = replan_from_measurement(plan, time_s=t, step=k, com_state=measured)
+                replan_record, replan_pending = outcome.record, False
+                if outcome.plan is not None:
+                    replanned = outcome.plan
+                    plan_ref = PlanReference(replanned, dt)
+                    controller.replace_reference(plan_ref)
+                    n_steps = int(np.floor(replanned.duration_s / dt + 1e-9))
+                    log.reserve(n_steps // log_every + 2)
         cmd = controller.command(state)
         sim.apply(cmd)
         if push is not None and step == push_step:
@@ -381,23 +410,28 @@ def simulate(
             frame_times.append(t)
         mj.mj_step2(sim.m, sim.d)
         trunk_down = sim.trunk_touch
+        ref_t = plan_ref.at(t)
         if step % log_every == 0 or step == n_steps:
             true_c, true_v = sim.com()  # the log holds the true state, not the sensed one
             log.add(
                 t=t,
                 com=true_c,
                 com_velocity=true_v,
-                ref=plan_ref.at(t),
+                ref=ref_t,
                 qpos=sim.d.qpos,
                 feet=np.array([state.legs[i].foot_position for i in range(2)]),
                 contact=np.array([state.legs[i].in_contact for i in range(2)]),
                 force=sim.contact_forces(),
                 cmd=cmd,
             )
-        fall_reason = _fallen(sim, state, plan_ref.at(t).com_position, trunk_down, settings)
+        fall_reason = _fallen(
+            sim, state, ref_t.com_position, trunk_down=trunk_down, settings=settings
+        )
         if fall_reason:
             fall_time = t
             break
+        step += 1
+    step = min(step, n_steps)
     wall = time.perf_counter() - wall0
     data = log.freeze(foot_radius_m=model.foot_radius_m)
     metrics = simulation_metrics(
@@ -417,13 +451,23 @@ def simulate(
         frame_qpos=np.array(frames) if frames else np.zeros((0, sim.m.nq)),
         frame_times_s=np.array(frame_times),
         push_delta_v=push_dv,
+        replan=replan_record,
+        replanned_plan=replanned,
     )
 
 
 def _fallen(
-    sim: _Sim, state: SensedState, com_ref: FloatArray, trunk_down: bool, s: SimulationSettings
+    sim: _Sim,
+    state: SensedState,
+    com_ref: FloatArray,
+    *,
+    trunk_down: bool,
+    settings: SimulationSettings,
 ) -> str:
-    """Why the body has fallen ('' if it has not)."""
+    """Why the body has fallen ('' if it has not): the trunk touched the ground, or the CoM is
+    more than ``settings.fall_com_error_m`` from ``com_ref``, or the trunk tilts more than
+    ``settings.fall_tilt_rad``."""
+    s = settings
     if trunk_down:
         return "the trunk touched the ground"
     dx, dy, dz = (sim.d.subtree_com[sim.ids.trunk_body] - com_ref).tolist()
@@ -458,6 +502,17 @@ class _LogBuffer:
         self.normal = np.zeros((rows, 2, 3))
         self.torque = np.zeros((rows, 2, 4))
         self.clipped = np.zeros(rows, dtype=np.int64)
+
+    def reserve(self, rows: int) -> None:
+        """Room for at least ``rows`` rows (a replanned plan may last longer)."""
+        have = self.t.shape[0]
+        if rows <= have:
+            return
+        for name, value in list(vars(self).items()):
+            if isinstance(value, np.ndarray):
+                grown = np.zeros((rows, *value.shape[1:]), dtype=value.dtype)
+                grown[:have] = value
+                setattr(self, name, grown)
 
     def add(
         self,

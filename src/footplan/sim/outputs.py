@@ -54,9 +54,12 @@ def simulation_json(plan: Plan, result: SimulationResult, *, source: str) -> str
         "metrics": result.metrics.as_dict(),
         "push": None if s.push is None else asdict(s.push),
         "push_delta_v": result.push_delta_v,
+        "replan": asdict(result.replan),
         "settings": {
             "time_step_s": s.time_step_s,
             "friction_scale": s.friction_scale,
+            "replan": s.replan,
+            "replan_delay_s": s.replan_delay_s,
             "seed": s.seed,
             "log_rate_hz": s.log_rate_hz,
             "video_fps": s.video_fps,

@@ -108,7 +108,8 @@ class ReferenceTable:
 
 
 class PlanReference:
-    """A :class:`Reference` of a plan, tabulated every ``step_s`` over [0, duration].
+    """A :class:`Reference` of a plan, tabulated every ``step_s`` over [start, duration]
+    (start 0, or a replanned plan's replanning instant).
 
     Contact comes from the steps' contact intervals, the forces and CoM from
     :meth:`~footplan.results.records.Plan.sample_times`, the swing feet from
@@ -132,9 +133,11 @@ class PlanReference:
 
 
 def tabulate_plan(plan: Plan, step_s: float) -> ReferenceTable:
-    """Evaluate ``plan`` every ``step_s`` from 0 to its duration (``docs/simulation.md`` §2)."""
-    n = int(np.floor(plan.duration_s / step_s + 1e-9)) + 1
-    t: FloatArray = step_s * np.arange(n, dtype=float)
+    """Evaluate ``plan`` every ``step_s`` from its start (0, or a replanned plan's replanning
+    instant) to its duration (``docs/simulation.md`` §2)."""
+    start = plan.start_time_s
+    n = int(np.floor((plan.duration_s - start) / step_s + 1e-9)) + 1
+    t: FloatArray = start + step_s * np.arange(n, dtype=float)
     traj = plan.sample_times(t)
     force = np.stack((traj.force_left, traj.force_right), axis=1)
     foot = np.stack((traj.left_foot_position, traj.right_foot_position), axis=1)
@@ -167,7 +170,7 @@ def tabulate_plan(plan: Plan, step_s: float) -> ReferenceTable:
         foot[inside, side], foot_v[inside, side], foot_a[inside, side] = p, v, a
         swing_phase[inside, side] = (t[inside] - w.lift_off_time_s) / w.duration_s
     return ReferenceTable(
-        start_s=0.0,
+        start_s=start,
         step_s=step_s,
         com_position=traj.com_position,
         com_velocity=traj.com_velocity,

@@ -100,9 +100,12 @@ class SimulationSettings:
 
     ``time_step_s`` is the physics step (≤ 1 ms); the controller runs at every step.
     ``friction_scale`` S multiplies every terrain μ (the controller keeps planning with μ);
-    ``push`` adds a CoM velocity change; ``seed`` (``None``: none) draws a random initial CoM
-    error (``initial_error_m``, ``initial_velocity_error_m_s`` standard deviations per axis)
-    and sensor noise on the sensed CoM (``sensor_noise_m``, ``sensor_noise_m_s``).
+    ``push`` adds a CoM velocity change, after which, with ``replan`` (the default), the
+    controller replans from the measured CoM at the first tick ``replan_delay_s`` or more
+    after the push that lies in a single support (:mod:`footplan.sim.replanning`);
+    ``seed`` (``None``: none) draws a random initial CoM error (``initial_error_m``,
+    ``initial_velocity_error_m_s`` standard deviations per axis) and sensor noise on the
+    sensed CoM (``sensor_noise_m``, ``sensor_noise_m_s``).
     ``fall_com_error_m`` / ``fall_tilt_rad``: the body has fallen when its CoM is that far from
     the plan, its trunk that tilted, or the trunk touches the ground. ``log_rate_hz``: rate of
     the log (simulation.csv); ``video_fps``: frames kept for the video.
@@ -111,6 +114,8 @@ class SimulationSettings:
     time_step_s: float = 0.0005
     friction_scale: float = 1.0
     push: Push | None = None
+    replan: bool = True
+    replan_delay_s: float = 0.0
     seed: int | None = None
     initial_error_m: float = 0.005
     initial_velocity_error_m_s: float = 0.02
@@ -129,6 +134,12 @@ class SimulationSettings:
                 f"must be > 0, not {self.friction_scale:g}",
                 location="--friction-scale",
                 remedy="give a positive factor, e.g. --friction-scale 0.5 for half the friction",
+            )
+        if not (math.isfinite(self.replan_delay_s) and 0.0 <= self.replan_delay_s <= 1.0):
+            raise SimulationSetupError(
+                f"must be within [0, 1] s, not {self.replan_delay_s:g}",
+                location="replan_delay_s",
+                remedy="use 0 (the tick after the push, the default) up to a step's time",
             )
         if not (1e-5 <= self.time_step_s <= 1e-3):
             raise SimulationSetupError(
