@@ -21,7 +21,7 @@ import footplan
 from footplan.cli.app import app
 from footplan.errors import SimulationSetupError
 from footplan.sim.balance import balance_gains, plane_model
-from footplan.sim.distribution import distribute, skew
+from footplan.sim.distribution import distribute, skew, solve_spd
 from footplan.sim.settings import Push, SimulationSettings, check_push
 
 ROOT = Path(__file__).parent.parent
@@ -95,6 +95,16 @@ def test_two_feet_meet_net_force_and_moment():
     assert np.allclose(moment, m_net, atol=1e-3)
     assert out.clipped == 0
     assert np.allclose(skew(pts[0]) @ f[0], np.cross(pts[0], f[0]))
+
+
+def test_the_fast_solve_agrees_with_numpy_and_falls_back_when_not_positive_definite():
+    rng = np.random.default_rng(3)
+    g = rng.normal(size=(6, 6))
+    spd = g @ g.T + 0.1 * np.eye(6)
+    b = rng.normal(size=(6, 2))
+    assert solve_spd(spd, b) == pytest.approx(np.linalg.solve(spd, b), rel=1e-10, abs=1e-12)
+    indefinite = np.diag([1.0, -2.0, 3.0])  # Cholesky fails: the LU fallback still solves
+    assert solve_spd(indefinite, np.ones(3)) == pytest.approx([1.0, -0.5, 1.0 / 3.0])
 
 
 def test_forces_are_kept_in_their_cone():

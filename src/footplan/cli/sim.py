@@ -29,6 +29,7 @@ def register(app: typer.Typer) -> None:
     @app.command("simulate")
     def simulate_command(
         plan_source: PlanArg,
+        *,
         out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path("sim"),
         video: Annotated[
             bool, typer.Option("--video", help="Also render DIR/walk.mp4 (offscreen, 30 fps).")

@@ -32,13 +32,14 @@ The controller knows the plan only through its :class:`~footplan.sim.reference.R
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from footplan.sim.balance import BalanceGains
-from footplan.sim.distribution import distribute
+from footplan.sim.distribution import distribute, solve_spd
 from footplan.sim.reference import Reference, ReferenceSample
 from footplan.sim.settings import ControllerGains
 
@@ -100,13 +101,6 @@ def cross3(a: FloatArray, b: FloatArray) -> FloatArray:
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
-def upright_error(rotation: FloatArray) -> FloatArray:
-    """e_R = −½ vee(R − Rᵀ): the rotation vector back to upright (exact for small angles)."""
-    d = rotation - rotation.T
-    out: FloatArray = -0.5 * np.array([d[2, 1], d[0, 2], d[1, 0]])
-    return out
-
-
 class Controller:
     """Turns a sensed state and the reference into joint torques (see the module docstring)."""
 
@@ -124,6 +118,7 @@ class Controller:
         self.mass_kg = mass_kg
         self._planned_off = [-np.inf, -np.inf]
         self._was_planned = [True, True]
+        self._weight_moment = gains.weight_moment * np.array([1.0, 1.0, YAW_WEIGHT])
 
     def replace_reference(self, reference: Reference) -> None:
         """Track ``reference`` from the next control step on (e.g. a plan made after a push)."""
@@ -136,49 +131,65 @@ class Controller:
         loaded = self._loaded(state, ref)
         e = state.com_position - ref.com_position
         de = state.com_velocity - ref.com_velocity
-        tilt = -upright_error(state.trunk_rotation)
+        rot = state.trunk_rotation
+        # the tilt θ = −e_R = ½ vee(R − Rᵀ) and ω as floats (this runs every control step)
+        tilt_x = 0.5 * float(rot[2, 1] - rot[1, 2])
+        tilt_y = 0.5 * float(rot[0, 2] - rot[2, 0])
+        tilt_z = 0.5 * float(rot[1, 0] - rot[0, 1])
         omega = state.trunk_angular_velocity
+        w_x, w_y, w_z = float(omega[0]), float(omega[1]), float(omega[2])
         extra = -self.mass_kg * (g.com_kp * e + g.com_kd * de)
-        w = self._one_foot_share(loaded, ref)
+        n_loaded = int(loaded[0]) + int(loaded[1])
+        w = self._one_foot_share(n_loaded, ref)
         if w > 0.0:  # on one point foot CoM and trunk share one force: the LQR
-            b = self.balance
-            lqr_x = -float(b.sagittal @ np.array([e[0], de[0], tilt[1], omega[1]]))
-            lqr_y = -float(b.lateral @ np.array([e[1], de[1], tilt[0], omega[0]]))
+            kx, ky = self.balance.sagittal, self.balance.lateral
+            lqr_x = -float(
+                kx[0] * e[0] + kx[1] * de[0] + kx[2] * tilt_y + kx[3] * w_y
+            )  # (e_x, ė_x, θ_y, θ̇_y)
+            lqr_y = -float(
+                ky[0] * e[1] + ky[1] * de[1] + ky[2] * tilt_x + ky[3] * w_x
+            )  # (e_y, ė_y, θ_x, θ̇_x)
             extra[0] = (1.0 - w) * extra[0] + w * lqr_x
             extra[1] = (1.0 - w) * extra[1] + w * lqr_y
-        net = ref.force[0] + ref.force[1] + extra
-        moment = np.zeros(3)
-        for i in range(2):
-            moment += cross3(ref.foot_position[i] - ref.com_position, ref.force[i])
-        moment += state.trunk_inertia @ (-g.trunk_kp * tilt - g.trunk_kd * omega)
+        force = ref.force
+        net = force[0] + force[1] + extra
+        arm = ref.foot_position - ref.com_position
+        moment = cross3(arm[0], force[0]) + cross3(arm[1], force[1])
+        feedback = np.array(
+            [
+                -g.trunk_kp * tilt_x - g.trunk_kd * w_x,
+                -g.trunk_kp * tilt_y - g.trunk_kd * w_y,
+                -g.trunk_kp * tilt_z - g.trunk_kd * w_z,
+            ]
+        )
+        moment += state.trunk_inertia @ feedback
         forces = np.zeros((2, 3))
         clipped = 0
         idx = [i for i in range(2) if loaded[i]]
         if idx:
-            points = np.array([state.legs[i].foot_position - state.com_position for i in idx])
-            w_m = g.weight_moment * np.array([1.0, 1.0, YAW_WEIGHT])
+            points = np.array([state.legs[i].foot_position for i in idx]) - state.com_position
             share = distribute(
                 net_force=net,
                 moment=moment,
                 points=points,
-                planned=ref.force[idx],
+                planned=force[idx],
                 normals=ref.normal[idx],
                 friction=g.cone_safety * ref.friction[idx],
                 weight_force=g.weight_force,
-                weight_moment=w_m,
+                weight_moment=self._weight_moment,
                 weight_plan=g.weight_plan,
                 min_normal_force=g.min_normal_force_n,
                 grip_force_n=g.grip_force_n,
             )
             forces[idx] = share.forces
             clipped = share.clipped
-        yaw = float(np.arctan2(state.trunk_rotation[1, 0], state.trunk_rotation[0, 0]))
-        yaw_moment = state.trunk_inertia[2, 2] * (-g.yaw_kp * yaw - g.yaw_kd * omega[2])
-        torques = np.zeros((2, 4))
+        yaw = math.atan2(float(rot[1, 0]), float(rot[0, 0]))
+        yaw_moment = float(state.trunk_inertia[2, 2]) * (-g.yaw_kp * yaw - g.yaw_kd * w_z)
+        torques = np.empty((2, 4))
         for i in range(2):
             leg = state.legs[i]
             if loaded[i]:
-                tau = -leg.jacobian.T @ forces[i] + leg.bias
+                tau = leg.bias - leg.jacobian.T @ forces[i]
                 # the twist motor turns the trunk against the foot's grip (reaction −τ a_up)
                 tau[2] = -yaw_moment / (len(idx) * max(float(leg.axis_up[2]), 0.3))
             else:
@@ -188,18 +199,18 @@ class Controller:
         return Command(torques=torques, forces=forces, loaded=loaded, clipped=clipped)
 
     @staticmethod
-    def _one_foot_share(loaded: NDArray[np.bool_], ref: ReferenceSample) -> float:
+    def _one_foot_share(n_loaded: int, ref: ReferenceSample) -> float:
         """1 on one loaded foot, 0 with the load shared equally, in between as the plan moves
         the load (so the balance law changes continuously through a dual phase)."""
-        if int(loaded.sum()) == 1:
+        if n_loaded == 1:
             return 1.0
-        if int(loaded.sum()) == 0:
+        if n_loaded == 0:
             return 0.0
-        fz = np.maximum(ref.force[:, 2], 0.0)
-        total = float(fz.sum())
+        fz0, fz1 = max(float(ref.force[0, 2]), 0.0), max(float(ref.force[1, 2]), 0.0)
+        total = fz0 + fz1
         if total <= 0.0:
             return 0.0
-        return float(np.clip(2.0 * fz.max() / total - 1.0, 0.0, 1.0))
+        return min(max(2.0 * max(fz0, fz1) / total - 1.0, 0.0), 1.0)
 
     def _loaded(self, state: SensedState, ref: ReferenceSample) -> NDArray[np.bool_]:
         """Feet the plan has down and that touch; a foot due up waits for the other to land."""
@@ -245,6 +256,6 @@ class Controller:
             acc + g.swing_kp * (target - leg.foot_position) + g.swing_kd * (vel - leg.foot_velocity)
         )
         j = leg.jacobian
-        lam = np.linalg.inv(j @ np.linalg.solve(leg.mass, j.T))
-        out: FloatArray = j.T @ (lam @ a_cmd)
+        # Jᵀ Λ a with Λ = (J M⁻¹ Jᵀ)⁻¹: two solves, no inverse
+        out: FloatArray = j.T @ solve_spd(j @ solve_spd(leg.mass, j.T), a_cmd)
         return out

@@ -7,7 +7,7 @@ squares
     min  w_F ‖Σ f_i − F‖² + w_M ‖Σ r_i × f_i − M‖² + w_0 Σ ‖f_i − f_i^plan‖²
          + w_F Σ (F_g / max(n·f_i^plan, 10 N))² ‖f_t,i‖²
 
-(normal equations, one 3k × 3k solve), so that the net force F (feed-forward plus CoM
+(normal equations, one 3k × 3k Cholesky solve), so that the net force F (feed-forward plus CoM
 feedback) comes first, the moment M about the CoM (trunk feedback, through the forces'
 tangential parts) second, and the plan's split between the feet (its internal force) settles
 what the two leave free; the last term keeps tangential force off a foot the plan loads
@@ -19,12 +19,14 @@ is shortened to that length — the normal part, which carries the body, is neve
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+_EYE = np.eye(3)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -33,6 +35,18 @@ class Distribution:
 
     forces: FloatArray
     clipped: int
+
+
+def solve_spd(a: FloatArray, b: FloatArray) -> FloatArray:
+    """x with a x = b for a symmetric positive definite ``a`` (Cholesky, LAPACK ``dposv``,
+    without ``numpy.linalg.solve``'s per-call overhead: a few µs, every control step); an
+    ``a`` that is not positive definite in floating point falls back to LU."""
+    from scipy.linalg.lapack import dposv
+
+    _, x, info = dposv(a, b)
+    if info != 0:
+        x = np.linalg.solve(a, b)
+    return np.asarray(x, dtype=np.float64)
 
 
 def skew(r: FloatArray) -> FloatArray:
@@ -60,26 +74,35 @@ def distribute(
     for little tangential force (it would leave its cone), a loaded one barely notices."""
     k = points.shape[0]
     wm = np.asarray(weight_moment, dtype=float)
-    skews = [skew(points[i]) for i in range(k)]
-    weighted = [wm[:, None] * s for s in skews]  # W [r_i]×
-    eye = np.eye(3)
-    lhs = np.empty((3 * k, 3 * k))
-    rhs = np.empty(3 * k)
+    # A = [[I … I], [[r_1]× … [r_k]×]] (6 × 3k) and W = diag(w_F, w_F, w_F, w_M): the normal
+    # equations' blocks w_F I + [r_i]×ᵀ W_M [r_j]× are AᵀWA, the right side AᵀW (F, M)
+    # (one matrix product each instead of k² small ones: this runs every control step)
+    a = np.zeros((6, 3 * k))
     for i in range(k):
-        for j in range(k):
-            block = weight_force * eye + skews[i].T @ weighted[j]
-            if i == j:
-                block += weight_plan * eye
-                if grip_force_n > 0.0:
-                    n = normals[i]
-                    load = max(float(planned[i] @ n), 10.0)
-                    w_t = weight_force * (grip_force_n / load) ** 2
-                    block += w_t * (eye - np.outer(n, n))
-            lhs[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = block
-        rhs[3 * i : 3 * i + 3] = (
-            weight_force * net_force + skews[i].T @ (wm * moment) + weight_plan * planned[i]
-        )
-    f = np.linalg.solve(lhs, rhs).reshape(k, 3)
+        x, y, z = float(points[i, 0]), float(points[i, 1]), float(points[i, 2])
+        c = 3 * i
+        a[0, c] = a[1, c + 1] = a[2, c + 2] = 1.0
+        a[3, c + 1], a[3, c + 2] = -z, y
+        a[4, c], a[4, c + 2] = z, -x
+        a[5, c], a[5, c + 1] = -y, x
+    w = np.empty(6)
+    w[:3] = weight_force
+    w[3:] = wm
+    wa = w[:, None] * a
+    lhs = a.T @ wa
+    target = np.empty(6)
+    target[:3] = net_force
+    target[3:] = moment
+    rhs = target @ wa + weight_plan * planned.reshape(-1)
+    lhs[np.diag_indices(3 * k)] += weight_plan
+    if grip_force_n > 0.0:
+        for i in range(k):
+            n = normals[i]
+            load = max(float(planned[i] @ n), 10.0)
+            w_t = weight_force * (grip_force_n / load) ** 2
+            c = 3 * i
+            lhs[c : c + 3, c : c + 3] += w_t * (_EYE - np.outer(n, n))
+    f = solve_spd(lhs, rhs).reshape(k, 3)  # AᵀWA + w_0 I: positive definite
     clipped = 0
     for i in range(k):
         n = normals[i]
@@ -88,10 +111,10 @@ def distribute(
         if fn < min_normal_force:
             fn = min_normal_force
             clipped += 1
-        limit = friction[i] * fn
-        norm_t = float(np.linalg.norm(ft))
+        limit = float(friction[i]) * fn
+        norm_t = math.sqrt(float(ft @ ft))
         if norm_t > limit:
             ft *= limit / norm_t
             clipped += 1
         f[i] = fn * n + ft
-    return Distribution(forces=np.asarray(f, dtype=float), clipped=clipped)
+    return Distribution(forces=f, clipped=clipped)

@@ -115,11 +115,6 @@ def _ids(mj: Any, m: Any) -> _Ids:
     )
 
 
-def _twist(q: FloatArray) -> float:
-    """The twist of a ball joint's quaternion (w, x, y, z) about its local z axis (rad)."""
-    return float(2.0 * np.arctan2(q[3], q[0]))
-
-
 def quat_between(a: FloatArray, b: FloatArray) -> FloatArray:
     """The unit quaternion (w, x, y, z) of the shortest rotation taking unit ``a`` to ``b``."""
     c = float(a @ b)
@@ -132,6 +127,13 @@ def quat_between(a: FloatArray, b: FloatArray) -> FloatArray:
         return out
     q = np.concatenate(([1.0 + c], axis))
     return np.asarray(q / np.linalg.norm(q), dtype=np.float64)
+
+
+def _dof_index(dofs: tuple[int, ...]) -> slice | NDArray[np.int64]:
+    """A slice when ``dofs`` are consecutive, else the index array."""
+    if list(dofs) == list(range(dofs[0], dofs[0] + len(dofs))):
+        return slice(dofs[0], dofs[0] + len(dofs))
+    return np.array(dofs)
 
 
 class _Sim:
@@ -150,14 +152,16 @@ class _Sim:
         self._full_m = np.zeros((self.m.nv, self.m.nv))
         self._f6 = np.zeros(6)
         self.settings = settings
-        self._dofs = [np.array(self.ids.leg_dofs[s]) for s in range(2)]
-        self._blocks = [np.ix_(self._dofs[s], self._dofs[s]) for s in range(2)]
+        # a leg's four dofs (hip ball, prismatic) are contiguous in the model: slices are views,
+        # no copies (sensing runs every step)
+        self._dofs = [_dof_index(self.ids.leg_dofs[s]) for s in range(2)]
+        self._blocks = [(i, i) if isinstance(i, slice) else np.ix_(i, i) for i in self._dofs]
         self.trunk_touch = False
 
     # --- state ---------------------------------------------------------------------------
     def foot_jacobian(self, side: int) -> FloatArray:
-        self.mj.mj_jacBody(self.m, self.d, self._jacp, self._jacr, self.ids.foot_bodies[side])
-        out: FloatArray = self._jacp.copy()
+        out: FloatArray = np.zeros((3, self.m.nv))
+        self.mj.mj_jacBody(self.m, self.d, out, None, self.ids.foot_bodies[side])
         return out
 
     def com(self) -> tuple[FloatArray, FloatArray]:
@@ -180,18 +184,14 @@ class _Sim:
         _ = mj
         return total
 
-    def contacts(self) -> tuple[NDArray[np.bool_], bool]:
+    def contacts(self) -> tuple[tuple[bool, bool], bool]:
         """Which feet touch the ground, and whether the trunk does."""
         n = self.d.ncon
-        touch = np.zeros(2, dtype=bool)
-        trunk = False
-        if n:
-            left, right = self.ids.foot_geoms
-            for g1, g2 in self.d.contact.geom[:n].tolist():
-                touch[0] |= left in (g1, g2)
-                touch[1] |= right in (g1, g2)
-                trunk |= self.ids.trunk_geom in (g1, g2)
-        return touch, trunk
+        if not n:
+            return (False, False), False
+        geoms = set(self.d.contact.geom[:n].ravel().tolist())
+        left, right = self.ids.foot_geoms
+        return (left in geoms, right in geoms), self.ids.trunk_geom in geoms
 
     def contact_forces(self) -> FloatArray:
         """The ground force on each foot (world, N) at the state of the last ``mj_step1``."""
@@ -223,22 +223,24 @@ class _Sim:
         self.mj.mj_fullM(self.m, d, self._full_m)
         touch, self.trunk_touch = self.contacts()
         legs = []
+        qvel, qpos, xpos, xmat, bias = d.qvel, d.qpos, d.xpos, d.xmat, d.qfrc_bias
+        ids = self.ids
         for side in range(2):
             jac = self.foot_jacobian(side)
             dofs = self._dofs[side]
+            hip = ids.hip_qpos[side]
+            thigh = xmat[ids.thigh_bodies[side]]
             legs.append(
                 LegState(
-                    foot_position=d.xpos[self.ids.foot_bodies[side]].copy(),
-                    foot_velocity=jac @ d.qvel,
-                    in_contact=bool(touch[side]),
+                    foot_position=xpos[ids.foot_bodies[side]].copy(),
+                    foot_velocity=jac @ qvel,
+                    in_contact=touch[side],
                     jacobian=jac[:, dofs],
-                    bias=d.qfrc_bias[dofs].copy(),
-                    mass=self._full_m[self._blocks[side]],
-                    twist_angle=_twist(
-                        d.qpos[self.ids.hip_qpos[side] : self.ids.hip_qpos[side] + 4]
-                    ),
-                    twist_rate=float(d.qvel[self.ids.hip_dofs[side] + 2]),
-                    axis_up=d.xmat[self.ids.thigh_bodies[side]].reshape(3, 3)[:, 2].copy(),
+                    bias=bias[dofs].copy(),
+                    mass=self._full_m[self._blocks[side]].copy(),
+                    twist_angle=2.0 * math.atan2(float(qpos[hip + 3]), float(qpos[hip])),
+                    twist_rate=float(qvel[ids.hip_dofs[side] + 2]),
+                    axis_up=np.array([thigh[2], thigh[5], thigh[8]]),
                 )
             )
         return SensedState(

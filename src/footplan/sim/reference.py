@@ -119,6 +119,7 @@ class PlanReference:
     def __init__(self, plan: Plan, step_s: float) -> None:
         self.plan = plan
         self.table = tabulate_plan(plan, step_s)
+        self._last: tuple[float, ReferenceSample] | None = None
 
     @property
     def start_s(self) -> float:
@@ -129,7 +130,14 @@ class PlanReference:
         return self.table.end_s
 
     def at(self, time_s: float) -> ReferenceSample:
-        return self.table.at(time_s)
+        """The table's sample; the last one is kept (the controller and the log ask for the
+        same time in a step)."""
+        last = self._last
+        if last is not None and last[0] == time_s:
+            return last[1]
+        sample = self.table.at(time_s)
+        self._last = (time_s, sample)
+        return sample
 
 
 def tabulate_plan(plan: Plan, step_s: float) -> ReferenceTable:
