@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,13 +39,19 @@ class Distribution:
     clipped: int
 
 
+@cache
+def _dposv() -> Any:
+    """LAPACK's ``dposv`` (SciPy imported on first use, then kept)."""
+    from scipy.linalg.lapack import dposv
+
+    return dposv
+
+
 def solve_spd(a: FloatArray, b: FloatArray) -> FloatArray:
     """x with a x = b for a symmetric positive definite ``a`` (Cholesky, LAPACK ``dposv``,
     without ``numpy.linalg.solve``'s per-call overhead: a few µs, every control step); an
     ``a`` that is not positive definite in floating point falls back to LU."""
-    from scipy.linalg.lapack import dposv
-
-    _, x, info = dposv(a, b)
+    _, x, info = _dposv()(a, b)
     if info != 0:
         x = np.linalg.solve(a, b)
     return np.asarray(x, dtype=np.float64)
@@ -94,14 +102,14 @@ def distribute(
     target[:3] = net_force
     target[3:] = moment
     rhs = target @ wa + weight_plan * planned.reshape(-1)
-    lhs[np.diag_indices(3 * k)] += weight_plan
+    lhs.flat[:: 3 * k + 1] += weight_plan  # the diagonal
     if grip_force_n > 0.0:
         for i in range(k):
             n = normals[i]
             load = max(float(planned[i] @ n), 10.0)
             w_t = weight_force * (grip_force_n / load) ** 2
             c = 3 * i
-            lhs[c : c + 3, c : c + 3] += w_t * (_EYE - np.outer(n, n))
+            lhs[c : c + 3, c : c + 3] += w_t * (_EYE - n[:, None] * n[None, :])
     f = solve_spd(lhs, rhs).reshape(k, 3)  # AᵀWA + w_0 I: positive definite
     clipped = 0
     for i in range(k):
