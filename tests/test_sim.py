@@ -621,6 +621,30 @@ def test_replanning_after_a_push_keeps_the_body_up(flat_run):
 
 
 @pytest.mark.slow
+def test_a_delayed_measurement_in_a_dual_phase_waits_for_single_support(default_run):
+    """A push at 1.0 s measured ``replan_delay_s`` = 0.15 s later falls in the dual phase
+    1.121–1.281 s of the default: the replanner is asked at the first tick of step 2's single
+    support, not before (whatever it answers)."""
+    from footplan.motion.schedule import DualPhase, SinglePhase
+    from footplan.sim.engine import simulate
+
+    plan = default_run[0]
+    dual = next(
+        ph
+        for ph in plan.phases
+        if isinstance(ph, DualPhase) and ph.start_time_s < 1.15 < ph.end_time_s
+    )
+    single = next(
+        ph for ph in plan.phases if isinstance(ph, SinglePhase) and ph.step == dual.step + 1
+    )
+    push = Push(time_s=1.0, delta_vx=0.02, delta_vy=0.0)
+    r = simulate(plan, SimulationSettings(push=push, replan_delay_s=0.15)).replan
+    assert r.attempted and r.step == dual.step + 1
+    assert r.time_s is not None
+    assert single.start_time_s <= r.time_s < single.start_time_s + 5e-4 + 1e-9
+
+
+@pytest.mark.slow
 def test_an_unrecoverable_push_keeps_the_old_plan_and_reports_the_fall(tmp_path):
     """+1 m/s at 2.2 s: no adjustment recovers it; the command records why, keeps the old
     plan, and the run honestly reports the fall (exit 0: a fall is a result)."""
