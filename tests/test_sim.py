@@ -663,6 +663,20 @@ def test_an_unrecoverable_push_keeps_the_old_plan_and_reports_the_fall(tmp_path)
 
 
 @pytest.mark.slow
+def test_no_replan_keeps_the_old_plan_from_the_command_line(tmp_path):
+    _mujoco()
+    out = tmp_path / "sim"
+    args = ["simulate", str(FLAT), "--out", str(out), "--push", "2.2,0.3,0", "--no-replan"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert "replanned" not in r.output and "fell" in r.output
+    data = json.loads((out / "simulation.json").read_text())
+    assert data["settings"]["replan"] is False
+    assert data["replan"]["enabled"] is False and data["replan"]["attempted"] is False
+    assert data["metrics"]["fell"] is True
+
+
+@pytest.mark.slow
 def test_the_seed_perturbs_reproducibly(flat_run):
     _mujoco()
     from footplan.sim.engine import simulate
