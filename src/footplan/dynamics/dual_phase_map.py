@@ -657,13 +657,36 @@ def _compiled_pieces(
             row.append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), None, basis))
         out.append(row)
     fill_lateral(wrapped)
+    left = [
+        (j, i)
+        for j, row in enumerate(out)
+        for i in range(1, len(row))
+        if row[i - 1].blend is not None
+    ]
+    at_exit = _lateral_at_exits([(out[j][i - 1].blend, out[j][i].time_from) for j, i in left])
+    exits = dict(zip(left, at_exit, strict=True))
     for j, row in enumerate(out):
         for i in range(1, len(row)):
             b = bound[j, i].tolist()
-            before = row[i - 1].blend
-            if before is not None:  # the blend's lateral solutions where the CoM left it
-                values, rates = before.at(np.array([row[i].time_from]))
-                b[0:8] = [*values[0].tolist(), *rates[0].tolist()]
+            if (j, i) in exits:  # the blend's lateral solutions where the CoM left it
+                b[0:8] = exits[j, i]
             edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
             row[i] = row[i]._replace(boundary=edge)
     return out
+
+
+def _lateral_at_exits(exits: Sequence[tuple[BlendBasis | None, float]]) -> list[list[float]]:
+    """The (values, rates) of each blend basis's lateral solutions at its time, as one row of
+    8: :meth:`BlendBasis.at`, with the interpolation weights of all of them computed at once."""
+    if not exits:
+        return []
+    bases = [b for b, _ in exits if b is not None]
+    assert len(bases) == len(exits)
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    t = np.array([t for _, t in exits])
+    weights = interpolation_matrix(_GRID, (t - start) / span)  # (m, M+1)
+    rows = []
+    for b, w in zip(bases, weights[:, None, :], strict=True):  # (the products of .at)
+        rows.append([*(w @ b.values.T)[0].tolist(), *(w @ b.rates.T)[0].tolist()])
+    return rows

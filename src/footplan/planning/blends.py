@@ -13,6 +13,8 @@ is widened to its computed need and the plan is made again.
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -43,11 +45,13 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
     feet = [(st.x, st.foot_z) for st in scenario.steps]
     g = scenario.gravity
     widths = []
+    foot_xs = [x for x, _ in feet]
+    ordered = all(a <= b for a, b in itertools.pairwise(foot_xs))
     for i in range(1, len(points) - 1):
         x_i, z_i = points[i]
         delta = lines[i][0] - lines[i - 1][0]
         room = 0.45 * min(xs[i] - xs[i - 1], xs[i + 1] - xs[i])
-        k = next((k for k in range(len(feet) - 1) if feet[k][0] <= x_i <= feet[k + 1][0]), None)
+        k = _transition_over(foot_xs, x_i, ordered=ordered)
         if delta == 0.0:
             widths.append(0.0)
             continue
@@ -59,31 +63,37 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         x_sw, reach = switches[k].x, _dual_reach(scenario, k, switches)
         low = delta < 0.0
         bound = settings.min_load if low else settings.max_load
+        slopes = (lines[i - 1][0], lines[i][0])
+        # the worst factor of each pivot set _pivots can give (they depend on the width only
+        # through which set applies), and ẋ² at the corner on each curve
+        factors: dict[int, float] = {}
+        u_corner = (pair.forward.velocity_at(x_i) ** 2, pair.backward.velocity_at(x_i) ** 2)
         width = 0.0
         for _ in range(ROUNDS):
             # the blend reaches the switch (or the dual phase around it): both curves may
             # carry the CoM over it, and every pivot between the feet
             near = reach + 0.5 * width
-            pivots = _pivots(feet, k, x_i, x_switch=x_sw, reach=near)
-            carriers = [
-                c
-                for c, carries in (
-                    (pair.forward, x_i <= x_sw + near),
-                    (pair.backward, x_i >= x_sw - near),
-                )
-                if carries
-            ]
-            factors = [
-                (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
-                for x_q, z_q in pivots
-                for a in (lines[i - 1][0], lines[i][0])
-            ]
-            factor = min(factors) if low else max(factors)
+            which = -1 if x_i < x_sw - near else (1 if x_i > x_sw + near else 0)
+            if which not in factors:
+                pivots = _pivots(feet, k, x_i, x_switch=x_sw, reach=near)
+                each = [
+                    (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
+                    for x_q, z_q in pivots
+                    for a in slopes
+                ]
+                factors[which] = min(each) if low else max(each)
+            factor = factors[which]
             share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
             if share <= 0.0:
                 raise _line_load_error(scenario, i, k, factor=factor, bound=bound, low=low)
             lo, hi = max(x_i - width / 2, feet[k][0]), min(x_i + width / 2, feet[k + 1][0])
-            u = max(c.velocity_at(x) ** 2 for c in carriers for x in (lo, x_i, hi))
+            u = max(
+                max(u_corner[side], c.velocity_at(lo) ** 2, c.velocity_at(hi) ** 2)
+                for side, (c, carries) in enumerate(
+                    ((pair.forward, x_i <= x_sw + near), (pair.backward, x_i >= x_sw - near))
+                )
+                if carries
+            )
             width = MARGIN * abs(delta) * u / (g * share)
         widths.append(width)
     problems = blend_room(xs, widths)
@@ -100,6 +110,20 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             ),
         )
     return tuple(widths)
+
+
+def _transition_over(foot_xs: Sequence[float], x: float, *, ordered: bool) -> int | None:
+    """The first k with x_k ≤ x ≤ x_{k+1}, or ``None``: a bisection where the feet are
+    ``ordered`` (non-decreasing x, always for a walk), else a scan."""
+    if not ordered:
+        found = (k for k in range(len(foot_xs) - 1) if foot_xs[k] <= x <= foot_xs[k + 1])
+        return next(found, None)
+    k = bisect.bisect_left(foot_xs, x) - 1  # the last foot strictly before x …
+    if k < 0 and foot_xs and foot_xs[0] == x:
+        k = 0  # … or x is the first foot
+    if k < 0 or k >= len(foot_xs) - 1:
+        return None
+    return k
 
 
 def _rough_widths(scenario: Scenario) -> tuple[float, ...]:
