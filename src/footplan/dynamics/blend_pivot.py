@@ -34,6 +34,12 @@ FloatArray = NDArray[np.float64]
 GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 NEWTON_ITERATIONS = 12
 STEP_TOLERANCE = 1e-15  # Newton stops when its step is below this (relative to the motion)
+# … or once a step below SETTLED_STEP leaves a predicted error (quadratic convergence: C step²,
+# C = step / previous step²) below PREDICTED_ERROR, all relative to the motion: the step that
+# would follow is rounding (the Newton matrix of the last iterate, which gives the
+# sensitivity, is then that close to the converged one)
+SETTLED_STEP = 1e-13
+PREDICTED_ERROR = 1e-14
 STALL_BELOW = 1e-10  # m: a Newton step this small that did not shrink fourfold is rounding
 LOOKAHEAD = 1.3  # the first interval covers 1.3 × the time to the blend's end at the start speed
 
@@ -214,10 +220,16 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
         step = np.linalg.solve(jac, res[:, :, None])[:, :, 0]
         xi = np.where(done[:, None], xi, xi - step)
         size = np.abs(step).max(axis=1)
-        # each phase stops once converged, or at the rounding floor of its collocation system
-        # (the step no longer shrinks quadratically)
-        done |= (size <= STEP_TOLERANCE * (1.0 + np.abs(xi).max(axis=1))) | (
-            (size < STALL_BELOW) & (size > 0.25 * last_step)
+        scale = 1.0 + np.abs(xi).max(axis=1)
+        # each phase stops once converged (a step at the tolerance, or a settled step whose
+        # predicted error is below PREDICTED_ERROR), or at the rounding floor of its
+        # collocation system (the step no longer shrinks quadratically)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            predicted = np.where(np.isfinite(last_step), size**3 / last_step**2, np.inf)
+        done |= (
+            (size <= STEP_TOLERANCE * scale)
+            | ((size < STALL_BELOW) & (size > 0.25 * last_step))
+            | ((size <= SETTLED_STEP * scale) & (predicted <= PREDICTED_ERROR * scale))
         )
         if done.all():
             break

@@ -33,6 +33,8 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_pivot import (
     LOOKAHEAD,
     NEWTON_ITERATIONS,
+    PREDICTED_ERROR,
+    SETTLED_STEP,
     STALL_BELOW,
     STEP_TOLERANCE,
     BlendBasis,
@@ -66,8 +68,12 @@ _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 _GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
-# the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead
-BLEND_SETTINGS = np.array([NEWTON_ITERATIONS, STEP_TOLERANCE, STALL_BELOW, LOOKAHEAD], dtype=float)
+# the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead,
+# settled step, predicted error
+BLEND_SETTINGS = np.array(
+    [NEWTON_ITERATIONS, STEP_TOLERANCE, STALL_BELOW, LOOKAHEAD, SETTLED_STEP, PREDICTED_ERROR],
+    dtype=float,
+)
 
 
 class Piece(NamedTuple):

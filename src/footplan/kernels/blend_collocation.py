@@ -92,14 +92,16 @@ def collocate(
     """The motion over [t_start, t_end] from (x_start, v_start) on the blend ``geometry`` =
     (x_start, x_end, slope, intercept, curvature) of the surface piece; ``feet`` =
     (x_k, x_{k+1}, z_k, z_{k+1}); the grid's ``nodes`` on [0, 1] and ``diff``, ``diff2`` its
-    d/du and d²/du²; ``settings`` = (Newton iterations, step tolerance, stall threshold).
+    d/du and d²/du²; ``settings`` = (Newton iterations, step tolerance, stall threshold,
+    lookahead (unused here), settled step, predicted error: the rules of
+    :func:`footplan.dynamics.blend_pivot.solve_blends`).
     Writes x, ẋ (2, M+1), the sensitivity (4, M+1) rows ∂x/∂x_s, ∂x/∂v_s, ∂ẋ/∂x_s, ∂ẋ/∂v_s,
     and λ at the nodes; returns :data:`OK` or :data:`NOT_POSITIVE`."""
     n1 = nodes.size
     span = t_end - t_start
     x0, slope, intercept, c = geometry[0], geometry[2], geometry[3], geometry[4]
     iterations = int(settings[0])
-    tolerance, stall = settings[1], settings[2]
+    tolerance, stall, settled, predicted_error = settings[1], settings[2], settings[4], settings[5]
     d_r = np.empty(n1)
     h_r = np.empty(n1)
     tau = np.empty(n1)
@@ -161,7 +163,13 @@ def collocate(
             xi[i] -= res[i]
             size = max(size, abs(res[i]))
             big = max(big, abs(xi[i]))
-        if size <= tolerance * (1.0 + big) or (size < stall and size > 0.25 * last_step):
+        scale = 1.0 + big
+        predicted = size**3 / last_step**2 if last_step < np.inf else np.inf
+        if (
+            size <= tolerance * scale
+            or (size < stall and size > 0.25 * last_step)
+            or (size <= settled * scale and predicted <= predicted_error * scale)
+        ):
             break
         last_step = size
     for i in range(n1):
