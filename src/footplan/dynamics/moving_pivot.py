@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.dynamics.blend_pivot import BlendBasis
+from footplan.dynamics.blend_pivot import GRID, BlendBasis
+from footplan.dynamics.chebyshev import interpolation_matrix
 from footplan.dynamics.pivot_bases import NODE_LOAD_RATIO, NODES, PivotBasis, Quad, load_ratio
 from footplan.errors import InfeasiblePlanError
 
@@ -290,6 +291,7 @@ def fill_node_kinematics(
     todo = [r for r in requests if r[1:] not in r[0]._node_cache]
     if not todo:
         return
+    _prepare_node_bases([motion for motion, *_ in todo])
     m = _NODES.size
     coefs: list[Quad] = []
     counts: list[int] = []
@@ -307,6 +309,38 @@ def fill_node_kinematics(
     for i, (motion, *key) in enumerate(todo):
         times, (x, vx, ax), _, _ = motion.sagittal_nodes
         motion._node_cache[tuple(key)] = (times, (x, vx, ax, y[i], vy[i], ay[i]))
+
+
+def _prepare_node_bases(motions: Sequence[DualPhaseMotion]) -> None:
+    """:attr:`DualPhaseMotion._node_bases` of many phases, the blend pieces' interpolation
+    weights (at the phase nodes each holds, on its own grid) computed in one call; the same
+    products as :meth:`DualPhaseMotion._piece_nodes` then, piece by piece."""
+    jobs: list[tuple[BlendBasis, FloatArray]] = []
+    for motion in motions:
+        if "_node_bases" in motion.__dict__:
+            continue
+        for piece, sl in zip(motion.pieces, motion._node_slices, strict=True):
+            if isinstance(piece.basis, BlendBasis):
+                jobs.append((piece.basis, _NODES[sl] * motion.duration))
+    if not jobs:
+        return
+    u = np.concatenate([(t - b.time_start) / b.span for b, t in jobs])
+    weights = interpolation_matrix(GRID, u)
+    bounds = np.cumsum([0] + [t.size for _, t in jobs]).tolist()
+    found = iter(
+        np.concatenate(((w @ b.values.T).T, (w @ b.rates.T).T))
+        for (b, _), w in zip(jobs, np.split(weights, bounds[1:-1]), strict=True)
+    )
+    for motion in motions:
+        if "_node_bases" in motion.__dict__ or (
+            len(motion.pieces) == 1 and not motion.pieces[0].on_blend
+        ):
+            continue
+        parts = [
+            next(found) if p.on_blend else p.basis.stacked[:, sl]
+            for p, sl in zip(motion.pieces, motion._node_slices, strict=True)
+        ]
+        motion.__dict__["_node_bases"] = np.concatenate(parts, axis=1)  # (the cached property)
 
 
 def match_coefficients(
