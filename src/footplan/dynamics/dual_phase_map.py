@@ -171,7 +171,7 @@ def phase_map_numpy(
         jac_end=np.empty((n, 4)),
         nodes=np.full((n, 3, _NODES.size), np.nan),
     )
-    seg, coef, jac, t_from, boundary = st.seg, st.coef, st.jac, st.t_from, st.boundary
+    seg = st.seg
     active = np.arange(n)
     while active.size:
         on_blend = np.array([surfaces[j].segment(seg[j]).is_blend for j in active.tolist()])
@@ -183,33 +183,7 @@ def phase_map_numpy(
             crossed += _advance_blends(blends, st)
         if not crossed:
             break
-        for cr in crossed:  # saltation at the crossing, then onto the next piece
-            j = cr.transition
-            seg[j] += 1
-            nxt_seg = surfaces[j].segment(seg[j])
-            s = float(load_ratio(np.array([cr.time / duration[j]]))[0])
-            pivot = feet[j, 0] + s * (feet[j, 1] - feet[j, 0])
-            lam_next = _lam_on(caches[j], nxt_seg, s, cr.velocity)
-            salt = (1.0, 0.0, (lam_next - cr.lam) * (cr.x - pivot) / cr.velocity, 1.0)
-            dstate = _mul(np.array([salt]), np.array([cr.dstate]))[0]
-            if nxt_seg.is_blend:
-                jac[j] = dstate
-                coef[j] = (cr.x, cr.velocity, feet[j, 0], feet[j, 1])
-                new: tuple[Quad, Quad] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0))
-            else:
-                basis = caches[j].get(seg[j])
-                w = interpolation_matrix(
-                    chebyshev_grid(CHEBYSHEV_ORDER), np.array([cr.time / duration[j]])
-                )[0]
-                at = basis.stacked @ w
-                new = (_quad(at[:4]), _quad(at[4:]))
-                m_new = np.array([[at[0], at[1], at[4], at[5]]])
-                jac[j] = _mul(_inverse(m_new), np.array([dstate]))[0]
-                c1, c2 = match_coefficients(at[:4], at[4:], (cr.x, cr.velocity), tuple(feet[j]))
-                coef[j] = (c1, c2, feet[j, 0], feet[j, 1])
-            if record and cr.old is not None:
-                boundary[j] = (cr.old[0], cr.old[1], new[0], new[1])
-            t_from[j] = cr.time
+        _cross(crossed, st, feet)  # saltation at the crossings, then onto the next pieces
         active = np.array([cr.transition for cr in crossed], dtype=np.intp)
     return PhaseMap(st.x_end, st.v_end, st.jac_end, st.pieces, st.nodes)
 
@@ -251,6 +225,73 @@ class _Crossing:
     lam: float
     dstate: tuple[float, float, float, float]
     old: tuple[Quad, Quad] | None
+
+
+def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> None:
+    """Move the transitions that ``crossed`` onto their next pieces, all at once: J gains the
+    saltation matrix (the module docstring); on a line the coefficients are matched in
+    (x, ẋ) to its bases at the crossing, on a blend they are the state itself."""
+    caches, seg, coef, jac, t_from, boundary = (
+        st.caches,
+        st.seg,
+        st.coef,
+        st.jac,
+        st.t_from,
+        st.boundary,
+    )
+    idx = np.array([cr.transition for cr in crossed], dtype=np.intp)
+    time = np.array([cr.time for cr in crossed])
+    x = np.array([cr.x for cr in crossed])
+    velocity = np.array([cr.velocity for cr in crossed])
+    u = time / st.duration[idx]
+    s = load_ratio(u)
+    pivot = feet[idx, 0] + s * (feet[idx, 1] - feet[idx, 0])
+    nxt = []
+    for cr in crossed:
+        seg[cr.transition] += 1
+        nxt.append(caches[cr.transition].surface.segment(seg[cr.transition]))
+    lam_next = np.array(
+        [
+            _lam_on(caches[cr.transition], n, s_j, cr.velocity)
+            for cr, n, s_j in zip(crossed, nxt, s.tolist(), strict=True)
+        ]
+    )
+    lam_old = np.array([cr.lam for cr in crossed])
+    salt = np.zeros((idx.size, 4))
+    salt[:, 0] = salt[:, 3] = 1.0
+    salt[:, 2] = (lam_next - lam_old) * (x - pivot) / velocity
+    dstate = _mul(salt, np.array([cr.dstate for cr in crossed]))
+    on_blend = np.array([n.is_blend for n in nxt])
+    unit: tuple[Quad, Quad] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0))
+    new: list[tuple[Quad, Quad]] = [unit] * idx.size
+    if on_blend.any():
+        b = np.flatnonzero(on_blend)
+        jac[idx[b]] = dstate[b]
+        coef[idx[b]] = np.column_stack((x[b], velocity[b], feet[idx[b], 0], feet[idx[b], 1]))
+    lines = np.flatnonzero(~on_blend)
+    if lines.size:
+        w = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), u[lines])
+        at = np.array(
+            [
+                caches[j].get(seg[j]).stacked @ w_j
+                for j, w_j in zip(idx[lines].tolist(), w, strict=True)
+            ]
+        )  # (the bases at the crossings: values, rates)
+        for i, row in zip(lines.tolist(), at, strict=True):
+            new[i] = (_quad(row[:4]), _quad(row[4:]))
+        j_lines = idx[lines]
+        jac[j_lines] = _mul(_inverse(at[:, [0, 1, 4, 5]]), dstate[lines])
+        c1, c2 = match_coefficients(
+            at[:, :4].T,
+            at[:, 4:].T,
+            (x[lines], velocity[lines]),
+            (feet[j_lines, 0], feet[j_lines, 1]),
+        )
+        coef[j_lines] = np.column_stack((c1, c2, feet[j_lines, 0], feet[j_lines, 1]))
+    for cr, edge in zip(crossed, new, strict=True):
+        if st.record and cr.old is not None:
+            boundary[cr.transition] = (cr.old[0], cr.old[1], edge[0], edge[1])
+        t_from[cr.transition] = cr.time
 
 
 def _lam_on(cache: BasisCache, segment: Segment, s: float, velocity: float) -> float:
