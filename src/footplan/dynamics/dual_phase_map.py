@@ -68,10 +68,21 @@ _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 _GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
+CROSSING_PREDICTED = (
+    1e-15  # a blend crossing's Newton stops once its predicted error is below this × T
+)
 # the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead,
-# settled step, predicted error
+# settled step, predicted error (of the collocation), predicted error of a crossing
 BLEND_SETTINGS = np.array(
-    [NEWTON_ITERATIONS, STEP_TOLERANCE, STALL_BELOW, LOOKAHEAD, SETTLED_STEP, PREDICTED_ERROR],
+    [
+        NEWTON_ITERATIONS,
+        STEP_TOLERANCE,
+        STALL_BELOW,
+        LOOKAHEAD,
+        SETTLED_STEP,
+        PREDICTED_ERROR,
+        CROSSING_PREDICTED,
+    ],
     dtype=float,
 )
 
@@ -477,15 +488,34 @@ def _blend_crossings(bases: list[BlendBasis], x_b: FloatArray, xv: FloatArray) -
     chord = np.where(xb != xa, (x_b - xa) / np.where(xb != xa, xb - xa, 1.0), 1.0)
     t = lo + chord * (hi - lo)
     duration = np.array([b.duration for b in bases])
+    rows = np.arange(len(bases))  # those still iterating
+    last = np.full(len(bases), np.inf)
     for _ in range(CROSSING_ITERATIONS):
-        w = interpolation_matrix(_GRID, (t - start) / span)
-        xt = np.einsum("mn,mn->m", w, x)
-        vt = np.einsum("mn,mn->m", w, xv[:, 1])
-        dt = np.where(vt > 0.0, (x_b - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
-        t = np.clip(t + dt, lo, hi)
-        if np.all(np.abs(dt) <= 1e-14 * duration):
+        w = interpolation_matrix(_GRID, (t[rows] - start[rows]) / span[rows])
+        xt = np.einsum("mn,mn->m", w, x[rows])
+        vt = np.einsum("mn,mn->m", w, xv[rows, 1])
+        dt = np.where(vt > 0.0, (x_b[rows] - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
+        t[rows] = np.clip(t[rows] + dt, lo[rows], hi[rows])
+        settled = blend_crossing_settled(np.abs(dt), last[rows], duration[rows])
+        last[rows] = np.abs(dt)
+        rows = rows[~settled]
+        if not rows.size:
             break
     return np.asarray(t, dtype=float)
+
+
+def blend_crossing_settled(
+    step: FloatArray, previous: FloatArray, duration: FloatArray
+) -> NDArray[np.bool_]:
+    """Whether Newton's method for a blend crossing has converged after a step of size
+    ``step`` (the one before: ``previous``): the step is below 1e-14 T, or it contracted at
+    least tenfold and the error it leaves, C·step² with C = step/previous² (quadratic
+    convergence), is below CROSSING_PREDICTED·T — the next step would be rounding, and
+    rounding alone keeps some iterations from ever meeting 1e-14 T."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        contracted = np.isfinite(previous) & (step < 0.1 * previous)
+        predicted = np.where(contracted, step**3 / previous**2, np.inf)
+    return np.asarray((step <= 1e-14 * duration) | (predicted <= CROSSING_PREDICTED * duration))
 
 
 def _crossings(

@@ -225,9 +225,11 @@ def blend_crossing(
     weights: FloatArray,
     iterations: int,
     w: FloatArray,
+    predicted_error: float,
 ) -> float:
     """The time where the blend solution ``xv`` on [t_start, t_end] reaches x_b (it does by
-    its end): the chord of the bracketing node interval, then Newton on the interpolants."""
+    its end): the chord of the bracketing node interval, then Newton on the interpolants, until
+    a step is below 1e-14 T or leaves a predicted error below ``predicted_error`` · T."""
     m = nodes.size
     span = t_end - t_start
     jj = m - 1
@@ -241,6 +243,7 @@ def blend_crossing(
     xa, xb = xv[0, ja], xv[0, jj]
     chord = (x_b - xa) / (xb - xa) if xb != xa else 1.0
     t = lo + chord * (hi - lo)
+    last = np.inf
     for _ in range(iterations):
         interpolate(nodes, weights, (t - t_start) / span, w)
         xt = 0.0
@@ -250,6 +253,10 @@ def blend_crossing(
             vt += w[k] * xv[1, k]
         dt = (x_b - xt) / vt if vt > 0.0 else 0.0
         t = min(max(t + dt, lo), hi)
-        if abs(dt) <= 1e-14 * duration:
+        step = abs(dt)
+        # the rule of footplan.dynamics.dual_phase_map.blend_crossing_settled
+        predicted = step**3 / last**2 if last < np.inf and step < 0.1 * last else np.inf
+        if step <= 1e-14 * duration or predicted <= predicted_error * duration:
             break
+        last = step
     return float(t)

@@ -96,10 +96,10 @@ def phase_map(
     (S, 5) holds every surface piece's (x_start, x_end, slope, intercept, curvature), blends
     having c ≠ 0; ``feet_z`` (n, 2), ``gravity`` (n,); ``diff``, ``diff2`` the grid's d/du and
     d²/du²; ``blend_settings`` = (Newton iterations, step tolerance, stall threshold,
-    lookahead, settled step, predicted error). Outputs are written in place: x_end, v_end
-    (n,), jac_end (n, 4), status (n,) and, if ``record``, the pieces (count, (t_from, t_to),
-    segment, coefficients — the entry state on a blend —, boundary at t_from, and a blend's
-    solution) and the (x, ẋ, λ) at the nodes.
+    lookahead, settled step, predicted errors of a collocation and of a crossing). Outputs
+    are written in place: x_end, v_end (n,), jac_end (n, 4), status (n,) and, if ``record``,
+    the pieces (count, (t_from, t_to), segment, coefficients — the entry state on a blend —,
+    boundary at t_from, and a blend's solution) and the (x, ẋ, λ) at the nodes.
     """
     m = nodes.size
     last = breakpoints_x.size - 2
@@ -172,7 +172,9 @@ def phase_map(
                 span = t_e - t_from
                 t_to = big_t
                 if not finished:
-                    t_to = blend_crossing(xv, t_from, t_e, xb_seg, big_t, nodes, weights, 12, w)
+                    t_to = blend_crossing(
+                        xv, t_from, t_e, xb_seg, big_t, nodes, weights, 12, w, blend_settings[6]
+                    )
                 interpolate_into(nodes, weights, (t_to - t_from) / span, w)
                 x_c, v_c, lam_old = 0.0, 0.0, 0.0
                 s00, s01, s10, s11 = 0.0, 0.0, 0.0, 0.0
