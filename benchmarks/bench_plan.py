@@ -338,12 +338,15 @@ def alternate(
     *,
     warmup: int = 1,
     collect_each: bool = False,
+    cpu: list[list[float]] | None = None,
 ) -> list[list[float]]:
     """Wall times (s) of ``fns`` called in turn, ``rounds`` times after ``warmup`` untimed
     rounds, so that the VM's drifting speed affects them alike. The garbage collector is
     disabled for the whole loop, as ``timeit`` does; ``collect_each`` runs a full
     ``gc.collect()`` (untimed) before every call instead, which leaves each call with cold
-    memory caches."""
+    memory caches. ``cpu`` (one empty list per function), when given, receives the process's
+    CPU times of the same calls (on a machine shared with other jobs the wall time also counts
+    the time the process waited for a core)."""
     for _ in range(warmup):
         for fn in fns:
             fn()
@@ -353,12 +356,14 @@ def alternate(
     times: list[list[float]] = [[] for _ in fns]
     try:
         for _ in range(rounds):
-            for fn, out in zip(fns, times, strict=True):
+            for i, (fn, out) in enumerate(zip(fns, times, strict=True)):
                 if collect_each:
                     gc.collect()
-                tic = time.perf_counter()
+                tic, cpu_tic = time.perf_counter(), time.process_time()
                 fn()
                 out.append(time.perf_counter() - tic)
+                if cpu is not None:
+                    cpu[i].append(time.process_time() - cpu_tic)
     finally:
         if was_enabled:
             gc.enable()
@@ -473,7 +478,8 @@ def smooth_vs_kinked(repeats: int) -> None:
     if compiled("phase_map") is not None:
         fns += [without_kernels(fn) for fn in list(fns)]
         labels.append("numpy only (FOOTPLAN_NUMBA=0)")
-    times = alternate(fns, n)
+    cpu: list[list[float]] = [[] for _ in fns]
+    times = alternate(fns, n, cpu=cpu)
     plan_smooth = footplan.plan(smooth)
     d = plan_smooth.diagnostics
     widths = [w for w in d.blend_widths if w > 0.0]
@@ -483,19 +489,22 @@ def smooth_vs_kinked(repeats: int) -> None:
         f'cm ("auto"), least load {d.min_load:.3f} M·g; {n} rounds alternated'
     )
     for i, label in enumerate(labels):
-        t_s = statistics.median(times[2 * i]) * 1e3
-        t_k = statistics.median(times[2 * i + 1]) * 1e3
-        ratio = t_s / t_k
-        verdict = "PASS" if ratio <= SMOOTH_TARGET_RATIO else "FAIL"
+        for clock, samples in (("wall", times), ("CPU", cpu)):
+            t_s = statistics.median(samples[2 * i]) * 1e3
+            t_k = statistics.median(samples[2 * i + 1]) * 1e3
+            ratio = t_s / t_k
+            verdict = "PASS" if ratio <= SMOOTH_TARGET_RATIO else "FAIL"
+            print(
+                f"  {label}, {clock}: smooth {t_s:.2f} ms, kinked {t_k:.2f} ms median; ratio "
+                f"{ratio:.2f} (target ≤ {SMOOTH_TARGET_RATIO:g}: {verdict})"
+            )
+    for name, scenario in (("smooth", smooth), ("kinked", kinked)):
+        runs = [footplan.plan(scenario).diagnostics.timings_s for _ in range(9)]
+        stages = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
         print(
-            f"  {label}: smooth {t_s:.2f} ms, kinked {t_k:.2f} ms median; ratio {ratio:.2f} "
-            f"(target ≤ {SMOOTH_TARGET_RATIO:g}: {verdict})"
+            f"  {name} stages (median wall ms): "
+            + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in stages.items())
         )
-    runs = [footplan.plan(smooth).diagnostics.timings_s for _ in range(9)]
-    stages = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-    print(
-        "  smooth stages (median ms): " + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in stages.items())
-    )
     print()
 
 

@@ -493,9 +493,9 @@ def build_exact_curves(
     return out
 
 
-@dataclass(frozen=True)
-class _BlendDraft:
-    """A swept blend piece before its time profile is built."""
+class _BlendDraft(NamedTuple):
+    """A swept blend piece before its time profile is built (a named tuple: a plan sweeps
+    a few hundred)."""
 
     segment: Segment
     dynamics: BlendDynamics
@@ -524,8 +524,7 @@ def _sweep(
             if seg.curvature != 0.0:
                 height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v * v)
-                _check_moving(dyn, (x0, x1), step, v, forward=True)
-                a, b = dyn.scalar_affine(x1)
+                a, b = _check_moving(dyn, (x0, x1), step, v, forward=True)
                 v1 = math.sqrt(a * dyn.u_ref + b)
                 right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
                 v, alpha, beta = v1, a * alpha, a * beta + b
@@ -546,8 +545,9 @@ def _sweep(
             if seg.curvature != 0.0:
                 height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
                 dyn_end = BlendDynamics(seg.curvature, fx, height, gravity, x1, v * v)
-                _check_moving(dyn_end, (x0, x1), step, v, forward=False)
-                a, b = dyn_end.scalar_affine(x0)  # u(x0) = a u(x1) + b
+                a, b = _check_moving(
+                    dyn_end, (x0, x1), step, v, forward=False
+                )  # u(x0) = a u(x1) + b
                 v0 = math.sqrt(a * dyn_end.u_ref + b)
                 alpha, beta = a * alpha, a * beta + b
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
@@ -582,19 +582,19 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
             dt = prof.duration_s
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
             out.append(
-                BlendPiece(
-                    segment=d.segment.number,
-                    x_start=d.x_start,
-                    x_end=d.x_end,
-                    velocity_start=d.velocity_start,
-                    velocity_end=d.velocity_end,
-                    time_start=t0,
-                    time_end=t1,
-                    dynamics=d.dynamics,
-                    profile=prof,
-                    profile_offset=0.0,
-                    alpha_start=d.alpha_start,
-                    beta_start=d.beta_start,
+                BlendPiece(  # (positional: the fields in order)
+                    d.segment.number,
+                    d.x_start,
+                    d.x_end,
+                    d.velocity_start,
+                    d.velocity_end,
+                    t0,
+                    t1,
+                    d.dynamics,
+                    prof,
+                    0.0,
+                    d.alpha_start,
+                    d.beta_start,
                 )
             )
         t = t1 if forward else t0
@@ -603,12 +603,16 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
 
 def _check_moving(
     dyn: BlendDynamics, span: tuple[float, float], step: int, v: float, *, forward: bool
-) -> None:
+) -> tuple[float, float]:
     """ẋ² > 0 over the span: u is smallest where H is largest (c > 0) or smallest (c < 0) —
-    in both cases at the point of the span closest to the foot."""
+    in both cases at the point of the span closest to the foot. Returns the affine form
+    (:meth:`BlendDynamics.scalar_affine`) at the end the sweep goes to (x1 forward, else x0)."""
     x0, x1 = span
     closest = min(max(dyn.foot_x, x0), x1)
-    u = min(a * dyn.u_ref + b for a, b in map(dyn.scalar_affine, (x0, x1, closest)))
+    a0, b0 = dyn.scalar_affine(x0)
+    a1, b1 = dyn.scalar_affine(x1)
+    ac, bc = dyn.scalar_affine(closest)
+    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1, ac * dyn.u_ref + bc)
     if u <= 0.0:
         where = "after" if forward else "before"
         x_from = x0 if forward else x1
@@ -618,6 +622,7 @@ def _check_moving(
             step=step,
             remedy="raise the apex velocity of this step or flatten the CoM surface near it",
         )
+    return (a1, b1) if forward else (a0, b0)
 
 
 def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
