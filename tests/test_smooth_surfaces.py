@@ -157,3 +157,46 @@ def test_lateral_speed_peak_on_a_blend_is_the_sampled_maximum(e0, ve0):
     assert peak >= sampled - 1e-12
     assert peak == pytest.approx(sampled, abs=1e-9)
     assert t0 <= t_peak <= t1
+
+
+def test_blend_crossings_stop_at_their_predicted_error(monkeypatch):
+    """The dual phase map finds where a phase leaves a blend by Newton's method on the
+    interpolant; it stops once the predicted error (C·step², quadratic convergence) is below
+    1e-15 T — a few iterations, not the limit cycle of rounding (12) — and the crossing times
+    are those of a bisection of the same interpolant to 1e-13 T."""
+    from footplan.dynamics import dual_phase_map as dpm
+    from footplan.scenario.generators import rough_blocks
+
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")  # the numpy map (the kernel follows the same rule)
+    calls = []
+    real = dpm._blend_crossings
+
+    def record(bases, x_b, xv):
+        calls.append((bases, x_b.copy(), xv.copy()))
+        return real(bases, x_b, xv)
+
+    monkeypatch.setattr(dpm, "_blend_crossings", record)
+    footplan.plan(footplan.scenario_from_dict(rough_blocks(20, 2012)))
+    monkeypatch.setattr(dpm, "_blend_crossings", real)
+    assert calls, "the plan's dual phases cross blends"
+    weights = []
+    counting = dpm.interpolation_matrix
+
+    def count(grid, u):
+        weights.append(u.size)
+        return counting(grid, u)
+
+    monkeypatch.setattr(dpm, "interpolation_matrix", count)
+    for bases, x_b, xv in calls:
+        weights.clear()
+        times = dpm._blend_crossings(bases, x_b, xv)
+        assert len(weights) <= 4  # Newton iterations (each interpolates once)
+        for basis, target, t in zip(bases, x_b.tolist(), times.tolist(), strict=True):
+            lo, hi = basis.time_start, basis.time_end
+            for _ in range(100):  # x(t) increases: bisection of the interpolant
+                mid = 0.5 * (lo + hi)
+                if float(basis.sagittal_at(np.array([mid]))[0][0]) < target:
+                    lo = mid
+                else:
+                    hi = mid
+            assert abs(t - 0.5 * (lo + hi)) <= 1e-13 * basis.duration  # x rounding: ε|x|/ẋ
