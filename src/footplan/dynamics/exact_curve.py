@@ -216,7 +216,14 @@ class ExactCurve:
                 continue
             v0 = p.velocity_start if lo == p.x_start else self.velocity_at(lo)
             v1 = p.velocity_end if hi == p.x_end else self.velocity_at(hi)
-            t0 = p.time_start if lo == p.x_start else self.time_at(lo)
+            # on a blend, time_at(lo) is p's own: p.time_start + its profile's time − offset
+            lo_time = p.profile.time_at_x(lo) if isinstance(p, BlendPiece) else 0.0
+            if lo == p.x_start:
+                t0 = p.time_start
+            elif isinstance(p, BlendPiece):
+                t0 = p.time_start + lo_time - p.profile_offset
+            else:
+                t0 = self.time_at(lo)
             t1 = p.time_end if hi == p.x_end else self.time_at(hi)
             alpha, beta = (p.alpha_start, p.beta_start) if lo == p.x_start else self.affine_at(lo)
             ends = ((lo, hi), (v0, v1), (t0, t1))
@@ -226,7 +233,7 @@ class ExactCurve:
             dyn = p.dynamics if lo == p.x_start else p.dynamics._replace(x_ref=lo, u_ref=v0 * v0)
             # a blend piece keeps its profile, re-referenced at its new start
             blend = _cut(p, *ends, affine=(alpha, beta))._replace(
-                dynamics=dyn, profile_offset=p.profile.time_at_x(lo)
+                dynamics=dyn, profile_offset=lo_time
             )
             pieces.append(blend)
         return replace(self, pieces=tuple(pieces))
