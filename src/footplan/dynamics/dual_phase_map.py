@@ -33,6 +33,8 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_pivot import (
     LOOKAHEAD,
     NEWTON_ITERATIONS,
+    PREDICTED_ERROR,
+    SETTLED_STEP,
     STALL_BELOW,
     STEP_TOLERANCE,
     BlendBasis,
@@ -66,8 +68,23 @@ _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 _GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
-# the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead
-BLEND_SETTINGS = np.array([NEWTON_ITERATIONS, STEP_TOLERANCE, STALL_BELOW, LOOKAHEAD], dtype=float)
+CROSSING_PREDICTED = (
+    1e-15  # a blend crossing's Newton stops once its predicted error is below this × T
+)
+# the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead,
+# settled step, predicted error (of the collocation), predicted error of a crossing
+BLEND_SETTINGS = np.array(
+    [
+        NEWTON_ITERATIONS,
+        STEP_TOLERANCE,
+        STALL_BELOW,
+        LOOKAHEAD,
+        SETTLED_STEP,
+        PREDICTED_ERROR,
+        CROSSING_PREDICTED,
+    ],
+    dtype=float,
+)
 
 
 class Piece(NamedTuple):
@@ -165,7 +182,7 @@ def phase_map_numpy(
         jac_end=np.empty((n, 4)),
         nodes=np.full((n, 3, _NODES.size), np.nan),
     )
-    seg, coef, jac, t_from, boundary = st.seg, st.coef, st.jac, st.t_from, st.boundary
+    seg = st.seg
     active = np.arange(n)
     while active.size:
         on_blend = np.array([surfaces[j].segment(seg[j]).is_blend for j in active.tolist()])
@@ -177,33 +194,7 @@ def phase_map_numpy(
             crossed += _advance_blends(blends, st)
         if not crossed:
             break
-        for cr in crossed:  # saltation at the crossing, then onto the next piece
-            j = cr.transition
-            seg[j] += 1
-            nxt_seg = surfaces[j].segment(seg[j])
-            s = float(load_ratio(np.array([cr.time / duration[j]]))[0])
-            pivot = feet[j, 0] + s * (feet[j, 1] - feet[j, 0])
-            lam_next = _lam_on(caches[j], nxt_seg, s, cr.velocity)
-            salt = (1.0, 0.0, (lam_next - cr.lam) * (cr.x - pivot) / cr.velocity, 1.0)
-            dstate = _mul(np.array([salt]), np.array([cr.dstate]))[0]
-            if nxt_seg.is_blend:
-                jac[j] = dstate
-                coef[j] = (cr.x, cr.velocity, feet[j, 0], feet[j, 1])
-                new: tuple[Quad, Quad] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0))
-            else:
-                basis = caches[j].get(seg[j])
-                w = interpolation_matrix(
-                    chebyshev_grid(CHEBYSHEV_ORDER), np.array([cr.time / duration[j]])
-                )[0]
-                at = basis.stacked @ w
-                new = (_quad(at[:4]), _quad(at[4:]))
-                m_new = np.array([[at[0], at[1], at[4], at[5]]])
-                jac[j] = _mul(_inverse(m_new), np.array([dstate]))[0]
-                c1, c2 = match_coefficients(at[:4], at[4:], (cr.x, cr.velocity), tuple(feet[j]))
-                coef[j] = (c1, c2, feet[j, 0], feet[j, 1])
-            if record and cr.old is not None:
-                boundary[j] = (cr.old[0], cr.old[1], new[0], new[1])
-            t_from[j] = cr.time
+        _cross(crossed, st, feet)  # saltation at the crossings, then onto the next pieces
         active = np.array([cr.transition for cr in crossed], dtype=np.intp)
     return PhaseMap(st.x_end, st.v_end, st.jac_end, st.pieces, st.nodes)
 
@@ -245,6 +236,73 @@ class _Crossing:
     lam: float
     dstate: tuple[float, float, float, float]
     old: tuple[Quad, Quad] | None
+
+
+def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> None:
+    """Move the transitions that ``crossed`` onto their next pieces, all at once: J gains the
+    saltation matrix (the module docstring); on a line the coefficients are matched in
+    (x, ẋ) to its bases at the crossing, on a blend they are the state itself."""
+    caches, seg, coef, jac, t_from, boundary = (
+        st.caches,
+        st.seg,
+        st.coef,
+        st.jac,
+        st.t_from,
+        st.boundary,
+    )
+    idx = np.array([cr.transition for cr in crossed], dtype=np.intp)
+    time = np.array([cr.time for cr in crossed])
+    x = np.array([cr.x for cr in crossed])
+    velocity = np.array([cr.velocity for cr in crossed])
+    u = time / st.duration[idx]
+    s = load_ratio(u)
+    pivot = feet[idx, 0] + s * (feet[idx, 1] - feet[idx, 0])
+    nxt = []
+    for cr in crossed:
+        seg[cr.transition] += 1
+        nxt.append(caches[cr.transition].surface.segment(seg[cr.transition]))
+    lam_next = np.array(
+        [
+            _lam_on(caches[cr.transition], n, s_j, cr.velocity)
+            for cr, n, s_j in zip(crossed, nxt, s.tolist(), strict=True)
+        ]
+    )
+    lam_old = np.array([cr.lam for cr in crossed])
+    salt = np.zeros((idx.size, 4))
+    salt[:, 0] = salt[:, 3] = 1.0
+    salt[:, 2] = (lam_next - lam_old) * (x - pivot) / velocity
+    dstate = _mul(salt, np.array([cr.dstate for cr in crossed]))
+    on_blend = np.array([n.is_blend for n in nxt])
+    unit: tuple[Quad, Quad] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0))
+    new: list[tuple[Quad, Quad]] = [unit] * idx.size
+    if on_blend.any():
+        b = np.flatnonzero(on_blend)
+        jac[idx[b]] = dstate[b]
+        coef[idx[b]] = np.column_stack((x[b], velocity[b], feet[idx[b], 0], feet[idx[b], 1]))
+    lines = np.flatnonzero(~on_blend)
+    if lines.size:
+        w = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), u[lines])
+        at = np.array(
+            [
+                caches[j].get(seg[j]).stacked @ w_j
+                for j, w_j in zip(idx[lines].tolist(), w, strict=True)
+            ]
+        )  # (the bases at the crossings: values, rates)
+        for i, row in zip(lines.tolist(), at, strict=True):
+            new[i] = (_quad(row[:4]), _quad(row[4:]))
+        j_lines = idx[lines]
+        jac[j_lines] = _mul(_inverse(at[:, [0, 1, 4, 5]]), dstate[lines])
+        c1, c2 = match_coefficients(
+            at[:, :4].T,
+            at[:, 4:].T,
+            (x[lines], velocity[lines]),
+            (feet[j_lines, 0], feet[j_lines, 1]),
+        )
+        coef[j_lines] = np.column_stack((c1, c2, feet[j_lines, 0], feet[j_lines, 1]))
+    for cr, edge in zip(crossed, new, strict=True):
+        if st.record and cr.old is not None:
+            boundary[cr.transition] = (cr.old[0], cr.old[1], edge[0], edge[1])
+        t_from[cr.transition] = cr.time
 
 
 def _lam_on(cache: BasisCache, segment: Segment, s: float, velocity: float) -> float:
@@ -430,15 +488,34 @@ def _blend_crossings(bases: list[BlendBasis], x_b: FloatArray, xv: FloatArray) -
     chord = np.where(xb != xa, (x_b - xa) / np.where(xb != xa, xb - xa, 1.0), 1.0)
     t = lo + chord * (hi - lo)
     duration = np.array([b.duration for b in bases])
+    rows = np.arange(len(bases))  # those still iterating
+    last = np.full(len(bases), np.inf)
     for _ in range(CROSSING_ITERATIONS):
-        w = interpolation_matrix(_GRID, (t - start) / span)
-        xt = np.einsum("mn,mn->m", w, x)
-        vt = np.einsum("mn,mn->m", w, xv[:, 1])
-        dt = np.where(vt > 0.0, (x_b - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
-        t = np.clip(t + dt, lo, hi)
-        if np.all(np.abs(dt) <= 1e-14 * duration):
+        w = interpolation_matrix(_GRID, (t[rows] - start[rows]) / span[rows])
+        xt = np.einsum("mn,mn->m", w, x[rows])
+        vt = np.einsum("mn,mn->m", w, xv[rows, 1])
+        dt = np.where(vt > 0.0, (x_b[rows] - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
+        t[rows] = np.clip(t[rows] + dt, lo[rows], hi[rows])
+        settled = blend_crossing_settled(np.abs(dt), last[rows], duration[rows])
+        last[rows] = np.abs(dt)
+        rows = rows[~settled]
+        if not rows.size:
             break
     return np.asarray(t, dtype=float)
+
+
+def blend_crossing_settled(
+    step: FloatArray, previous: FloatArray, duration: FloatArray
+) -> NDArray[np.bool_]:
+    """Whether Newton's method for a blend crossing has converged after a step of size
+    ``step`` (the one before: ``previous``): the step is below 1e-14 T, or it contracted at
+    least tenfold and the error it leaves, C·step² with C = step/previous² (quadratic
+    convergence), is below CROSSING_PREDICTED·T — the next step would be rounding, and
+    rounding alone keeps some iterations from ever meeting 1e-14 T."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        contracted = np.isfinite(previous) & (step < 0.1 * previous)
+        predicted = np.where(contracted, step**3 / previous**2, np.inf)
+    return np.asarray((step <= 1e-14 * duration) | (predicted <= CROSSING_PREDICTED * duration))
 
 
 def _crossings(
@@ -657,13 +734,36 @@ def _compiled_pieces(
             row.append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), None, basis))
         out.append(row)
     fill_lateral(wrapped)
+    left = [
+        (j, i)
+        for j, row in enumerate(out)
+        for i in range(1, len(row))
+        if row[i - 1].blend is not None
+    ]
+    at_exit = _lateral_at_exits([(out[j][i - 1].blend, out[j][i].time_from) for j, i in left])
+    exits = dict(zip(left, at_exit, strict=True))
     for j, row in enumerate(out):
         for i in range(1, len(row)):
             b = bound[j, i].tolist()
-            before = row[i - 1].blend
-            if before is not None:  # the blend's lateral solutions where the CoM left it
-                values, rates = before.at(np.array([row[i].time_from]))
-                b[0:8] = [*values[0].tolist(), *rates[0].tolist()]
+            if (j, i) in exits:  # the blend's lateral solutions where the CoM left it
+                b[0:8] = exits[j, i]
             edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
             row[i] = row[i]._replace(boundary=edge)
     return out
+
+
+def _lateral_at_exits(exits: Sequence[tuple[BlendBasis | None, float]]) -> list[list[float]]:
+    """The (values, rates) of each blend basis's lateral solutions at its time, as one row of
+    8: :meth:`BlendBasis.at`, with the interpolation weights of all of them computed at once."""
+    if not exits:
+        return []
+    bases = [b for b, _ in exits if b is not None]
+    assert len(bases) == len(exits)
+    start = np.array([b.time_start for b in bases])
+    span = np.array([b.span for b in bases])
+    t = np.array([t for _, t in exits])
+    weights = interpolation_matrix(_GRID, (t - start) / span)  # (m, M+1)
+    rows = []
+    for b, w in zip(bases, weights[:, None, :], strict=True):  # (the products of .at)
+        rows.append([*(w @ b.values.T)[0].tolist(), *(w @ b.rates.T)[0].tolist()])
+    return rows

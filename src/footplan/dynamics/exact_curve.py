@@ -216,7 +216,14 @@ class ExactCurve:
                 continue
             v0 = p.velocity_start if lo == p.x_start else self.velocity_at(lo)
             v1 = p.velocity_end if hi == p.x_end else self.velocity_at(hi)
-            t0 = p.time_start if lo == p.x_start else self.time_at(lo)
+            # on a blend, time_at(lo) is p's own: p.time_start + its profile's time − offset
+            lo_time = p.profile.time_at_x(lo) if isinstance(p, BlendPiece) else 0.0
+            if lo == p.x_start:
+                t0 = p.time_start
+            elif isinstance(p, BlendPiece):
+                t0 = p.time_start + lo_time - p.profile_offset
+            else:
+                t0 = self.time_at(lo)
             t1 = p.time_end if hi == p.x_end else self.time_at(hi)
             alpha, beta = (p.alpha_start, p.beta_start) if lo == p.x_start else self.affine_at(lo)
             ends = ((lo, hi), (v0, v1), (t0, t1))
@@ -226,7 +233,7 @@ class ExactCurve:
             dyn = p.dynamics if lo == p.x_start else p.dynamics._replace(x_ref=lo, u_ref=v0 * v0)
             # a blend piece keeps its profile, re-referenced at its new start
             blend = _cut(p, *ends, affine=(alpha, beta))._replace(
-                dynamics=dyn, profile_offset=p.profile.time_at_x(lo)
+                dynamics=dyn, profile_offset=lo_time
             )
             pieces.append(blend)
         return replace(self, pieces=tuple(pieces))
@@ -493,9 +500,9 @@ def build_exact_curves(
     return out
 
 
-@dataclass(frozen=True)
-class _BlendDraft:
-    """A swept blend piece before its time profile is built."""
+class _BlendDraft(NamedTuple):
+    """A swept blend piece before its time profile is built (a named tuple: a plan sweeps
+    a few hundred)."""
 
     segment: Segment
     dynamics: BlendDynamics
@@ -524,8 +531,7 @@ def _sweep(
             if seg.curvature != 0.0:
                 height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v * v)
-                _check_moving(dyn, (x0, x1), step, v, forward=True)
-                a, b = dyn.scalar_affine(x1)
+                a, b = _check_moving(dyn, (x0, x1), step, v, forward=True)
                 v1 = math.sqrt(a * dyn.u_ref + b)
                 right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
                 v, alpha, beta = v1, a * alpha, a * beta + b
@@ -546,8 +552,9 @@ def _sweep(
             if seg.curvature != 0.0:
                 height = check_blend_height(seg, (x0, x1), fx, fz, step=step)
                 dyn_end = BlendDynamics(seg.curvature, fx, height, gravity, x1, v * v)
-                _check_moving(dyn_end, (x0, x1), step, v, forward=False)
-                a, b = dyn_end.scalar_affine(x0)  # u(x0) = a u(x1) + b
+                a, b = _check_moving(
+                    dyn_end, (x0, x1), step, v, forward=False
+                )  # u(x0) = a u(x1) + b
                 v0 = math.sqrt(a * dyn_end.u_ref + b)
                 alpha, beta = a * alpha, a * beta + b
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
@@ -582,19 +589,19 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
             dt = prof.duration_s
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
             out.append(
-                BlendPiece(
-                    segment=d.segment.number,
-                    x_start=d.x_start,
-                    x_end=d.x_end,
-                    velocity_start=d.velocity_start,
-                    velocity_end=d.velocity_end,
-                    time_start=t0,
-                    time_end=t1,
-                    dynamics=d.dynamics,
-                    profile=prof,
-                    profile_offset=0.0,
-                    alpha_start=d.alpha_start,
-                    beta_start=d.beta_start,
+                BlendPiece(  # (positional: the fields in order)
+                    d.segment.number,
+                    d.x_start,
+                    d.x_end,
+                    d.velocity_start,
+                    d.velocity_end,
+                    t0,
+                    t1,
+                    d.dynamics,
+                    prof,
+                    0.0,
+                    d.alpha_start,
+                    d.beta_start,
                 )
             )
         t = t1 if forward else t0
@@ -603,12 +610,16 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
 
 def _check_moving(
     dyn: BlendDynamics, span: tuple[float, float], step: int, v: float, *, forward: bool
-) -> None:
+) -> tuple[float, float]:
     """ẋ² > 0 over the span: u is smallest where H is largest (c > 0) or smallest (c < 0) —
-    in both cases at the point of the span closest to the foot."""
+    in both cases at the point of the span closest to the foot. Returns the affine form
+    (:meth:`BlendDynamics.scalar_affine`) at the end the sweep goes to (x1 forward, else x0)."""
     x0, x1 = span
     closest = min(max(dyn.foot_x, x0), x1)
-    u = min(a * dyn.u_ref + b for a, b in map(dyn.scalar_affine, (x0, x1, closest)))
+    a0, b0 = dyn.scalar_affine(x0)
+    a1, b1 = dyn.scalar_affine(x1)
+    ac, bc = dyn.scalar_affine(closest)
+    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1, ac * dyn.u_ref + bc)
     if u <= 0.0:
         where = "after" if forward else "before"
         x_from = x0 if forward else x1
@@ -618,6 +629,7 @@ def _check_moving(
             step=step,
             remedy="raise the apex velocity of this step or flatten the CoM surface near it",
         )
+    return (a1, b1) if forward else (a0, b0)
 
 
 def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
