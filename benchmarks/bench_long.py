@@ -201,8 +201,9 @@ def main(argv: list[str] | None = None) -> int:
         ratio = hi["steps"] / lo["steps"]
         print(
             f"time ratio {hi['steps']}:{lo['steps']} steps (×{ratio:g}): "
-            f"plan ×{hi['plan_s'] / lo['plan_s']:.1f}, sample ×{hi['sample_s'] / lo['sample_s']:.1f}"
-            f", end to end ×{hi['write_s'] / lo['write_s']:.1f}; "
+            f"plan ×{hi['plan_s'] / lo['plan_s']:.1f}, "
+            f"sample ×{hi['sample_s'] / lo['sample_s']:.1f}, "
+            f"end to end ×{hi['write_s'] / lo['write_s']:.1f}; "
             f"peak {hi['write_peak_mb']:.0f} MB end to end at {hi['steps']} steps "
             f"(sampler: {hi['sampler']})"
         )

@@ -173,6 +173,29 @@ class OutputError(FootplanError):
     exit_code = 2
 
 
+class SampleLimitError(FootplanError):
+    """A trajectory would have more samples (``rate × duration``) than the cap
+    (:data:`footplan.results.sampling.MAX_SAMPLES`, settable with the environment variable
+    ``FOOTPLAN_MAX_SAMPLES``). ``rate_hz_that_fits`` is the highest rate (rounded down) whose
+    trajectory is within the cap. Exit code 2."""
+
+    exit_code = 2
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        samples: int,
+        cap: int,
+        rate_hz_that_fits: float | None,
+        remedy: str | None = None,
+    ) -> None:
+        super().__init__(message, remedy=remedy)
+        self.samples = samples
+        self.cap = cap
+        self.rate_hz_that_fits = rate_hz_that_fits
+
+
 class DualSupportTooLongError(InfeasiblePlanError):
     """No dual-support phase of the requested length joins the two phase curves.
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,9 +33,15 @@ class Footholds:
     def __len__(self) -> int:
         return len(self.side)
 
-    @property
+    @cached_property
     def is_left(self) -> BoolArray:
         return np.array([s == "left" for s in self.side], dtype=bool)
+
+    @cached_property
+    def steps_of_side(self) -> dict[Side, NDArray[np.intp]]:
+        """The steps of each foot, in order (its contacts follow each other in time)."""
+        left = self.is_left
+        return {"left": np.flatnonzero(left), "right": np.flatnonzero(~left)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,7 +59,9 @@ class FeetState:
 
 def feet_at(footholds: Footholds, swings: Sequence[Swing], t: FloatArray) -> FeetState:
     """Each foot stands on its foothold during its contact window and follows its swing
-    otherwise (``swings=()``: feet in the air are NaN, for checks that need contacts only)."""
+    otherwise (``swings=()``: feet in the air are NaN, for checks that need contacts only).
+
+    Cost O((n + swings) log n): every lookup is a binary search in the sorted times."""
     n = t.size
     out: dict[Side, tuple[FloatArray, FloatArray, BoolArray]] = {
         s: (np.full((n, 3), np.nan), np.zeros((n, 3)), np.zeros(n, dtype=bool))
@@ -60,7 +69,7 @@ def feet_at(footholds: Footholds, swings: Sequence[Swing], t: FloatArray) -> Fee
     }
     for side, (pos, _, contact) in out.items():
         # one foot's contacts follow each other in time: the last to start before t holds it
-        own = np.flatnonzero(np.array([s == side for s in footholds.side], dtype=bool))
+        own = footholds.steps_of_side[side]
         if not own.size:
             continue
         starts = footholds.contact_start_time_s[own]
@@ -69,12 +78,18 @@ def feet_at(footholds: Footholds, swings: Sequence[Swing], t: FloatArray) -> Fee
         on = (i >= 0) & (t <= ends[np.maximum(i, 0)])
         contact |= on
         pos[on] = footholds.position_world[own][i[on]]
+    # each swing's samples by binary search in the sorted times: linear in samples and swings
+    order = np.argsort(t, kind="stable")
+    t_sorted = t[order]
     for w in swings:
         pos, vel, contact = out[w.side]
-        on = (t >= w.lift_off_time_s) & (t <= w.touch_down_time_s) & ~contact
-        if on.any():
-            p, v, _ = w.state_at(t[on])
-            pos[on], vel[on] = p, v
+        lo = np.searchsorted(t_sorted, w.lift_off_time_s, side="left")
+        hi = np.searchsorted(t_sorted, w.touch_down_time_s, side="right")
+        rows = np.sort(order[lo:hi])
+        airborne = rows[~contact[rows]]
+        if airborne.size:
+            p, v, _ = w.state_at(t[airborne])
+            pos[airborne], vel[airborne] = p, v
     (lp, lv, lc), (rp, rv, rc) = out["left"], out["right"]
     return FeetState(
         left_position=lp,

@@ -99,14 +99,18 @@ def kinematics_at(
     stance = np.empty(n, dtype=np.int64)
     kind = np.empty(n, dtype="<U6")
     which = phase_index(phases, t)
-    for i in np.unique(which):
+    # the samples of each phase as one slice of a stable sort: linear in samples and phases
+    # (a mask per phase would scan every sample once per phase)
+    order = np.argsort(which, kind="stable")
+    present, first = np.unique(which[order], return_index=True)
+    for i, lo, hi in zip(present, first, [*first[1:], n], strict=True):
         ph = phases[int(i)]
-        mask = which == i
-        pos[mask], vel[mask], acc[mask] = phase_kinematics(surface, ph, t[mask])
-        kind[mask] = ph.kind
-        stance[mask] = ph.step
+        rows = order[lo:hi]
+        pos[rows], vel[rows], acc[rows] = phase_kinematics(surface, ph, t[rows])
+        kind[rows] = ph.kind
+        stance[rows] = ph.step
         if not isinstance(ph, SinglePhase):
-            load[mask] = ph.load_ratio(t[mask])
+            load[rows] = ph.load_ratio(t[rows])
     return Kinematics(
         time_s=t,
         position=pos,

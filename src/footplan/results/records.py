@@ -4,7 +4,7 @@ motion they come from (sampled by :meth:`Plan.sample`). ``plan.json`` uses these
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +16,13 @@ from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import Phase
 from footplan.motion.swing_path import Swing
 from footplan.results.replanning import Adjustment, ReplanOrigin
-from footplan.results.sampling import sample_motion, sample_times
+from footplan.results.sampling import (
+    CHUNK_SAMPLES,
+    check_sample_count,
+    sample_chunks,
+    sample_motion,
+    sample_times,
+)
 from footplan.results.trajectory import Trajectory
 from footplan.scenario.model import Scenario, Side
 from footplan.terrain import Terrain
@@ -199,8 +205,24 @@ class Plan:
     def sample(self, rate_hz: float = 1000.0) -> Trajectory:
         """CoM, forces and feet at ``rate_hz`` from the start (apex 0, or the replanning
         instant) to the last apex (included)."""
+        check_sample_count(self.duration_s, rate_hz, start_s=self.start_time_s)
         times = sample_times(self.duration_s, rate_hz, start_s=self.start_time_s)
         return sample_motion(self.motion, times, rate_hz)
+
+    def sample_chunks(
+        self, rate_hz: float = 1000.0, *, chunk_samples: int = CHUNK_SAMPLES
+    ) -> Iterator[Trajectory]:
+        """:meth:`sample` in consecutive chunks of at most ``chunk_samples`` (+1) rows, for
+        writing long plans in memory independent of their length. Checks the sample cap
+        (:class:`~footplan.errors.SampleLimitError`) before the first chunk."""
+        check_sample_count(self.duration_s, rate_hz, start_s=self.start_time_s)
+        return sample_chunks(
+            self.motion,
+            rate_hz,
+            start_s=self.start_time_s,
+            end_s=self.duration_s,
+            chunk_samples=chunk_samples,
+        )
 
     def sample_times(self, times: Sequence[float] | NDArray[np.float64]) -> Trajectory:
         """Evaluate the plan at arbitrary times in [start_time_s, duration_s]."""
