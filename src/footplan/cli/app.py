@@ -110,17 +110,35 @@ def plan_command(
     time_step: TimeStepOpt = DEFAULT_TIME_STEP,
     rate: Annotated[float, typer.Option("--rate", help="Trajectory sample rate, Hz.")] = 1000.0,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary table.")] = False,
+    fmt: Annotated[
+        str, typer.Option("--format", help="Trajectory file format: csv, npz or parquet.")
+    ] = "csv",
+    progress: Annotated[
+        bool | None,
+        typer.Option(
+            "--progress/--no-progress",
+            help="Progress bar on stderr for work past 2 s (default: when stderr is a terminal).",
+        ),
+    ] = None,
 ) -> None:
-    """Plan a walk and write DIR/plan.json and DIR/trajectory.csv."""
+    """Plan a walk and write DIR/plan.json and DIR/trajectory.csv (or .npz, .parquet)."""
+    from footplan.cli.progress import ProgressBar, progress_wanted
     from footplan.io.export import write_plan
+    from footplan.io.trajectory_file import FORMATS
 
     _check_method(method)
+    if fmt not in FORMATS:
+        err_console.print(f"[bold red]error:[/] --format must be one of {', '.join(FORMATS)}")
+        raise typer.Exit(2)
     if not 1.0 <= rate <= 100_000.0:
         err_console.print("[bold red]error:[/] --rate must be within [1, 100000] Hz")
         raise typer.Exit(2)
     try:
-        result = plan(_load(scenario), method=method, time_step=time_step)
-        paths = write_plan(result, out, rate_hz=rate, scenario_source=scenario)
+        with ProgressBar(enabled=progress_wanted(progress)) as bar:
+            result = plan(_load(scenario), method=method, time_step=time_step, progress=bar.stage)
+            paths = write_plan(
+                result, out, rate_hz=rate, scenario_source=scenario, fmt=fmt, progress=bar.rows
+            )
     except FootplanError as err:
         raise fail(err) from None
     if not quiet:

@@ -11,6 +11,7 @@ import numpy as np
 
 from footplan.errors import OutputError
 from footplan.io.plan_json import plan_json
+from footplan.io.trajectory_file import Progress, trajectory_file_name, write_trajectory
 from footplan.results.records import Plan
 from footplan.results.trajectory import CSV_COLUMNS, Trajectory
 
@@ -68,9 +69,16 @@ def trajectory_csv(trajectory: Trajectory) -> str:
 
 
 def write_plan(
-    plan: Plan, out_dir: Path, *, rate_hz: float = 1000.0, scenario_source: Path | None = None
+    plan: Plan,
+    out_dir: Path,
+    *,
+    rate_hz: float = 1000.0,
+    scenario_source: Path | None = None,
+    fmt: str = "csv",
+    progress: Progress | None = None,
 ) -> dict[str, Path]:
-    """Write ``plan.json``, ``trajectory.csv`` (sampled at ``rate_hz``) and a copy of the
+    """Write ``plan.json``, ``trajectory.<fmt>`` (sampled at ``rate_hz``, in chunks:
+    :func:`~footplan.io.trajectory_file.write_trajectory`) and a copy of the
     scenario (``scenario.<ext>``, or ``scenario.json`` for the built-in one) into ``out_dir``,
     so that the directory can be re-planned, plotted and reported on later."""
     if out_dir.exists() and not out_dir.is_dir():
@@ -85,15 +93,14 @@ def write_plan(
         scenario_text = json.dumps(DEFAULT_SCENARIO, indent=2) + "\n"
     paths = {
         "plan": out_dir / "plan.json",
-        "trajectory": out_dir / "trajectory.csv",
+        "trajectory": out_dir / trajectory_file_name(fmt),
         "scenario": scenario_path,
     }
-    csv_text = trajectory_csv(plan.sample(rate_hz))
+    write_trajectory(plan, paths["trajectory"], rate_hz=rate_hz, fmt=fmt, progress=progress)
     for stale in out_dir.glob("scenario.*") if out_dir.is_dir() else ():
         if stale != scenario_path:
             stale.unlink()
     atomic_write_text(paths["plan"], plan_json(plan))
-    atomic_write_text(paths["trajectory"], csv_text)
     if scenario_source is None or scenario_source.resolve() != scenario_path.resolve():
         atomic_write_text(scenario_path, scenario_text)
         if scenario_source is not None:

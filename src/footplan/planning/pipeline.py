@@ -63,6 +63,7 @@ MAX_WIDTH_ROUNDS = 6  # "auto" blends: plans made at most while the load check w
 
 P = ParamSpec("P")
 R = TypeVar("R")
+StageProgress = Callable[[str, int, int], None]  # (stage just done, stages done, stages in all)
 
 
 def plan(
@@ -71,6 +72,7 @@ def plan(
     time_step: float = DEFAULT_TIME_STEP,
     *,
     contacts: bool = True,
+    progress: StageProgress | None = None,
 ) -> Plan:
     """Plan the walk of ``scenario``.
 
@@ -83,6 +85,8 @@ def plan(
     the lateral placement, with their checks — for fast replanning: no swing feet, and no
     friction, leg-length or terrain-clearance checks (``sample()`` still derives the contact
     forces from the motion, unchecked).
+
+    ``progress(stage, done, total)`` is called as each stage ends (for a progress bar).
 
     Raises :class:`~footplan.errors.InfeasiblePlanError` (a subclass naming the step, with a
     remedy) when no motion satisfies the scenario.
@@ -102,7 +106,11 @@ def plan(
             return plan_on_terrain(
                 scenario,
                 lambda resolved: plan_resolved(
-                    resolved, method=method, time_step_s=time_step, contacts=contacts
+                    resolved,
+                    method=method,
+                    time_step_s=time_step,
+                    contacts=contacts,
+                    progress=progress,
                 ),
             )
     except (ArithmeticError, ValueError, FloatingPointError, np.linalg.LinAlgError) as err:
@@ -115,16 +123,21 @@ def plan(
 
 
 class StageClock:
-    """Runs stages and records how long each took (s), by name."""
+    """Runs stages and records how long each took (s), by name; tells ``progress`` (stage,
+    stages done, ``total``) as each ends."""
 
-    def __init__(self) -> None:
+    def __init__(self, progress: StageProgress | None = None, *, total: int = 0) -> None:
         self.timings_s: dict[str, float] = {}
         self.start = time.perf_counter()
+        self.progress = progress
+        self.total = total
 
     def run(self, name: str, stage: Callable[P, R], *args: P.args, **kwargs: P.kwargs) -> R:
         tic = time.perf_counter()
         out = stage(*args, **kwargs)
         self.timings_s[name] = time.perf_counter() - tic
+        if self.progress is not None:
+            self.progress(name, len(self.timings_s), max(self.total, len(self.timings_s)))
         return out
 
     @property
@@ -133,13 +146,23 @@ class StageClock:
 
 
 def plan_resolved(
-    scenario: Scenario, *, method: str, time_step_s: float, contacts: bool = True
+    scenario: Scenario,
+    *,
+    method: str,
+    time_step_s: float,
+    contacts: bool = True,
+    progress: StageProgress | None = None,
 ) -> Plan:
     """Plan a scenario whose footholds all have their z (see :func:`plan`): the blend widths
     (given, or ``"auto"``: estimated, then widened where the plan's load check finds a corner
     short, ``docs/method.md`` §10), then the stages of the module docstring."""
     start = time.perf_counter()
-    options: dict[str, Any] = {"method": method, "time_step_s": time_step_s, "contacts": contacts}
+    options: dict[str, Any] = {
+        "method": method,
+        "time_step_s": time_step_s,
+        "contacts": contacts,
+        "progress": progress,
+    }
     widths = given_widths(scenario)
     if widths is not None:
         refused = kinks_refused(scenario, widths)
@@ -194,9 +217,10 @@ def _plan_stages(
     method: str,
     time_step_s: float,
     contacts: bool,
+    progress: StageProgress | None = None,
 ) -> Plan:
     """The stages of the module docstring on the surface with these blend widths."""
-    clock = StageClock()
+    clock = StageClock(progress, total=10 if contacts else 8)
     surface = clock.run("surface", surface_with, scenario, widths)
     curves = clock.run(
         "phase_curves", phase_curves, surface, scenario, method=method, time_step_s=time_step_s
