@@ -38,14 +38,18 @@ def progress_wanted(flag: bool | None, stream: TextIO | None = None) -> bool:
 
 class ProgressBar:
     """One bar per phase of a command ("planning", "writing …"), drawn on stderr once the
-    command has run :data:`SHOW_AFTER_S` seconds (``show_after_s``); a no-op when disabled.
+    command has run ``show_after_s`` seconds (:data:`SHOW_AFTER_S`); a no-op when disabled.
     Use as a context manager; :meth:`stage` and :meth:`rows` are the callbacks."""
 
     def __init__(
-        self, *, enabled: bool, show_after_s: float = SHOW_AFTER_S, console: Console | None = None
+        self,
+        *,
+        enabled: bool,
+        show_after_s: float | None = None,
+        console: Console | None = None,
     ) -> None:
         self.enabled = enabled
-        self.show_after_s = show_after_s
+        self.show_after_s = SHOW_AFTER_S if show_after_s is None else show_after_s
         self.console = console or Console(stderr=True)
         self.start = time.monotonic()
         self._progress: Progress | None = None
