@@ -6,6 +6,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import numpy as np
+from numpy.typing import NDArray
+
 from footplan.dynamics.surface import ComSurface
 from footplan.motion.footholds import Footholds
 from footplan.motion.schedule import Phase
@@ -13,6 +16,8 @@ from footplan.motion.stance_table import StanceTable, stance_table
 from footplan.motion.swing_path import Swing
 from footplan.scenario.model import LegSettings
 from footplan.terrain import Terrain
+
+FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -33,6 +38,19 @@ class PlanMotion:
     @property
     def duration_s(self) -> float:
         return self.phases[-1].end_time_s
+
+    @cached_property
+    def phase_ends_s(self) -> FloatArray:
+        """End times of all phases but the last (what :func:`~footplan.motion.kinematics.
+        phase_index` searches)."""
+        return np.array([p.end_time_s for p in self.phases[:-1]])
+
+    def phases_between(self, start_s: float, end_s: float) -> tuple[Phase, ...]:
+        """The consecutive phases holding the times in [start_s, end_s], by binary search
+        (the later phase at a shared boundary, as :func:`~footplan.motion.kinematics.
+        phase_index`)."""
+        first, last = np.searchsorted(self.phase_ends_s, (start_s, end_s), side="right")
+        return self.phases[int(first) : int(last) + 1]
 
     @cached_property
     def stance_table(self) -> StanceTable | None:

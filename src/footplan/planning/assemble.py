@@ -129,7 +129,8 @@ def _transition_result(stages: SolvedStages, k: int) -> TransitionResult:
     if quintic is not None:
         motion = stages.motion
         times = np.linspace(quintic.window_start_s, quintic.window_end_s, QUINTIC_PEAK_POINTS)
-        velocity = kinematics_at(motion.surface, motion.phases, times).velocity
+        phases = motion.phases_between(quintic.window_start_s, quintic.window_end_s)
+        velocity = kinematics_at(motion.surface, phases, times).velocity
         peak = max(peak, float(np.max(velocity[:, 0])))
     z_sw = stages.motion.surface.height(state[0])
     return TransitionResult(

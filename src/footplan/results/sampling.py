@@ -184,7 +184,7 @@ def sample_chunks(
     ``end_s`` at ``rate_hz``), in consecutive chunks of at most ``chunk_samples`` rows cut at
     phase starts (:func:`chunk_bounds`): concatenated, the same numbers as
     :func:`sample_motion`. Each chunk evaluates only the phases and swings it overlaps."""
-    phase_ends = np.array([p.end_time_s for p in motion.phases[:-1]])
+    phase_ends = motion.phase_ends_s
     lift = np.array([w.lift_off_time_s for w in motion.swings])
     land = np.array([w.touch_down_time_s for w in motion.swings])
     cuts = chunk_bounds(
@@ -192,8 +192,7 @@ def sample_chunks(
     )
     for lo, hi in itertools.pairwise(cuts):
         times = sample_times_between(end_s, rate_hz, (lo, hi), start_s=start_s)
-        first, last = np.searchsorted(phase_ends, times[[0, -1]], side="right")
-        phases = motion.phases[int(first) : int(last) + 1]
+        phases = motion.phases_between(float(times[0]), float(times[-1]))
         near = np.flatnonzero((lift <= times[-1]) & (land >= times[0]))
         swings = tuple(motion.swings[i] for i in near.tolist())
         yield _sample(motion, times, rate_hz, phases=phases, swings=swings)
