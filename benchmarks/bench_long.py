@@ -23,8 +23,11 @@ Each measurement runs in a fresh Python process so that peak memory (``ru_maxrss
 * ``write``: ``footplan plan SCENARIO --out DIR -q --rate R`` as a child process,
   its wall time and peak RSS (``RUSAGE_CHILDREN`` of a process that ran only that child).
 
-The table gives seconds per stage and peak MB per process, then the 10,000 : 1,000 (largest :
-smallest) time ratios. ``--quick`` runs 100 and 300 steps at 200 Hz (a smoke test).
+The table gives wall and CPU seconds per stage (CPU time, ``time.process_time`` and the
+child's ``ru_utime + ru_stime``, is what to compare on a loaded machine) and peak MB per
+process, then the 10,000 : 1,000 (largest : smallest) time ratios. ``--quick`` runs 100 and
+300 steps at 200 Hz (a smoke test). End to end includes starting Python and loading footplan
+(about 3 s of CPU time), the same at every size.
 """
 
 from __future__ import annotations
@@ -93,20 +96,22 @@ def child_core(kind: str, steps: int, rate_hz: float) -> dict[str, Any]:
 
     footplan.plan(scenario_from_dict(scenario_mapping(kind, 10)))  # warm-up (numba)
     scenario = scenario_from_dict(scenario_mapping(kind, steps))
-    tic = time.perf_counter()
+    tic, cpu = time.perf_counter(), time.process_time()
     result = footplan.plan(scenario)
-    plan_s = time.perf_counter() - tic
-    tic = time.perf_counter()
+    plan_s, plan_cpu_s = time.perf_counter() - tic, time.process_time() - cpu
+    tic, cpu = time.perf_counter(), time.process_time()
     if hasattr(sampling, "sample_chunks"):
         rows = sum(len(c) for c in result.sample_chunks(rate_hz))
         how = "sample_chunks"
     else:
         rows = len(result.sample(rate_hz))
         how = "Plan.sample"
-    sample_s = time.perf_counter() - tic
+    sample_s, sample_cpu_s = time.perf_counter() - tic, time.process_time() - cpu
     return {
         "plan_s": plan_s,
+        "plan_cpu_s": plan_cpu_s,
         "sample_s": sample_s,
+        "sample_cpu_s": sample_cpu_s,
         "rows": rows,
         "duration_s": result.duration_s,
         "sampler": how,
@@ -127,8 +132,10 @@ def child_write(scenario_file: Path, out: Path, rate_hz: float, fmt: str) -> dic
     if done.returncode != 0:
         raise SystemExit(f"footplan plan failed ({done.returncode}): {done.stderr[-2000:]}")
     size = sum(p.stat().st_size for p in out.iterdir() if p.is_file())
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     return {
         "write_s": seconds,
+        "write_cpu_s": usage.ru_utime + usage.ru_stime,
         "write_peak_mb": _peak_mb(resource.RUSAGE_CHILDREN),
         "out_mb": size / 1e6,
     }
@@ -182,8 +189,8 @@ def main(argv: list[str] | None = None) -> int:
         f"load average {load[0]:.1f} at start"
     )
     header = (
-        f"{'steps':>6} {'plan s':>8} {'sample s':>9} {'rows':>10} {'core MB':>8} "
-        f"{'write s':>8} {'write MB':>9} {'out MB':>8}"
+        f"{'steps':>6} {'plan s':>13} {'sample s':>13} {'rows':>10} {'core MB':>8} "
+        f"{'end-to-end s':>15} {'e2e MB':>7} {'out MB':>8}   (wall / CPU seconds)"
     )
     print(header)
     rows = []
@@ -191,19 +198,23 @@ def main(argv: list[str] | None = None) -> int:
         r = measure(args.kind, steps, rate_hz, args.fmt)
         rows.append(r)
         print(
-            f"{r['steps']:>6} {r['plan_s']:>8.2f} {r['sample_s']:>9.2f} {r['rows']:>10} "
-            f"{r['core_peak_mb']:>8.0f} {r['write_s']:>8.2f} {r['write_peak_mb']:>9.0f} "
-            f"{r['out_mb']:>8.1f}",
+            f"{r['steps']:>6} {r['plan_s']:>6.1f}/{r['plan_cpu_s']:<6.1f} "
+            f"{r['sample_s']:>6.1f}/{r['sample_cpu_s']:<6.1f} {r['rows']:>10} "
+            f"{r['core_peak_mb']:>8.0f} {r['write_s']:>7.1f}/{r['write_cpu_s']:<7.1f} "
+            f"{r['write_peak_mb']:>7.0f} {r['out_mb']:>8.1f}",
             flush=True,
         )
     if len(rows) > 1:
         lo, hi = rows[0], rows[-1]
         ratio = hi["steps"] / lo["steps"]
+        for clock, key in (("wall", "_s"), ("CPU", "_cpu_s")):
+            print(
+                f"{clock} time ratio {hi['steps']}:{lo['steps']} steps (×{ratio:g}): "
+                f"plan ×{hi['plan' + key] / lo['plan' + key]:.1f}, "
+                f"sample ×{hi['sample' + key] / lo['sample' + key]:.1f}, "
+                f"end to end ×{hi['write' + key] / lo['write' + key]:.1f}"
+            )
         print(
-            f"time ratio {hi['steps']}:{lo['steps']} steps (×{ratio:g}): "
-            f"plan ×{hi['plan_s'] / lo['plan_s']:.1f}, "
-            f"sample ×{hi['sample_s'] / lo['sample_s']:.1f}, "
-            f"end to end ×{hi['write_s'] / lo['write_s']:.1f}; "
             f"peak {hi['write_peak_mb']:.0f} MB end to end at {hi['steps']} steps "
             f"(sampler: {hi['sampler']})"
         )
