@@ -179,8 +179,8 @@ def test_a_full_disk_leaves_the_previous_set_intact(tmp_path, monkeypatch, faili
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real_stage(self, name, data)
 
-    def write_trajectory(trajectory: Any, path: Path) -> int:
-        real_trajectory(trajectory, path)
+    def write_trajectory(plan: Any, path: Path, **options: Any) -> Any:
+        real_trajectory(plan, path, **options)
         with path.open("r+b") as fh:  # half of it written, then the disk is full
             fh.truncate(path.stat().st_size // 2)
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))

@@ -116,16 +116,33 @@ def plan_command(
     time_step: TimeStepOpt = DEFAULT_TIME_STEP,
     rate: Annotated[float, typer.Option("--rate", help="Trajectory sample rate, Hz.")] = 1000.0,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary table.")] = False,
+    fmt: Annotated[
+        str, typer.Option("--format", help="Trajectory file format: csv, npz or parquet.")
+    ] = "csv",
+    progress: Annotated[
+        bool | None,
+        typer.Option(
+            "--progress/--no-progress",
+            help="Progress bar on stderr for work past 2 s (default: when stderr is a terminal).",
+        ),
+    ] = None,
 ) -> None:
-    """Plan a walk and write DIR/plan.json and DIR/trajectory.csv."""
+    """Plan a walk and write DIR/plan.json and DIR/trajectory.csv (or .npz, .parquet)."""
+    from footplan.cli.progress import ProgressBar, progress_wanted
     from footplan.io.export import write_plan
+    from footplan.io.trajectory_file import FORMATS
 
     _check_method(method)
+    if fmt not in FORMATS:
+        raise error(f"--format must be one of {', '.join(FORMATS)}")
     if not 1.0 <= rate <= 100_000.0:
         raise error("--rate must be within [1, 100000] Hz")
     try:
-        result = plan(_load(scenario), method=method, time_step=time_step)
-        paths = write_plan(result, out, rate_hz=rate, scenario_source=scenario)
+        with ProgressBar(enabled=progress_wanted(progress)) as bar:
+            result = plan(_load(scenario), method=method, time_step=time_step, progress=bar.stage)
+            paths = write_plan(
+                result, out, rate_hz=rate, scenario_source=scenario, fmt=fmt, progress=bar.rows
+            )
     except FootplanError as err:
         raise fail(err) from None
     if not quiet:

@@ -26,7 +26,14 @@ from footplan.io.plan_set import (
     record,
 )
 from footplan.io.toml_writer import to_toml
+from footplan.io.trajectory_file import (
+    FORMATS,
+    Progress,
+    trajectory_file_name,
+    write_trajectory,
+)
 from footplan.results.records import Plan
+from footplan.results.sampling import check_sample_count
 from footplan.results.trajectory import CSV_COLUMNS, Trajectory
 
 
@@ -83,18 +90,8 @@ def trajectory_csv(trajectory: Trajectory) -> str:
 
 
 PLAN_NAME = "plan.json"
-TRAJECTORY_NAME = "trajectory.csv"
+TRAJECTORY_NAMES = tuple(f"trajectory.{fmt}" for fmt in FORMATS)  # the set's own names
 GRID_STEM = "scenario_grid"
-
-
-def write_trajectory(trajectory: Trajectory, path: Path) -> int:
-    """Write the trajectory file at ``path``; the number of rows (samples) written.
-
-    The one place the trajectory is serialised: the plan set records the rows this returns
-    and the SHA-256 of the file as written (streamed back from disk)."""
-    with path.open("w", encoding="utf-8", newline="") as fh:
-        fh.write(trajectory_csv(trajectory))
-    return len(trajectory.time_s)
 
 
 @dataclass(frozen=True)
@@ -137,7 +134,7 @@ def scenario_copy(scenario_source: Path | None, out_dir: Path) -> ScenarioCopy:
         and rel.as_posix()
         not in (
             PLAN_NAME,
-            TRAJECTORY_NAME,
+            *TRAJECTORY_NAMES,
             name,
         )
     ):
@@ -187,15 +184,23 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 def write_plan(
-    plan: Plan, out_dir: Path, *, rate_hz: float = 1000.0, scenario_source: Path | None = None
+    plan: Plan,
+    out_dir: Path,
+    *,
+    rate_hz: float = 1000.0,
+    scenario_source: Path | None = None,
+    fmt: str = "csv",
+    progress: Progress | None = None,
 ) -> dict[str, Path]:
-    """Write the plan set — ``plan.json``, ``trajectory.csv`` (sampled at ``rate_hz``), the
+    """Write the plan set — ``plan.json``, ``trajectory.<fmt>`` (sampled at ``rate_hz``, in
+    chunks: :func:`~footplan.io.trajectory_file.write_trajectory`), the
     scenario's self-contained copy ``scenario.<ext>`` (``scenario.json`` for the built-in one)
     and its grid file — into ``out_dir``, as one unit (``docs/outputs.md``, "Plan
     directories"):
 
-    1. every file is written to a temporary name in ``out_dir`` and synced, the trajectory by
-       :func:`write_trajectory`, and digested by streaming it back (:mod:`footplan.io.plan_set`);
+    1. every file is written to a temporary name in ``out_dir`` and synced, the trajectory in
+       chunks by :func:`~footplan.io.trajectory_file.write_trajectory`, and digested by
+       streaming it back (:mod:`footplan.io.plan_set`);
     2. holding the directory's exclusive lock (:mod:`footplan.io.dir_lock`), the files are
        renamed into place, ``plan.json`` — the manifest naming the others with their SHA-256 —
        last; then the files of the previous set that this one does not replace are removed,
@@ -210,8 +215,9 @@ def write_plan(
         raise OutputError(f"--out {out_dir} exists and is not a directory")
     if scenario_source is None:
         _check_built_in(plan)
+    trajectory_name = trajectory_file_name(fmt)
     copy = scenario_copy(scenario_source, out_dir)
-    names = [PLAN_NAME, TRAJECTORY_NAME] + ([copy.name] if copy.data is not None else [])
+    names = [PLAN_NAME, trajectory_name] + ([copy.name] if copy.data is not None else [])
     grid_in_place = (
         copy.grid_name is not None
         and copy.grid_source is not None
@@ -221,14 +227,18 @@ def write_plan(
         names.append(copy.grid_name)
     for name in names:  # the names the run writes (a file planned in place is not rewritten)
         _check_target(out_dir, name)
-    trajectory = plan.sample(rate_hz)
+    check_sample_count(plan.duration_s, rate_hz, start_s=plan.start_time_s)  # before writing
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise OutputError(f"cannot write into {out_dir}: {err.strerror or err}") from None
     staging = _Staging(out_dir)
     try:
-        files = {"trajectory": _stage_trajectory(staging, trajectory)}
+        files = {
+            "trajectory": _stage_trajectory(
+                staging, plan, name=trajectory_name, rate_hz=rate_hz, fmt=fmt, progress=progress
+            )
+        }
         files["scenario"] = _stage_copy(staging, copy.name, copy.data, copy.source)
         if copy.grid_name is not None and copy.grid_source is not None:
             data = None if grid_in_place else _read_source(copy.grid_source)
@@ -250,7 +260,7 @@ def write_plan(
     except BaseException:
         staging.discard()
         raise
-    paths = {"plan": out_dir / PLAN_NAME, "trajectory": out_dir / TRAJECTORY_NAME}
+    paths = {"plan": out_dir / PLAN_NAME, "trajectory": out_dir / trajectory_name}
     paths["scenario"] = out_dir / copy.name
     if copy.grid_name is not None:
         paths["grid"] = out_dir / copy.grid_name
@@ -321,11 +331,21 @@ class _Staging:
         self.staged.clear()
 
 
-def _stage_trajectory(staging: _Staging, trajectory: Trajectory) -> FileRecord:
-    tmp = staging.temporary(TRAJECTORY_NAME)
-    rows = write_trajectory(trajectory, tmp)
+def _stage_trajectory(
+    staging: _Staging,
+    plan: Plan,
+    *,
+    name: str,
+    rate_hz: float,
+    fmt: str,
+    progress: Progress | None,
+) -> FileRecord:
+    """The trajectory written in chunks to a temporary name (the one call that serialises it)
+    and digested by streaming the file back."""
+    tmp = staging.temporary(name)
+    written = write_trajectory(plan, tmp, rate_hz=rate_hz, fmt=fmt, progress=progress)
     _sync(tmp)
-    return record(tmp, TRAJECTORY_NAME, rows=rows)
+    return record(tmp, name, rows=written.rows)
 
 
 def _stage_copy(
@@ -367,7 +387,7 @@ def _settle(
                 rec = dataclasses.replace(rec, written=True)
         elif (
             (out_dir / rec.name).exists()
-            and rec.name not in (PLAN_NAME, TRAJECTORY_NAME)
+            and rec.name not in (PLAN_NAME, *TRAJECTORY_NAMES)
             and rec.name not in wrote
             and previous != {}  # format 2 listed nothing: its scenario.* were footplan's
         ):
