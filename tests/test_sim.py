@@ -663,6 +663,29 @@ def test_an_unrecoverable_push_keeps_the_old_plan_and_reports_the_fall(tmp_path)
 
 
 @pytest.mark.slow
+def test_a_replanned_push_writes_the_tracked_plan_as_a_plan_directory(tmp_path):
+    """+0.3 m/s at 2.2 s from a plan directory: the run replans, walks on, and leaves the plan
+    it tracked after the push in DIR/replanned/ — a plan set the other commands read (its
+    replan replayed from plan.json), starting at the replanning instant."""
+    _mujoco()
+    from footplan.io.plan_dir import load_plan
+
+    plan_dir, out = tmp_path / "plan", tmp_path / "sim"
+    assert runner.invoke(app, ["plan", str(FLAT), "--out", str(plan_dir), "-q"]).exit_code == 0
+    r = runner.invoke(app, ["simulate", str(plan_dir), "--out", str(out), "--push", "2.2,0.3,0"])
+    assert r.exit_code == 0, r.output
+    data = json.loads((out / "simulation.json").read_text())
+    assert data["replan"]["replanned"] is True and data["metrics"]["fell"] is False
+    tracked = load_plan(out / "replanned")
+    assert tracked.replanned_from is not None
+    assert tracked.start_time_s == pytest.approx(data["replan"]["time_s"], abs=1e-12)
+    assert tracked.duration_s == pytest.approx(data["plan_duration_s"] + 0.0, rel=0.2)
+    assert (out / "replanned" / "scenario.toml").read_text() == FLAT.read_text()
+    gait = runner.invoke(app, ["gait-metrics", str(out / "replanned")])
+    assert gait.exit_code == 0, gait.output
+
+
+@pytest.mark.slow
 def test_no_replan_keeps_the_old_plan_from_the_command_line(tmp_path):
     _mujoco()
     out = tmp_path / "sim"

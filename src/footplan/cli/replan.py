@@ -17,7 +17,6 @@ Exit codes as everywhere in footplan: 0 ok, 1 not recoverable or infeasible, 2 i
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -108,25 +107,6 @@ def cli_error(err: FootplanError) -> FootplanError:
     return err
 
 
-def _scenario_file(source: Path) -> Path | None:
-    """The scenario file to copy beside the output: the file itself, or a plan directory's."""
-    from footplan.io.plan_dir import find_scenario_file
-
-    if source.is_dir():
-        found = find_scenario_file(source)
-        return None if found.name == "scenario.json" and _is_default(found) else found
-    return source
-
-
-def _is_default(path: Path) -> bool:
-    from footplan.scenario.schema import DEFAULT_SCENARIO
-
-    try:
-        return bool(json.loads(path.read_text(encoding="utf-8")) == DEFAULT_SCENARIO)
-    except (OSError, ValueError):
-        return False
-
-
 def _check_rate(rate: float) -> None:
     if not 1.0 <= rate <= 100_000.0:
         raise ScenarioError("must be within [1, 100000] Hz", location="--rate")
@@ -199,7 +179,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Replan a plan from a measured CoM state; write DIR/plan.json and trajectory.csv."""
         from footplan.io.export import write_plan
-        from footplan.io.plan_dir import load_plan
+        from footplan.io.plan_dir import load_plan, scenario_source_of
         from footplan.planning.replan import replan
 
         try:
@@ -212,7 +192,9 @@ def register(app: typer.Typer) -> None:
                 nominal, time_s=at, com_state=state, horizon=horizon, adjust=adjustments(adjust)
             )
             seconds = time.perf_counter() - tic
-            paths = write_plan(result, out, rate_hz=rate, scenario_source=_scenario_file(source))
+            paths = write_plan(
+                result, out, rate_hz=rate, scenario_source=scenario_source_of(source)
+            )
         except FootplanError as err:
             raise fail(cli_error(err)) from None
         if not quiet:
@@ -237,7 +219,7 @@ def register(app: typer.Typer) -> None:
         """Plan, push the CoM at T, replan: DIR/nominal/, DIR/recovered/ and DIR/push.png."""
         from footplan.analysis.recovery_map import pushed_state
         from footplan.io.export import write_plan
-        from footplan.io.plan_dir import load_plan
+        from footplan.io.plan_dir import load_plan, scenario_source_of
         from footplan.planning.replan import check_request, replan
 
         try:
@@ -247,7 +229,7 @@ def register(app: typer.Typer) -> None:
             if not 20 <= dpi <= 600:
                 raise ScenarioError("must be within [20, 600]", location="--dpi")
             nominal = load_plan(source)
-            scenario_file = _scenario_file(source)
+            scenario_file = scenario_source_of(source)
             check_request(nominal, at, horizon, adjustments(adjust))
             state = pushed_state(nominal, at, (push[0], push[1]))
             write_plan(nominal, out / "nominal", rate_hz=rate, scenario_source=scenario_file)

@@ -22,6 +22,8 @@ from footplan.cli.figures import MethodOpt, PlanArg, load_plan
 from footplan.cli.options import nonempty_path
 from footplan.errors import FootplanError, ScenarioError
 
+REPLANNED_DIR = "replanned"  # DIR/replanned/: the plan set the controller tracked after a push
+
 
 def register(app: typer.Typer) -> None:
     """Add the ``simulate`` command."""
@@ -104,6 +106,16 @@ def register(app: typer.Typer) -> None:
                 figure_png=png,
                 video_mp4=mp4,
             )
+            if result.replanned_plan is not None:  # the plan tracked after the push
+                from footplan.io.export import write_plan
+                from footplan.io.plan_dir import scenario_source_of
+
+                replanned = write_plan(
+                    result.replanned_plan,
+                    out / REPLANNED_DIR,
+                    scenario_source=scenario_source_of(plan_source),
+                )
+                paths["replanned"] = replanned["plan"].parent
         except FootplanError as err:
             raise fail(err) from None
         m = result.metrics

@@ -348,3 +348,24 @@ def load_plan(path: Path, method: str | None = None) -> Plan:
     result = replay(plan(scenario, method=directory.method, time_step=step), origin)
     check_replanned(directory, result)
     return result
+
+
+def scenario_source_of(source: Path) -> Path | None:
+    """The scenario file to copy beside a plan derived from ``source`` (a scenario file, or a
+    plan directory: its scenario copy; ``None`` when that copy is the built-in scenario, which
+    :func:`~footplan.io.export.write_plan` writes itself)."""
+    if not source.is_dir():
+        return source
+    found = find_scenario_file(source)
+    if found.name == "scenario.json" and _is_built_in(found):
+        return None
+    return found
+
+
+def _is_built_in(path: Path) -> bool:
+    from footplan.scenario.schema import DEFAULT_SCENARIO
+
+    try:
+        return bool(json.loads(path.read_text(encoding="utf-8")) == DEFAULT_SCENARIO)
+    except (OSError, ValueError):
+        return False
