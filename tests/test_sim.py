@@ -219,6 +219,45 @@ def test_a_replanned_plans_reference_starts_at_the_replanning_instant():
     ]  # fmt: skip
 
 
+def test_the_video_overlay_draws_the_replanned_plan_from_the_replanning_instant():
+    """The gold overlay of a replanned run: the stance foot's and every later foothold of the
+    new plan, on the ground below each planned foot point (foot radius − 3 mm along −n, as
+    the model's markers), and the new CoM path from the replanning instant (no overlay when
+    the run kept its plan); the disc frames are rotations with the normal as z axis."""
+    from types import SimpleNamespace
+
+    from footplan.analysis.recovery_map import pushed_state
+    from footplan.sim.overlay import frame_from_z, replanned_overlay
+    from footplan.sim.replanning import ReplanRecord
+
+    plan = footplan.plan(footplan.load_scenario(FLAT))
+    state = pushed_state(plan, 2.2, (0.3, 0.0))
+    new = footplan.replan(plan, time_s=2.2, com_state=state, adjust=("step_x",))
+    stance = next(s.index for s in new.steps if s.apex_time_s <= 2.2 <= s.contact_end_time_s)
+    record = ReplanRecord(enabled=True, attempted=True, replanned=True, time_s=2.2, step=stance)
+    model = SimpleNamespace(foot_radius_m=0.03)
+    result = SimpleNamespace(replanned_plan=new, replan=record, model=model)
+    overlay = replanned_overlay(result)  # type: ignore[arg-type]
+    assert overlay is not None and overlay.time_s == 2.2
+    later = [s for s in new.steps if s.index >= stance]
+    assert len(overlay.disc_center_world) == len(later) >= 2
+    for center, normal, s in zip(
+        overlay.disc_center_world, overlay.disc_normal, later, strict=True
+    ):
+        assert center == pytest.approx(np.asarray(s.foot_position_world) - 0.027 * normal)
+        assert np.linalg.norm(normal) == pytest.approx(1.0)
+    assert overlay.com_path_world[0, [0, 1]] == pytest.approx([state[0], state[2]], abs=1e-9)
+    end = new.sample(1000.0).com_position[-1]  # the path reaches the walk's end (one 0.08 s gap)
+    assert np.linalg.norm(overlay.com_path_world[-1] - end) < 0.15
+    kept = SimpleNamespace(replanned_plan=None, replan=ReplanRecord(enabled=True), model=model)
+    assert replanned_overlay(kept) is None  # type: ignore[arg-type]
+    for axis in ([0.0, 0.0, 1.0], [0.3, -0.2, 0.93], [1.0, 0.0, 0.0]):
+        rot = frame_from_z(np.array(axis))
+        assert rot.T @ rot == pytest.approx(np.eye(3), abs=1e-12)
+        assert np.linalg.det(rot) == pytest.approx(1.0)
+        assert rot[:, 2] == pytest.approx(np.array(axis) / np.linalg.norm(axis))
+
+
 def test_replanning_waits_for_single_support_and_skips_the_last_step():
     from footplan.motion.schedule import DualPhase, SinglePhase
     from footplan.sim.replanning import single_support_step, too_late
@@ -672,10 +711,12 @@ def test_a_replanned_push_writes_the_tracked_plan_as_a_plan_directory(tmp_path):
 
     plan_dir, out = tmp_path / "plan", tmp_path / "sim"
     assert runner.invoke(app, ["plan", str(FLAT), "--out", str(plan_dir), "-q"]).exit_code == 0
-    r = runner.invoke(app, ["simulate", str(plan_dir), "--out", str(out), "--push", "2.2,0.3,0"])
+    args = ["simulate", str(plan_dir), "--out", str(out), "--push", "2.2,0.3,0", "--video"]
+    r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     data = json.loads((out / "simulation.json").read_text())
     assert data["replan"]["replanned"] is True and data["metrics"]["fell"] is False
+    assert (out / "walk.mp4").stat().st_size > 10_000  # rendered with the replanned overlay
     tracked = load_plan(out / "replanned")
     assert tracked.replanned_from is not None
     assert tracked.start_time_s == pytest.approx(data["replan"]["time_s"], abs=1e-12)

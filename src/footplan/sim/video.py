@@ -1,5 +1,6 @@
 """The video of a simulation: the biped walking over the terrain, planned footholds and CoM path
-drawn (sites of the model), seen by a camera that follows the trunk; rendered offscreen and
+drawn (sites of the model; after a replanned push also the plan then tracked, in gold:
+:mod:`footplan.sim.overlay`), seen by a camera that follows the trunk; rendered offscreen and
 encoded as H.264 MP4 at ``fps`` (``docs/simulation.md`` §4).
 
 Offscreen OpenGL is chosen when MuJoCo is first imported, by ``MUJOCO_GL``. Unless the user set
@@ -9,17 +10,27 @@ OpenGL start cannot be undone in this one), and sets the first that renders.
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from footplan.errors import SimulationSetupError
 from footplan.extras import require
+from footplan.sim.overlay import (
+    COM_RADIUS_M,
+    DISC_HALF_HEIGHT_M,
+    DISC_RADIUS_M,
+    REPLANNED_RGBA,
+    ReplannedOverlay,
+    frame_from_z,
+    replanned_overlay,
+)
 
 if TYPE_CHECKING:
     from footplan.sim.engine import SimulationResult
@@ -110,6 +121,7 @@ def render_video(result: SimulationResult, *, fps: float) -> bytes:
     cam.azimuth = CAMERA_AZIMUTH_DEG
     cam.elevation = CAMERA_ELEVATION_DEG
     look = None
+    overlay = replanned_overlay(result)
     with tempfile.TemporaryDirectory(prefix="footplan-video-") as tmp:
         path = Path(tmp) / "walk.mp4"
         writer = iio.get_writer(
@@ -121,15 +133,40 @@ def render_video(result: SimulationResult, *, fps: float) -> bytes:
             ffmpeg_log_level="error",
         )
         try:
-            for qpos in result.frame_qpos:
+            for qpos, t in zip(result.frame_qpos, result.frame_times_s, strict=True):
                 d.qpos[:] = qpos
                 mj.mj_forward(m, d)
                 target = np.array(d.qpos[0:3], dtype=float)
                 look = target if look is None else look + 0.15 * (target - look)
                 cam.lookat[:] = look
                 renderer.update_scene(d, camera=cam)
+                if overlay is not None and t >= overlay.time_s:
+                    _draw_overlay(mj, renderer.scene, overlay)
                 writer.append_data(renderer.render())
         finally:
             writer.close()
             renderer.close()
         return path.read_bytes()
+
+
+def _draw_overlay(mj: Any, scene: Any, overlay: ReplannedOverlay) -> None:
+    """Append the replanned plan's discs and CoM path to ``scene`` (as many as it has room
+    for: MuJoCo's scene holds ``maxgeom`` geoms)."""
+    rgba = np.array(REPLANNED_RGBA, dtype=np.float32)
+    size = np.array([DISC_RADIUS_M, DISC_HALF_HEIGHT_M, 0.0])
+    zero3, eye = np.zeros(3), np.eye(3).ravel()
+    for center, normal in zip(overlay.disc_center_world, overlay.disc_normal, strict=True):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        geom = scene.geoms[scene.ngeom]
+        mat = frame_from_z(normal).ravel()
+        mj.mjv_initGeom(geom, mj.mjtGeom.mjGEOM_CYLINDER, size, center, mat, rgba)
+        scene.ngeom += 1
+    path = overlay.com_path_world
+    for a, b in itertools.pairwise(path):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        geom = scene.geoms[scene.ngeom]
+        mj.mjv_initGeom(geom, mj.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), zero3, eye, rgba)
+        mj.mjv_connector(geom, mj.mjtGeom.mjGEOM_CAPSULE, COM_RADIUS_M, a, b)
+        scene.ngeom += 1
