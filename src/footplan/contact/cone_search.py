@@ -23,7 +23,10 @@ The search, per plan:
    check and the samples agree) at ``DENSE_POINTS`` times; where the least dense ρ is below
    ``ZOOM_SLACK`` (and in the phase holding the plan's least ρ) it is refined by
    ``ZOOM_ROUNDS`` rounds of a ``ZOOM_POINTS`` grid around the best point (each round shrinks the
-   bracket 8-fold: the minimum is located to ~1e-7 of the phase duration).
+   bracket 128-fold, 2²¹-fold in all: the minimum is located to ~1e-8 of the phase duration).
+   A round costs little more than its fixed overhead (the phase's pieces, not its points), so
+   few wide rounds are cheaper than many narrow ones of the same total shrink (7 × 17 points).
+   Each refined point is kept as it was evaluated, not evaluated again.
 
 Quintic blend phases (the comparison model) are not searched: their forces are not realisable.
 """
@@ -48,8 +51,8 @@ END_SHARE = 1e-4
 SCREEN_SINGLE = 9
 SCREEN_SLACK = 0.1
 DENSE_POINTS = 129
-ZOOM_POINTS = 17
-ZOOM_ROUNDS = 7
+ZOOM_POINTS = 257
+ZOOM_ROUNDS = 3
 ZOOM_SLACK = 0.01
 LOADED_SHARE = 0.05
 
@@ -81,6 +84,17 @@ class ConeRows:
             normal_force=np.concatenate([p.normal_force for p in parts]),
             margin_n=np.concatenate([p.margin_n for p in parts]),
             ratio_margin=np.concatenate([p.ratio_margin for p in parts]),
+        )
+
+    def take(self, rows: NDArray[np.intp]) -> ConeRows:
+        """The probe points ``rows``, in that order."""
+        return ConeRows(
+            time_s=self.time_s[rows],
+            phase=self.phase[rows],
+            step=self.step[rows],
+            normal_force=self.normal_force[rows],
+            margin_n=self.margin_n[rows],
+            ratio_margin=self.ratio_margin[rows],
         )
 
     def worst(self) -> FloatArray:
@@ -246,11 +260,18 @@ def dense_phase_rows(motion: PlanMotion, index: int, *, refine: bool) -> ConeRow
     if not np.isfinite(lowest) or (not refine and lowest >= ZOOM_SLACK):
         return dense
 
-    def least(t: FloatArray) -> FloatArray:
-        return phase_rows(motion, index, t).worst()
+    best: list[ConeRows] = []  # the row of the least ρ evaluated so far (not re-evaluated)
 
-    t_best, _ = zoom_minimum(least, times, worst)
-    return ConeRows.join([dense, phase_rows(motion, index, np.array([t_best]))])
+    def least(t: FloatArray) -> FloatArray:
+        r = phase_rows(motion, index, t)
+        w = r.worst()
+        j = int(np.nanargmin(w))
+        if not best or w[j] < best[0].worst()[0]:
+            best[:] = [r.take(np.array([j]))]
+        return w
+
+    zoom_minimum(least, times, worst)
+    return ConeRows.join([dense, *best])
 
 
 def search_cones(motion: PlanMotion) -> ConeRows:

@@ -181,8 +181,12 @@ def _refine_loaded(
         fn = np.nan_to_num(r.normal_force[:, foot], nan=-np.inf)
         return np.where(fn >= floor, r.margin_n[:, foot], np.inf)
 
-    times = np.unique(rows.time_s[rows.phase == index])
-    return zoom_minimum(margin, times, margin(times))
+    # the probe points already hold the margins of this phase: start from them (least per time)
+    mine = np.flatnonzero(rows.phase == index)
+    known = loaded_margins(motion, rows.take(mine)).reshape(-1, 2)[:, foot]
+    order = np.lexsort((known, rows.time_s[mine]))
+    times, first = np.unique(rows.time_s[mine][order], return_index=True)
+    return zoom_minimum(margin, times, known[order][first])
 
 
 def friction_needed(motion: PlanMotion, index: int, times: FloatArray) -> FloatArray:
