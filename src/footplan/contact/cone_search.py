@@ -227,15 +227,19 @@ def screen_rows(motion: PlanMotion) -> ConeRows:
 
 
 def zoom_minimum(
-    f: Callable[[FloatArray], FloatArray], times: FloatArray, values: FloatArray
+    f: Callable[[FloatArray], FloatArray],
+    times: FloatArray,
+    values: FloatArray,
+    *,
+    rounds: int = ZOOM_ROUNDS,
 ) -> tuple[float, float]:
     """(t, f(t)) at the least of ``values`` = f(``times``) (sorted times), refined by
-    ``ZOOM_ROUNDS`` rounds of ``ZOOM_POINTS`` evaluations between the neighbours of the best
-    point so far."""
+    ``rounds`` rounds of ``ZOOM_POINTS`` evaluations between the neighbours of the best point
+    so far."""
     i = int(np.nanargmin(values))
     best_t, best_v = float(times[i]), float(values[i])
     lo, hi = float(times[max(i - 1, 0)]), float(times[min(i + 1, times.size - 1)])
-    for _ in range(ZOOM_ROUNDS):
+    for _ in range(rounds):
         if hi <= lo:
             break
         grid = np.linspace(lo, hi, ZOOM_POINTS)

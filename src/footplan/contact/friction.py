@@ -50,6 +50,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 MU_TOLERANCE = 1e-9  # the bisection on the common μ of a dual phase stops here
+# the least loaded margin is a reported figure, not the guarantee (that is ρ ≥ 0): two zoom rounds
+# locate it to ~1e-6 of the phase duration, its value to far better than 1e-4 N
+LOADED_ZOOM_ROUNDS = 2
 
 
 @dataclass(frozen=True)
@@ -186,7 +189,7 @@ def _refine_loaded(
     known = loaded_margins(motion, rows.take(mine)).reshape(-1, 2)[:, foot]
     order = np.lexsort((known, rows.time_s[mine]))
     times, first = np.unique(rows.time_s[mine][order], return_index=True)
-    return zoom_minimum(margin, times, known[order][first])
+    return zoom_minimum(margin, times, known[order][first], rounds=LOADED_ZOOM_ROUNDS)
 
 
 def friction_needed(motion: PlanMotion, index: int, times: FloatArray) -> FloatArray:
