@@ -144,3 +144,26 @@ def test_plan_json_reports_the_least_loaded_margin_and_where():
     # the largest ratio includes the limit where a foot unloads, which the samples approach
     assert ratio - 1e-9 <= data["required_friction"] <= ratio + 2e-3
     assert data["required_friction"] < plan.scenario.friction
+
+
+def test_the_cone_search_evaluates_few_phases(monkeypatch):
+    """Each evaluation of a phase costs ~0.5 ms of fixed overhead whatever its number of times,
+    so the search keeps their count low: on rough_blocks(20, 2012) — two phases searched
+    densely, one zoomed for the least ρ, one for the least loaded margin — at most 7 (a dense
+    grid each, 3 wide zoom rounds for ρ, 2 for the reported margin); main spent 18 (7 narrow
+    rounds each, the refined point and the probe points of the margin evaluated again)."""
+    from footplan.contact import cone_search
+    from footplan.scenario.generators import rough_blocks
+
+    scenario = footplan.scenario_from_dict(rough_blocks(20, 2012))
+    calls: list[int] = []
+    real = cone_search.phase_kinematics
+
+    def counted(surface, phase, times):
+        calls.append(times.size)
+        return real(surface, phase, times)
+
+    monkeypatch.setattr(cone_search, "phase_kinematics", counted)
+    plan = footplan.plan(scenario)
+    assert 0 < len(calls) <= 7
+    assert plan.diagnostics.min_friction_margin > 0.0
