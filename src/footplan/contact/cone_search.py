@@ -170,6 +170,27 @@ def phase_rows(motion: PlanMotion, index: int, times: FloatArray) -> ConeRows:
     )
 
 
+def single_rows(motion: PlanMotion, indices: list[int], count: int) -> ConeRows:
+    """The single-support phases ``indices`` (increasing) at ``count`` evenly spaced times each
+    (ends included), in one pass over the stance table — the same closed forms as
+    :func:`~footplan.motion.kinematics.phase_kinematics` (they agree to ~3e-14 m/s² on
+    ``rough_blocks(20, 2012)``) without its per-phase overhead. The plan must have a table."""
+    phases = motion.phases
+    table = motion.stance_table
+    assert table is not None
+    singles = [i for i, p in enumerate(phases) if isinstance(p, SinglePhase)]
+    ordinal = np.searchsorted(singles, indices)  # each phase's row block in the table
+    u = np.linspace(0.0, 1.0, count)
+    start = np.array([phases[i].start_time_s for i in indices])
+    end = np.array([phases[i].end_time_s for i in indices])
+    t = (start[:, None] + (end - start)[:, None] * u).ravel()
+    x, vx, ax, y, vy, ay = table.evaluate(t, np.repeat(ordinal, count))
+    _, _, acc = on_surface(motion.surface, (x, vx, ax), (y, vy, ay))
+    index = np.repeat(np.asarray(indices, dtype=np.intp), count)
+    steps = np.array([phases[i].step for i in index], dtype=np.intp)
+    return cone_rows(motion, t, acc, np.full(t.size, np.nan), phase=index, step=steps)
+
+
 def screen_rows(motion: PlanMotion) -> ConeRows:
     """Step 1 of the module docstring: single-support phases at ``SCREEN_SINGLE`` times each,
     dual phases at all their collocation nodes."""
@@ -179,16 +200,7 @@ def screen_rows(motion: PlanMotion) -> ConeRows:
     singles = [i for i, p in enumerate(phases) if isinstance(p, SinglePhase)]
     duals = [i for i, p in enumerate(phases) if isinstance(p, DualPhase)]
     if table is not None and singles:
-        u = np.linspace(0.0, 1.0, SCREEN_SINGLE)
-        start = np.array([phases[i].start_time_s for i in singles])
-        end = np.array([phases[i].end_time_s for i in singles])
-        t = (start[:, None] + (end - start)[:, None] * u).ravel()
-        ordinal = np.repeat(np.arange(len(singles)), SCREEN_SINGLE)
-        x, vx, ax, y, vy, ay = table.evaluate(t, ordinal)
-        _, _, acc = on_surface(motion.surface, (x, vx, ax), (y, vy, ay))
-        index = np.repeat(singles, SCREEN_SINGLE)
-        steps = np.array([phases[i].step for i in index], dtype=np.intp)
-        parts.append(cone_rows(motion, t, acc, np.full(t.size, np.nan), phase=index, step=steps))
+        parts.append(single_rows(motion, singles, SCREEN_SINGLE))
     else:
         for i in singles:
             ph = phases[i]
@@ -252,13 +264,17 @@ def zoom_minimum(
     return best_t, best_v
 
 
-def dense_phase_rows(motion: PlanMotion, index: int, *, refine: bool) -> ConeRows:
+def dense_phase_rows(
+    motion: PlanMotion, index: int, *, refine: bool, dense: ConeRows | None = None
+) -> ConeRows:
     """Step 2 of the module docstring for phase ``index``: ``DENSE_POINTS`` times (ends
-    included) and — when ``refine`` or the least dense ρ is below ``ZOOM_SLACK`` — the refined
-    least-ρ point, all evaluated as sampling does."""
+    included; ``dense``, when given, holds them already evaluated) and — when ``refine`` or the
+    least dense ρ is below ``ZOOM_SLACK`` — the refined least-ρ point, all evaluated as sampling
+    does."""
     ph = motion.phases[index]
-    times = np.linspace(ph.start_time_s, ph.end_time_s, DENSE_POINTS)
-    dense = phase_rows(motion, index, times)
+    if dense is None:
+        dense = phase_rows(motion, index, np.linspace(ph.start_time_s, ph.end_time_s, DENSE_POINTS))
+    times = dense.time_s
     worst = dense.worst()
     lowest = float(np.nanmin(worst))
     if not np.isfinite(lowest) or (not refine and lowest >= ZOOM_SLACK):
@@ -294,7 +310,15 @@ def search_cones(motion: PlanMotion) -> ConeRows:
     loaded = loaded_margins(motion, screen)
     if np.isfinite(loaded).any():
         close.add(int(screen.phase[int(np.argmin(loaded) // 2)]))
-    dense = [dense_phase_rows(motion, i, refine=i == least) for i in sorted(close)]
+    order = sorted(close)
+    # the close single-support phases: their dense grids in one pass over the stance table
+    singles = [i for i in order if isinstance(motion.phases[i], SinglePhase)]
+    known: dict[int, ConeRows] = {}
+    if singles and motion.stance_table is not None:
+        batch = single_rows(motion, singles, DENSE_POINTS)
+        block = np.arange(DENSE_POINTS)
+        known = {i: batch.take(j * DENSE_POINTS + block) for j, i in enumerate(singles)}
+    dense = [dense_phase_rows(motion, i, refine=i == least, dense=known.get(i)) for i in order]
     return ConeRows.join([screen, *dense])
 
 
