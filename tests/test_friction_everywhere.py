@@ -167,3 +167,53 @@ def test_the_cone_search_evaluates_few_phases(monkeypatch):
     plan = footplan.plan(scenario)
     assert 0 < len(calls) <= 7
     assert plan.diagnostics.min_friction_margin > 0.0
+
+
+def edge_of_friction_motion():
+    """rough_blocks(20, 2012) at μ = 0.26, just above its need: every phase is searched
+    densely. Returns the plan's motion."""
+    from footplan.scenario.generators import rough_blocks
+
+    scenario = with_friction(footplan.scenario_from_dict(rough_blocks(20, 2012)), 0.26)
+    return footplan.plan(scenario).motion
+
+
+def test_close_single_phases_are_searched_in_one_pass(monkeypatch):
+    """At the edge of friction every single-support phase is close to its cone; their dense
+    grids come from one pass over the stance table, not one phase evaluation each (main: 20)."""
+    from footplan.contact import cone_search
+    from footplan.motion.schedule import SinglePhase
+
+    motion = edge_of_friction_motion()
+    kinds: list[str] = []
+    real = cone_search.phase_kinematics
+
+    def counted(surface, phase, times):
+        kinds.append(type(phase).__name__)
+        return real(surface, phase, times)
+
+    monkeypatch.setattr(cone_search, "phase_kinematics", counted)
+    rows = cone_search.search_cones(motion)
+    singles = [i for i, p in enumerate(motion.phases) if isinstance(p, SinglePhase)]
+    dense = [i for i in singles if np.count_nonzero(rows.phase == i) > cone_search.SCREEN_SINGLE]
+    assert len(dense) == len(singles) > 0  # all searched densely ...
+    assert "SinglePhase" not in kinds  # ... without a per-phase evaluation
+
+
+def test_single_rows_agree_with_the_sampling_path():
+    """The batched stance-table rows of the single-support phases equal, to rounding, the rows
+    of the path trajectory sampling takes (``phase_kinematics`` phase by phase)."""
+    from footplan.contact.cone_search import phase_rows, single_rows
+    from footplan.motion.schedule import SinglePhase
+
+    motion = edge_of_friction_motion()
+    singles = [i for i, p in enumerate(motion.phases) if isinstance(p, SinglePhase)]
+    batch = single_rows(motion, singles, 33)
+    for j, i in enumerate(singles):
+        mine = slice(33 * j, 33 * (j + 1))
+        ref = phase_rows(motion, i, batch.time_s[mine])
+        assert np.all(batch.phase[mine] == i)
+        np.testing.assert_allclose(batch.margin_n[mine, 0], ref.margin_n[:, 0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            batch.ratio_margin[mine, 0], ref.ratio_margin[:, 0], rtol=0, atol=1e-12
+        )
