@@ -20,10 +20,14 @@ The search, per plan:
 2. every phase whose least screened ρ is below ``SCREEN_SLACK`` (and the phases holding the
    plan's least ρ and least loaded margin) is evaluated the way trajectory sampling evaluates it
    (:func:`footplan.motion.kinematics.phase_kinematics` and the phase's own load ratio, so the
-   check and the samples agree) at ``DENSE_POINTS`` times; where the least dense ρ is below
+   check and the samples agree; the close single-support phases all in one pass over the
+   stance table, whose closed forms agree with it to rounding) at ``DENSE_POINTS`` times; where the least dense ρ is below
    ``ZOOM_SLACK`` (and in the phase holding the plan's least ρ) it is refined by
    ``ZOOM_ROUNDS`` rounds of a ``ZOOM_POINTS`` grid around the best point (each round shrinks the
-   bracket 8-fold: the minimum is located to ~1e-7 of the phase duration).
+   bracket 128-fold, 2²¹-fold in all: the minimum is located to ~1e-8 of the phase duration).
+   A round costs little more than its fixed overhead (the phase's pieces, not its points), so
+   few wide rounds are cheaper than many narrow ones of the same total shrink (7 × 17 points).
+   Each refined point is kept as it was evaluated, not evaluated again.
 
 Quintic blend phases (the comparison model) are not searched: their forces are not realisable.
 """
@@ -48,8 +52,8 @@ END_SHARE = 1e-4
 SCREEN_SINGLE = 9
 SCREEN_SLACK = 0.1
 DENSE_POINTS = 129
-ZOOM_POINTS = 17
-ZOOM_ROUNDS = 7
+ZOOM_POINTS = 257
+ZOOM_ROUNDS = 3
 ZOOM_SLACK = 0.01
 LOADED_SHARE = 0.05
 
@@ -81,6 +85,17 @@ class ConeRows:
             normal_force=np.concatenate([p.normal_force for p in parts]),
             margin_n=np.concatenate([p.margin_n for p in parts]),
             ratio_margin=np.concatenate([p.ratio_margin for p in parts]),
+        )
+
+    def take(self, rows: NDArray[np.intp]) -> ConeRows:
+        """The probe points ``rows``, in that order."""
+        return ConeRows(
+            time_s=self.time_s[rows],
+            phase=self.phase[rows],
+            step=self.step[rows],
+            normal_force=self.normal_force[rows],
+            margin_n=self.margin_n[rows],
+            ratio_margin=self.ratio_margin[rows],
         )
 
     def worst(self) -> FloatArray:
@@ -156,6 +171,27 @@ def phase_rows(motion: PlanMotion, index: int, times: FloatArray) -> ConeRows:
     )
 
 
+def single_rows(motion: PlanMotion, indices: list[int], count: int) -> ConeRows:
+    """The single-support phases ``indices`` (increasing) at ``count`` evenly spaced times each
+    (ends included), in one pass over the stance table — the same closed forms as
+    :func:`~footplan.motion.kinematics.phase_kinematics` (they agree to ~3e-14 m/s² on
+    ``rough_blocks(20, 2012)``) without its per-phase overhead. The plan must have a table."""
+    phases = motion.phases
+    table = motion.stance_table
+    assert table is not None
+    singles = [i for i, p in enumerate(phases) if isinstance(p, SinglePhase)]
+    ordinal = np.searchsorted(singles, indices)  # each phase's row block in the table
+    u = np.linspace(0.0, 1.0, count)
+    start = np.array([phases[i].start_time_s for i in indices])
+    end = np.array([phases[i].end_time_s for i in indices])
+    t = (start[:, None] + (end - start)[:, None] * u).ravel()
+    x, vx, ax, y, vy, ay = table.evaluate(t, np.repeat(ordinal, count))
+    _, _, acc = on_surface(motion.surface, (x, vx, ax), (y, vy, ay))
+    index = np.repeat(np.asarray(indices, dtype=np.intp), count)
+    steps = np.array([phases[i].step for i in index], dtype=np.intp)
+    return cone_rows(motion, t, acc, np.full(t.size, np.nan), phase=index, step=steps)
+
+
 def screen_rows(motion: PlanMotion) -> ConeRows:
     """Step 1 of the module docstring: single-support phases at ``SCREEN_SINGLE`` times each,
     dual phases at all their collocation nodes."""
@@ -165,16 +201,7 @@ def screen_rows(motion: PlanMotion) -> ConeRows:
     singles = [i for i, p in enumerate(phases) if isinstance(p, SinglePhase)]
     duals = [i for i, p in enumerate(phases) if isinstance(p, DualPhase)]
     if table is not None and singles:
-        u = np.linspace(0.0, 1.0, SCREEN_SINGLE)
-        start = np.array([phases[i].start_time_s for i in singles])
-        end = np.array([phases[i].end_time_s for i in singles])
-        t = (start[:, None] + (end - start)[:, None] * u).ravel()
-        ordinal = np.repeat(np.arange(len(singles)), SCREEN_SINGLE)
-        x, vx, ax, y, vy, ay = table.evaluate(t, ordinal)
-        _, _, acc = on_surface(motion.surface, (x, vx, ax), (y, vy, ay))
-        index = np.repeat(singles, SCREEN_SINGLE)
-        steps = np.array([phases[i].step for i in index], dtype=np.intp)
-        parts.append(cone_rows(motion, t, acc, np.full(t.size, np.nan), phase=index, step=steps))
+        parts.append(single_rows(motion, singles, SCREEN_SINGLE))
     else:
         for i in singles:
             ph = phases[i]
@@ -213,15 +240,19 @@ def screen_rows(motion: PlanMotion) -> ConeRows:
 
 
 def zoom_minimum(
-    f: Callable[[FloatArray], FloatArray], times: FloatArray, values: FloatArray
+    f: Callable[[FloatArray], FloatArray],
+    times: FloatArray,
+    values: FloatArray,
+    *,
+    rounds: int = ZOOM_ROUNDS,
 ) -> tuple[float, float]:
     """(t, f(t)) at the least of ``values`` = f(``times``) (sorted times), refined by
-    ``ZOOM_ROUNDS`` rounds of ``ZOOM_POINTS`` evaluations between the neighbours of the best
-    point so far."""
+    ``rounds`` rounds of ``ZOOM_POINTS`` evaluations between the neighbours of the best point
+    so far."""
     i = int(np.nanargmin(values))
     best_t, best_v = float(times[i]), float(values[i])
     lo, hi = float(times[max(i - 1, 0)]), float(times[min(i + 1, times.size - 1)])
-    for _ in range(ZOOM_ROUNDS):
+    for _ in range(rounds):
         if hi <= lo:
             break
         grid = np.linspace(lo, hi, ZOOM_POINTS)
@@ -234,23 +265,34 @@ def zoom_minimum(
     return best_t, best_v
 
 
-def dense_phase_rows(motion: PlanMotion, index: int, *, refine: bool) -> ConeRows:
+def dense_phase_rows(
+    motion: PlanMotion, index: int, *, refine: bool, dense: ConeRows | None = None
+) -> ConeRows:
     """Step 2 of the module docstring for phase ``index``: ``DENSE_POINTS`` times (ends
-    included) and — when ``refine`` or the least dense ρ is below ``ZOOM_SLACK`` — the refined
-    least-ρ point, all evaluated as sampling does."""
+    included; ``dense``, when given, holds them already evaluated) and — when ``refine`` or the
+    least dense ρ is below ``ZOOM_SLACK`` — the refined least-ρ point, all evaluated as sampling
+    does."""
     ph = motion.phases[index]
-    times = np.linspace(ph.start_time_s, ph.end_time_s, DENSE_POINTS)
-    dense = phase_rows(motion, index, times)
+    if dense is None:
+        dense = phase_rows(motion, index, np.linspace(ph.start_time_s, ph.end_time_s, DENSE_POINTS))
+    times = dense.time_s
     worst = dense.worst()
     lowest = float(np.nanmin(worst))
     if not np.isfinite(lowest) or (not refine and lowest >= ZOOM_SLACK):
         return dense
 
-    def least(t: FloatArray) -> FloatArray:
-        return phase_rows(motion, index, t).worst()
+    best: list[ConeRows] = []  # the row of the least ρ evaluated so far (not re-evaluated)
 
-    t_best, _ = zoom_minimum(least, times, worst)
-    return ConeRows.join([dense, phase_rows(motion, index, np.array([t_best]))])
+    def least(t: FloatArray) -> FloatArray:
+        r = phase_rows(motion, index, t)
+        w = r.worst()
+        j = int(np.nanargmin(w))
+        if not best or w[j] < best[0].worst()[0]:
+            best[:] = [r.take(np.array([j]))]
+        return w
+
+    zoom_minimum(least, times, worst)
+    return ConeRows.join([dense, *best])
 
 
 def search_cones(motion: PlanMotion) -> ConeRows:
@@ -269,7 +311,15 @@ def search_cones(motion: PlanMotion) -> ConeRows:
     loaded = loaded_margins(motion, screen)
     if np.isfinite(loaded).any():
         close.add(int(screen.phase[int(np.argmin(loaded) // 2)]))
-    dense = [dense_phase_rows(motion, i, refine=i == least) for i in sorted(close)]
+    order = sorted(close)
+    # the close single-support phases: their dense grids in one pass over the stance table
+    singles = [i for i in order if isinstance(motion.phases[i], SinglePhase)]
+    known: dict[int, ConeRows] = {}
+    if singles and motion.stance_table is not None:
+        batch = single_rows(motion, singles, DENSE_POINTS)
+        block = np.arange(DENSE_POINTS)
+        known = {i: batch.take(j * DENSE_POINTS + block) for j, i in enumerate(singles)}
+    dense = [dense_phase_rows(motion, i, refine=i == least, dense=known.get(i)) for i in order]
     return ConeRows.join([screen, *dense])
 
 
