@@ -21,10 +21,11 @@ The search, per plan:
    plan's least ρ and least loaded margin) is evaluated the way trajectory sampling evaluates it
    (:func:`footplan.motion.kinematics.phase_kinematics` and the phase's own load ratio, so the
    check and the samples agree; the close single-support phases all in one pass over the
-   stance table, whose closed forms agree with it to rounding) at ``DENSE_POINTS`` times; where the least dense ρ is below
-   ``ZOOM_SLACK`` (and in the phase holding the plan's least ρ) it is refined by
-   ``ZOOM_ROUNDS`` rounds of a ``ZOOM_POINTS`` grid around the best point (each round shrinks the
-   bracket 128-fold, 2²¹-fold in all: the minimum is located to ~1e-8 of the phase duration).
+   stance table, whose closed forms agree with it to rounding) at ``DENSE_POINTS`` times;
+   where the least dense ρ is below ``ZOOM_SLACK`` (and in the phase holding the plan's least
+   ρ) it is refined by ``ZOOM_ROUNDS`` rounds of a ``ZOOM_POINTS`` grid around the best point
+   (each round shrinks the bracket 128-fold, 2²¹-fold in all: the minimum is located to ~1e-8
+   of the phase duration).
    A round costs little more than its fixed overhead (the phase's pieces, not its points), so
    few wide rounds are cheaper than many narrow ones of the same total shrink (7 × 17 points).
    Each refined point is kept as it was evaluated, not evaluated again.
