@@ -24,7 +24,6 @@ from footplan.cli import progress as progress_module
 from footplan.cli.app import app
 from footplan.cli.progress import ProgressBar, progress_wanted
 from footplan.errors import MissingDependencyError, OutputError, SampleLimitError
-from footplan.io.export import trajectory_csv
 from footplan.io.trajectory_file import read_trajectory, write_trajectory
 from footplan.motion import kinematics as kinematics_module
 from footplan.motion.footholds import feet_at
@@ -32,7 +31,27 @@ from footplan.motion.kinematics import kinematics_at
 from footplan.results import sampling
 from footplan.results.records import Plan
 from footplan.results.sampling import chunk_bounds, sample_count, sample_times
-from footplan.results.trajectory import CSV_COLUMNS
+from footplan.results.trajectory import CSV_COLUMNS, Trajectory
+
+
+def trajectory_csv(trajectory: Trajectory) -> str:
+    """The whole-array CSV writer footplan had before the chunked one (kept here as the
+    reference the chunked writer must reproduce byte for byte)."""
+    cols = trajectory.columns()
+    text_cols = []
+    for name in CSV_COLUMNS:
+        col = cols[name]
+        if name == "t":
+            text_cols.append(np.char.mod("%.6f", col))
+        elif name == "stance":
+            text_cols.append(np.char.mod("%d", col))
+        elif name == "phase":
+            text_cols.append(np.asarray(col, dtype=str))
+        else:
+            text_cols.append(np.char.mod("%.9g", col))
+    rows = [",".join(row) for row in zip(*text_cols, strict=True)]
+    return ",".join(CSV_COLUMNS) + "\n" + "\n".join(rows) + "\n"
+
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 runner = CliRunner()

@@ -42,7 +42,7 @@ from footplan.batch.expand import parameter_columns
 from footplan.batch.runs import RunRecord, SweepJob
 from footplan.errors import OutputError, SweepError
 from footplan.extras import require
-from footplan.io.export import atomic_write_bytes
+from footplan.io.atomic import atomic_write_bytes
 from footplan.io.json_text import strict_dumps
 
 MANIFEST = "sweep.json"

@@ -282,7 +282,7 @@ def register(app: typer.Typer) -> None:
         """Replan a grid of pushes at T: which are absorbed as planned, which need which
         adjustment, which are not recoverable (DIR/recovery_map.json and .png)."""
         from footplan.analysis.recovery_map import grid, map_dict, recovery_map
-        from footplan.io.export import atomic_write_text
+        from footplan.io.atomic import atomic_write_text
         from footplan.io.json_text import strict_dumps
         from footplan.io.plan_dir import load_plan
         from footplan.planning.replan import check_request

@@ -11,9 +11,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from footplan.errors import OutputError
+from footplan.io.atomic import file_mode
 from footplan.io.dir_lock import exclusive_lock
 from footplan.io.json_text import strict_dumps
 from footplan.io.plan_json import FORMAT_VERSION, plan_json
@@ -34,60 +33,6 @@ from footplan.io.trajectory_file import (
 )
 from footplan.results.records import Plan
 from footplan.results.sampling import check_sample_count
-from footplan.results.trajectory import CSV_COLUMNS, Trajectory
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path`` and rename it into place: readers
-    never see half a file. Failures raise :class:`~footplan.errors.OutputError`."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as err:
-        raise OutputError(f"cannot write into {path.parent}: {err.strerror or err}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
-    except OSError as err:
-        Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {err.strerror or err}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """:func:`atomic_write_bytes` of UTF-8 text."""
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def trajectory_csv(trajectory: Trajectory) -> str:
-    """CSV text of every column of :data:`CSV_COLUMNS` (``phase`` as single/dual/blend)."""
-    cols = trajectory.columns()
-    text_cols = []
-    for name in CSV_COLUMNS:
-        col = cols[name]
-        if name == "t":
-            text_cols.append(np.char.mod("%.6f", col))
-        elif name == "stance":
-            text_cols.append(np.char.mod("%d", col))
-        elif name == "phase":
-            text_cols.append(np.asarray(col, dtype=str))
-        else:
-            text_cols.append(np.char.mod("%.9g", col))
-    rows = [",".join(row) for row in zip(*text_cols, strict=True)]
-    return ",".join(CSV_COLUMNS) + "\n" + "\n".join(rows) + "\n"
-
 
 PLAN_NAME = "plan.json"
 TRAJECTORY_NAMES = tuple(f"trajectory.{fmt}" for fmt in FORMATS)  # the set's own names
@@ -317,7 +262,7 @@ class _Staging:
         return tmp
 
     def commit(self) -> None:
-        mode = 0o666 & ~_umask()  # mkstemp makes 0600; give the usual permissions
+        mode = file_mode()
         for tmp, _ in self.staged:
             os.chmod(tmp, mode)
         for tmp, target in self.staged:
@@ -340,12 +285,14 @@ def _stage_trajectory(
     fmt: str,
     progress: Progress | None,
 ) -> FileRecord:
-    """The trajectory written in chunks to a temporary name (the one call that serialises it)
-    and digested by streaming the file back."""
+    """The trajectory written in chunks to a temporary name (the one call that serialises it;
+    it digests the file by streaming it back from disk, so the set does not read it again)."""
     tmp = staging.temporary(name)
     written = write_trajectory(plan, tmp, rate_hz=rate_hz, fmt=fmt, progress=progress)
     _sync(tmp)
-    return record(tmp, name, rows=written.rows)
+    return FileRecord(
+        name=name, sha256=written.sha256, size_bytes=tmp.stat().st_size, rows=written.rows
+    )
 
 
 def _stage_copy(

@@ -21,13 +21,12 @@ file's SHA-256.
 from __future__ import annotations
 
 import csv
-import hashlib
 import os
 import shutil
 import tempfile
 import zipfile
 from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -37,6 +36,8 @@ from numpy.typing import NDArray
 
 from footplan.errors import OutputError
 from footplan.extras import require
+from footplan.io.atomic import atomic_target
+from footplan.io.plan_set import digest
 from footplan.results.records import Plan
 from footplan.results.sampling import CHUNK_SAMPLES, check_sample_count
 from footplan.results.trajectory import CSV_COLUMNS, Trajectory
@@ -88,20 +89,20 @@ def write_trajectory(
         pq = require("pyarrow.parquet", extra="batch", feature="--format parquet")
     chunks = plan.sample_chunks(rate_hz, chunk_samples=chunk_samples)
     counted = _counted(chunks, rows, progress)
-    with _atomic_target(path) as tmp:
+    with atomic_target(path) as tmp:
         if fmt == "csv":
             _write_csv(tmp, counted)
         elif fmt == "npz":
             _write_npz(tmp, counted, rows=rows)
         else:
             _write_parquet(tmp, counted, pq)
-        digest = _sha256(tmp)
+        sha256 = digest(tmp).sha256  # streamed back from disk
     return TrajectoryFile(
         path=path,
         format=fmt,
         rows=rows,
         duration_s=plan.duration_s - plan.start_time_s,
-        sha256=digest,
+        sha256=sha256,
     )
 
 
@@ -144,7 +145,8 @@ def read_trajectory(path: Path) -> Columns:
 
 def csv_lines(trajectory: Trajectory) -> str:
     """The CSV lines (no header, each ending in a newline) of the samples of ``trajectory``:
-    the same text as :func:`footplan.io.export.trajectory_csv` gives for them."""
+    one line per sample, ``t`` to µs, ``stance`` as an integer, ``phase`` as its name, the
+    other columns to 9 significant digits."""
     cols = trajectory.columns()
     lists = [cols[name].tolist() for name in CSV_COLUMNS]
     row = ",".join(_column_format(name) for name in CSV_COLUMNS)
@@ -169,35 +171,6 @@ def _counted(
         done += len(chunk)
         if progress is not None:
             progress(done, rows)
-
-
-@contextmanager
-def _atomic_target(path: Path) -> Iterator[Path]:
-    """A temporary file beside ``path``, renamed to it when the block ends without error (and
-    removed otherwise); OS errors become :class:`OutputError`."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
-    except OSError as err:
-        raise OutputError(f"cannot write into {path.parent}: {err.strerror or err}") from None
-    tmp = Path(name)
-    try:
-        yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {err.strerror or err}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _write_csv(tmp: Path, chunks: Iterator[Trajectory]) -> None:
@@ -256,14 +229,6 @@ def _write_parquet(tmp: Path, chunks: Iterator[Trajectory], pq: Any) -> None:
     finally:
         if writer is not None:
             writer.close()
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _read_csv(path: Path) -> Columns:

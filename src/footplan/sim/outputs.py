@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from footplan._version import __version__
-from footplan.io.export import atomic_write_bytes, atomic_write_text
+from footplan.io.atomic import atomic_write_bytes, atomic_write_text
 from footplan.sim.reference import SIDES
 
 if TYPE_CHECKING:

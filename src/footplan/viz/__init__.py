@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from footplan.errors import OutputError
-from footplan.io.export import atomic_write_bytes
+from footplan.io.atomic import atomic_write_bytes
 from footplan.viz.figures import (
     FIGURES,
     com_paths,

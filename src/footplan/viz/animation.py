@@ -26,7 +26,7 @@ import numpy as np
 
 from footplan.errors import OutputError, ScenarioError
 from footplan.extras import require
-from footplan.io.export import atomic_write_bytes
+from footplan.io.atomic import atomic_write_bytes
 from footplan.viz.palette import (
     COM_COLOUR,
     GROUND_COLOUR,
