@@ -98,6 +98,19 @@ def register(app: typer.Typer) -> None:
                 from footplan.sim.video import render_video
 
                 mp4 = render_video(result, fps=settings.video_fps)
+            replanned_dir = None
+            if result.replanned_plan is not None:
+                # the plan tracked after the push, before simulation.json: written last, that
+                # file marks a whole run
+                from footplan.io.export import write_plan
+                from footplan.io.plan_dir import scenario_source_of
+
+                written = write_plan(
+                    result.replanned_plan,
+                    out / REPLANNED_DIR,
+                    scenario_source=scenario_source_of(plan_source),
+                )
+                replanned_dir = written["plan"].parent
             paths = write_outputs(
                 out,
                 plan=result_plan,
@@ -106,16 +119,8 @@ def register(app: typer.Typer) -> None:
                 figure_png=png,
                 video_mp4=mp4,
             )
-            if result.replanned_plan is not None:  # the plan tracked after the push
-                from footplan.io.export import write_plan
-                from footplan.io.plan_dir import scenario_source_of
-
-                replanned = write_plan(
-                    result.replanned_plan,
-                    out / REPLANNED_DIR,
-                    scenario_source=scenario_source_of(plan_source),
-                )
-                paths["replanned"] = replanned["plan"].parent
+            if replanned_dir is not None:
+                paths["replanned"] = replanned_dir
         except FootplanError as err:
             raise fail(err) from None
         m = result.metrics
