@@ -128,3 +128,30 @@ def dual_phase_caches(result: footplan.Plan) -> tuple[list[Any], np.ndarray, np.
             x0.append(m.pieces[0].sagittal[0])
             v0.append(m.pieces[0].sagittal[1])
     return caches, np.array(x0), np.array(v0)
+
+
+TWO_BLOCKS_TOML = """\
+name = {name}
+
+[[steps]]
+x = 0.0
+y = -0.1
+z = 0.0
+apex_velocity = 0.5
+
+[[steps]]
+x = 0.5
+z = 0.1
+apex_velocity = 0.5
+
+[[steps]]
+x = 1.0
+z = 0.0
+apex_velocity = 0.4
+"""
+
+
+def two_blocks_toml(name: str = '"two-blocks"') -> str:
+    """A three-step TOML scenario (a 0.1 m block between two flat footholds) named ``name``,
+    given as a TOML value (quoted): the CLI tests' smallest valid file."""
+    return TWO_BLOCKS_TOML.format(name=name)

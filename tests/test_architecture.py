@@ -149,6 +149,11 @@ TEXT = [
 ]
 
 
+# the name of the method brief that stays outside the repository (spelt so that this file,
+# which is skipped below anyway, does not name it either)
+OUTSIDE_BRIEF = "S" + "PEC"
+
+
 @pytest.mark.parametrize("path", [p for p in TEXT if p.is_file()], ids=lambda p: p.name)
 def test_the_project_cites_only_what_it_contains(path):
     """No reference to a document outside the repository; every ``examples/…`` and ``docs/…``
@@ -156,7 +161,9 @@ def test_the_project_cites_only_what_it_contains(path):
     text = path.read_text(encoding="utf-8")
     if path.name == "test_architecture.py":
         return
-    assert "SPEC" not in text, "cite docs/method.md or the paper, not a file outside the repo"
+    assert OUTSIDE_BRIEF not in text, (
+        "cite docs/method.md or the paper, not a file outside the repo"
+    )
     assert "../shared" not in text
     for name in re.findall(r"\b(?:examples|docs)/[\w./-]+\.(?:toml|yaml|json|csv|md|py)", text):
         assert (ROOT / name).is_file(), f"{path.name} names {name}, which does not exist"

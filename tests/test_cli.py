@@ -30,6 +30,8 @@ from footplan.io.plan_json import plan_to_dict
 from footplan.io.toml_writer import to_toml
 from footplan.scenario.schema import default_scenario
 
+from .scenarios import two_blocks_toml
+
 DEFAULT = default_scenario()  # what `footplan plan` uses without a file
 
 FOOTPLAN = Path(sys.executable).parent / "footplan"
@@ -40,25 +42,7 @@ CORE_COLUMNS = CSV_HEADER.split(",")
 
 runner = CliRunner()
 
-VALID_TOML = """\
-name = "two-blocks"
-
-[[steps]]
-x = 0.0
-y = -0.1
-z = 0.0
-apex_velocity = 0.5
-
-[[steps]]
-x = 0.5
-z = 0.1
-apex_velocity = 0.5
-
-[[steps]]
-x = 1.0
-z = 0.0
-apex_velocity = 0.4
-"""
+VALID_TOML = two_blocks_toml()
 
 # Flat ground: leaving apex 0 at 0.5 m/s the CoM cannot reach apex 1 at 3 m/s (docs/method.md §5:
 # too slow).

@@ -35,6 +35,8 @@ from footplan.cli.app import app
 from footplan.cli.console import shown
 from footplan.scenario.generators import rough_blocks
 
+from .scenarios import two_blocks_toml
+
 runner = CliRunner()
 
 # Rich markup (a closing tag with no opening one raises MarkupError; a known tag is silently
@@ -43,26 +45,6 @@ runner = CliRunner()
 HOSTILE = "a[/x]b [bold]B[/bold] :smile: \x1b[31mR\x00N\rC\x7fD\x9bE\u202eF"
 HOSTILE_SHOWN = "a[/x]b [bold]B[/bold] :smile: \\x1b[31mR\\x00N\\x0dC\\x7fD\\x9bE\\u202eF"
 RAW_CONTROLS = ("\x1b", "\x00", "\r", "\x7f", "\x9b", "\u202e")
-
-SCENARIO = """\
-name = {name}
-
-[[steps]]
-x = 0.0
-y = -0.1
-z = 0.0
-apex_velocity = 0.5
-
-[[steps]]
-x = 0.5
-z = 0.1
-apex_velocity = 0.5
-
-[[steps]]
-x = 1.0
-z = 0.0
-apex_velocity = 0.4
-"""
 
 
 def toml_string(text: str) -> str:
@@ -94,7 +76,7 @@ def assert_safe(text: str) -> None:
 
 
 def scenario_file(path: Path, name: str = "walk") -> Path:
-    path.write_text(SCENARIO.format(name=toml_string(name)), encoding="utf-8")
+    path.write_text(two_blocks_toml(toml_string(name)), encoding="utf-8")
     return path
 
 
