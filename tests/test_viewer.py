@@ -678,7 +678,9 @@ def test_view_in_the_browser(tmp_path, plan_dir, default_plan):
             track = page.locator(".mantine-Slider-root").first.bounding_box()
             assert track is not None
             page.mouse.click(track["x"] + 0.6 * track["width"], track["y"] + track["height"] / 2)
-            page.get_by_text(re.compile(r"^t = [1-9][0-9.]* s of")).wait_for(timeout=30_000)
+            deadline = time.monotonic() + 30.0  # until the readout leaves the paused time
+            while _readout_time(page) == paused_at and time.monotonic() < deadline:
+                time.sleep(0.1)
             moved_to = _readout_time(page)
             assert 0.4 * default_plan.duration_s < moved_to < 0.8 * default_plan.duration_s
             time.sleep(1.5)
