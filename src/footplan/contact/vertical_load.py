@@ -16,7 +16,6 @@ W = |Δa| ẋ² / (g (1 − min_load/F)) (concave) or Δa ẋ² / (g (max_load/F
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -137,17 +136,12 @@ def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[
         return (g + c * u) / height * (h - z_f[sel]) / g, u, (h - z_f[sel]) / height
 
     xs = np.clip(panels.x, panels.x_range[:, :1], panels.x_range[:, 1:])
-    values = load(xs.T)[0].T
     results = []
-    for sign in (1.0, -1.0):  # least, then largest
-        x_best, _ = _refine_rows(functools.partial(_signed, load, sign), xs, sign * values)
-        best = int(np.argmin(sign * load(x_best)[0]))
-        value, u, factor = (float(a[best]) for a in load(x_best))
-        ph, stance, piece = panels.pieces[int(panels.piece[best])]
-        x = float(x_best[best])
-        t = ph.apex_time_s + stance.time_at(x)
+    for e in _extremes(load, xs, load(xs.T)[0].T):
+        ph, stance, piece = panels.pieces[int(panels.piece[e.row])]
+        t = ph.apex_time_s + stance.time_at(e.at)
         seg = surface.segment(piece.segment)
-        results.append(_Sample(value, t, ph.step, seg, u, factor, x, stance))
+        results.append(_Sample(e.load, t, ph.step, seg, e.speed_sq, e.factor, e.at, stance))
     return results[0], results[1]
 
 
@@ -192,22 +186,55 @@ def _dual_blends(
         ts.shape
     )
     results = []
-    for sign in (1.0, -1.0):
-        t_best, _ = _refine_rows(functools.partial(_signed, load, sign), ts, sign * values)
-        best = int(np.argmin(sign * load(t_best)[0]))
-        value, u, factor = (float(a[best]) for a in load(t_best))
-        ph = pieces[best][0]
-        seg = bases[best].segment
-        results.append(
-            _Sample(value, ph.start_time_s + float(t_best[best]), ph.step, seg, u, factor)
-        )
+    for e in _extremes(load, ts, values):
+        ph = pieces[e.row][0]
+        seg = bases[e.row].segment
+        results.append(_Sample(e.load, ph.start_time_s + e.at, ph.step, seg, e.speed_sq, e.factor))
     return results[0], results[1]
 
 
-def _signed(
-    load: Callable[..., tuple[FloatArray, ...]], sign: float, at: FloatArray, sel: NDArray[np.intp]
-) -> FloatArray:
-    return np.asarray(sign * load(at, sel)[0])
+@dataclass(frozen=True)
+class _Extreme:
+    """A refined extreme of the load over a family of pieces: the row (piece) holding it, the
+    point (x or t), and there the load, ẋ² and the line factor F."""
+
+    row: int
+    at: float
+    load: float
+    speed_sq: float
+    factor: float
+
+
+def _extremes(
+    load: Callable[..., tuple[FloatArray, ...]], points: FloatArray, values: FloatArray
+) -> tuple[_Extreme, _Extreme]:
+    """The least and the largest load of ``load`` (at points, rows → (load, ẋ², F)) over the
+    rows of (``points``, ``values`` = load there), each row refined by :func:`_refine_rows` —
+    the least and the largest in one stacked pass (rows of −load below those of load) — and
+    the two winners evaluated once more for ẋ² and F."""
+    n = points.shape[0]
+    rows = np.tile(np.arange(n), 2)
+    sign = np.repeat([1.0, -1.0], n)
+
+    def signed(at: FloatArray, sel: NDArray[np.intp]) -> FloatArray:
+        return np.asarray(sign[sel] * load(at, rows[sel])[0])
+
+    best_at, best = _refine_rows(
+        signed, np.concatenate((points, points)), np.concatenate((values, -values))
+    )
+    pick = np.array([int(np.argmin(best[:n])), n + int(np.argmin(best[n:]))])
+    found = load(best_at[pick], rows[pick])
+    low, high = (
+        _Extreme(
+            int(rows[j]),
+            float(best_at[j]),
+            float(found[0][i]),
+            float(found[1][i]),
+            float(found[2][i]),
+        )
+        for i, j in enumerate(pick.tolist())
+    )
+    return low, high
 
 
 def _refine_rows(
