@@ -15,8 +15,9 @@ foot's margin is 0 by definition: a foot with f_n > 0 is checked however small f
 
 The search, per plan:
 
-1. *screen*: every single-support phase at ``SCREEN_SINGLE`` times (the stance table) and every
-   dual phase at all its Chebyshev collocation nodes (where its motion is exact);
+1. *screen*: the probe grid of :mod:`footplan.contact.check_grid` — every single-support phase
+   at ``SCREEN_SINGLE`` times (the stance table) and every dual phase at all its Chebyshev
+   collocation nodes (where its motion is exact), the check grid's own evaluation;
 2. every phase whose least screened ρ is below ``SCREEN_SLACK`` (and the phases holding the
    plan's least ρ and least loaded margin) is evaluated the way trajectory sampling evaluates it
    (:func:`footplan.motion.kinematics.phase_kinematics` and the phase's own load ratio, so the
@@ -41,16 +42,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.contact.check_grid import PROBE_SINGLE, ProbeGrid, probe_grid
 from footplan.contact.forces import net_force, split_dual
-from footplan.dynamics.pivot_bases import NODE_LOAD_RATIO
 from footplan.motion.kinematics import on_surface, phase_kinematics
 from footplan.motion.plan_motion import PlanMotion
-from footplan.motion.schedule import DualPhase, SinglePhase
+from footplan.motion.schedule import SinglePhase
 
 FloatArray = NDArray[np.float64]
 
 END_SHARE = 1e-4
-SCREEN_SINGLE = 9
+SCREEN_SINGLE = PROBE_SINGLE
 SCREEN_SLACK = 0.1
 DENSE_POINTS = 129
 ZOOM_POINTS = 257
@@ -193,51 +194,16 @@ def single_rows(motion: PlanMotion, indices: list[int], count: int) -> ConeRows:
     return cone_rows(motion, t, acc, np.full(t.size, np.nan), phase=index, step=steps)
 
 
-def screen_rows(motion: PlanMotion) -> ConeRows:
-    """Step 1 of the module docstring: single-support phases at ``SCREEN_SINGLE`` times each,
-    dual phases at all their collocation nodes."""
-    parts: list[ConeRows] = []
-    phases = motion.phases
-    table = motion.stance_table
-    singles = [i for i, p in enumerate(phases) if isinstance(p, SinglePhase)]
-    duals = [i for i, p in enumerate(phases) if isinstance(p, DualPhase)]
-    if table is not None and singles:
-        parts.append(single_rows(motion, singles, SCREEN_SINGLE))
-    else:
-        for i in singles:
-            ph = phases[i]
-            parts.append(
-                phase_rows(motion, i, np.linspace(ph.start_time_s, ph.end_time_s, SCREEN_SINGLE))
-            )
-    if duals:
-        cols: list[list[FloatArray]] = [[] for _ in range(7)]
-        for i in duals:
-            ph = phases[i]
-            assert isinstance(ph, DualPhase)
-            tau, kin = ph.motion.node_kinematics(
-                ph.lateral_start[0], ph.lateral_start[1], ph.foot_y_trailing, ph.foot_y_leading
-            )
-            for col, arr in zip(cols, (ph.start_time_s + tau, *kin), strict=True):
-                col.append(arr)
-        t, x, vx, ax, y, vy, ay = (np.concatenate(c) for c in cols)
-        count = cols[0][0].size
-        index = np.repeat(duals, count)
-        steps = np.array([phases[i].step for i in index], dtype=np.intp)
-        _, _, acc = on_surface(motion.surface, (x, vx, ax), (y, vy, ay))
-        load = np.tile(NODE_LOAD_RATIO, len(duals))
-        parts.append(cone_rows(motion, t, acc, load, phase=index, step=steps))
-    if not parts:
-        empty = np.empty(0)
-        none = np.empty(0, dtype=np.intp)
-        return ConeRows(
-            time_s=empty,
-            phase=none,
-            step=none,
-            normal_force=np.empty((0, 2)),
-            margin_n=np.empty((0, 2)),
-            ratio_margin=np.empty((0, 2)),
-        )
-    return ConeRows.join(parts)
+def screen_rows(motion: PlanMotion, probe: ProbeGrid | None = None) -> ConeRows:
+    """Step 1 of the module docstring: the probe grid (``probe``, evaluated when not given) —
+    single-support phases at ``SCREEN_SINGLE`` times each, dual phases at all their collocation
+    nodes."""
+    probe = probe_grid(motion) if probe is None else probe
+    kin = probe.kinematics
+    steps = np.asarray(kin.stance_step, dtype=np.intp)
+    return cone_rows(
+        motion, kin.time_s, kin.acceleration, kin.load_ratio, phase=probe.phase, step=steps
+    )
 
 
 def zoom_minimum(
@@ -296,11 +262,12 @@ def dense_phase_rows(
     return ConeRows.join([dense, *best])
 
 
-def search_cones(motion: PlanMotion) -> ConeRows:
-    """The probe points of the module docstring: the screen, plus the dense and refined points
-    of every phase that comes within ``SCREEN_SLACK`` of a cone (and of the phases holding the
-    least ρ and the least loaded margin)."""
-    screen = screen_rows(motion)
+def search_cones(motion: PlanMotion, probe: ProbeGrid | None = None) -> ConeRows:
+    """The probe points of the module docstring: the screen (on ``probe``, the plan's probe
+    grid, when given), plus the dense and refined points of every phase that comes within
+    ``SCREEN_SLACK`` of a cone (and of the phases holding the least ρ and the least loaded
+    margin)."""
+    screen = screen_rows(motion, probe)
     if not len(screen):
         return screen
     worst = screen.worst()

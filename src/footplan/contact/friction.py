@@ -24,6 +24,7 @@ from typing import TypedDict
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.contact.check_grid import ProbeGrid
 from footplan.contact.cone_search import (
     END_SHARE,
     LOADED_SHARE,
@@ -102,11 +103,14 @@ def friction_diagnostics(summary: FrictionSummary) -> FrictionFields:
     }
 
 
-def check_friction(motion: PlanMotion, kin: Kinematics, loads: ContactLoads) -> FrictionSummary:
+def check_friction(
+    motion: PlanMotion, kin: Kinematics, loads: ContactLoads, *, probe: ProbeGrid | None = None
+) -> FrictionSummary:
     """Raise :class:`FrictionError` if a contact force leaves its cone anywhere in a single or
     dual phase; else summarise the margins (``kin``/``loads``: the check grid, for the internal
-    forces and the quintic blends)."""
-    rows = search_cones(motion)
+    forces and the quintic blends; ``probe``: the probe grid the check grid was taken from, the
+    search's screen, evaluated when not given)."""
+    rows = search_cones(motion, probe)
     worst = rows.worst()
     bad = np.flatnonzero(worst < 0.0)
     if bad.size:

@@ -33,7 +33,7 @@ from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
-from footplan.contact.check_grid import check_kinematics
+from footplan.contact.check_grid import check_kinematics, probe_grid
 from footplan.contact.clearance import check_com_clearance
 from footplan.contact.friction import check_friction
 from footplan.contact.legs import check_legs, leg_lengths
@@ -271,10 +271,11 @@ def _plan_stages(
 def check_contacts(motion: PlanMotion, settings: ComSurfaceSettings) -> ContactChecks:
     """Vertical load, forces, friction cones, leg lengths and CoM clearance on the check grid
     (one physical rule per check, :mod:`footplan.contact`)."""
-    kin = check_kinematics(motion)
+    probe = probe_grid(motion)
+    kin = check_kinematics(motion, probe)
     load = check_vertical_load(motion, kin, min_load=settings.min_load, max_load=settings.max_load)
     loads = contact_loads(motion, kin, iterations=CHECK_ITERATIONS)
-    friction = check_friction(motion, kin, loads)
+    friction = check_friction(motion, kin, loads, probe=probe)
     lengths = leg_lengths(motion.legs, kin.position, feet_at(motion.footholds, (), kin.time_s))
     legs = check_legs(
         motion.legs,

@@ -1,0 +1,165 @@
+"""The contact checks' grids and the vertical-load extremes (``docs/method.md`` §6, §10): the
+probe grid, evaluated once per plan for the friction screen and the check grid, agrees with the
+path trajectory sampling takes; the least and largest loads found in one stacked refinement are
+those of refining each on its own, and no dense sampling finds a lower or higher load."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import footplan
+from footplan.contact import vertical_load
+from footplan.contact.check_grid import (
+    PROBE_SINGLE,
+    SINGLE_POINTS,
+    check_kinematics,
+    probe_grid,
+)
+from footplan.contact.cone_search import cone_rows, screen_rows
+from footplan.dynamics.pivot_bases import NODES
+from footplan.motion.kinematics import kinematics_at, phase_kinematics
+from footplan.motion.schedule import DualPhase, SinglePhase
+from footplan.scenario.generators import rough_blocks
+
+from .scenarios import blended_scenario
+
+
+@pytest.fixture(scope="module")
+def rough_motion():
+    """rough_blocks(20, 2012) on its smooth ("auto" blended) surface with dual support."""
+    return footplan.plan(footplan.scenario_from_dict(rough_blocks(20, 2012))).motion
+
+
+def _motions(rough_motion):
+    yield rough_motion
+    yield footplan.plan(blended_scenario(5, steps=4, dual=True)).motion
+    yield footplan.plan(blended_scenario(8, steps=4, dual=False)).motion
+    yield footplan.plan(blended_scenario(8, steps=4), method="paper", time_step=1e-3).motion
+
+
+def test_the_probe_grid_is_what_each_phase_evaluates(rough_motion):
+    """Every probe point equals its own phase evaluated as sampling does (phase_kinematics), the
+    single-support phases at PROBE_SINGLE evenly spaced times, the dual ones at their nodes."""
+    for motion in _motions(rough_motion):
+        probe = probe_grid(motion)
+        kin = probe.kinematics
+        for i, ph in enumerate(motion.phases):
+            rows = np.flatnonzero(probe.phase == i)
+            if isinstance(ph, SinglePhase):
+                want = np.linspace(ph.start_time_s, ph.end_time_s, PROBE_SINGLE)
+                np.testing.assert_allclose(kin.time_s[rows], want, rtol=1e-15, atol=1e-15)
+                assert np.all(np.isnan(kin.load_ratio[rows]))
+            elif isinstance(ph, DualPhase):
+                assert rows.size == 21
+                np.testing.assert_allclose(
+                    kin.load_ratio[rows], ph.load_ratio(kin.time_s[rows]), atol=1e-15
+                )
+            else:
+                assert rows.size == 0
+                continue
+            assert np.all(kin.stance_step[rows] == ph.step)
+            assert np.all(kin.phase[rows] == ph.kind)
+            ref = phase_kinematics(motion.surface, ph, kin.time_s[rows])
+            for got, expected in zip(
+                (kin.position, kin.velocity, kin.acceleration), ref, strict=True
+            ):
+                np.testing.assert_allclose(got[rows], expected, rtol=1e-12, atol=1e-11)
+
+
+def _check_grid_reference(motion):
+    """The check grid built phase by phase with phase_kinematics (singles first, then the dual
+    phases, in time order; stable): times, stance steps, accelerations."""
+    parts = []
+    singles = [p for p in motion.phases if isinstance(p, SinglePhase)]
+    duals = [p for p in motion.phases if isinstance(p, DualPhase)]
+    for ph in singles:
+        parts.append((ph, np.linspace(ph.start_time_s, ph.end_time_s, SINGLE_POINTS)))
+    for ph in duals:
+        parts.append((ph, ph.start_time_s + NODES[::2] * ph.motion.duration))
+    t = np.concatenate([times for _, times in parts])
+    steps = np.concatenate([np.full(times.size, ph.step) for ph, times in parts])
+    acc = np.concatenate([phase_kinematics(motion.surface, ph, times)[2] for ph, times in parts])
+    order = np.argsort(t, kind="stable")
+    return t[order], steps[order], acc[order]
+
+
+def test_the_check_grid_is_every_other_probe_point_in_time_order(rough_motion):
+    """The check grid: 5 points per single-support phase, the 11 odd nodes of each dual phase
+    (both ends), in time order, as phase-by-phase evaluation gives them; the screen's rows are
+    the cone rows at the probe grid."""
+    for motion in _motions(rough_motion):
+        probe = probe_grid(motion)
+        kin = check_kinematics(motion, probe)
+        t, steps, acc = _check_grid_reference(motion)
+        np.testing.assert_allclose(kin.time_s, t, rtol=1e-15, atol=1e-14)
+        np.testing.assert_array_equal(kin.stance_step, steps)
+        np.testing.assert_allclose(kin.acceleration, acc, rtol=1e-12, atol=1e-11)
+        again = check_kinematics(motion)  # evaluating its own probe grid: the same
+        np.testing.assert_array_equal(again.acceleration, kin.acceleration)
+        screen = screen_rows(motion, probe)
+        direct = cone_rows(
+            motion,
+            probe.kinematics.time_s,
+            probe.kinematics.acceleration,
+            probe.kinematics.load_ratio,
+            phase=probe.phase,
+            step=probe.kinematics.stance_step,
+        )
+        np.testing.assert_array_equal(screen.margin_n, direct.margin_n)
+
+
+def _separate_extremes(load, points, values):
+    """The reference: refine the least and (with −load) the largest on their own."""
+    out = []
+    for sign in (1.0, -1.0):
+
+        def signed(at, sel, sign=sign):
+            return sign * load(at, sel)[0]
+
+        at, _ = vertical_load._refine_rows(signed, points, sign * values)
+        fresh = sign * load(at)[0]
+        best = int(np.argmin(fresh))
+        out.append((best, float(at[best]), float(sign * fresh[best])))
+    return out
+
+
+def test_stacked_load_extremes_equal_separate_refinements(rough_motion, monkeypatch):
+    """_extremes (least and largest refined in one stacked pass) picks the same rows, points and
+    loads as refining each separately (the former code path), for the single- and the
+    dual-support blend families."""
+    calls = []
+    real = vertical_load._extremes
+
+    def both(load, points, values):
+        found = real(load, points, values)
+        calls.append(
+            ([(e.row, e.at, e.load) for e in found], _separate_extremes(load, points, values))
+        )
+        return found
+
+    monkeypatch.setattr(vertical_load, "_extremes", both)
+    assert len(vertical_load._blend_extremes(rough_motion)) == 2
+    assert len(calls) == 2
+    for stacked, separate in calls:
+        for (row, at, value), (row_ref, at_ref, value_ref) in zip(stacked, separate, strict=True):
+            assert row == row_ref
+            assert at == pytest.approx(at_ref, rel=1e-13, abs=1e-13)
+            assert value == pytest.approx(value_ref, rel=1e-12)
+
+
+def test_no_dense_sample_beats_the_refined_load_extremes(rough_motion):
+    """Sampling the whole plan at 20 kHz (phase by phase, as trajectory sampling does) finds no
+    load below the reported least or above the reported largest (beyond 1e-9), and the refined
+    ones are within 1e-4 of the sampled ones (the load jumps at a blend's edges, which the
+    samples straddle)."""
+    motion = rough_motion
+    kin = check_kinematics(motion)
+    summary = vertical_load.check_vertical_load(motion, kin, min_load=0.0, max_load=10.0)
+    t = np.linspace(0.0, motion.duration_s, int(motion.duration_s * 20000))
+    dense = kinematics_at(motion.surface, motion.phases, t)
+    load = 1.0 + dense.acceleration[:, 2] / motion.gravity
+    assert summary.min_load <= load.min() + 1e-9
+    assert summary.max_load >= load.max() - 1e-9
+    assert summary.min_load == pytest.approx(load.min(), abs=1e-4)
+    assert summary.max_load == pytest.approx(load.max(), abs=1e-4)
