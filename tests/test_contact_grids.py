@@ -163,3 +163,29 @@ def test_no_dense_sample_beats_the_refined_load_extremes(rough_motion):
     assert summary.max_load >= load.max() - 1e-9
     assert summary.min_load == pytest.approx(load.min(), abs=1e-4)
     assert summary.max_load == pytest.approx(load.max(), abs=1e-4)
+
+
+def test_the_stance_tables_blend_windows_equal_the_scalar_queries(rough_motion):
+    """The blend rows' window ends, found for all rows in one array pass, are what the
+    pieces' scalar queries give (BlendPiece.x_at by Newton's method, transfer_from_start), and
+    each row's b carries its start state: Φ(x_lo)·b = (e₀, ė₀) of the phase's own lateral
+    evaluation."""
+    for motion in _motions(rough_motion):
+        table = motion.stance_table
+        if table is None or table.blends is None:
+            continue
+        blends = table.blends
+        for k, (ph, _, piece) in enumerate(blends.pieces):
+            rows = np.flatnonzero(blends.piece == k)
+            assert rows.size and np.all(np.diff(rows) == 1)
+            i = rows[0]
+            t_lo = blends.start_time[i]
+            x_lo, x_hi = blends.x_range[i]
+            assert x_lo == pytest.approx(piece.x_at(t_lo - ph.apex_time_s), rel=1e-14, abs=1e-14)
+            phi = np.array(piece.transfer_from_start(x_lo))
+            e, ve = phi.reshape(2, 2) @ blends.lateral[i]
+            y, vy, _ = ph.lateral(np.array([t_lo]))
+            assert e + blends.foot_y[i] == pytest.approx(y[0], abs=1e-12)
+            assert ve == pytest.approx(vy[0], abs=1e-12)
+            t_hi = min(piece.time_end, ph.end_time_s - ph.apex_time_s)  # the window's end
+            assert x_hi == pytest.approx(piece.x_at(t_hi), rel=1e-14, abs=1e-14)

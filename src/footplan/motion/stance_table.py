@@ -109,25 +109,27 @@ class StanceTable:
 
 def stance_table(phases: Sequence[Phase], surface: ComSurface) -> StanceTable | None:
     """The table of the single-support phases on ``surface``, or ``None`` unless all use
-    exact curves."""
-    rows: list[tuple[float, ...]] = []
-    blend_pieces: list[tuple[SinglePhase, ExactCurve, BlendPiece]] = []
-    panels: list[_Panel] = []
-    phase_last: list[int] = []
-    last_panel: list[int] = []
+    exact curves. The blend rows' panels are found for all blend rows at once
+    (:func:`_blend_windows`); only the lateral state runs row by row."""
+    spans: list[list[_Span]] = []
     for ph in phases:
         if not isinstance(ph, SinglePhase):
             continue
-        stance = ph.stance
-        if not isinstance(stance, ExactCurve):
+        if not isinstance(ph.stance, ExactCurve):
             return None
-        e, ve, tau0 = ph.lateral_start
-        tau_end = ph.end_time_s - ph.apex_time_s
-        for p in stance.pieces:
-            if p.time_end <= tau0 and p is not stance.pieces[-1]:
-                continue
-            lo = max(p.time_start, tau0)
-            hi = min(p.time_end, tau_end)
+        spans.append(_phase_spans(ph, ph.stance))
+    blend_spans = [s for phase in spans for s in phase if isinstance(s.piece, BlendPiece)]
+    windows = _blend_windows(blend_spans, surface) if blend_spans else None
+    rows: list[tuple[float, ...]] = []
+    lateral: list[tuple[float, float]] = []  # each blend row's b
+    phase_last: list[int] = []
+    last_panel: list[int] = []
+    nan = float("nan")
+    k = 0  # the blend rows so far
+    for phase in spans:
+        e, ve, _ = phase[0].phase.lateral_start
+        for span in phase:
+            ph, stance, p, lo, hi = span.phase, span.stance, span.piece, span.lo, span.hi
             if isinstance(p, CurvePiece):
                 d, v = propagate(
                     p.omega, p.x_start - stance.foot_x, p.velocity_start, lo - p.time_start
@@ -136,27 +138,16 @@ def stance_table(phases: Sequence[Phase], surface: ComSurface) -> StanceTable | 
                 last_panel.append(0)
                 if hi > lo:
                     e, ve = propagate(p.omega, e, ve, hi - lo)
-            else:
-                nan = float("nan")
-                rows.append((ph.apex_time_s + lo, nan, nan, nan, nan, nan, stance.foot_x, nan))
-                window = (ph.apex_time_s + lo, ph.apex_time_s + hi)
-                seg = surface.segment(p.segment)
-                e, ve = _blend_rows(
-                    panels,
-                    p,
-                    window,
-                    shift=ph.apex_time_s,
-                    lateral=(e, ve),
-                    foot=(stance.foot_x, ph.foot_y, stance.foot_z),
-                    extra=(
-                        (seg.x_start, seg.slope, seg.intercept, seg.curvature),
-                        len(blend_pieces),
-                    ),
-                )
-                blend_pieces.append((ph, stance, p))
-                last_panel.append(len(panels) - 1)
-            if p.time_end >= tau_end:
-                break
+                continue
+            assert windows is not None
+            rows.append((ph.apex_time_s + lo, nan, nan, nan, nan, nan, stance.foot_x, nan))
+            (a11, a12, a21, a22), (f11, f12, f21, f22) = windows.transfers[k]
+            det = a11 * a22 - a12 * a21
+            b = ((a22 * e - a12 * ve) / det, (a11 * ve - a21 * e) / det)
+            lateral.append(b)
+            e, ve = f11 * b[0] + f12 * b[1], f21 * b[0] + f22 * b[1]
+            last_panel.append(windows.last_panel[k])
+            k += 1
         phase_last.append(len(rows) - 1)
     if not rows:
         return None
@@ -172,76 +163,139 @@ def stance_table(phases: Sequence[Phase], surface: ComSurface) -> StanceTable | 
         foot_y=cols[7],
         phase_last_row=np.array(phase_last, dtype=np.intp),
         last_panel=np.array(last_panel, dtype=np.intp),
-        blends=_stack(panels, tuple(blend_pieces)) if panels else None,
+        blends=None if windows is None else windows.panels(lateral),
     )
 
 
 @dataclass(frozen=True)
-class _Panel:
-    start_time: float
-    x: FloatArray
-    time: FloatArray
-    phi: FloatArray
-    params: FloatArray
-    lateral: tuple[float, float]
-    foot: tuple[float, float, float]
-    x_range: tuple[float, float]
-    geometry: tuple[float, float, float, float]
-    piece: int
+class _Span:
+    """The part [lo, hi] (times relative to the apex) of one piece of a phase's stance curve
+    that the phase spans."""
+
+    phase: SinglePhase
+    stance: ExactCurve
+    piece: CurvePiece | BlendPiece
+    lo: float
+    hi: float
 
 
-def _blend_rows(
-    panels: list[_Panel],
-    p: BlendPiece,
-    window: tuple[float, float],
-    *,
-    shift: float,
-    lateral: tuple[float, float],
-    foot: tuple[float, float, float],
-    extra: tuple[tuple[float, float, float, float], int],
-) -> tuple[float, float]:
-    """Append the panels of blend piece ``p`` that the absolute time ``window`` spans (the
-    curve's time + ``shift`` is absolute); return the lateral state at the window's end.
-    ``foot`` is (x, y, z), ``extra`` the piece's surface geometry and its index."""
-    t_lo, t_hi = window
-    prof = p.profile
-    times = prof.time + (shift + p.time_shift)
-    x_lo, x_hi = p.x_at(t_lo - shift), p.x_at(t_hi - shift)
-    a11, a12, a21, a22 = p.transfer_from_start(x_lo)
-    det = a11 * a22 - a12 * a21
-    e, ve = lateral
-    b = ((a22 * e - a12 * ve) / det, (a11 * ve - a21 * e) / det)
-    keep = np.flatnonzero((times[:, -1] > t_lo) & (times[:, 0] < t_hi))
-    if not keep.size:  # an empty window: the panel holding its time
-        keep = np.array([int(np.clip(np.searchsorted(times[:, 0], t_lo) - 1, 0, None))])
-    phi = prof.transfer_nodes.reshape(-1, ORDER + 1, 4)
-    params = prof.dynamics.row
-    geometry, index = extra
-    for i in keep.tolist():
-        start = max(float(times[i, 0]), t_lo)
-        panel = _Panel(
-            start, prof.x[i], times[i], phi[i], params, b, foot, (x_lo, x_hi), geometry, index
+def _phase_spans(ph: SinglePhase, stance: ExactCurve) -> list[_Span]:
+    """The pieces of ``stance`` that single-support phase ``ph`` spans, in time order (the
+    last piece at least)."""
+    _, _, tau0 = ph.lateral_start
+    tau_end = ph.end_time_s - ph.apex_time_s
+    spans = []
+    for p in stance.pieces:
+        if p.time_end <= tau0 and p is not stance.pieces[-1]:
+            continue
+        spans.append(_Span(ph, stance, p, max(p.time_start, tau0), min(p.time_end, tau_end)))
+        if p.time_end >= tau_end:
+            break
+    return spans
+
+
+@dataclass(frozen=True)
+class _BlendWindows:
+    """The blend rows' panels before the lateral pass: per row (in order) the lateral
+    transfers Φ (row-major) from its profile's x_low to both ends of its window and the index
+    of its last panel; ``columns`` the panels' arrays but ``lateral``, ``owner`` each panel's
+    row."""
+
+    transfers: list[tuple[tuple[float, ...], tuple[float, ...]]]
+    last_panel: list[int]
+    columns: dict[str, FloatArray]
+    owner: NDArray[np.intp]
+    pieces: tuple[tuple[SinglePhase, ExactCurve, BlendPiece], ...]
+
+    def panels(self, lateral: list[tuple[float, float]]) -> BlendPanels:
+        """The panels, each with its row's b = Φ(x_lo)⁻¹ (e₀, ė₀) from ``lateral``."""
+        c = self.columns
+        return BlendPanels(
+            start_time=c["start_time"],
+            x=c["x"],
+            time=c["time"],
+            phi=c["phi"],
+            params=c["params"],
+            lateral=np.array(lateral)[self.owner],
+            foot_x=c["foot_x"],
+            foot_y=c["foot_y"],
+            x_range=c["x_range"],
+            geometry=c["geometry"],
+            foot_z=c["foot_z"],
+            piece=self.owner,
+            pieces=self.pieces,
         )
-        panels.append(panel)
-    f11, f12, f21, f22 = p.transfer_from_start(x_hi)
-    return f11 * b[0] + f12 * b[1], f21 * b[0] + f22 * b[1]
 
 
-def _stack(
-    panels: Sequence[_Panel], pieces: tuple[tuple[SinglePhase, ExactCurve, BlendPiece], ...]
-) -> BlendPanels:
-    return BlendPanels(
-        start_time=np.array([q.start_time for q in panels]),
-        x=np.array([q.x for q in panels]),
-        time=np.array([q.time for q in panels]),
-        phi=np.array([q.phi for q in panels]),
-        params=np.array([q.params for q in panels]).T.copy(),
-        lateral=np.array([q.lateral for q in panels]),
-        foot_x=np.array([q.foot[0] for q in panels]),
-        foot_y=np.array([q.foot[1] for q in panels]),
-        x_range=np.array([q.x_range for q in panels]),
-        geometry=np.array([q.geometry for q in panels]).T.copy(),
-        foot_z=np.array([q.foot[2] for q in panels]),
-        piece=np.array([q.piece for q in panels], dtype=np.intp),
+def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows:
+    """The panels of the blend rows ``spans`` in a few array passes (``docs/method.md`` §10):
+    a row keeps the panels of its profile whose times overlap its window [t_lo, t_hi]
+    (absolute; the panel holding t_lo if none does); x at both ends of the window by Newton's
+    method on the t(x) of the panel holding each end's time, Φ interpolated there
+    (:func:`~footplan.dynamics.blend_profile.panel_kinematics`: what ``BlendPiece.x_at`` and
+    ``transfer_from_start`` give one at a time)."""
+    pieces = tuple((s.phase, s.stance, s.piece) for s in spans if isinstance(s.piece, BlendPiece))
+    profiles = [p.profile for _, _, p in pieces]
+    rows = len(pieces)
+    count = np.array([prof.x.shape[0] for prof in profiles])
+    owner = np.repeat(np.arange(rows), count)
+    first = np.cumsum(count) - count  # each row's first panel
+    apex = np.array([s.phase.apex_time_s for s in spans])
+    window = np.column_stack((apex + [s.lo for s in spans], apex + [s.hi for s in spans]))
+    shift = np.array([ph.apex_time_s + p.time_shift for ph, _, p in pieces])
+    x_nodes = np.concatenate([prof.x for prof in profiles])
+    profile_time = np.concatenate([prof.time for prof in profiles])
+    phi = np.concatenate([prof.transfer_nodes for prof in profiles]).reshape(-1, ORDER + 1, 4)
+    params = np.array([prof.dynamics for prof in profiles]).T  # (6, rows)
+    times = profile_time + shift[owner][:, None]
+    overlap = (times[:, -1] > window[owner, 0]) & (times[:, 0] < window[owner, 1])
+    kept = np.bincount(owner[overlap], minlength=rows)
+    if np.any(kept == 0):  # an empty window: the panel holding its time
+        empty = np.flatnonzero(kept == 0)
+        below = np.bincount(owner, weights=times[:, 0] < window[owner, 0], minlength=rows)
+        overlap[first[empty] + np.maximum(below[empty].astype(np.intp) - 1, 0)] = True
+    keep = np.flatnonzero(overlap)
+    # both ends of each window in its profile's own time, as BlendPiece.x_at takes them
+    start = np.array([p.time_start - p.profile_offset for _, _, p in pieces])
+    query = (window - apex[:, None]) - start[:, None]
+    held = [
+        np.bincount(owner, weights=profile_time[:, 0] <= query[owner, j], minlength=rows)
+        for j in (0, 1)
+    ]
+    panel = np.column_stack(
+        [first + np.clip(h.astype(np.intp) - 1, 0, count - 1) for h in held]
+    ).ravel()
+    ends = np.repeat(np.arange(rows), 2)
+    x, _, _, _, transfer = panel_kinematics(
+        x_nodes[panel], profile_time[panel], params[:, ends], query.ravel(), phi=phi[panel]
+    )
+    x_range = x.reshape(rows, 2)
+    found = transfer.reshape(rows, 2, 4).tolist()
+    feet = np.array([(st.foot_x, ph.foot_y, st.foot_z) for ph, st, _ in pieces])
+    geometry = np.array(
+        [
+            (seg.x_start, seg.slope, seg.intercept, seg.curvature)
+            for seg in (surface.segment(p.segment) for _, _, p in pieces)
+        ]
+    ).T
+    mine = owner[keep]
+    columns = {
+        "start_time": np.maximum(times[keep, 0], window[mine, 0]),
+        "x": x_nodes[keep],
+        "time": times[keep],
+        "phi": phi[keep],
+        "params": params[:, mine],
+        "foot_x": feet[mine, 0],
+        "foot_y": feet[mine, 1],
+        "x_range": x_range[mine],
+        "geometry": geometry[:, mine],
+        "foot_z": feet[mine, 2],
+    }
+    last = (np.cumsum(np.bincount(mine, minlength=rows)) - 1).tolist()
+    return _BlendWindows(
+        transfers=[(tuple(a), tuple(b)) for a, b in found],
+        last_panel=last,
+        columns=columns,
+        owner=mine,
         pieces=pieces,
     )
