@@ -151,35 +151,45 @@ def _dual_blends(
     """The load over dual-support blend pieces as a function of time (their collocation
     solutions): at their nodes inside each piece, the extremes refined by parabolic steps."""
     bases = [b for _, b, _, _ in pieces]
-    start = np.array([b.time_start for b in bases])
-    span = np.array([b.span for b in bases])
     lo = np.array([p[2] for p in pieces])
     hi = np.array([p[3] for p in pieces])
     xv = np.array([b.sagittal_nodes for b in bases])  # (n, 2, M+1)
-    geometry = np.array(
+    # per piece, one column: its grid, its segment's geometry, the feet (x, z), T and g
+    columns = np.array(
         [
-            (b.segment.x_start, b.segment.slope, b.segment.intercept, b.segment.curvature)
-            for b in bases
+            (
+                b.time_start,
+                b.span,
+                b.segment.x_start,
+                b.segment.slope,
+                b.segment.intercept,
+                b.segment.curvature,
+                ph.motion.trailing[0],
+                ph.motion.leading[0],
+                ph.motion.trailing[2],
+                ph.motion.leading[2],
+                ph.motion.duration,
+                b.gravity,
+            )
+            for ph, b, _, _ in pieces
         ]
     ).T
-    motions = [ph.motion for ph, _, _, _ in pieces]
-    feet = np.array([(m.trailing[0], m.leading[0], m.trailing[2], m.leading[2]) for m in motions]).T
-    duration = np.array([m.duration for m in motions])
-    g = np.array([b.gravity for b in bases])
+    start, span = columns[0], columns[1]
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
 
     def load(t: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
-        w = interpolation_matrix(grid, (t - start[sel]) / span[sel])
-        x = np.einsum("nj,nj->n", w, xv[sel, 0])
-        v = np.einsum("nj,nj->n", w, xv[sel, 1])
-        x0, slope, intercept, c = geometry[:, sel]
-        s = load_ratio(t / duration[sel])
-        x_q = feet[0, sel] + s * (feet[1, sel] - feet[0, sel])
-        z_q = feet[2, sel] + s * (feet[3, sel] - feet[2, sel])
+        t_0, t_span, x0, slope, intercept, c, x_t, x_l, z_t, z_l, duration, g = columns[:, sel]
+        w = interpolation_matrix(grid, (t - t_0) / t_span)
+        nodes = xv[sel]
+        x = np.einsum("nj,nj->n", w, nodes[:, 0])
+        v = np.einsum("nj,nj->n", w, nodes[:, 1])
+        s = load_ratio(t / duration)
+        x_q = x_t + s * (x_l - x_t)
+        z_q = z_t + s * (z_l - z_t)
         h = intercept + slope * x + 0.5 * c * (x - x0) ** 2
         height = h - z_q - (slope + c * (x - x0)) * (x - x_q)
         u = v * v
-        return (g[sel] + c * u) / height * (h - z_q) / g[sel], u, (h - z_q) / height
+        return (g + c * u) / height * (h - z_q) / g, u, (h - z_q) / height
 
     ts = np.clip(start[:, None] + span[:, None] * grid.nodes, lo[:, None], hi[:, None])
     values = load(ts.ravel(), np.repeat(np.arange(len(bases)), grid.nodes.size))[0].reshape(
