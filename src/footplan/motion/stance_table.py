@@ -15,7 +15,7 @@ what its motion needs — so that any set of times is evaluated in a few array p
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -198,33 +198,16 @@ def _phase_spans(ph: SinglePhase, stance: ExactCurve) -> list[_Span]:
 class _BlendWindows:
     """The blend rows' panels before the lateral pass: per row (in order) the lateral
     transfers Φ (row-major) from its profile's x_low to both ends of its window and the index
-    of its last panel; ``columns`` the panels' arrays but ``lateral``, ``owner`` each panel's
-    row."""
+    of its last panel; ``table`` the panels with b still 0, ``owner`` each panel's row."""
 
     transfers: list[tuple[tuple[float, ...], tuple[float, ...]]]
     last_panel: list[int]
-    columns: dict[str, FloatArray]
+    table: BlendPanels
     owner: NDArray[np.intp]
-    pieces: tuple[tuple[SinglePhase, ExactCurve, BlendPiece], ...]
 
     def panels(self, lateral: list[tuple[float, float]]) -> BlendPanels:
         """The panels, each with its row's b = Φ(x_lo)⁻¹ (e₀, ė₀) from ``lateral``."""
-        c = self.columns
-        return BlendPanels(
-            start_time=c["start_time"],
-            x=c["x"],
-            time=c["time"],
-            phi=c["phi"],
-            params=c["params"],
-            lateral=np.array(lateral)[self.owner],
-            foot_x=c["foot_x"],
-            foot_y=c["foot_y"],
-            x_range=c["x_range"],
-            geometry=c["geometry"],
-            foot_z=c["foot_z"],
-            piece=self.owner,
-            pieces=self.pieces,
-        )
+        return replace(self.table, lateral=np.array(lateral)[self.owner])
 
 
 def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows:
@@ -279,23 +262,21 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
         ]
     ).T
     mine = owner[keep]
-    columns = {
-        "start_time": np.maximum(times[keep, 0], window[mine, 0]),
-        "x": x_nodes[keep],
-        "time": times[keep],
-        "phi": phi[keep],
-        "params": params[:, mine],
-        "foot_x": feet[mine, 0],
-        "foot_y": feet[mine, 1],
-        "x_range": x_range[mine],
-        "geometry": geometry[:, mine],
-        "foot_z": feet[mine, 2],
-    }
-    last = (np.cumsum(np.bincount(mine, minlength=rows)) - 1).tolist()
-    return _BlendWindows(
-        transfers=[(tuple(a), tuple(b)) for a, b in found],
-        last_panel=last,
-        columns=columns,
-        owner=mine,
+    table = BlendPanels(
+        start_time=np.maximum(times[keep, 0], window[mine, 0]),
+        x=x_nodes[keep],
+        time=times[keep],
+        phi=phi[keep],
+        params=params[:, mine],
+        lateral=np.zeros((keep.size, 2)),
+        foot_x=feet[mine, 0],
+        foot_y=feet[mine, 1],
+        x_range=x_range[mine],
+        geometry=geometry[:, mine],
+        foot_z=feet[mine, 2],
+        piece=mine,
         pieces=pieces,
     )
+    last = (np.cumsum(np.bincount(mine, minlength=rows)) - 1).tolist()
+    transfers = [(tuple(a), tuple(b)) for a, b in found]
+    return _BlendWindows(transfers=transfers, last_panel=last, table=table, owner=mine)
