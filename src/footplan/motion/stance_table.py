@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.blend_profile import ORDER, panel_kinematics
-from footplan.dynamics.exact_curve import BlendPiece, CurvePiece, ExactCurve, propagate
+from footplan.dynamics.exact_curve import BlendPiece, CurvePiece, ExactCurve, Matrix2, propagate
 from footplan.dynamics.surface import ComSurface
 from footplan.motion.schedule import Phase, SinglePhase
 
@@ -200,7 +200,7 @@ class _BlendWindows:
     transfers Φ (row-major) from its profile's x_low to both ends of its window and the index
     of its last panel; ``table`` the panels with b still 0, ``owner`` each panel's row."""
 
-    transfers: list[tuple[tuple[float, ...], tuple[float, ...]]]
+    transfers: list[tuple[Matrix2, Matrix2]]
     last_panel: list[int]
     table: BlendPanels
     owner: NDArray[np.intp]
@@ -213,10 +213,10 @@ class _BlendWindows:
 def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows:
     """The panels of the blend rows ``spans`` in a few array passes (``docs/method.md`` §10):
     a row keeps the panels of its profile whose times overlap its window [t_lo, t_hi]
-    (absolute; the panel holding t_lo if none does); x at both ends of the window by Newton's
-    method on the t(x) of the panel holding each end's time, Φ interpolated there
-    (:func:`~footplan.dynamics.blend_profile.panel_kinematics`: what ``BlendPiece.x_at`` and
-    ``transfer_from_start`` give one at a time)."""
+    (absolute; the panel holding t_lo if none does). x at both ends of the window comes from
+    ``BlendPiece.x_at`` at the curve's own time (the piece's end exactly when the window ends
+    there, Newton's method only where a phase starts or ends inside the piece) and Φ there
+    from ``transfer_from_start`` (remembered by the profile)."""
     pieces = tuple((s.phase, s.stance, s.piece) for s in spans if isinstance(s.piece, BlendPiece))
     profiles = [p.profile for _, _, p in pieces]
     rows = len(pieces)
@@ -238,22 +238,14 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
         below = np.bincount(owner, weights=times[:, 0] < window[owner, 0], minlength=rows)
         overlap[first[empty] + np.maximum(below[empty].astype(np.intp) - 1, 0)] = True
     keep = np.flatnonzero(overlap)
-    # both ends of each window in its profile's own time, as BlendPiece.x_at takes them
-    start = np.array([p.time_start - p.profile_offset for _, _, p in pieces])
-    query = (window - apex[:, None]) - start[:, None]
-    held = [
-        np.bincount(owner, weights=profile_time[:, 0] <= query[owner, j], minlength=rows)
-        for j in (0, 1)
+    # x at both ends of each window (the piece's own end exactly where the window ends there,
+    # as it does unless a phase starts or ends inside the piece) and Φ there, memoised
+    ends = [(p.x_at(sp.lo), p.x_at(sp.hi)) for sp, (_, _, p) in zip(spans, pieces, strict=True)]
+    transfers = [
+        (p.transfer_from_start(lo), p.transfer_from_start(hi))
+        for (lo, hi), (_, _, p) in zip(ends, pieces, strict=True)
     ]
-    panel = np.column_stack(
-        [first + np.clip(h.astype(np.intp) - 1, 0, count - 1) for h in held]
-    ).ravel()
-    ends = np.repeat(np.arange(rows), 2)
-    x, _, _, _, transfer = panel_kinematics(
-        x_nodes[panel], profile_time[panel], params[:, ends], query.ravel(), phi=phi[panel]
-    )
-    x_range = x.reshape(rows, 2)
-    found = transfer.reshape(rows, 2, 4).tolist()
+    x_range = np.array(ends)
     feet = np.array([(st.foot_x, ph.foot_y, st.foot_z) for ph, st, _ in pieces])
     geometry = np.array(
         [
@@ -278,5 +270,4 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
         pieces=pieces,
     )
     last = (np.cumsum(np.bincount(mine, minlength=rows)) - 1).tolist()
-    transfers = [(tuple(a), tuple(b)) for a, b in found]
     return _BlendWindows(transfers=transfers, last_panel=last, table=table, owner=mine)
