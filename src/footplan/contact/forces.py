@@ -79,6 +79,13 @@ def split_dual(
 
         def rows(a: FloatArray | float, width: int) -> FloatArray:
             shape = (n, width) if width else (n,)
+            if (
+                isinstance(a, np.ndarray)
+                and a.shape == shape
+                and a.dtype == np.float64
+                and a.flags.c_contiguous
+            ):
+                return a  # already the kernel's layout (most calls): no broadcast, no copy
             return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape))
 
         out = (np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n))
