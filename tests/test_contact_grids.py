@@ -19,7 +19,7 @@ from footplan.contact.check_grid import (
 from footplan.contact.cone_search import cone_rows, screen_rows
 from footplan.dynamics.pivot_bases import NODES
 from footplan.motion.kinematics import kinematics_at, phase_kinematics
-from footplan.motion.schedule import DualPhase, SinglePhase
+from footplan.motion.schedule import BlendPhase, DualPhase, SinglePhase
 from footplan.scenario.generators import rough_blocks
 
 from .scenarios import blended_scenario
@@ -36,6 +36,10 @@ def _motions(rough_motion):
     yield footplan.plan(blended_scenario(5, steps=4, dual=True)).motion
     yield footplan.plan(blended_scenario(8, steps=4, dual=False)).motion
     yield footplan.plan(blended_scenario(8, steps=4), method="paper", time_step=1e-3).motion
+    quintic = footplan.scenario_from_dict(
+        dict(rough_blocks(6, 7), dual_support={"model": "quintic"})
+    )
+    yield footplan.plan(quintic).motion
 
 
 def test_the_probe_grid_is_what_each_phase_evaluates(rough_motion):
@@ -69,14 +73,18 @@ def test_the_probe_grid_is_what_each_phase_evaluates(rough_motion):
 
 def _check_grid_reference(motion):
     """The check grid built phase by phase with phase_kinematics (singles first, then the dual
-    phases, in time order; stable): times, stance steps, accelerations."""
+    phases, then the quintic blends, in time order; stable): times, stance steps,
+    accelerations."""
     parts = []
     singles = [p for p in motion.phases if isinstance(p, SinglePhase)]
     duals = [p for p in motion.phases if isinstance(p, DualPhase)]
+    blends = [p for p in motion.phases if isinstance(p, BlendPhase)]
     for ph in singles:
         parts.append((ph, np.linspace(ph.start_time_s, ph.end_time_s, SINGLE_POINTS)))
     for ph in duals:
         parts.append((ph, ph.start_time_s + NODES[::2] * ph.motion.duration))
+    for ph in blends:
+        parts.append((ph, np.linspace(ph.start_time_s, ph.end_time_s, 33)))
     t = np.concatenate([times for _, times in parts])
     steps = np.concatenate([np.full(times.size, ph.step) for ph, times in parts])
     acc = np.concatenate([phase_kinematics(motion.surface, ph, times)[2] for ph, times in parts])
