@@ -109,6 +109,9 @@ class PhaseMap:
     jacobian: FloatArray
     pieces: list[list[Piece]]
     node_states: FloatArray  # (n, 3, M+1): x, ẋ and λ at the Chebyshev nodes (if recorded)
+    # (n, 8, M+1): the lateral solutions' values and rates at the nodes, from the piece holding
+    # each (recorded by the compiled loop; None: computed when needed, DualPhaseMotion)
+    node_bases: FloatArray | None = None
 
 
 def phase_map(
@@ -615,6 +618,7 @@ def dual_motions(
                 for p in raw
             ),
             node_sagittal=(x[j], vx[j], ax[j], lam[j]),
+            node_lateral=None if result.node_bases is None else result.node_bases[j],
         )
         for j, (c, raw) in enumerate(zip(caches, result.pieces, strict=True))
     ]
@@ -637,12 +641,14 @@ def _phase_map_compiled(
     p = bank.rows.shape[1] if record else 1  # pieces: at most one per segment
     times, seg = np.empty((n, p, 2)), np.empty((n, p), dtype=np.int64)
     coef, bound = np.empty((n, p, 4)), np.empty((n, p, 16))
-    blend_xv, blend_sens, blend_lam = (
+    blend_xv, blend_sens, blend_lam, blend_lateral = (
         np.empty((n, p, 3, m)),
         np.empty((n, p, 4, m)),
         np.empty((n, p, m)),
+        np.empty((n, p, 8, m)),
     )
     nodes = np.full((n, 3, _NODES.size), np.nan)
+    node_bases = np.empty((n, 8, _NODES.size))
     todo = np.arange(n)
     while True:
         kernel(
@@ -681,6 +687,8 @@ def _phase_map_compiled(
             blend_xv,
             blend_sens,
             blend_lam,
+            blend_lateral,
+            node_bases,
         )
         todo = todo[status[todo] >= 0]
         if not todo.size:
@@ -688,31 +696,31 @@ def _phase_map_compiled(
         for j in todo.tolist():
             bank.caches[j].get(int(status[j]))  # solves it, or raises PendulumHeightError
         bank.refresh()
-    pieces: list[list[Piece]] = [[] for _ in range(n)]
-    if record:
-        pieces = _compiled_pieces(
-            bank, count, (times, seg, coef, bound), (blend_xv, blend_sens, blend_lam)
-        )
-    return PhaseMap(x_end, v_end, jac, pieces, nodes)
+    if not record:
+        return PhaseMap(x_end, v_end, jac, [[] for _ in range(n)], nodes)
+    pieces = _compiled_pieces(
+        bank, count, (times, seg, coef, bound), (blend_xv, blend_sens, blend_lam, blend_lateral)
+    )
+    return PhaseMap(x_end, v_end, jac, pieces, nodes, node_bases)
 
 
 def _compiled_pieces(
     bank: BasisBank,
     count: NDArray[np.int64],
     recorded: tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray],
-    blends: tuple[FloatArray, FloatArray, FloatArray],
+    blends: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
 ) -> list[list[Piece]]:
-    """The pieces the compiled loop recorded: blend pieces wrapped as :class:`BlendBasis`
-    (lateral solutions solved together), and the boundaries after a blend completed with its
-    lateral solutions at the crossing."""
+    """The pieces the compiled loop recorded, blend pieces wrapped as :class:`BlendBasis` with
+    the lateral solutions the loop solved (as :func:`fill_lateral` does), and the boundaries
+    (after a blend: its lateral solutions where the CoM left it, also from the loop)."""
     times, seg, coef, bound = recorded
-    blend_xv, blend_sens, blend_lam = blends
-    surface = bank.caches[0].surface
     k = int(count.max())
-    ts, ss = times[:, :k].tolist(), seg[:, :k].tolist()
-    cs = coef[:, :k].tolist()
+    # compact copies: the pieces keep views of these, not of the loop's (n, segments, …) arrays
+    blend_xv, blend_sens, blend_lam, blend_lateral = (a[:, :k].copy() for a in blends)
+    blend_lateral.setflags(write=False)
+    surface = bank.caches[0].surface
+    ts, ss, cs, bs = (a[:, :k].tolist() for a in (times, seg, coef, bound))
     out: list[list[Piece]] = []
-    wrapped: list[BlendBasis] = []
     for j, c in enumerate(count.tolist()):
         cache = bank.caches[j]
         row: list[Piece] = []
@@ -726,44 +734,15 @@ def _compiled_pieces(
                     gravity=cache.gravity,
                     time_start=float(blend_xv[j, i, 2, 0]),
                     time_end=float(blend_xv[j, i, 2, 1]),
-                    sagittal_nodes=blend_xv[j, i, :2].copy(),
-                    sensitivity=blend_sens[j, i].reshape(2, 2, -1).copy(),
-                    lam_nodes=blend_lam[j, i].copy(),
+                    sagittal_nodes=blend_xv[j, i, :2],
+                    sensitivity=blend_sens[j, i].reshape(2, 2, -1),
+                    lam_nodes=blend_lam[j, i],
+                    lateral={"stacked": blend_lateral[j, i]},
                 )
-                wrapped.append(basis)
-            row.append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), None, basis))
+            edge: Boundary | None = None
+            if i:
+                b = bs[j][i]
+                edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
+            row.append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge, basis))
         out.append(row)
-    fill_lateral(wrapped)
-    left = [
-        (j, i)
-        for j, row in enumerate(out)
-        for i in range(1, len(row))
-        if row[i - 1].blend is not None
-    ]
-    at_exit = _lateral_at_exits([(out[j][i - 1].blend, out[j][i].time_from) for j, i in left])
-    exits = dict(zip(left, at_exit, strict=True))
-    for j, row in enumerate(out):
-        for i in range(1, len(row)):
-            b = bound[j, i].tolist()
-            if (j, i) in exits:  # the blend's lateral solutions where the CoM left it
-                b[0:8] = exits[j, i]
-            edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
-            row[i] = row[i]._replace(boundary=edge)
     return out
-
-
-def _lateral_at_exits(exits: Sequence[tuple[BlendBasis | None, float]]) -> list[list[float]]:
-    """The (values, rates) of each blend basis's lateral solutions at its time, as one row of
-    8: :meth:`BlendBasis.at`, with the interpolation weights of all of them computed at once."""
-    if not exits:
-        return []
-    bases = [b for b, _ in exits if b is not None]
-    assert len(bases) == len(exits)
-    start = np.array([b.time_start for b in bases])
-    span = np.array([b.span for b in bases])
-    t = np.array([t for _, t in exits])
-    weights = interpolation_matrix(_GRID, (t - start) / span)  # (m, M+1)
-    rows = []
-    for b, w in zip(bases, weights[:, None, :], strict=True):  # (the products of .at)
-        rows.append([*(w @ b.values.T)[0].tolist(), *(w @ b.rates.T)[0].tolist()])
-    return rows

@@ -93,6 +93,9 @@ class DualPhaseMotion:
     node_sagittal: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = field(
         default=None, compare=False, repr=False
     )
+    # the lateral solutions' values and rates (8, M+1) at the nodes, when the phase map already
+    # has them (else :attr:`_node_bases` computes them)
+    node_lateral: FloatArray | None = field(default=None, compare=False, repr=False)
     _node_cache: dict[tuple[float, ...], tuple[FloatArray, tuple[FloatArray, ...]]] = field(
         default_factory=dict, compare=False, repr=False
     )
@@ -197,6 +200,8 @@ class DualPhaseMotion:
     @cached_property
     def _node_bases(self) -> FloatArray:
         """(8, M+1): the solutions' values and rates at each node, from the piece holding it."""
+        if self.node_lateral is not None:
+            return self.node_lateral
         if len(self.pieces) == 1 and not self.pieces[0].on_blend:
             return self.pieces[0].basis.stacked
         pairs = zip(self.pieces, self._node_slices, strict=True)
@@ -317,7 +322,7 @@ def _prepare_node_bases(motions: Sequence[DualPhaseMotion]) -> None:
     products as :meth:`DualPhaseMotion._piece_nodes` then, piece by piece."""
     jobs: list[tuple[BlendBasis, FloatArray]] = []
     for motion in motions:
-        if "_node_bases" in motion.__dict__:
+        if "_node_bases" in motion.__dict__ or motion.node_lateral is not None:
             continue
         for piece, sl in zip(motion.pieces, motion._node_slices, strict=True):
             if isinstance(piece.basis, BlendBasis):
@@ -332,8 +337,10 @@ def _prepare_node_bases(motions: Sequence[DualPhaseMotion]) -> None:
         for (b, _), w in zip(jobs, np.split(weights, bounds[1:-1]), strict=True)
     )
     for motion in motions:
-        if "_node_bases" in motion.__dict__ or (
-            len(motion.pieces) == 1 and not motion.pieces[0].on_blend
+        if (
+            "_node_bases" in motion.__dict__
+            or motion.node_lateral is not None
+            or (len(motion.pieces) == 1 and not motion.pieces[0].on_blend)
         ):
             continue
         parts = [

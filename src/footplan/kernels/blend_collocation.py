@@ -260,3 +260,46 @@ def blend_crossing(
             break
         last = step
     return float(t)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def lateral_solutions(
+    lam: FloatArray,
+    t_start: float,
+    span: float,
+    duration: float,
+    diff: FloatArray,
+    diff2: FloatArray,
+    nodes: FloatArray,
+    out: FloatArray,
+) -> None:
+    """The lateral solutions h₁, h₂, p₁, p₂ of ÿ = λ(t)(y − (1 − s) y_k − s y_{k+1}) on a blend
+    piece's grid [t_start, t_start + span] (λ at its nodes; s the load ratio there), and their
+    rates, into ``out`` (8, M+1): what :func:`footplan.dynamics.blend_pivot.fill_lateral`
+    computes with :func:`footplan.dynamics.chebyshev.solve_linear_ivp_batch` — the same
+    collocation system (the ODE at the interior nodes in u = (t − t_start)/span, the initial
+    conditions in rows 0 and M) and the same LAPACK solve (numba's ``np.linalg.solve``: the
+    values agree bit for bit, which the lateral foot placement downstream is sensitive to)."""
+    n1 = nodes.size
+    t2 = span * span
+    a = diff2.copy()
+    for i in range(n1):
+        a[i, i] -= t2 * lam[i]
+    for j in range(n1):
+        a[0, j] = 0.0
+        a[n1 - 1, j] = diff[0, j]
+    a[0, 0] = 1.0
+    rhs = np.zeros((n1, 4))
+    rhs[0, 0] = 1.0
+    rhs[n1 - 1, 1] = span
+    for i in range(1, n1 - 1):
+        r = min(max((t_start + nodes[i] * span) / duration, 0.0), 1.0)
+        s = r * r * (3.0 - 2.0 * r)
+        rhs[i, 2] = t2 * (-lam[i] * (1.0 - s))
+        rhs[i, 3] = t2 * (-lam[i] * s)
+    values = np.ascontiguousarray(np.linalg.solve(a, rhs).T)  # (4, M+1)
+    rates = np.dot(values, np.ascontiguousarray(diff.T))
+    for col in range(4):
+        for i in range(n1):
+            out[col, i] = values[col, i]
+            out[4 + col, i] = rates[col, i] / span

@@ -20,7 +20,9 @@ blend_collocation`, as :mod:`footplan.dynamics.blend_pivot` does), from the stat
 entered the blend: the loop then carries the state and ∂state/∂(x₀, ẋ₀) instead of
 coefficients, finds where the CoM leaves the blend on the solution's interpolant, applies the
 saltation and goes on. When recording, each blend piece's solution (x, ẋ, sensitivity, λ at its
-own nodes, and its interval) is written out for the caller to wrap.
+own nodes, and its interval) is written out for the caller to wrap, with its lateral solutions
+(:func:`~footplan.kernels.blend_collocation.lateral_solutions`), their values where the CoM
+leaves the blend (the next piece's boundary) and at the phase's nodes it holds.
 
 """
 
@@ -30,7 +32,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from footplan.kernels.blend_collocation import OK, blend_crossing, collocate
+from footplan.kernels.blend_collocation import OK, blend_crossing, collocate, lateral_solutions
 from footplan.kernels.blend_collocation import interpolate as interpolate_into
 
 FloatArray = NDArray[np.float64]
@@ -88,6 +90,8 @@ def phase_map(
     blend_xv: FloatArray,
     blend_sens: FloatArray,
     blend_lam: FloatArray,
+    blend_lateral: FloatArray,
+    node_bases: FloatArray,
 ) -> None:
     """Phase maps of the transitions listed in ``todo``; see the module docstring.
 
@@ -99,7 +103,9 @@ def phase_map(
     lookahead, settled step, predicted errors of a collocation and of a crossing). Outputs
     are written in place: x_end, v_end (n,), jac_end (n, 4), status (n,) and, if ``record``,
     the pieces (count, (t_from, t_to), segment, coefficients — the entry state on a blend —,
-    boundary at t_from, and a blend's solution) and the (x, ẋ, λ) at the nodes.
+    boundary at t_from, and a blend's solution with its lateral solutions ``blend_lateral``
+    (n, P, 8, M+1)) and the (x, ẋ, λ) at the nodes, with the lateral solutions' values and
+    rates there (``node_bases`` (n, 8, M+1), from the piece holding each node).
     """
     m = nodes.size
     last = breakpoints_x.size - 2
@@ -192,6 +198,8 @@ def phase_map(
                 a10 = s10 * j00 + s11 * j10
                 a11 = s10 * j01 + s11 * j11
                 if record:
+                    lat = blend_lateral[j, count]
+                    lateral_solutions(lam_b, t_from, span, big_t, diff, diff2, nodes, lat)
                     for k in range(m):
                         tk = nodes[k] * big_t
                         if tk >= t_from and (finished or tk < t_to):
@@ -204,6 +212,18 @@ def phase_map(
                             node_states[j, 0, k] = xs
                             node_states[j, 1, k] = vs
                             node_states[j, 2, k] = ls
+                            for r in range(8):
+                                acc = 0.0
+                                for q in range(m):
+                                    acc += w[q] * lat[r, q]
+                                node_bases[j, r, k] = acc
+                    if not finished:  # the lateral solutions where the CoM leaves the blend
+                        interpolate_into(nodes, weights, (t_to - t_from) / span, w)
+                        for r in range(8):
+                            acc = 0.0
+                            for q in range(m):
+                                acc += w[q] * lat[r, q]
+                            piece_bound[j, count + 1, r] = acc
                     piece_time[j, count, 0] = t_from
                     piece_time[j, count, 1] = t_to
                     piece_seg[j, count] = seg
@@ -284,6 +304,8 @@ def phase_map(
                             node_states[j, 0, k] = node_x[k]
                             node_states[j, 1, k] = node_v[k]
                             node_states[j, 2, k] = lam_nodes[row, k]
+                            for r in range(8):
+                                node_bases[j, r, k] = stacked[row, r, k]
                     piece_time[j, count, 0] = t_from
                     piece_time[j, count, 1] = t_to
                     piece_seg[j, count] = seg
