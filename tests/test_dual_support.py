@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import footplan
 from footplan.errors import DualSupportTooLongError, FrictionError, SwingError
 from footplan.io.plan_json import plan_to_dict
+from footplan.scenario.generators import rough_blocks
 from footplan.scenario.schema import DEFAULT_SCENARIO
 
 from .reference import integrate, integrate_dual
@@ -458,6 +459,30 @@ def test_dual_lateral_speed_peak_is_never_above_the_true_peak(seed):
         true = float(np.max(np.abs(ph.motion.lateral(*key, times=near)[1])))
         assert speed <= true + 1e-12
         assert speed >= true - 1e-6
+
+
+def test_lateral_velocity_at_one_time_per_phase_is_the_motions_own():
+    """The batched ẏ of the speed-peak refinement (one time per phase, on line and blend
+    pieces alike) is what :meth:`DualPhaseMotion.lateral` gives there."""
+    from footplan.planning.lateral import DualSpeedCheck, _lateral_velocity_at
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(8, 2012)), contacts=False)
+    duals = [ph for ph in result.phases if ph.kind == "dual"]
+    checks = [
+        DualSpeedCheck(0.0, ph.motion, *ph.lateral_start, ph.foot_y_trailing, ph.foot_y_leading)
+        for ph in duals
+    ]
+    rng = np.random.default_rng(0)
+    on_blend = 0
+    for _ in range(5):
+        t = np.array([rng.uniform(0.0, ph.motion.duration) for ph in duals])
+        fast = _lateral_velocity_at(checks, t)
+        for check, t_j, v in zip(checks, t.tolist(), fast.tolist(), strict=True):
+            ref = check.motion.lateral(*check.key, times=np.array([t_j]))[1][0]
+            assert v == pytest.approx(ref, abs=1e-14)
+            starts = [p.time_start for p in check.motion.pieces]
+            on_blend += check.motion.pieces[int(np.searchsorted(starts, t_j) - 1)].on_blend
+    assert on_blend > 0
 
 
 def test_every_kink_crossed_is_a_reported_jump_in_dual_support_too():

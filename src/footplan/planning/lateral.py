@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.dynamics.blend_pivot import BlendBasis
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.exact_curve import ExactCurve, prepare_lateral
 from footplan.dynamics.moving_pivot import DualPhaseMotion, fill_node_kinematics
@@ -315,28 +316,23 @@ def dual_speed_peaks(duals: Sequence[DualSpeedCheck]) -> list[tuple[float, float
 def _lateral_velocity_at(duals: Sequence[DualSpeedCheck], t: FloatArray) -> FloatArray:
     """ẏ of each dual phase at one time (relative to its start): the coefficients of the piece
     holding it · the rates of its solutions there (barycentric interpolation, as
-    :meth:`DualPhaseMotion.lateral` evaluates them)."""
-    rates, coefs, out = [], [], np.empty(t.size)
-    lines = []
-    for i, (dual, t_j) in enumerate(zip(duals, t.tolist(), strict=True)):
+    :meth:`DualPhaseMotion.lateral` evaluates them: on a line's bases at t/T, on a blend's own
+    grid at (t − t_s)/span), the weights of all of them computed at once."""
+    rates, coefs, u = [], [], []
+    for dual, t_j in zip(duals, t.tolist(), strict=True):
         motion = dual.motion
         starts = [piece.time_start for piece in motion.pieces]
         p = max(bisect.bisect_right(starts, t_j) - 1, 0)
-        piece = motion.pieces[p]
-        c = motion.lateral_coefficients(*dual.key)[p]
-        if piece.on_blend:  # the blend's solutions on its own grid
-            out[i] = float(piece.basis.at(np.array([t_j]))[1][0] @ np.asarray(c))
-            continue
-        lines.append(i)
-        rates.append(piece.basis.rates)
-        coefs.append(c)
-    if lines:
-        sel = np.array(lines)
-        durations = np.array([duals[i].motion.duration for i in lines])
-        weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), t[sel] / durations)
-        at_t = np.einsum("mkn,mn->mk", np.array(rates), weights)
-        out[sel] = np.einsum("mk,mk->m", at_t, np.array(coefs))
-    return out
+        basis = motion.pieces[p].basis
+        coefs.append(motion.lateral_coefficients(*dual.key)[p])
+        rates.append(basis.rates)
+        if isinstance(basis, BlendBasis):  # the blend's solutions on its own grid
+            u.append((t_j - basis.time_start) / basis.span)
+        else:
+            u.append(t_j / motion.duration)
+    weights = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), np.array(u))
+    at_t = np.einsum("mkn,mn->mk", np.array(rates), weights)
+    return np.asarray(np.einsum("mk,mk->m", at_t, np.array(coefs)))
 
 
 def _shift(peak: tuple[float, float], t0: float) -> tuple[float, float]:
