@@ -99,6 +99,17 @@ def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
         )
 
 
+def test_record_arrays_grow_for_transitions_with_more_pieces(monkeypatch):
+    """The compiled loop first has room for PIECE_ROOM pieces per transition; those with more
+    stop (PIECES_FULL) and run again with twice the room: the same map as numpy."""
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, 2012)))
+    caches, x0, v0 = dual_phase_caches(result)
+    prepare_caches(caches)
+    assert max(len(p) for p in phase_map.phase_map_numpy(caches, x0, v0).pieces) >= 3
+    monkeypatch.setattr(phase_map, "PIECE_ROOM", 1)  # every transition needs more room
+    _assert_same_map(phase_map.phase_map(caches, x0, v0), phase_map.phase_map_numpy(caches, x0, v0))
+
+
 def test_compiled_phase_map_solves_missing_bases_on_demand():
     """Caches that were never prepared: the loop asks for each basis as it needs it."""
     result = footplan.plan(feasible_scenario(5, steps=6, dual=True))

@@ -61,13 +61,14 @@ from footplan.dynamics.pivot_bases import (
 )
 from footplan.dynamics.surface import Segment
 from footplan.errors import PendulumHeightError
-from footplan.kernels import compiled
+from footplan.kernels import PIECES_FULL, compiled
 
 FloatArray = NDArray[np.float64]
 _NODES = chebyshev_grid(CHEBYSHEV_ORDER).nodes
 _GRID = chebyshev_grid(CHEBYSHEV_ORDER)
 CROSSING_TOLERANCE = 1e-7  # last Newton step, as a fraction of T: the error left is ~ its square
 CROSSING_ITERATIONS = 12
+PIECE_ROOM = 6  # pieces per transition the compiled loop first has room for (most need ≤ 3)
 CROSSING_PREDICTED = (
     1e-15  # a blend crossing's Newton stops once its predicted error is below this × T
 )
@@ -638,19 +639,15 @@ def _phase_map_compiled(
     m = grid.nodes.size
     x_end, v_end, jac, status = np.empty(n), np.empty(n), np.empty((n, 4)), np.empty(n, np.int64)
     count = np.zeros(n, dtype=np.int64)
-    p = bank.rows.shape[1] if record else 1  # pieces: at most one per segment
-    times, seg = np.empty((n, p, 2)), np.empty((n, p), dtype=np.int64)
-    coef, bound = np.empty((n, p, 4)), np.empty((n, p, 16))
-    blend_xv, blend_sens, blend_lam, blend_lateral = (
-        np.empty((n, p, 3, m)),
-        np.empty((n, p, 4, m)),
-        np.empty((n, p, m)),
-        np.empty((n, p, 8, m)),
-    )
+    # room for PIECE_ROOM pieces per transition (doubled for those the loop finds need more):
+    # arrays of one row per segment would be mostly untouched, and their pages are not free
+    p = PIECE_ROOM if record else 1
+    pieces_out = _piece_arrays(n, p, m)
     nodes = np.full((n, 3, _NODES.size), np.nan)
     node_bases = np.empty((n, 8, _NODES.size))
     todo = np.arange(n)
     while True:
+        times, seg, coef, bound, blend_xv, blend_sens, blend_lam, blend_lateral = pieces_out
         kernel(
             bank.stacked,
             bank.lam,
@@ -690,18 +687,44 @@ def _phase_map_compiled(
             blend_lateral,
             node_bases,
         )
+        short = todo[status[todo] == PIECES_FULL]
         todo = todo[status[todo] >= 0]
-        if not todo.size:
-            break
         for j in todo.tolist():
             bank.caches[j].get(int(status[j]))  # solves it, or raises PendulumHeightError
-        bank.refresh()
+        if todo.size:
+            bank.refresh()
+        if short.size:  # more room, those transitions again
+            p *= 2
+            grown = _piece_arrays(n, p, m)
+            for old_array, new_array in zip(pieces_out, grown, strict=True):
+                new_array[:, : old_array.shape[1]] = old_array
+            pieces_out = grown
+            todo = np.concatenate((todo, short))
+        if not todo.size:
+            break
+    times, seg, coef, bound, blend_xv, blend_sens, blend_lam, blend_lateral = pieces_out
     if not record:
         return PhaseMap(x_end, v_end, jac, [[] for _ in range(n)], nodes)
     pieces = _compiled_pieces(
         bank, count, (times, seg, coef, bound), (blend_xv, blend_sens, blend_lam, blend_lateral)
     )
     return PhaseMap(x_end, v_end, jac, pieces, nodes, node_bases)
+
+
+def _piece_arrays(n: int, p: int, m: int) -> tuple[Any, ...]:
+    """The compiled loop's records of up to p pieces of n transitions (grid of m nodes): times
+    (from, to), segment, coefficients, boundary, and a blend's x, ẋ (with its interval),
+    sensitivity, λ and lateral solutions."""
+    return (
+        np.empty((n, p, 2)),
+        np.empty((n, p), dtype=np.int64),
+        np.empty((n, p, 4)),
+        np.empty((n, p, 16)),
+        np.empty((n, p, 3, m)),
+        np.empty((n, p, 4, m)),
+        np.empty((n, p, m)),
+        np.empty((n, p, 8, m)),
+    )
 
 
 def _compiled_pieces(
@@ -740,9 +763,16 @@ def _compiled_pieces(
                     lateral={"stacked": blend_lateral[j, i]},
                 )
             edge: Boundary | None = None
-            if i:
+            if i:  # (plain floats from tolist)
                 b = bs[j][i]
-                edge = (_quad(b[0:4]), _quad(b[4:8]), _quad(b[8:12]), _quad(b[12:16]))
-            row.append(Piece(ts[j][i][0], ts[j][i][1], ss[j][i], _quad(cs[j][i]), edge, basis))
+                edge = (
+                    (b[0], b[1], b[2], b[3]),
+                    (b[4], b[5], b[6], b[7]),
+                    (b[8], b[9], b[10], b[11]),
+                    (b[12], b[13], b[14], b[15]),
+                )
+            c_ji, t_ji = cs[j][i], ts[j][i]
+            coefficients = (c_ji[0], c_ji[1], c_ji[2], c_ji[3])
+            row.append(Piece(t_ji[0], t_ji[1], ss[j][i], coefficients, edge, basis))
         out.append(row)
     return out

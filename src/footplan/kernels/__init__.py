@@ -33,6 +33,9 @@ from typing import Any
 from footplan.errors import MissingDependencyError
 
 _LOADED: dict[str, Any] = {}
+# a phase-map status (:mod:`footplan.kernels.phase_map`): the transition has more pieces than
+# the record arrays have room for (the caller grows them and runs it again)
+PIECES_FULL = -3
 
 
 def compiled(name: str) -> Any | None:

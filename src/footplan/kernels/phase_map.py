@@ -13,7 +13,8 @@ last step ≤ 1e-7 T), apply the saltation S = [[1, 0], [(λ⁺ − λ⁻)(x_b �
 Jacobian, and match (x, ẋ) onto the next segment's solutions. The bases come from a *bank*:
 rows of (h₁, h₂, p₁, p₂, ḣ₁, ḣ₂, ṗ₁, ṗ₂) at the nodes, looked up per (transition, segment);
 a transition that needs a segment not in the bank stops with that segment's index as its
-status, and the caller solves it and runs that transition again.
+status, and the caller solves it and runs that transition again (the same when the record
+arrays have no room for its pieces: status ``PIECES_FULL``).
 
 On a blend of the surface the phase is solved by collocation (:mod:`footplan.kernels.
 blend_collocation`, as :mod:`footplan.dynamics.blend_pivot` does), from the state where it
@@ -32,6 +33,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.kernels import PIECES_FULL
 from footplan.kernels.blend_collocation import OK, blend_crossing, collocate, lateral_solutions
 from footplan.kernels.blend_collocation import interpolate as interpolate_into
 
@@ -109,6 +111,7 @@ def phase_map(
     """
     m = nodes.size
     last = breakpoints_x.size - 2
+    room = piece_time.shape[1]
     w = np.empty(m)
     old = np.empty(8)
     new = np.empty(8)
@@ -139,6 +142,9 @@ def phase_map(
                 for k in range(m):
                     node_states[j, r, k] = np.nan
         while True:
+            if record and count + 1 >= room:  # no room for this piece and the next boundary
+                status[j] = PIECES_FULL
+                break
             blend = geometry[seg, 4] != 0.0
             xb_seg = geometry[seg, 1]
             if blend:
