@@ -99,6 +99,46 @@ def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
         )
 
 
+def test_the_runge_kutta_guess_is_near_the_collocation_solution():
+    """Newton on a blend starts from a Runge–Kutta integration over the nodes: within 1e-7 m
+    of the converged collocation solution on the intervals a blend takes (the quadratic start
+    is ~1e-4 m off), close enough for Newton to converge in two steps."""
+    from footplan.dynamics.chebyshev import chebyshev_grid
+    from footplan.kernels import blend_collocation as bc
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, 2012)))
+    caches, _, v0 = dual_phase_caches(result)
+    bank = BasisBank(caches)
+    grid = chebyshev_grid(20)
+    m = grid.nodes.size
+    blends = [i for i, g in enumerate(bank.geometry) if g[4] != 0.0]
+    rng = np.random.default_rng(1)
+    checked = 0
+    for j in range(len(caches)):
+        seg = int(np.searchsorted(bank.geometry[:, 0], bank.feet[j].mean())) - 1
+        near = [i for i in blends if abs(i - seg) <= 2]
+        if not near:
+            continue
+        geometry = bank.geometry[near[0]]
+        feet = np.array([*bank.feet[j], *bank.feet_z[j]])
+        big_t = float(bank.duration[j])
+        t_s = rng.uniform(0.0, 0.5) * big_t
+        t_e = min(t_s + rng.uniform(0.02, 0.06), big_t)  # (a blend's: ~0.045 s here)
+        x_s, v_s = float(geometry[0]), float(v0[j]) * rng.uniform(0.9, 1.1)
+        args = (geometry, feet, 9.81, big_t, t_s, t_e, x_s, v_s)
+        xv, sens, lam = np.empty((2, m)), np.empty((4, m)), np.empty(m)
+        code = bc.collocate(
+            *args, grid.nodes, grid.diff, grid.diff2, phase_map.BLEND_SETTINGS,
+            xv, sens, lam, np.empty((m, m)), np.empty(m, dtype=np.int64),
+        )  # fmt: skip
+        guess = np.empty(m)
+        ok = bc._rk4_guess(geometry, feet, 9.81, big_t, t_s, t_e - t_s, x_s, v_s, grid.nodes, guess)
+        assert code == bc.OK and ok
+        np.testing.assert_allclose(guess, xv[0] - x_s, rtol=0, atol=1e-7)
+        checked += 1
+    assert checked >= 5
+
+
 def test_record_arrays_grow_for_transitions_with_more_pieces(monkeypatch):
     """The compiled loop first has room for PIECE_ROOM pieces per transition; those with more
     stop (PIECES_FULL) and run again with twice the room: the same map as numpy."""

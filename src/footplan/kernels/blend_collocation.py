@@ -5,10 +5,17 @@ Chebyshev collocation of ẍ = (g + cẋ²)(x − x_q)/H in the local coordinate
 method on the collocation system (stopping on the same rules), the interval lengthened ×1.5
 until the CoM leaves the blend or the phase ends, and the sensitivity ∂(x, ẋ)/∂(x, ẋ)(entry)
 from the last Newton matrix — with the dense solves written out (LU with partial pivoting)
-instead of LAPACK's. The two agree to rounding (``tests/test_kernels.py``).
+instead of LAPACK's. One difference: Newton starts from a Runge–Kutta integration of the ODE
+over the nodes (:func:`_rk4_guess`, ~1e-10 m off the collocation solution) instead of the
+quadratic ξ = vτ + aτ²/2 (~1e-4 m off), and so converges in two steps instead of three (a
+quarter of the loop's cost on a blend); the converged solutions are the same, and the two agree
+to rounding (``tests/test_kernels.py``). The lateral solutions on a blend
+(:func:`lateral_solutions`) use LAPACK's solve, as numpy does.
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -70,6 +77,70 @@ def lu_solve(lu: FloatArray, piv: IntArray, b: FloatArray) -> None:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _pull(
+    geometry: FloatArray,
+    feet: FloatArray,
+    gravity: float,
+    duration: float,
+    x_start: float,
+    t: float,
+    xi: float,
+    v: float,
+) -> float:
+    """ξ̈ = (g + cξ̇²)(ξ + d_r)/H at time t (the collocated ODE, in the local coordinate
+    ξ = x − x_start); NaN where the pendulum height H is not positive."""
+    x0, slope, intercept, c = geometry[0], geometry[2], geometry[3], geometry[4]
+    r = min(max(t / duration, 0.0), 1.0)
+    s = r * r * (3.0 - 2.0 * r)
+    d_r = x_start - (feet[0] + s * (feet[1] - feet[0]))
+    z_q = feet[2] + s * (feet[3] - feet[2])
+    h_r = intercept + slope * x_start + 0.5 * c * (x_start - x0) ** 2 - z_q
+    h_r -= (slope + c * (x_start - x0)) * d_r
+    h = h_r - 0.5 * c * xi * (xi + 2.0 * d_r)
+    if not h > 0.0:
+        return math.nan
+    return float((gravity + c * v * v) * (xi + d_r) / h)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _rk4_guess(
+    geometry: FloatArray,
+    feet: FloatArray,
+    gravity: float,
+    duration: float,
+    t_start: float,
+    span: float,
+    x_start: float,
+    v_start: float,
+    nodes: FloatArray,
+    out: FloatArray,
+) -> bool:
+    """Newton's first iterate for :func:`collocate`: ξ at the nodes by one classical
+    Runge–Kutta step per node interval (error ~1e-10 m on a blend's span, so that Newton
+    converges in two steps instead of three from the quadratic ξ = v τ + a τ²/2); False (and
+    the quadratic is used) if the height is not positive on the way."""
+    xi, v = 0.0, v_start
+    out[0] = 0.0
+    g, big_t, x_s = gravity, duration, x_start
+    for k in range(nodes.size - 1):
+        t = t_start + span * nodes[k]
+        h = span * (nodes[k + 1] - nodes[k])
+        half = t + 0.5 * h
+        a1 = _pull(geometry, feet, g, big_t, x_s, t, xi, v)
+        a2 = _pull(geometry, feet, g, big_t, x_s, half, xi + 0.5 * h * v, v + 0.5 * h * a1)
+        xi3 = xi + 0.5 * h * v + 0.25 * h * h * a1
+        a3 = _pull(geometry, feet, g, big_t, x_s, half, xi3, v + 0.5 * h * a2)
+        xi4 = xi + h * v + 0.5 * h * h * a2
+        a4 = _pull(geometry, feet, g, big_t, x_s, t + h, xi4, v + h * a3)
+        xi += h * v + h * h * (a1 + a2 + a3) / 6.0
+        v += h * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0
+        if not (math.isfinite(xi) and math.isfinite(v)):
+            return False
+        out[k + 1] = xi
+    return True
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def collocate(
     geometry: FloatArray,
     feet: FloatArray,
@@ -120,9 +191,13 @@ def collocate(
         h_r[k] = intercept + slope * x_start + 0.5 * c * (x_start - x0) ** 2 - z_q
         h_r[k] -= (slope + c * (x_start - x0)) * d_r[k]
         tau[k] = t - t_start
-    a_start = (gravity + c * v_start * v_start) * d_r[0] / h_r[0]
-    for k in range(n1):
-        xi[k] = v_start * tau[k] + 0.5 * a_start * tau[k] * tau[k]
+    guessed = _rk4_guess(
+        geometry, feet, gravity, duration, t_start, span, x_start, v_start, nodes, xi
+    )
+    if not guessed:
+        a_start = (gravity + c * v_start * v_start) * d_r[0] / h_r[0]
+        for k in range(n1):
+            xi[k] = v_start * tau[k] + 0.5 * a_start * tau[k] * tau[k]
     inv1 = 1.0 / span
     inv2 = inv1 * inv1
     last_step = np.inf
