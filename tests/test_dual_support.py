@@ -509,3 +509,52 @@ def test_every_kink_crossed_is_a_reported_jump_in_dual_support_too():
         step = near.com_velocity[1, 2] - near.com_velocity[0, 2]
         assert step == pytest.approx(j["jump_vz"], abs=1e-6)
         assert j["step"] == int(near.stance_step[0])
+
+
+@pytest.mark.parametrize("seed", [1, 5, 2012])
+def test_the_hermite_root_is_the_root_newton_converges_to(seed, monkeypatch):
+    """Where the shooting stops after two evaluations on the root of their cubic Hermite
+    interpolant, the dual phases start where Newton's method, iterated until its own rule
+    stops it, makes them start: to 2e-13 s."""
+    from footplan.planning import dual_transition
+
+    accepted = []
+    hermite = dual_transition.hermite_root
+
+    def counted(previous, current):
+        root = hermite(previous, current)
+        accepted.append(root is not None)
+        return root
+
+    scenario = footplan.scenario_from_dict(rough_blocks(12, seed))
+    monkeypatch.setattr(dual_transition, "hermite_root", counted)
+    fast = footplan.plan(scenario, contacts=False)
+    assert sum(accepted) >= 5
+    monkeypatch.setattr(dual_transition, "HERMITE_TOLERANCE_S", 0.0)  # Newton only
+    slow = footplan.plan(scenario, contacts=False)
+    for a, b in zip(fast.transitions, slow.transitions, strict=True):
+        assert a.dual_support is not None and b.dual_support is not None
+        assert a.dual_support.start_time_s == pytest.approx(b.dual_support.start_time_s, abs=2e-13)
+        assert a.dual_support.end_x == pytest.approx(b.dual_support.end_x, abs=2e-13)
+
+
+def test_hermite_root_of_a_known_function():
+    """The cubic Hermite root through two Newton evaluations of r(τ) = tanh(τ − τ*) +
+    0.3 (τ − τ*)²: within 1e-15 of τ* once the steps contract; refused (None) far away."""
+    from footplan.planning.dual_transition import Evaluation, hermite_root
+
+    root = 0.37
+
+    def evaluate(tau):
+        e = tau - root
+        return Evaluation(tau, math.tanh(e) + 0.3 * e * e, 1.0 - math.tanh(e) ** 2 + 0.6 * e)
+
+    first = evaluate(root + 2e-3)
+    second = evaluate(first.tau - first.residual / first.slope)
+    found = hermite_root(first, second)
+    assert found is not None and abs(found - root) <= 1e-15
+    newton = second.tau - second.residual / second.slope
+    assert abs(newton - root) > 1e-13  # (a Newton step alone: C e² = 4e-13 off)
+    far = evaluate(root + 0.5)
+    assert hermite_root(far, evaluate(far.tau - far.residual / far.slope)) is None
+    assert hermite_root(None, second) is None

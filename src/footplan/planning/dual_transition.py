@@ -8,8 +8,9 @@ still met. With T fixed, τ_s is the one unknown:
 
 Starting later means starting faster, so r increases with τ_s. Newton's method from the guess
 τ_sw − T/2 (the instant switch, centred), with the exact derivative of the phase map
-(:func:`footplan.dynamics.dual_phase_map.phase_map`), converges in about three evaluations; all
-transitions
+(:func:`footplan.dynamics.dual_phase_map.phase_map`), converges in about three evaluations —
+two, where the root of the cubic Hermite interpolant through the last two evaluations is
+predicted accurate to 1e-13 s (:func:`hermite_root`); all transitions
 of a plan iterate together, each phase-map evaluation batched over those not yet converged.
 Should Newton fail for a transition, its root is bracketed by stepping out from the guess and
 found by Brent's method to 1e-14 s. When no start works, the longest T that fits is found by
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
@@ -128,6 +130,7 @@ def _bracket_below_limit(
 
 
 NEWTON_TOLERANCE_S = 1e-11  # predicted error of τ_s left after the last Newton step
+HERMITE_TOLERANCE_S = 1e-13  # predicted error of a root from the last two evaluations
 
 
 @dataclass(frozen=True)
@@ -222,6 +225,7 @@ def _newton(jobs: Sequence[DualJob], bank: BasisBank | None) -> list[float | Non
         for j in jobs
     ]
     last_step = [float("inf")] * len(jobs)
+    previous: list[Evaluation | None] = [None] * len(jobs)
     active = list(range(len(jobs)))
     for _ in range(10):
         if not active:
@@ -244,6 +248,7 @@ def _newton(jobs: Sequence[DualJob], bank: BasisBank | None) -> list[float | Non
             out = _slope(jobs[j].curves, (x0, v0), (x_end, v_end), jac)
             if out is None or out[1] <= 0.0:
                 continue
+            here = Evaluation(tau[j], out[0], out[1])
             step = out[0] / out[1]
             tau[j] -= step
             if not 0.0 <= tau[j] <= forward.time_high:
@@ -254,11 +259,55 @@ def _newton(jobs: Sequence[DualJob], bank: BasisBank | None) -> list[float | Non
             left = abs(step) ** 3 / last_step[j] ** 2 if contracting else float("inf")
             if abs(step) < 1e-12 or left < NEWTON_TOLERANCE_S:
                 taus[j] = tau[j]
+                continue
+            root = hermite_root(previous[j], here) if contracting else None
+            if root is not None and 0.0 <= root <= forward.time_high:
+                taus[j] = root  # (the evaluation a last Newton step would need is saved)
             else:
                 last_step[j] = abs(step)
+                previous[j] = here
                 still.append(j)
         active = still
     return taus
+
+
+class Evaluation(NamedTuple):
+    """One evaluation of the shooting residual: τ_s, r(τ_s) and dr/dτ there."""
+
+    tau: float
+    residual: float
+    slope: float
+
+
+def hermite_root(previous: Evaluation | None, current: Evaluation) -> float | None:
+    """The root of r near ``current`` from the cubic Hermite interpolant of r through the last
+    two Newton evaluations (values and slopes), or ``None`` unless its error is predicted
+    below HERMITE_TOLERANCE_S.
+
+    With s = τ − τ₂ and h = τ₁ − τ₂, p(s) = r₂ + r₂′ s + a s² + b s³ matches (r₁, r₁′) at h;
+    its root s* (Newton on p from the Newton step −r₂/r₂′) differs from the true root by
+    O(h² s*²) where a Newton step leaves O(s*²): the error is predicted as the correction
+    |s* + r₂/r₂′| (≈ the Newton error) times the contraction |s*/h| — conservative by ≥ 2 on
+    the examples, whose roots it finds to ≤ 2e-13 s (``tests/test_dual_support.py``). So the
+    shooting stops after two evaluations where the Newton rule (a predicted error below
+    NEWTON_TOLERANCE_S) would need a third."""
+    if previous is None or previous.tau == current.tau:
+        return None
+    r, d = current.residual, current.slope
+    h = previous.tau - current.tau
+    a = (3.0 * (previous.residual - r - d * h) / h - (previous.slope - d)) / h
+    b = (previous.slope - d - 2.0 * a * h) / (3.0 * h * h)
+    newton = -r / d
+    s = newton
+    for _ in range(8):
+        ds = (r + s * (d + s * (a + s * b))) / (d + s * (2.0 * a + 3.0 * b * s))
+        s -= ds
+        if abs(ds) <= 1e-17:
+            break
+    predicted = abs(s - newton) * abs(s / h)
+    if not predicted < HERMITE_TOLERANCE_S:  # (also NaN)
+        return None
+    return current.tau + s
 
 
 def _fallback(job: DualJob) -> float:
