@@ -558,3 +558,22 @@ def test_hermite_root_of_a_known_function():
     far = evaluate(root + 0.5)
     assert hermite_root(far, evaluate(far.tau - far.residual / far.slope)) is None
     assert hermite_root(None, second) is None
+
+
+def test_lateral_coefficients_are_kept_per_key_and_not_shared():
+    """A motion keeps its lateral coefficients per (y₀, ẏ₀, y_k, y_{k+1}): the same as a fresh
+    motion's, and a caller's changes to the returned list do not reach the next caller."""
+    import dataclasses
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(6, 2012)), contacts=False)
+    motion = next(
+        ph.motion for ph in result.phases if ph.kind == "dual" and len(ph.motion.pieces) > 2
+    )
+    key = (0.01, -0.2, 0.1, -0.1)
+    first = motion.lateral_coefficients(*key)
+    first.append((9.0, 9.0, 9.0, 9.0))
+    fresh = dataclasses.replace(motion, _coefficient_cache={})
+    assert motion.lateral_coefficients(*key) == fresh.lateral_coefficients(*key)
+    assert len(motion.lateral_coefficients(*key)) == len(motion.pieces)
+    other = motion.lateral_coefficients(0.0, 0.0, 0.0, 1.0)
+    assert other != motion.lateral_coefficients(*key)

@@ -99,8 +99,11 @@ class DualPhaseMotion:
     _node_cache: dict[tuple[float, ...], tuple[FloatArray, tuple[FloatArray, ...]]] = field(
         default_factory=dict, compare=False, repr=False
     )
+    _coefficient_cache: dict[Quad, list[Quad]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
 
-    @property
+    @cached_property
     def _boundaries(self) -> list[Boundary]:
         """At each breakpoint crossing: (values, rates) of the solutions of the piece before
         and of the piece after, as found by the shooting."""
@@ -180,14 +183,20 @@ class DualPhaseMotion:
     def lateral_coefficients(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
     ) -> list[Quad]:
-        """Coefficients of y on every piece, matched in (y, ẏ) at each breakpoint crossing."""
-        coefs: list[Quad] = [(y0, vy0, y_trailing, y_leading)]
-        for vp, rp, vn, rn in self._boundaries:
-            c = coefs[-1]
-            state = (_dot4(vp, c), _dot4(rp, c))
-            c1, c2 = match_coefficients(vn, rn, state, (y_trailing, y_leading))
-            coefs.append((c1, c2, y_trailing, y_leading))
-        return coefs
+        """Coefficients of y on every piece, matched in (y, ẏ) at each breakpoint crossing
+        (kept per start state and feet: the lateral solve, its checks and the sampling ask
+        for the same ones)."""
+        key = (y0, vy0, y_trailing, y_leading)
+        coefs = self._coefficient_cache.get(key)
+        if coefs is None:
+            coefs = [key]
+            for vp, rp, vn, rn in self._boundaries:
+                c = coefs[-1]
+                state = (_dot4(vp, c), _dot4(rp, c))
+                c1, c2 = match_coefficients(vn, rn, state, (y_trailing, y_leading))
+                coefs.append((c1, c2, y_trailing, y_leading))
+            self._coefficient_cache[key] = coefs
+        return list(coefs)
 
     def _piece_nodes(self, piece: PivotPiece, nodes: slice) -> FloatArray:
         """(8, k): the lateral solutions' values and rates of ``piece`` at the phase's nodes
