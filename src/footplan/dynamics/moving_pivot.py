@@ -164,16 +164,24 @@ class DualPhaseMotion:
             mask = idx == i
             if not mask.any():
                 continue
-            if coefficients is None and isinstance(piece.basis, BlendBasis):
-                pos[mask], vel[mask] = piece.basis.sagittal_at(t[mask])
+            t_i, basis = t[mask], piece.basis
+            if isinstance(basis, BlendBasis):  # its own grid: one set of weights for all
+                w = basis._weights(t_i)
+                lam = w @ basis.lam_nodes
+                if coefficients is None:
+                    pos[mask], vel[mask] = w @ basis.sagittal_nodes[0], w @ basis.sagittal_nodes[1]
+                else:
+                    c = np.asarray(coefficients[i])
+                    pos[mask], vel[mask] = (w @ basis.values.T) @ c, (w @ basis.rates.T) @ c
             else:
-                val, rate = piece.basis.at(t[mask])
+                val, rate = basis.at(t_i)
                 c = np.asarray(piece.sagittal if coefficients is None else coefficients[i])
                 pos[mask] = val @ c
                 vel[mask] = rate @ c
-            s = self.load_ratio(t[mask])
+                lam = basis.lam(t_i)
+            s = self.load_ratio(t_i)
             pivot = (1.0 - s) * pivot_ends[0] + s * pivot_ends[1]
-            acc[mask] = piece.basis.lam(t[mask]) * (pos[mask] - pivot)
+            acc[mask] = lam * (pos[mask] - pivot)
         return pos, vel, acc
 
     def sagittal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
