@@ -300,7 +300,10 @@ def hermite_root(previous: Evaluation | None, current: Evaluation) -> float | No
     newton = -r / d
     s = newton
     for _ in range(8):
-        ds = (r + s * (d + s * (a + s * b))) / (d + s * (2.0 * a + 3.0 * b * s))
+        slope = d + s * (2.0 * a + 3.0 * b * s)
+        if not slope > 0.0:  # (r rises through its root; a cubic that does not is no use)
+            return None
+        ds = (r + s * (d + s * (a + s * b))) / slope
         s -= ds
         if abs(ds) <= 1e-17:
             break
