@@ -629,8 +629,9 @@ def _phase_map_compiled(
     kernel: Any, bank: BasisBank, start: tuple[FloatArray, FloatArray], *, record: bool
 ) -> PhaseMap:
     """:func:`phase_map` by the compiled loop; segments missing from the caches are solved
-    (with :meth:`BasisCache.get`'s height check) as the loop asks for them; the blend pieces it
-    recorded are wrapped as :class:`BlendBasis` (their lateral solutions solved together)."""
+    (with :meth:`BasisCache.get`'s height check) as the loop asks for them, and transitions with
+    more pieces than the record arrays hold run again with twice the room; the blend pieces it
+    recorded are wrapped as :class:`BlendBasis` (with the lateral solutions it solved)."""
     x0, v0 = start
     n = len(bank.caches)
     x0 = np.ascontiguousarray(x0, dtype=float)
@@ -738,7 +739,7 @@ def _compiled_pieces(
     (after a blend: its lateral solutions where the CoM left it, also from the loop)."""
     times, seg, coef, bound = recorded
     k = int(count.max())
-    # compact copies: the pieces keep views of these, not of the loop's (n, segments, …) arrays
+    # compact copies: the pieces keep views of these, not of the loop's larger arrays
     blend_xv, blend_sens, blend_lam, blend_lateral = (a[:, :k].copy() for a in blends)
     blend_lateral.setflags(write=False)
     surface = bank.caches[0].surface
