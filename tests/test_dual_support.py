@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import footplan
 from footplan.errors import DualSupportTooLongError, FrictionError, SwingError
 from footplan.io.plan_json import plan_to_dict
+from footplan.scenario.generators import rough_blocks
 from footplan.scenario.schema import DEFAULT_SCENARIO
 
 from .reference import integrate, integrate_dual
@@ -460,6 +461,30 @@ def test_dual_lateral_speed_peak_is_never_above_the_true_peak(seed):
         assert speed >= true - 1e-6
 
 
+def test_lateral_velocity_at_one_time_per_phase_is_the_motions_own():
+    """The batched ẏ of the speed-peak refinement (one time per phase, on line and blend
+    pieces alike) is what :meth:`DualPhaseMotion.lateral` gives there."""
+    from footplan.planning.lateral import DualSpeedCheck, _lateral_velocity_at
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(8, 2012)), contacts=False)
+    duals = [ph for ph in result.phases if ph.kind == "dual"]
+    checks = [
+        DualSpeedCheck(0.0, ph.motion, *ph.lateral_start, ph.foot_y_trailing, ph.foot_y_leading)
+        for ph in duals
+    ]
+    rng = np.random.default_rng(0)
+    on_blend = 0
+    for _ in range(5):
+        t = np.array([rng.uniform(0.0, ph.motion.duration) for ph in duals])
+        fast = _lateral_velocity_at(checks, t)
+        for check, t_j, v in zip(checks, t.tolist(), fast.tolist(), strict=True):
+            ref = check.motion.lateral(*check.key, times=np.array([t_j]))[1][0]
+            assert v == pytest.approx(ref, abs=1e-14)
+            starts = [p.time_start for p in check.motion.pieces]
+            on_blend += check.motion.pieces[int(np.searchsorted(starts, t_j) - 1)].on_blend
+    assert on_blend > 0
+
+
 def test_every_kink_crossed_is_a_reported_jump_in_dual_support_too():
     """plan.json's vertical_velocity_jumps hold one jump per surface kink the CoM crosses, in
     single and in dual support (the kinks crossed during dual support used to be missing: 7 of
@@ -484,3 +509,71 @@ def test_every_kink_crossed_is_a_reported_jump_in_dual_support_too():
         step = near.com_velocity[1, 2] - near.com_velocity[0, 2]
         assert step == pytest.approx(j["jump_vz"], abs=1e-6)
         assert j["step"] == int(near.stance_step[0])
+
+
+@pytest.mark.parametrize("seed", [1, 5, 2012])
+def test_the_hermite_root_is_the_root_newton_converges_to(seed, monkeypatch):
+    """Where the shooting stops after two evaluations on the root of their cubic Hermite
+    interpolant, the dual phases start where Newton's method, iterated until its own rule
+    stops it, makes them start: to 2e-13 s."""
+    from footplan.planning import dual_transition
+
+    accepted = []
+    hermite = dual_transition.hermite_root
+
+    def counted(previous, current):
+        root = hermite(previous, current)
+        accepted.append(root is not None)
+        return root
+
+    scenario = footplan.scenario_from_dict(rough_blocks(12, seed))
+    monkeypatch.setattr(dual_transition, "hermite_root", counted)
+    fast = footplan.plan(scenario, contacts=False)
+    assert sum(accepted) >= 5
+    monkeypatch.setattr(dual_transition, "HERMITE_TOLERANCE_S", 0.0)  # Newton only
+    slow = footplan.plan(scenario, contacts=False)
+    for a, b in zip(fast.transitions, slow.transitions, strict=True):
+        assert a.dual_support is not None and b.dual_support is not None
+        assert a.dual_support.start_time_s == pytest.approx(b.dual_support.start_time_s, abs=2e-13)
+        assert a.dual_support.end_x == pytest.approx(b.dual_support.end_x, abs=2e-13)
+
+
+def test_hermite_root_of_a_known_function():
+    """The cubic Hermite root through two Newton evaluations of r(τ) = tanh(τ − τ*) +
+    0.3 (τ − τ*)²: within 1e-15 of τ* once the steps contract; refused (None) far away."""
+    from footplan.planning.dual_transition import Evaluation, hermite_root
+
+    root = 0.37
+
+    def evaluate(tau):
+        e = tau - root
+        return Evaluation(tau, math.tanh(e) + 0.3 * e * e, 1.0 - math.tanh(e) ** 2 + 0.6 * e)
+
+    first = evaluate(root + 2e-3)
+    second = evaluate(first.tau - first.residual / first.slope)
+    found = hermite_root(first, second)
+    assert found is not None and abs(found - root) <= 1e-15
+    newton = second.tau - second.residual / second.slope
+    assert abs(newton - root) > 1e-13  # (a Newton step alone: C e² = 4e-13 off)
+    far = evaluate(root + 0.5)
+    assert hermite_root(far, evaluate(far.tau - far.residual / far.slope)) is None
+    assert hermite_root(None, second) is None
+
+
+def test_lateral_coefficients_are_kept_per_key_and_not_shared():
+    """A motion keeps its lateral coefficients per (y₀, ẏ₀, y_k, y_{k+1}): the same as a fresh
+    motion's, and a caller's changes to the returned list do not reach the next caller."""
+    import dataclasses
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(6, 2012)), contacts=False)
+    motion = next(
+        ph.motion for ph in result.phases if ph.kind == "dual" and len(ph.motion.pieces) > 2
+    )
+    key = (0.01, -0.2, 0.1, -0.1)
+    first = motion.lateral_coefficients(*key)
+    first.append((9.0, 9.0, 9.0, 9.0))
+    fresh = dataclasses.replace(motion, _coefficient_cache={})
+    assert motion.lateral_coefficients(*key) == fresh.lateral_coefficients(*key)
+    assert len(motion.lateral_coefficients(*key)) == len(motion.pieces)
+    other = motion.lateral_coefficients(0.0, 0.0, 0.0, 1.0)
+    assert other != motion.lateral_coefficients(*key)

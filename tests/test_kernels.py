@@ -59,6 +59,97 @@ def test_compiled_phase_map_equals_numpy(seed):
     assert sum(len(p) for p in phase_map.phase_map(caches, x0, v0).pieces) > len(caches)
 
 
+@pytest.mark.parametrize("seed", [1, 2012])
+def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
+    """On a blend the compiled loop also solves the lateral solutions (and their values at the
+    phase's nodes): the same LAPACK solve as :func:`blend_pivot.fill_lateral`, bit for bit on
+    the blend's grid, and the values at the nodes those of the numpy pieces."""
+    from footplan.dynamics.blend_pivot import BlendBasis, fill_lateral
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, seed)))
+    caches, x0, v0 = dual_phase_caches(result)
+    prepare_caches(caches)
+    fast = phase_map.phase_map(caches, x0, v0)
+    slow = phase_map.phase_map_numpy(caches, x0, v0)
+    assert fast.node_bases is not None and slow.node_bases is None
+    blends = [p.blend for ps in fast.pieces for p in ps if p.blend is not None]
+    assert blends
+    for b in blends:
+        fresh = BlendBasis(
+            segment=b.segment,
+            duration=b.duration,
+            gravity=b.gravity,
+            time_start=b.time_start,
+            time_end=b.time_end,
+            sagittal_nodes=b.sagittal_nodes,
+            sensitivity=b.sensitivity,
+            lam_nodes=b.lam_nodes,
+        )
+        fill_lateral([fresh])
+        np.testing.assert_array_equal(b.stacked, fresh.stacked)
+    motions = phase_map.dual_motions(caches, x0, v0)
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")
+    references = phase_map.dual_motions(caches, x0, v0)  # _node_bases from the numpy pieces
+    assert any(len(r.pieces) > 1 for r in references)
+    for motion, reference in zip(motions, references, strict=True):
+        assert motion.node_lateral is not None and reference.node_lateral is None
+        # (the numpy map's blend motion differs from the loop's by its LU's rounding, ~1e-11)
+        np.testing.assert_allclose(
+            motion._node_bases, reference._node_bases, rtol=1e-10, atol=1e-12
+        )
+
+
+def test_the_runge_kutta_guess_is_near_the_collocation_solution():
+    """Newton on a blend starts from a Runge–Kutta integration over the nodes: within 1e-7 m
+    of the converged collocation solution on the intervals a blend takes (the quadratic start
+    is ~1e-4 m off), close enough for Newton to converge in two steps."""
+    from footplan.dynamics.chebyshev import chebyshev_grid
+    from footplan.kernels import blend_collocation as bc
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, 2012)))
+    caches, _, v0 = dual_phase_caches(result)
+    bank = BasisBank(caches)
+    grid = chebyshev_grid(20)
+    m = grid.nodes.size
+    blends = [i for i, g in enumerate(bank.geometry) if g[4] != 0.0]
+    rng = np.random.default_rng(1)
+    checked = 0
+    for j in range(len(caches)):
+        seg = int(np.searchsorted(bank.geometry[:, 0], bank.feet[j].mean())) - 1
+        near = [i for i in blends if abs(i - seg) <= 2]
+        if not near:
+            continue
+        geometry = bank.geometry[near[0]]
+        feet = np.array([*bank.feet[j], *bank.feet_z[j]])
+        big_t = float(bank.duration[j])
+        t_s = rng.uniform(0.0, 0.5) * big_t
+        t_e = min(t_s + rng.uniform(0.02, 0.06), big_t)  # (a blend's: ~0.045 s here)
+        x_s, v_s = float(geometry[0]), float(v0[j]) * rng.uniform(0.9, 1.1)
+        args = (geometry, feet, 9.81, big_t, t_s, t_e, x_s, v_s)
+        xv, sens, lam = np.empty((2, m)), np.empty((4, m)), np.empty(m)
+        code = bc.collocate(
+            *args, grid.nodes, grid.diff, grid.diff2, phase_map.BLEND_SETTINGS,
+            xv, sens, lam, np.empty((m, m)), np.empty(m, dtype=np.int64),
+        )  # fmt: skip
+        guess = np.empty(m)
+        ok = bc._rk4_guess(geometry, feet, 9.81, big_t, t_s, t_e - t_s, x_s, v_s, grid.nodes, guess)
+        assert code == bc.OK and ok
+        np.testing.assert_allclose(guess, xv[0] - x_s, rtol=0, atol=1e-7)
+        checked += 1
+    assert checked >= 5
+
+
+def test_record_arrays_grow_for_transitions_with_more_pieces(monkeypatch):
+    """The compiled loop first has room for PIECE_ROOM pieces per transition; those with more
+    stop (PIECES_FULL) and run again with twice the room: the same map as numpy."""
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, 2012)))
+    caches, x0, v0 = dual_phase_caches(result)
+    prepare_caches(caches)
+    assert max(len(p) for p in phase_map.phase_map_numpy(caches, x0, v0).pieces) >= 3
+    monkeypatch.setattr(phase_map, "PIECE_ROOM", 1)  # every transition needs more room
+    _assert_same_map(phase_map.phase_map(caches, x0, v0), phase_map.phase_map_numpy(caches, x0, v0))
+
+
 def test_compiled_phase_map_solves_missing_bases_on_demand():
     """Caches that were never prepared: the loop asks for each basis as it needs it."""
     result = footplan.plan(feasible_scenario(5, steps=6, dual=True))

@@ -93,11 +93,17 @@ class DualPhaseMotion:
     node_sagittal: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = field(
         default=None, compare=False, repr=False
     )
+    # the lateral solutions' values and rates (8, M+1) at the nodes, when the phase map already
+    # has them (else :attr:`_node_bases` computes them)
+    node_lateral: FloatArray | None = field(default=None, compare=False, repr=False)
     _node_cache: dict[tuple[float, ...], tuple[FloatArray, tuple[FloatArray, ...]]] = field(
         default_factory=dict, compare=False, repr=False
     )
+    _coefficient_cache: dict[Quad, list[Quad]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
 
-    @property
+    @cached_property
     def _boundaries(self) -> list[Boundary]:
         """At each breakpoint crossing: (values, rates) of the solutions of the piece before
         and of the piece after, as found by the shooting."""
@@ -158,16 +164,24 @@ class DualPhaseMotion:
             mask = idx == i
             if not mask.any():
                 continue
-            if coefficients is None and isinstance(piece.basis, BlendBasis):
-                pos[mask], vel[mask] = piece.basis.sagittal_at(t[mask])
+            t_i, basis = t[mask], piece.basis
+            if isinstance(basis, BlendBasis):  # its own grid: one set of weights for all
+                w = basis._weights(t_i)
+                lam = w @ basis.lam_nodes
+                if coefficients is None:
+                    pos[mask], vel[mask] = w @ basis.sagittal_nodes[0], w @ basis.sagittal_nodes[1]
+                else:
+                    c = np.asarray(coefficients[i])
+                    pos[mask], vel[mask] = (w @ basis.values.T) @ c, (w @ basis.rates.T) @ c
             else:
-                val, rate = piece.basis.at(t[mask])
+                val, rate = basis.at(t_i)
                 c = np.asarray(piece.sagittal if coefficients is None else coefficients[i])
                 pos[mask] = val @ c
                 vel[mask] = rate @ c
-            s = self.load_ratio(t[mask])
+                lam = basis.lam(t_i)
+            s = self.load_ratio(t_i)
             pivot = (1.0 - s) * pivot_ends[0] + s * pivot_ends[1]
-            acc[mask] = piece.basis.lam(t[mask]) * (pos[mask] - pivot)
+            acc[mask] = lam * (pos[mask] - pivot)
         return pos, vel, acc
 
     def sagittal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -177,14 +191,20 @@ class DualPhaseMotion:
     def lateral_coefficients(
         self, y0: float, vy0: float, y_trailing: float, y_leading: float
     ) -> list[Quad]:
-        """Coefficients of y on every piece, matched in (y, ẏ) at each breakpoint crossing."""
-        coefs: list[Quad] = [(y0, vy0, y_trailing, y_leading)]
-        for vp, rp, vn, rn in self._boundaries:
-            c = coefs[-1]
-            state = (_dot4(vp, c), _dot4(rp, c))
-            c1, c2 = match_coefficients(vn, rn, state, (y_trailing, y_leading))
-            coefs.append((c1, c2, y_trailing, y_leading))
-        return coefs
+        """Coefficients of y on every piece, matched in (y, ẏ) at each breakpoint crossing
+        (kept per start state and feet: the lateral solve, its checks and the sampling ask
+        for the same ones)."""
+        key = (y0, vy0, y_trailing, y_leading)
+        coefs = self._coefficient_cache.get(key)
+        if coefs is None:
+            coefs = [key]
+            for vp, rp, vn, rn in self._boundaries:
+                c = coefs[-1]
+                state = (_dot4(vp, c), _dot4(rp, c))
+                c1, c2 = match_coefficients(vn, rn, state, (y_trailing, y_leading))
+                coefs.append((c1, c2, y_trailing, y_leading))
+            self._coefficient_cache[key] = coefs
+        return list(coefs)
 
     def _piece_nodes(self, piece: PivotPiece, nodes: slice) -> FloatArray:
         """(8, k): the lateral solutions' values and rates of ``piece`` at the phase's nodes
@@ -197,6 +217,8 @@ class DualPhaseMotion:
     @cached_property
     def _node_bases(self) -> FloatArray:
         """(8, M+1): the solutions' values and rates at each node, from the piece holding it."""
+        if self.node_lateral is not None:
+            return self.node_lateral
         if len(self.pieces) == 1 and not self.pieces[0].on_blend:
             return self.pieces[0].basis.stacked
         pairs = zip(self.pieces, self._node_slices, strict=True)
@@ -317,7 +339,7 @@ def _prepare_node_bases(motions: Sequence[DualPhaseMotion]) -> None:
     products as :meth:`DualPhaseMotion._piece_nodes` then, piece by piece."""
     jobs: list[tuple[BlendBasis, FloatArray]] = []
     for motion in motions:
-        if "_node_bases" in motion.__dict__:
+        if "_node_bases" in motion.__dict__ or motion.node_lateral is not None:
             continue
         for piece, sl in zip(motion.pieces, motion._node_slices, strict=True):
             if isinstance(piece.basis, BlendBasis):
@@ -332,8 +354,10 @@ def _prepare_node_bases(motions: Sequence[DualPhaseMotion]) -> None:
         for (b, _), w in zip(jobs, np.split(weights, bounds[1:-1]), strict=True)
     )
     for motion in motions:
-        if "_node_bases" in motion.__dict__ or (
-            len(motion.pieces) == 1 and not motion.pieces[0].on_blend
+        if (
+            "_node_bases" in motion.__dict__
+            or motion.node_lateral is not None
+            or (len(motion.pieces) == 1 and not motion.pieces[0].on_blend)
         ):
             continue
         parts = [
