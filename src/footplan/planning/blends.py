@@ -58,8 +58,8 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         if k is None:
             widths.append(min(UNREACHED_WIDTH, room))
             continue
-        pair = curves[k]
-        assert isinstance(pair.forward, ExactCurve) and isinstance(pair.backward, ExactCurve)
+        fwd, bwd = curves[k].forward, curves[k].backward
+        assert isinstance(fwd, ExactCurve) and isinstance(bwd, ExactCurve)
         x_sw, reach = switches[k].x, _dual_reach(scenario, k, switches)
         low = delta < 0.0
         bound = settings.min_load if low else settings.max_load
@@ -67,7 +67,7 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         # the worst factor of each pivot set _pivots can give (they depend on the width only
         # through which set applies), and ẋ² at the corner on each curve
         factors: dict[int, float] = {}
-        u_corner = (pair.forward.velocity_at(x_i) ** 2, pair.backward.velocity_at(x_i) ** 2)
+        u_corner = (fwd.velocity_at(x_i) ** 2, bwd.velocity_at(x_i) ** 2)
         width = 0.0
         for _ in range(ROUNDS):
             # the blend reaches the switch (or the dual phase around it): both curves may
@@ -87,13 +87,12 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             if share <= 0.0:
                 raise _line_load_error(scenario, i, k, factor=factor, bound=bound, low=low)
             lo, hi = max(x_i - width / 2, feet[k][0]), min(x_i + width / 2, feet[k + 1][0])
-            u = max(
-                max(u_corner[side], c.velocity_at(lo) ** 2, c.velocity_at(hi) ** 2)
-                for side, (c, carries) in enumerate(
-                    ((pair.forward, x_i <= x_sw + near), (pair.backward, x_i >= x_sw - near))
-                )
-                if carries
-            )
+            # ẋ² over the blend, the larger on the curves that may carry the CoM there
+            u = 0.0
+            if x_i <= x_sw + near:
+                u = max(u_corner[0], fwd.velocity_at(lo) ** 2, fwd.velocity_at(hi) ** 2)
+            if x_i >= x_sw - near:
+                u = max(u, u_corner[1], bwd.velocity_at(lo) ** 2, bwd.velocity_at(hi) ** 2)
             width = MARGIN * abs(delta) * u / (g * share)
         widths.append(width)
     problems = blend_room(xs, widths)
