@@ -178,10 +178,18 @@ class BlendProfile:
     ) -> None:
         self.dynamics = dynamics
         self.x, self.speed, self.lam, self.time = x, speed, lam, time
-        self.starts = np.ascontiguousarray(x[:, 0])
-        self.t_starts = np.ascontiguousarray(time[:, 0])
         self._transfer: FloatArray | None = None
         self._memo: dict[float, tuple[float, float, float, float]] = {}
+
+    @cached_property
+    def starts(self) -> FloatArray:
+        """x at the start of each panel (built on first use: most profiles never need it)."""
+        return np.ascontiguousarray(self.x[:, 0])
+
+    @cached_property
+    def t_starts(self) -> FloatArray:
+        """t at the start of each panel."""
+        return np.ascontiguousarray(self.time[:, 0])
 
     @property
     def x_low(self) -> float:
@@ -290,16 +298,14 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         return []
     grid = chebyshev_grid(ORDER)
     mids = _midpoint_weights(ORDER)
-    rows = np.array(
-        [
-            (d.curvature, d.foot_x, d.foot_height, d.gravity, d.x_ref, d.u_ref)
-            for d in (r.dynamics for r in requests)
-        ]
-    )  # (n, 6)
+    rows = np.array([r.dynamics for r in requests], dtype=float)  # (n, 6): the named tuples
     owner = np.arange(len(requests))
     lo = np.array([r.x_low for r in requests])
     hi = np.array([r.x_high for r in requests])
-    accepted: list[tuple[NDArray[np.intp], FloatArray, FloatArray]] = []
+    # each accepted panel: owner, ends, and its nodes, u and λ there (as the final table needs)
+    accepted: list[
+        tuple[NDArray[np.intp], FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+    ] = []
     for depth in range(MAX_SPLITS + 1):
         width = (hi - lo)[:, None]
         nodes = lo[:, None] + width * grid.nodes
@@ -316,24 +322,19 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         slope = lam * (nodes - params[1])
         floor = NOISE_FACTOR * EPS * np.max(np.abs(nodes * slope / u), axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
-        accepted.append((owner[ok], lo[ok], hi[ok]))
         if ok.all():
+            accepted.append((owner, lo, hi, nodes, u, lam))
             break
+        accepted.append((owner[ok], lo[ok], hi[ok], nodes[ok], u[ok], lam[ok]))
         mid = 0.5 * (lo[~ok] + hi[~ok])
         owner = np.repeat(owner[~ok], 2)
         lo, hi = np.column_stack((lo[~ok], mid)).ravel(), np.column_stack((mid, hi[~ok])).ravel()
-    own = np.concatenate([o for o, _, _ in accepted])
-    a_lo = np.concatenate([x for _, x, _ in accepted])
-    a_hi = np.concatenate([x for _, _, x in accepted])
-    order = np.lexsort((a_lo, own))
-    own, a_lo, a_hi = own[order], a_lo[order], a_hi[order]
+    own, a_lo, a_hi, x, u, lam = (np.concatenate(part) for part in zip(*accepted, strict=True))
+    if len(accepted) > 1:  # panels in profile order, and in x within each
+        order = np.lexsort((a_lo, own))
+        own, a_lo, a_hi, x, u, lam = (part[order] for part in (own, a_lo, a_hi, x, u, lam))
     width = (a_hi - a_lo)[:, None]
-    x = a_lo[:, None] + width * grid.nodes
-    params = rows[own].T[:, :, None]
-    a, b = speed_terms(params, x)
-    u = a * params[5] + b
     speed = np.sqrt(u)
-    lam = (params[3] + params[0] * u) / tangent_heights(params, x)[0]
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
     bounds = np.searchsorted(own, np.arange(len(requests) + 1))
     # each panel's start time: the durations of the panels before it, of the same profile
