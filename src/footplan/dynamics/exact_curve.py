@@ -20,9 +20,9 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple, TypeVar
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -214,29 +214,40 @@ class ExactCurve:
             lo, hi = max(p.x_start, x_low), min(p.x_end, x_high)
             if hi <= lo and not (lo == hi == x_low == x_high):
                 continue
-            v0 = p.velocity_start if lo == p.x_start else self.velocity_at(lo)
-            v1 = p.velocity_end if hi == p.x_end else self.velocity_at(hi)
-            # on a blend, time_at(lo) is p's own: p.time_start + its profile's time − offset
-            lo_time = p.profile.time_at_x(lo) if isinstance(p, BlendPiece) else 0.0
-            if lo == p.x_start:
-                t0 = p.time_start
-            elif isinstance(p, BlendPiece):
-                t0 = p.time_start + lo_time - p.profile_offset
-            else:
-                t0 = self.time_at(lo)
-            t1 = p.time_end if hi == p.x_end else self.time_at(hi)
-            alpha, beta = (p.alpha_start, p.beta_start) if lo == p.x_start else self.affine_at(lo)
-            ends = ((lo, hi), (v0, v1), (t0, t1))
-            if isinstance(p, CurvePiece):
-                pieces.append(_cut(p, *ends, affine=(alpha, beta)))
+            starts, ends = lo == p.x_start, hi == p.x_end
+            if starts and ends and isinstance(p, CurvePiece):
+                pieces.append(p)  # (a whole line piece: unchanged)
                 continue
-            dyn = p.dynamics if lo == p.x_start else p.dynamics._replace(x_ref=lo, u_ref=v0 * v0)
-            # a blend piece keeps its profile, re-referenced at its new start
-            blend = _cut(p, *ends, affine=(alpha, beta))._replace(
-                dynamics=dyn, profile_offset=lo_time
-            )
-            pieces.append(blend)
-        return replace(self, pieces=tuple(pieces))
+            v0 = p.velocity_start if starts else self.velocity_at(lo)
+            v1 = p.velocity_end if ends else self.velocity_at(hi)
+            t1 = p.time_end if ends else self.time_at(hi)
+            alpha, beta = (p.alpha_start, p.beta_start) if starts else self.affine_at(lo)
+            if isinstance(p, CurvePiece):
+                t0 = p.time_start if starts else self.time_at(lo)
+                cut = (p.omega, p.orbital_energy, alpha, beta)
+                pieces.append(CurvePiece(p.segment, lo, hi, v0, v1, t0, t1, *cut))
+                continue
+            # a blend piece keeps its profile, re-referenced at its new start: time_at(lo) is
+            # p's own, p.time_start + its profile's time − offset
+            lo_time = p.profile.time_at_x(lo)
+            t0 = p.time_start if starts else p.time_start + lo_time - p.profile_offset
+            dyn = p.dynamics
+            if not starts:
+                dyn = BlendDynamics(dyn[0], dyn[1], dyn[2], dyn[3], lo, v0 * v0)
+            cut_b = (dyn, p.profile, lo_time, alpha, beta)
+            pieces.append(BlendPiece(p.segment, lo, hi, v0, v1, t0, t1, *cut_b))
+        return self._with(tuple(pieces))
+
+    def _with(self, pieces: tuple[Piece, ...]) -> ExactCurve:
+        """This curve with other ``pieces`` (:func:`dataclasses.replace`, without its cost)."""
+        return ExactCurve(
+            step=self.step,
+            foot_x=self.foot_x,
+            foot_z=self.foot_z,
+            anchor_x=self.anchor_x,
+            anchor_velocity=self.anchor_velocity,
+            pieces=pieces,
+        )
 
     def velocity_at(self, x: float) -> float:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on a line, from K on a blend."""
@@ -407,30 +418,6 @@ class ExactCurve:
         return best, best_t
 
 
-_P = TypeVar("_P", CurvePiece, BlendPiece)
-
-
-def _cut(
-    p: _P,
-    x: tuple[float, float],
-    v: tuple[float, float],
-    t: tuple[float, float],
-    *,
-    affine: tuple[float, float],
-) -> _P:
-    """Piece ``p`` over [x₀, x₁] with those end speeds and times and (α, β) at x₀."""
-    return p._replace(
-        x_start=x[0],
-        x_end=x[1],
-        velocity_start=v[0],
-        velocity_end=v[1],
-        time_start=t[0],
-        time_end=t[1],
-        alpha_start=affine[0],
-        beta_start=affine[1],
-    )
-
-
 def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
     return phi[0] * e + phi[1] * ve, phi[2] * e + phi[3] * ve
 
@@ -583,7 +570,8 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
         if isinstance(d, CurvePiece):
             dt = d.time_end - d.time_start
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            out.append(d._replace(time_start=t0, time_end=t1))
+            ends = (d.x_start, d.x_end, d.velocity_start, d.velocity_end)
+            out.append(CurvePiece(d.segment, *ends, t0, t1, *d[7:]))
         else:
             prof = next(profiles)
             dt = prof.duration_s
@@ -616,10 +604,13 @@ def _check_moving(
     (:meth:`BlendDynamics.scalar_affine`) at the end the sweep goes to (x1 forward, else x0)."""
     x0, x1 = span
     closest = min(max(dyn.foot_x, x0), x1)
-    a0, b0 = dyn.scalar_affine(x0)
-    a1, b1 = dyn.scalar_affine(x1)
-    ac, bc = dyn.scalar_affine(closest)
-    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1, ac * dyn.u_ref + bc)
+    # (at the reference end u is u_ref itself; the closest point is mostly an end)
+    a0, b0 = (1.0, 0.0) if forward and x0 == dyn.x_ref else dyn.scalar_affine(x0)
+    a1, b1 = (1.0, 0.0) if not forward and x1 == dyn.x_ref else dyn.scalar_affine(x1)
+    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1)
+    if closest != x0 and closest != x1:
+        ac, bc = dyn.scalar_affine(closest)
+        u = min(u, ac * dyn.u_ref + bc)
     if u <= 0.0:
         where = "after" if forward else "before"
         x_from = x0 if forward else x1
@@ -634,7 +625,7 @@ def _check_moving(
 
 def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
     """Concatenate the curve of a foot up to its apex with the one after it (same anchor)."""
-    return replace(left, pieces=left.pieces + right.pieces)
+    return left._with(left.pieces + right.pieces)
 
 
 def prepare_lateral(curves: Sequence[ExactCurve]) -> None:

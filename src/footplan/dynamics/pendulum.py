@@ -33,11 +33,9 @@ def check_blend_height(
     h_f = pendulum_height(segment, foot_x, foot_z)
     c = segment.curvature
     closest = min(max(foot_x, span[0]), span[1])
-    least = min(
-        h_f - 0.5 * c * (span[0] - foot_x) ** 2,
-        h_f - 0.5 * c * (span[1] - foot_x) ** 2,
-        h_f - 0.5 * c * (closest - foot_x) ** 2,
-    )
+    least = min(h_f - 0.5 * c * (span[0] - foot_x) ** 2, h_f - 0.5 * c * (span[1] - foot_x) ** 2)
+    if closest != span[0] and closest != span[1]:
+        least = min(least, h_f - 0.5 * c * (closest - foot_x) ** 2)
     if least <= 0.0:
         raise PendulumHeightError(
             f"step {step}: over the CoM surface's blend {segment.number} (x in "
