@@ -127,11 +127,17 @@ class BlendDynamics(NamedTuple):
 
     def scalar_acceleration(self, x: float) -> float:
         """ẍ at one x, in plain floats."""
+        return self.scalar_motion(x)[1]
+
+    def scalar_motion(self, x: float) -> tuple[float, float]:
+        """(ẋ, ẍ) at one x, in plain floats: :meth:`scalar_speed` and :meth:`scalar_acceleration`
+        from one evaluation of u."""
         a, b = self.scalar_affine(x)
+        u = a * self.u_ref + b
         d, d_r = x - self.foot_x, self.x_ref - self.foot_x
         c = self.curvature
         h = self.foot_height - 0.5 * c * d_r * d_r - 0.5 * c * (x - self.x_ref) * (d + d_r)
-        return d * (self.gravity + c * (a * self.u_ref + b)) / h
+        return math.sqrt(u) if u > 0.0 else 0.0, d * (self.gravity + c * u) / h
 
     @property
     def _row(self) -> FloatArray:

@@ -265,6 +265,16 @@ class ExactCurve:
             return p.dynamics.scalar_acceleration(x)
         return p.omega * p.omega * (x - self.foot_x)
 
+    def motion_at(self, x: float) -> tuple[float, float]:
+        """(ẋ, ẍ) at position x: :meth:`velocity_at` and :meth:`acceleration_at` at once."""
+        p = self._piece_at_x(x)
+        if isinstance(p, BlendPiece):
+            return p.dynamics.scalar_motion(x)
+        d = x - self.foot_x
+        w2 = p.omega * p.omega
+        v_sq = p.orbital_energy + w2 * d * d
+        return math.sqrt(v_sq) if v_sq > 0.0 else 0.0, w2 * d
+
     def affine_at(self, x: float) -> tuple[float, float]:
         """(α, β) with ẋ(x)² = α v² + β, v the anchor speed: α > 0 and β depend only on the
         geometry (foot, surface), not on v."""

@@ -204,14 +204,15 @@ def _blend_root(
     d_lo, d_hi = values
     x = lo - d_lo * (hi - lo) / (d_hi - d_lo) if d_hi != d_lo else 0.5 * (lo + hi)
     for _ in range(100):
-        d = _d2(forward, backward, x)
+        (v_f, a_f), (v_b, a_b) = forward.motion_at(x), backward.motion_at(x)
+        d = v_f**2 - v_b**2
         if d == 0.0:
             return x
         if d < 0.0:
             lo = x
         else:
             hi = x
-        slope = 2.0 * (forward.acceleration_at(x) - backward.acceleration_at(x))
+        slope = 2.0 * (a_f - a_b)
         tolerance = 1e-15 * (1.0 + abs(x))
         if slope > 0.0 and abs(d / slope) <= tolerance:
             return min(max(x - d / slope, lo), hi)  # converged (D is at its rounding here)

@@ -1,6 +1,8 @@
-"""An exact curve cut to a sub-range (``ExactCurve.restricted``, the stance motions of
-``docs/method.md`` §5) is the same motion: speeds, times, states and lateral transfers agree
-with the whole curve, whole line pieces are kept as they are, and joined halves are one curve."""
+"""Queries of exact curves on a blended surface (``docs/method.md`` §3, §5, §10): a curve cut
+to a sub-range (``ExactCurve.restricted``, the stance motions) is the same motion — speeds,
+times, states and lateral transfers agree with the whole curve, whole line pieces are kept as
+they are, joined halves are one curve — and ``motion_at`` is ``velocity_at`` and
+``acceleration_at`` at once."""
 
 from __future__ import annotations
 
@@ -70,3 +72,9 @@ def test_joined_halves_are_one_curve() -> None:
     assert joined.pieces == left.pieces + right.pieces
     assert (joined.x_low, joined.x_high, joined.foot_x) == (0.2, 0.9, 0.5)
     assert math.isclose(joined.time_at(0.9), right.time_at(0.9), rel_tol=1e-15)
+
+
+def test_motion_at_is_speed_and_acceleration() -> None:
+    curve = _curve(0.1, 0.55, -0.1, 1.0)
+    for x in np.linspace(-0.1, 1.0, 97).tolist():
+        assert curve.motion_at(x) == (curve.velocity_at(x), curve.acceleration_at(x))
