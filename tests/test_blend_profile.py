@@ -1,13 +1,19 @@
 """Blend time profiles built in one batch (``docs/method.md`` §10): the batch gives every
 piece the profile it gets alone (its panels, split where 1/√u is steep, in x order), and the
-times agree with an independent quadrature of dt/dx = 1/√u."""
+times agree with an independent quadrature of dt/dx = 1/√u, the lateral transfers with an
+integration of the lateral motion (DOP853 in x), narrow blends included."""
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import quad
+from scipy.integrate import quad, solve_ivp
 
-from footplan.dynamics.blend_profile import BlendDynamics, ProfileRequest, build_profiles
+from footplan.dynamics.blend_profile import (
+    BlendDynamics,
+    ProfileRequest,
+    build_profiles,
+    prepare_transfers,
+)
 
 G = 9.81
 
@@ -58,3 +64,33 @@ def test_profile_times_match_quadrature() -> None:
             )
             assert abs(prof.time_at_x(float(x)) - ref) <= 1e-12 * ref
             assert abs(float(prof.time_at(x)[0]) - ref) <= 1e-12 * ref
+
+
+def _lateral_reference(dyn: BlendDynamics, x0: float, x1: float) -> np.ndarray:
+    """Φ from x0 to x1 by DOP853 in x on d/dx (e, ė) = (ė/v, λe/v)."""
+
+    def rhs(x: float, y: np.ndarray) -> list[float]:
+        v = float(np.sqrt(dyn.speed_squared(x)))
+        return [y[1] / v, float(dyn.lam(x)) * y[0] / v]
+
+    cols = [
+        solve_ivp(rhs, (x0, x1), start, method="DOP853", rtol=1e-13, atol=1e-16).y[:, -1]
+        for start in ([1.0, 0.0], [0.0, 1.0])
+    ]
+    return np.column_stack(cols)
+
+
+def test_lateral_transfers_match_integration() -> None:
+    # the requests above, and narrow sharp blends like a plan's (panels under a millimetre)
+    requests = _requests()
+    for c, width in [(-21.37, 0.0007174), (-21.37, 0.00245), (35.0, 0.0004)]:
+        dyn = BlendDynamics(c, 0.0, 1.0 + 0.5 * c * 0.09, G, 0.3, 0.36)
+        requests.append(ProfileRequest(dyn, 0.3, 0.3 + width))
+    profiles = build_profiles(requests)
+    prepare_transfers(profiles)
+    for req, prof in zip(requests, profiles, strict=True):
+        ref = _lateral_reference(req.dynamics, req.x_low, req.x_high)
+        np.testing.assert_allclose(prof.transfer_nodes[-1, -1], ref, rtol=1e-12, atol=1e-12)
+        mid = 0.5 * (req.x_low + req.x_high)
+        ref_mid = _lateral_reference(req.dynamics, req.x_low, mid)
+        np.testing.assert_allclose(prof.transfer(mid)[0], ref_mid, rtol=1e-12, atol=1e-12)

@@ -354,35 +354,16 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
 
 
 def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:
-    """Solve the lateral transfer matrices of the profiles that lack them, in one stacked
-    collocation solve: on each panel, D e − ė/v = 0 and D ė − λ e/v = 0 at the nodes, the
-    initial conditions replacing the first rows; panels chained in x."""
+    """Solve the lateral transfer matrices of the profiles that lack them, all panels at once
+    (:func:`panel_transfers`); panels chained in x."""
     todo = [p for p in profiles if p._transfer is None]
     if not todo:
         return
-    grid = chebyshev_grid(ORDER)
-    x = np.concatenate([p.x for p in todo])
-    speed = np.concatenate([p.speed for p in todo])
-    lam = np.concatenate([p.lam for p in todo])
-    n_p, m1 = x.shape
-    width = x[:, -1] - x[:, 0]
-    d = grid.diff[None, :, :] / width[:, None, None]  # d/dx on each panel
-    inv_v = 1.0 / speed
-    eye = np.eye(m1)
-    a = np.zeros((n_p, 2 * m1, 2 * m1))
-    a[:, :m1, :m1] = d
-    a[:, :m1, m1:] = -inv_v[:, :, None] * eye
-    a[:, m1:, m1:] = d
-    a[:, m1:, :m1] = -(lam * inv_v)[:, :, None] * eye
-    a[:, 0, :] = 0.0
-    a[:, 0, 0] = 1.0
-    a[:, m1, :] = 0.0
-    a[:, m1, m1] = 1.0
-    rhs = np.zeros((n_p, 2 * m1, 2))
-    rhs[:, 0, 0] = 1.0
-    rhs[:, m1, 1] = 1.0
-    sol = np.linalg.solve(a, rhs)  # columns: from (e, ė) = (1, 0) and (0, 1) at the panel start
-    local = np.stack((sol[:, :m1, :], sol[:, m1:, :]), axis=2)  # (P, M+1, 2, 2)
+    local = panel_transfers(
+        np.concatenate([p.x for p in todo]),
+        np.concatenate([p.speed for p in todo]),
+        np.concatenate([p.lam for p in todo]),
+    )
     start = 0
     for prof in todo:
         count = prof.x.shape[0]
@@ -397,6 +378,50 @@ def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:
             out[i] = part[i] @ acc
             acc = out[i, -1]
         prof._transfer = out
+
+
+@lru_cache(maxsize=4)
+def _rate_integration(order: int) -> FloatArray:
+    """Q₁ (M × M) on [0, 1]: (Q₁ f)_i = ∫ from 0 to u_i of the polynomial of degree M − 1
+    through the values f_j at the nodes u_1 … u_M (u_0 = 0 left out)."""
+    xi = 2.0 * chebyshev_grid(order).nodes[1:] - 1.0
+    inv = np.linalg.inv(cheb.chebvander(xi, order - 1))
+    q = np.empty((order, order))
+    for k in range(order):
+        q[:, k] = cheb.chebval(xi, cheb.chebint(inv[:, k], lbnd=-1.0))
+    q *= 0.5  # dξ = 2 du
+    q.setflags(write=False)
+    return q
+
+
+def panel_transfers(x: FloatArray, speed: FloatArray, lam: FloatArray) -> FloatArray:
+    """Φ (P, M+1, 2, 2) of the lateral motion on each panel from its start, (e, ė)(x) =
+    Φ(x) (e, ė)(panel start): ``x``, ``speed`` √u and ``lam`` λ at the nodes (P, M+1).
+
+    Collocation of d/dx (e, ė) = (ė/v, λe/v) at the nodes x_1 … x_M, the state at x_0 given:
+    e and ė are polynomials of degree M whose derivatives (degree M − 1) take those values at
+    those M nodes, so with Q the integration matrix of the M nodes (:func:`_rate_integration`,
+    times the width W)
+
+        e = e₀ + W Q (ė/v),    ė = ė₀ + W Q (λe/v)    at x_1 … x_M,
+
+    and eliminating e leaves (I − W² Q (λ/v) Q (1/v)) ė = ė₀ + e₀ W Q (λ/v): M unknowns, a
+    matrix close to I (well conditioned however narrow the panel), for the starts (1, 0) and
+    (0, 1) at once."""
+    n, m1 = x.shape
+    wq = (x[:, -1] - x[:, 0])[:, None, None] * _rate_integration(m1 - 1)  # (P, M, M)
+    inv_v = 1.0 / speed[:, 1:]
+    gain = lam[:, 1:] * inv_v
+    system = -(wq * gain[:, None, :]) @ (wq * inv_v[:, None, :])
+    diag = np.arange(m1 - 1)
+    system[:, diag, diag] += 1.0
+    rhs = np.stack((wq @ gain[:, :, None], np.ones((n, m1 - 1, 1))), axis=2)[..., 0]
+    phi = np.empty((n, m1, 2, 2))
+    phi[:, 0] = np.eye(2)
+    phi[:, 1:, 1, :] = np.linalg.solve(system, rhs)  # ė at the nodes, from each start
+    phi[:, 1:, 0, :] = wq @ (inv_v[:, :, None] * phi[:, 1:, 1, :])
+    phi[:, 1:, 0, 0] += 1.0
+    return phi
 
 
 def x_on_panels(
