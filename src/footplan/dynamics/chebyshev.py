@@ -49,14 +49,16 @@ def chebyshev_grid(order: int) -> ChebyshevGrid:
 def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
     """Rows L(u_i) with f(u_i) = L(u_i) · f(nodes), barycentric formula."""
     u = np.atleast_1d(np.asarray(u, dtype=float))
-    diff = u[:, None] - grid.nodes[None, :]
+    diff = u[:, None] - grid.nodes
     exact = diff == 0.0
+    if not exact.any():  # (the common case: no point on a node)
+        terms = grid.weights / diff
+        return np.asarray(terms / terms.sum(axis=1, keepdims=True), dtype=np.float64)
     diff[exact] = 1.0
     terms = grid.weights[None, :] / diff
     mat = terms / terms.sum(axis=1, keepdims=True)
     rows = exact.any(axis=1)
-    if rows.any():
-        mat[rows] = exact[rows].astype(float)
+    mat[rows] = exact[rows].astype(float)
     return np.asarray(mat, dtype=np.float64)
 
 
