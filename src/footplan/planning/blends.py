@@ -16,9 +16,9 @@ from __future__ import annotations
 import bisect
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
-from footplan.dynamics.exact_curve import ExactCurve
+from footplan.dynamics.exact_curve import CurvePiece, ExactCurve
 from footplan.dynamics.surface import blended_surface, polyline_slopes, surface_points
 from footplan.errors import InfeasiblePlanError, KinkedSurfaceError, VerticalLoadError
 from footplan.planning.curves import instant_switches, phase_curves
@@ -67,7 +67,8 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         # the worst factor of each pivot set _pivots can give (they depend on the width only
         # through which set applies), and ẋ² at the corner on each curve
         factors: dict[int, float] = {}
-        u_corner = (fwd.velocity_at(x_i) ** 2, bwd.velocity_at(x_i) ** 2)
+        fwd_u, bwd_u = _speed_squared(fwd), _speed_squared(bwd)
+        u_corner = (fwd_u(x_i), bwd_u(x_i))
         width = 0.0
         for _ in range(ROUNDS):
             # the blend reaches the switch (or the dual phase around it): both curves may
@@ -87,12 +88,17 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             if share <= 0.0:
                 raise _line_load_error(scenario, i, k, factor=factor, bound=bound, low=low)
             lo, hi = max(x_i - width / 2, feet[k][0]), min(x_i + width / 2, feet[k + 1][0])
-            # ẋ² over the blend, the larger on the curves that may carry the CoM there
+            # ẋ² over the blend, the larger on the curves that may carry the CoM there (the
+            # first round's blend is the corner itself: lo = hi = x_i)
             u = 0.0
             if x_i <= x_sw + near:
-                u = max(u_corner[0], fwd.velocity_at(lo) ** 2, fwd.velocity_at(hi) ** 2)
+                u = max(u_corner[0], fwd_u(lo), fwd_u(hi)) if width > 0.0 else u_corner[0]
             if x_i >= x_sw - near:
-                u = max(u, u_corner[1], bwd.velocity_at(lo) ** 2, bwd.velocity_at(hi) ** 2)
+                u = (
+                    max(u, u_corner[1], bwd_u(lo), bwd_u(hi))
+                    if width > 0.0
+                    else max(u, u_corner[1])
+                )
             width = MARGIN * abs(delta) * u / (g * share)
         widths.append(width)
     problems = blend_room(xs, widths)
@@ -109,6 +115,25 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             ),
         )
     return tuple(widths)
+
+
+def _speed_squared(curve: ExactCurve) -> Callable[[float], float]:
+    """x ↦ ẋ(x)² along a phase curve on the kinked surface (lines only): the square of
+    :meth:`ExactCurve.velocity_at`, its pieces looked up in plain lists (the width rounds ask
+    a few hundred times per plan)."""
+    starts = [p.x_start for p in curve.pieces]
+    lines = [(p.orbital_energy, p.omega) for p in curve.pieces if isinstance(p, CurvePiece)]
+    assert len(lines) == len(starts)  # (a kinked surface has no blends)
+    foot = curve.foot_x
+
+    def at(x: float) -> float:
+        i = bisect.bisect_right(starts, x) - 1
+        sigma, omega = lines[i if i > 0 else 0]
+        d = x - foot
+        v_sq = sigma + omega * omega * d * d
+        return (math.sqrt(v_sq) if v_sq > 0.0 else 0.0) ** 2
+
+    return at
 
 
 def _transition_over(foot_xs: Sequence[float], x: float, *, ordered: bool) -> int | None:
