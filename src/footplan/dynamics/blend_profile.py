@@ -231,7 +231,8 @@ class BlendProfile:
 
     @cached_property
     def _rows(self) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
-        return self.starts.tolist(), self.t_starts.tolist(), self.x.tolist(), self.time.tolist()
+        xs, ts = self.x.tolist(), self.time.tolist()
+        return [row[0] for row in xs], [row[0] for row in ts], xs, ts
 
     def time_at_x(self, x: float) -> float:
         """:meth:`time_at` at one x."""
