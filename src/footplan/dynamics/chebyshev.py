@@ -94,6 +94,8 @@ def solve_linear_ivp_batch(
 def barycentric(nodes: list[float], weights: list[float], x: float, values: list[float]) -> float:
     """One value of the interpolant through (``nodes``, ``values``) at x, in plain floats: the
     barycentric formula Σ w_j f_j/(x − x_j) / Σ w_j/(x − x_j) (the node value at a node)."""
+    if x == nodes[-1] and x != nodes[0]:  # (a panel's end: asked for often)
+        return values[-1]
     num = den = 0.0
     for xj, wj, fj in zip(nodes, weights, values, strict=True):
         diff = x - xj
@@ -109,6 +111,9 @@ def barycentric4(
     nodes: list[float], weights: list[float], x: float, rows: list[tuple[float, ...]]
 ) -> tuple[float, float, float, float]:
     """:func:`barycentric` of four columns at once: ``rows`` holds (f₁, f₂, f₃, f₄) per node."""
+    if x == nodes[-1] and x != nodes[0]:  # (a panel's end: asked for often)
+        last = rows[-1]
+        return last[0], last[1], last[2], last[3]
     a = b = c = d = den = 0.0
     for xj, wj, row in zip(nodes, weights, rows, strict=True):
         diff = x - xj
