@@ -163,9 +163,18 @@ def tangent_heights(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatAr
 
 def speed_terms(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(A, B) of the dynamics ``row`` (c, x_f, H_f, g, x_r, u_r; or (n, 6, 1)) at x."""
+    a, b, _ = speed_and_height_terms(row, x)
+    return a, b
+
+
+def speed_and_height_terms(
+    row: FloatArray, x: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(A, B, H) at x: :func:`speed_terms` and the height H (:func:`tangent_heights`), which
+    λ = (g + c u)/H needs too."""
     h, h_r, dd = tangent_heights(row, x)
     ratio = h_r / h
-    return ratio * ratio, 0.5 * row[3] * dd * (h_r + h) / (h * h)
+    return ratio * ratio, 0.5 * row[3] * dd * (h_r + h) / (h * h), h
 
 
 class BlendProfile:
@@ -317,7 +326,7 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         width = (hi - lo)[:, None]
         nodes = lo[:, None] + width * grid.nodes
         params = rows[owner].T[:, :, None]  # (6, m, 1)
-        a, b = speed_terms(params, nodes)
+        a, b, h = speed_and_height_terms(params, nodes)
         u = a * params[5] + b
         f = 1.0 / np.sqrt(u)
         a_m, b_m = speed_terms(params, lo[:, None] + width * mids[0])
@@ -325,7 +334,7 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         err = np.max(np.abs(f @ mids[1:] - exact), axis=1) / np.max(np.abs(f), axis=1)
         # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
         # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
-        lam = (params[3] + params[0] * u) / tangent_heights(params, nodes)[0]
+        lam = (params[3] + params[0] * u) / h
         slope = lam * (nodes - params[1])
         floor = NOISE_FACTOR * EPS * np.max(np.abs(nodes * slope / u), axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
@@ -454,9 +463,9 @@ def panel_kinematics(
     """(x, ẋ, ẍ, λ, Φ) at times t, each on its own panel (:func:`x_on_panels`); ``phi``
     (n, M+1, 4) the lateral transfer at the panel's nodes, interpolated at x(t) → (n, 4)."""
     x = x_on_panels(nodes, times, params, t)
-    a, b = speed_terms(params, x)
+    a, b, h = speed_and_height_terms(params, x)
     u = np.maximum(a * params[5] + b, 0.0)
-    lam = (params[3] + params[0] * u) / tangent_heights(params, x)[0]
+    lam = (params[3] + params[0] * u) / h
     return x, np.sqrt(u), lam * (x - params[1]), lam, _interpolate_many(nodes, x, phi)
 
 
