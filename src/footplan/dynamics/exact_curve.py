@@ -150,8 +150,12 @@ IDENTITY: Matrix2 = (1.0, 0.0, 0.0, 1.0)
 
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
-    """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile."""
-    a11, a12, a21, a22 = piece.transfer_from_start(x_a)
+    """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile (Φ(x_b) itself
+    when x_a is the profile's start, where Φ is the identity)."""
+    start = piece.transfer_from_start(x_a)
+    if start == IDENTITY:
+        return piece.transfer_from_start(x_b)
+    a11, a12, a21, a22 = start
     det = a11 * a22 - a12 * a21
     return compose(piece.transfer_from_start(x_b), (a22 / det, -a12 / det, -a21 / det, a11 / det))
 
