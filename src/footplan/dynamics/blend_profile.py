@@ -112,12 +112,12 @@ class BlendDynamics(NamedTuple):
 
     def scalar_affine(self, x: float) -> tuple[float, float]:
         """:meth:`affine` at one x, in plain floats."""
-        d, d_r = x - self.foot_x, self.x_ref - self.foot_x
-        c = self.curvature
-        h_r = self.foot_height - 0.5 * c * d_r * d_r
-        h = h_r - 0.5 * c * (x - self.x_ref) * (d + d_r)
+        c, x_f, h_f, g, x_r, _ = self
+        d, d_r = x - x_f, x_r - x_f
+        h_r = h_f - 0.5 * c * d_r * d_r
+        h = h_r - 0.5 * c * (x - x_r) * (d + d_r)
         r = h_r / h
-        return r * r, 0.5 * self.gravity * (x - self.x_ref) * (d + d_r) * (h_r + h) / (h * h)
+        return r * r, 0.5 * g * (x - x_r) * (d + d_r) * (h_r + h) / (h * h)
 
     def scalar_speed(self, x: float) -> float:
         """√u at one x, in plain floats (0 where u ≤ 0)."""
@@ -132,12 +132,13 @@ class BlendDynamics(NamedTuple):
     def scalar_motion(self, x: float) -> tuple[float, float]:
         """(ẋ, ẍ) at one x, in plain floats: :meth:`scalar_speed` and :meth:`scalar_acceleration`
         from one evaluation of u."""
-        a, b = self.scalar_affine(x)
-        u = a * self.u_ref + b
-        d, d_r = x - self.foot_x, self.x_ref - self.foot_x
-        c = self.curvature
-        h = self.foot_height - 0.5 * c * d_r * d_r - 0.5 * c * (x - self.x_ref) * (d + d_r)
-        return math.sqrt(u) if u > 0.0 else 0.0, d * (self.gravity + c * u) / h
+        c, x_f, h_f, g, x_r, u_r = self
+        d, d_r = x - x_f, x_r - x_f
+        h_r = h_f - 0.5 * c * d_r * d_r
+        h = h_r - 0.5 * c * (x - x_r) * (d + d_r)
+        r = h_r / h
+        u = r * r * u_r + 0.5 * g * (x - x_r) * (d + d_r) * (h_r + h) / (h * h)
+        return math.sqrt(u) if u > 0.0 else 0.0, d * (g + c * u) / h
 
     @property
     def _row(self) -> FloatArray:
