@@ -581,7 +581,10 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
     out: list[Piece] = []
     t = 0.0
     for d in drafts:
-        if isinstance(d, CurvePiece):
+        if isinstance(d, CurvePiece) and t == 0.0:  # (the draft's own times are these)
+            out.append(d)
+            t0, t1 = d.time_start, d.time_end
+        elif isinstance(d, CurvePiece):
             dt = d.time_end - d.time_start
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
             ends = (d.x_start, d.x_end, d.velocity_start, d.velocity_end)
