@@ -48,12 +48,14 @@ def chebyshev_grid(order: int) -> ChebyshevGrid:
 
 def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
     """Rows L(u_i) with f(u_i) = L(u_i) · f(nodes), barycentric formula."""
-    u = np.atleast_1d(np.asarray(u, dtype=float))
+    if not (isinstance(u, np.ndarray) and u.ndim == 1 and u.dtype == np.float64):
+        u = np.atleast_1d(np.asarray(u, dtype=float))
     diff = u[:, None] - grid.nodes
     exact = diff == 0.0
     if not exact.any():  # (the common case: no point on a node)
-        terms = grid.weights / diff
-        return np.asarray(terms / terms.sum(axis=1, keepdims=True), dtype=np.float64)
+        terms: FloatArray = grid.weights / diff
+        mat: FloatArray = terms / terms.sum(axis=1, keepdims=True)
+        return mat
     diff[exact] = 1.0
     terms = grid.weights[None, :] / diff
     mat = terms / terms.sum(axis=1, keepdims=True)
