@@ -240,18 +240,7 @@ class ExactCurve:
                 dyn = BlendDynamics(dyn[0], dyn[1], dyn[2], dyn[3], lo, v0 * v0)
             cut_b = (dyn, p.profile, lo_time, alpha, beta)
             pieces.append(BlendPiece(p.segment, lo, hi, v0, v1, t0, t1, *cut_b))
-        return self._with(tuple(pieces))
-
-    def _with(self, pieces: tuple[Piece, ...]) -> ExactCurve:
-        """This curve with other ``pieces`` (:func:`dataclasses.replace`, without its cost)."""
-        return ExactCurve(
-            step=self.step,
-            foot_x=self.foot_x,
-            foot_z=self.foot_z,
-            anchor_x=self.anchor_x,
-            anchor_velocity=self.anchor_velocity,
-            pieces=pieces,
-        )
+        return _curve_like(self, tuple(pieces))
 
     def velocity_at(self, x: float) -> float:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on a line, from K on a blend."""
@@ -488,17 +477,21 @@ def build_exact_curves(
         pieces = tuple(reversed(pieces_l)) + tuple(pieces_r)
         if not pieces:
             raise ValueError("a curve needs a non-empty x range")
-        out.append(
-            ExactCurve(
-                step=req.step,
-                foot_x=req.foot_x,
-                foot_z=req.foot_z,
-                anchor_x=req.anchor_x,
-                anchor_velocity=req.anchor_velocity,
-                pieces=pieces,
-            )
-        )
+        out.append(_curve_like(req, pieces))
     return out
+
+
+def _curve_like(like: CurveRequest | ExactCurve, pieces: tuple[Piece, ...]) -> ExactCurve:
+    """The curve over ``pieces`` of the stance foot and anchor of ``like`` (a request; or a
+    curve: that curve with other pieces, as :func:`dataclasses.replace` without its cost)."""
+    return ExactCurve(
+        step=like.step,
+        foot_x=like.foot_x,
+        foot_z=like.foot_z,
+        anchor_x=like.anchor_x,
+        anchor_velocity=like.anchor_velocity,
+        pieces=pieces,
+    )
 
 
 class _BlendDraft(NamedTuple):
@@ -642,7 +635,7 @@ def _check_moving(
 
 def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
     """Concatenate the curve of a foot up to its apex with the one after it (same anchor)."""
-    return left._with(left.pieces + right.pieces)
+    return _curve_like(left, left.pieces + right.pieces)
 
 
 def prepare_lateral(curves: Sequence[ExactCurve]) -> None:
