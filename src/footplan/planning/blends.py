@@ -45,6 +45,7 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
     feet = [(st.x, st.foot_z) for st in scenario.steps]
     g = scenario.gravity
     widths = []
+    speeds: dict[int, tuple[Callable[[float], float], Callable[[float], float], float]] = {}
     foot_xs = [x for x, _ in feet]
     ordered = all(a <= b for a, b in itertools.pairwise(foot_xs))
     for i in range(1, len(points) - 1):
@@ -58,16 +59,18 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         if k is None:
             widths.append(min(UNREACHED_WIDTH, room))
             continue
-        fwd, bwd = curves[k].forward, curves[k].backward
-        assert isinstance(fwd, ExactCurve) and isinstance(bwd, ExactCurve)
-        x_sw, reach = switches[k].x, _dual_reach(scenario, k, switches)
+        if k not in speeds:  # (two corners or so per transition)
+            fwd, bwd = curves[k].forward, curves[k].backward
+            assert isinstance(fwd, ExactCurve) and isinstance(bwd, ExactCurve)
+            speeds[k] = _speed_squared(fwd), _speed_squared(bwd), _dual_reach(scenario, k, switches)
+        fwd_u, bwd_u, reach = speeds[k]
+        x_sw = switches[k].x
         low = delta < 0.0
         bound = settings.min_load if low else settings.max_load
         slopes = (lines[i - 1][0], lines[i][0])
         # the worst factor of each pivot set _pivots can give (they depend on the width only
         # through which set applies), and ẋ² at the corner on each curve
         factors: dict[int, float] = {}
-        fwd_u, bwd_u = _speed_squared(fwd), _speed_squared(bwd)
         u_corner = (fwd_u(x_i), bwd_u(x_i))
         width = 0.0
         for _ in range(ROUNDS):
