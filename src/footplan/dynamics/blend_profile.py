@@ -112,12 +112,12 @@ class BlendDynamics(NamedTuple):
 
     def scalar_affine(self, x: float) -> tuple[float, float]:
         """:meth:`affine` at one x, in plain floats."""
-        d, d_r = x - self.foot_x, self.x_ref - self.foot_x
-        c = self.curvature
-        h_r = self.foot_height - 0.5 * c * d_r * d_r
-        h = h_r - 0.5 * c * (x - self.x_ref) * (d + d_r)
+        c, x_f, h_f, g, x_r, _ = self
+        d, d_r = x - x_f, x_r - x_f
+        h_r = h_f - 0.5 * c * d_r * d_r
+        h = h_r - 0.5 * c * (x - x_r) * (d + d_r)
         r = h_r / h
-        return r * r, 0.5 * self.gravity * (x - self.x_ref) * (d + d_r) * (h_r + h) / (h * h)
+        return r * r, 0.5 * g * (x - x_r) * (d + d_r) * (h_r + h) / (h * h)
 
     def scalar_speed(self, x: float) -> float:
         """√u at one x, in plain floats (0 where u ≤ 0)."""
@@ -127,11 +127,18 @@ class BlendDynamics(NamedTuple):
 
     def scalar_acceleration(self, x: float) -> float:
         """ẍ at one x, in plain floats."""
-        a, b = self.scalar_affine(x)
-        d, d_r = x - self.foot_x, self.x_ref - self.foot_x
-        c = self.curvature
-        h = self.foot_height - 0.5 * c * d_r * d_r - 0.5 * c * (x - self.x_ref) * (d + d_r)
-        return d * (self.gravity + c * (a * self.u_ref + b)) / h
+        return self.scalar_motion(x)[1]
+
+    def scalar_motion(self, x: float) -> tuple[float, float]:
+        """(ẋ, ẍ) at one x, in plain floats: :meth:`scalar_speed` and :meth:`scalar_acceleration`
+        from one evaluation of u."""
+        c, x_f, h_f, g, x_r, u_r = self
+        d, d_r = x - x_f, x_r - x_f
+        h_r = h_f - 0.5 * c * d_r * d_r
+        h = h_r - 0.5 * c * (x - x_r) * (d + d_r)
+        r = h_r / h
+        u = r * r * u_r + 0.5 * g * (x - x_r) * (d + d_r) * (h_r + h) / (h * h)
+        return math.sqrt(u) if u > 0.0 else 0.0, d * (g + c * u) / h
 
     @property
     def _row(self) -> FloatArray:
@@ -157,9 +164,18 @@ def tangent_heights(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatAr
 
 def speed_terms(row: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(A, B) of the dynamics ``row`` (c, x_f, H_f, g, x_r, u_r; or (n, 6, 1)) at x."""
+    a, b, _ = speed_and_height_terms(row, x)
+    return a, b
+
+
+def speed_and_height_terms(
+    row: FloatArray, x: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(A, B, H) at x: :func:`speed_terms` and the height H (:func:`tangent_heights`), which
+    λ = (g + c u)/H needs too."""
     h, h_r, dd = tangent_heights(row, x)
     ratio = h_r / h
-    return ratio * ratio, 0.5 * row[3] * dd * (h_r + h) / (h * h)
+    return ratio * ratio, 0.5 * row[3] * dd * (h_r + h) / (h * h), h
 
 
 class BlendProfile:
@@ -178,10 +194,18 @@ class BlendProfile:
     ) -> None:
         self.dynamics = dynamics
         self.x, self.speed, self.lam, self.time = x, speed, lam, time
-        self.starts = np.ascontiguousarray(x[:, 0])
-        self.t_starts = np.ascontiguousarray(time[:, 0])
         self._transfer: FloatArray | None = None
         self._memo: dict[float, tuple[float, float, float, float]] = {}
+
+    @cached_property
+    def starts(self) -> FloatArray:
+        """x at the start of each panel (built on first use: most profiles never need it)."""
+        return np.ascontiguousarray(self.x[:, 0])
+
+    @cached_property
+    def t_starts(self) -> FloatArray:
+        """t at the start of each panel."""
+        return np.ascontiguousarray(self.time[:, 0])
 
     @property
     def x_low(self) -> float:
@@ -217,7 +241,8 @@ class BlendProfile:
 
     @cached_property
     def _rows(self) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
-        return self.starts.tolist(), self.t_starts.tolist(), self.x.tolist(), self.time.tolist()
+        xs, ts = self.x.tolist(), self.time.tolist()
+        return [row[0] for row in xs], [row[0] for row in ts], xs, ts
 
     def time_at_x(self, x: float) -> float:
         """:meth:`time_at` at one x."""
@@ -290,21 +315,19 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         return []
     grid = chebyshev_grid(ORDER)
     mids = _midpoint_weights(ORDER)
-    rows = np.array(
-        [
-            (d.curvature, d.foot_x, d.foot_height, d.gravity, d.x_ref, d.u_ref)
-            for d in (r.dynamics for r in requests)
-        ]
-    )  # (n, 6)
+    rows = np.array([r.dynamics for r in requests], dtype=float)  # (n, 6): the named tuples
     owner = np.arange(len(requests))
     lo = np.array([r.x_low for r in requests])
     hi = np.array([r.x_high for r in requests])
-    accepted: list[tuple[NDArray[np.intp], FloatArray, FloatArray]] = []
+    # each accepted panel: owner, ends, and its nodes, u and λ there (as the final table needs)
+    accepted: list[
+        tuple[NDArray[np.intp], FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+    ] = []
     for depth in range(MAX_SPLITS + 1):
         width = (hi - lo)[:, None]
         nodes = lo[:, None] + width * grid.nodes
         params = rows[owner].T[:, :, None]  # (6, m, 1)
-        a, b = speed_terms(params, nodes)
+        a, b, h = speed_and_height_terms(params, nodes)
         u = a * params[5] + b
         f = 1.0 / np.sqrt(u)
         a_m, b_m = speed_terms(params, lo[:, None] + width * mids[0])
@@ -312,28 +335,23 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         err = np.max(np.abs(f @ mids[1:] - exact), axis=1) / np.max(np.abs(f), axis=1)
         # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
         # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
-        lam = (params[3] + params[0] * u) / tangent_heights(params, nodes)[0]
+        lam = (params[3] + params[0] * u) / h
         slope = lam * (nodes - params[1])
         floor = NOISE_FACTOR * EPS * np.max(np.abs(nodes * slope / u), axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
-        accepted.append((owner[ok], lo[ok], hi[ok]))
         if ok.all():
+            accepted.append((owner, lo, hi, nodes, u, lam))
             break
+        accepted.append((owner[ok], lo[ok], hi[ok], nodes[ok], u[ok], lam[ok]))
         mid = 0.5 * (lo[~ok] + hi[~ok])
         owner = np.repeat(owner[~ok], 2)
         lo, hi = np.column_stack((lo[~ok], mid)).ravel(), np.column_stack((mid, hi[~ok])).ravel()
-    own = np.concatenate([o for o, _, _ in accepted])
-    a_lo = np.concatenate([x for _, x, _ in accepted])
-    a_hi = np.concatenate([x for _, _, x in accepted])
-    order = np.lexsort((a_lo, own))
-    own, a_lo, a_hi = own[order], a_lo[order], a_hi[order]
+    own, a_lo, a_hi, x, u, lam = (np.concatenate(part) for part in zip(*accepted, strict=True))
+    if len(accepted) > 1:  # panels in profile order, and in x within each
+        order = np.lexsort((a_lo, own))
+        own, a_lo, a_hi, x, u, lam = (part[order] for part in (own, a_lo, a_hi, x, u, lam))
     width = (a_hi - a_lo)[:, None]
-    x = a_lo[:, None] + width * grid.nodes
-    params = rows[own].T[:, :, None]
-    a, b = speed_terms(params, x)
-    u = a * params[5] + b
     speed = np.sqrt(u)
-    lam = (params[3] + params[0] * u) / tangent_heights(params, x)[0]
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
     bounds = np.searchsorted(own, np.arange(len(requests) + 1))
     # each panel's start time: the durations of the panels before it, of the same profile
@@ -347,35 +365,16 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
 
 
 def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:
-    """Solve the lateral transfer matrices of the profiles that lack them, in one stacked
-    collocation solve: on each panel, D e − ė/v = 0 and D ė − λ e/v = 0 at the nodes, the
-    initial conditions replacing the first rows; panels chained in x."""
+    """Solve the lateral transfer matrices of the profiles that lack them, all panels at once
+    (:func:`panel_transfers`); panels chained in x."""
     todo = [p for p in profiles if p._transfer is None]
     if not todo:
         return
-    grid = chebyshev_grid(ORDER)
-    x = np.concatenate([p.x for p in todo])
-    speed = np.concatenate([p.speed for p in todo])
-    lam = np.concatenate([p.lam for p in todo])
-    n_p, m1 = x.shape
-    width = x[:, -1] - x[:, 0]
-    d = grid.diff[None, :, :] / width[:, None, None]  # d/dx on each panel
-    inv_v = 1.0 / speed
-    eye = np.eye(m1)
-    a = np.zeros((n_p, 2 * m1, 2 * m1))
-    a[:, :m1, :m1] = d
-    a[:, :m1, m1:] = -inv_v[:, :, None] * eye
-    a[:, m1:, m1:] = d
-    a[:, m1:, :m1] = -(lam * inv_v)[:, :, None] * eye
-    a[:, 0, :] = 0.0
-    a[:, 0, 0] = 1.0
-    a[:, m1, :] = 0.0
-    a[:, m1, m1] = 1.0
-    rhs = np.zeros((n_p, 2 * m1, 2))
-    rhs[:, 0, 0] = 1.0
-    rhs[:, m1, 1] = 1.0
-    sol = np.linalg.solve(a, rhs)  # columns: from (e, ė) = (1, 0) and (0, 1) at the panel start
-    local = np.stack((sol[:, :m1, :], sol[:, m1:, :]), axis=2)  # (P, M+1, 2, 2)
+    local = panel_transfers(
+        np.concatenate([p.x for p in todo]),
+        np.concatenate([p.speed for p in todo]),
+        np.concatenate([p.lam for p in todo]),
+    )
     start = 0
     for prof in todo:
         count = prof.x.shape[0]
@@ -390,6 +389,50 @@ def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:
             out[i] = part[i] @ acc
             acc = out[i, -1]
         prof._transfer = out
+
+
+@lru_cache(maxsize=4)
+def _rate_integration(order: int) -> FloatArray:
+    """Q₁ (M × M) on [0, 1]: (Q₁ f)_i = ∫ from 0 to u_i of the polynomial of degree M − 1
+    through the values f_j at the nodes u_1 … u_M (u_0 = 0 left out)."""
+    xi = 2.0 * chebyshev_grid(order).nodes[1:] - 1.0
+    inv = np.linalg.inv(cheb.chebvander(xi, order - 1))
+    q = np.empty((order, order))
+    for k in range(order):
+        q[:, k] = cheb.chebval(xi, cheb.chebint(inv[:, k], lbnd=-1.0))
+    q *= 0.5  # dξ = 2 du
+    q.setflags(write=False)
+    return q
+
+
+def panel_transfers(x: FloatArray, speed: FloatArray, lam: FloatArray) -> FloatArray:
+    """Φ (P, M+1, 2, 2) of the lateral motion on each panel from its start, (e, ė)(x) =
+    Φ(x) (e, ė)(panel start): ``x``, ``speed`` √u and ``lam`` λ at the nodes (P, M+1).
+
+    Collocation of d/dx (e, ė) = (ė/v, λe/v) at the nodes x_1 … x_M, the state at x_0 given:
+    e and ė are polynomials of degree M whose derivatives (degree M − 1) take those values at
+    those M nodes, so with Q the integration matrix of the M nodes (:func:`_rate_integration`,
+    times the width W)
+
+        e = e₀ + W Q (ė/v),    ė = ė₀ + W Q (λe/v)    at x_1 … x_M,
+
+    and eliminating e leaves (I − W² Q (λ/v) Q (1/v)) ė = ė₀ + e₀ W Q (λ/v): M unknowns, a
+    matrix close to I (well conditioned however narrow the panel), for the starts (1, 0) and
+    (0, 1) at once."""
+    n, m1 = x.shape
+    wq = (x[:, -1] - x[:, 0])[:, None, None] * _rate_integration(m1 - 1)  # (P, M, M)
+    inv_v = 1.0 / speed[:, 1:]
+    gain = lam[:, 1:] * inv_v
+    system = -(wq * gain[:, None, :]) @ (wq * inv_v[:, None, :])
+    diag = np.arange(m1 - 1)
+    system[:, diag, diag] += 1.0
+    rhs = np.stack((wq @ gain[:, :, None], np.ones((n, m1 - 1, 1))), axis=2)[..., 0]
+    phi = np.empty((n, m1, 2, 2))
+    phi[:, 0] = np.eye(2)
+    phi[:, 1:, 1, :] = np.linalg.solve(system, rhs)  # ė at the nodes, from each start
+    phi[:, 1:, 0, :] = wq @ (inv_v[:, :, None] * phi[:, 1:, 1, :])
+    phi[:, 1:, 0, 0] += 1.0
+    return phi
 
 
 def x_on_panels(
@@ -421,9 +464,9 @@ def panel_kinematics(
     """(x, ẋ, ẍ, λ, Φ) at times t, each on its own panel (:func:`x_on_panels`); ``phi``
     (n, M+1, 4) the lateral transfer at the panel's nodes, interpolated at x(t) → (n, 4)."""
     x = x_on_panels(nodes, times, params, t)
-    a, b = speed_terms(params, x)
+    a, b, h = speed_and_height_terms(params, x)
     u = np.maximum(a * params[5] + b, 0.0)
-    lam = (params[3] + params[0] * u) / tangent_heights(params, x)[0]
+    lam = (params[3] + params[0] * u) / h
     return x, np.sqrt(u), lam * (x - params[1]), lam, _interpolate_many(nodes, x, phi)
 
 
