@@ -78,3 +78,24 @@ def test_motion_at_is_speed_and_acceleration() -> None:
     curve = _curve(0.1, 0.55, -0.1, 1.0)
     for x in np.linspace(-0.1, 1.0, 97).tolist():
         assert curve.motion_at(x) == (curve.velocity_at(x), curve.acceleration_at(x))
+
+
+def test_remembered_blend_transfers_are_the_fresh_ones() -> None:
+    """The blend pieces' transfers :meth:`ExactCurve.lateral_transfer` remembers give
+    :meth:`ExactCurve.lateral_speed_peak` exactly what a fresh curve computes, for the same
+    spans and for other ones (a span names its piece, so nothing is mixed up)."""
+    spans = [(0.0, 0.9), (0.05, 0.6), (0.0, 0.3)]
+    used = _curve(0.1, 0.55, -0.1, 1.0)
+    t_end = used.time_high
+    for lo, hi in spans:
+        used.lateral_transfer(lo * t_end, hi * t_end)
+    assert used._blend_transfers  # (the memo is in use)
+    for lo, hi in [*spans, (0.2, 0.95)]:
+        fresh = _curve(0.1, 0.55, -0.1, 1.0)
+        t_a, t_b = lo * t_end, hi * t_end
+        assert used.lateral_speed_peak(0.02, -0.1, t_a, t_b) == fresh.lateral_speed_peak(
+            0.02, -0.1, t_a, t_b
+        )
+        assert used.lateral_transfer(t_a, t_b) == _curve(0.1, 0.55, -0.1, 1.0).lateral_transfer(
+            t_a, t_b
+        )

@@ -278,9 +278,12 @@ class BlendProfile:
         return found
 
     @cached_property
-    def _transfer_rows(self) -> list[list[tuple[float, ...]]]:
-        phi = self.transfer_nodes.reshape(self.x.shape[0], ORDER + 1, 4)
-        return [[tuple(row) for row in panel] for panel in phi.tolist()]
+    def _transfer_rows(self) -> list[list[list[float]]]:
+        """Φ at the nodes as plain lists: (Φ11, Φ12, Φ21, Φ22) per node, per panel."""
+        rows: list[list[list[float]]] = self.transfer_nodes.reshape(
+            self.x.shape[0], ORDER + 1, 4
+        ).tolist()
+        return rows
 
     @property
     def transfer_nodes(self) -> FloatArray:

@@ -9,6 +9,7 @@ MATLAB*, ch. 6, mapped from [−1, 1]). Interpolation is barycentric with weight
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -110,7 +111,7 @@ def barycentric(nodes: list[float], weights: list[float], x: float, values: list
 
 
 def barycentric4(
-    nodes: list[float], weights: list[float], x: float, rows: list[tuple[float, ...]]
+    nodes: list[float], weights: list[float], x: float, rows: Sequence[Sequence[float]]
 ) -> tuple[float, float, float, float]:
     """:func:`barycentric` of four columns at once: ``rows`` holds (f₁, f₂, f₃, f₄) per node."""
     if x == nodes[-1] and x != nodes[0]:  # (a panel's end: asked for often)

@@ -352,9 +352,20 @@ class ExactCurve:
                 out.append((p, lo, hi))
         return out
 
+    @cached_property
+    def _blend_transfers(self) -> dict[tuple[float, float], Matrix2]:
+        """Φ over (t_a, t_b) within a blend piece, remembered: :meth:`lateral_speed_peak`
+        crosses the pieces :meth:`lateral_transfer` crossed (pieces are disjoint in time, so
+        the span names its piece)."""
+        return {}
+
     def _transfer(self, p: Piece, t_a: float, t_b: float) -> Matrix2:
         if isinstance(p, BlendPiece):
-            return _blend_transfer(p, p.x_at(t_a), p.x_at(t_b))
+            memo = self._blend_transfers
+            found = memo.get((t_a, t_b))
+            if found is None:
+                found = memo[t_a, t_b] = _blend_transfer(p, p.x_at(t_a), p.x_at(t_b))
+            return found
         return transfer_matrix(p.omega, t_b - t_a)
 
     def lateral_transfer(self, t_from: float, t_to: float) -> Matrix2:
