@@ -9,11 +9,14 @@ import numpy as np
 from scipy.integrate import quad, solve_ivp
 
 from footplan.dynamics.blend_profile import (
+    _WEIGHTS,
     BlendDynamics,
     ProfileRequest,
     build_profiles,
+    dynamics_rows,
     prepare_transfers,
 )
+from footplan.dynamics.chebyshev import barycentric4
 
 G = 9.81
 
@@ -94,3 +97,28 @@ def test_lateral_transfers_match_integration() -> None:
         mid = 0.5 * (req.x_low + req.x_high)
         ref_mid = _lateral_reference(req.dynamics, req.x_low, mid)
         np.testing.assert_allclose(prof.transfer(mid)[0], ref_mid, rtol=1e-12, atol=1e-12)
+
+
+def test_scalar_transfers_at_nodes_are_the_interpolated_ones() -> None:
+    """``transfer_at_x`` reads a panel's first and last node straight from the node table:
+    the value the barycentric interpolation gives there (and the vectorised ``transfer``), on
+    profiles of one and of several panels; ``dynamics_rows`` is ``np.array`` of the tuples."""
+    requests = _requests()
+    np.testing.assert_array_equal(
+        dynamics_rows([r.dynamics for r in requests]),
+        np.array([tuple(r.dynamics) for r in requests]),
+    )
+    for prof in build_profiles(requests):
+        prepare_transfers([prof])
+        nodes = prof.x.tolist()
+        xs = [x for panel in nodes for x in (panel[0], panel[-1], 0.5 * (panel[0] + panel[-1]))]
+        for x in xs:
+            i = min(max(int(np.searchsorted(prof.starts, x, side="right")) - 1, 0), len(nodes) - 1)
+            expected = barycentric4(nodes[i], _WEIGHTS, x, prof._transfer_rows[i])
+            assert prof.transfer_at_x(x) == expected
+            np.testing.assert_allclose(
+                np.reshape(prof.transfer_at_x(x), (2, 2)),
+                prof.transfer(x)[0],
+                rtol=1e-14,
+                atol=1e-15,
+            )

@@ -27,6 +27,7 @@ Profiles are built many at once (:func:`build_profiles`), and their transfer mat
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -274,7 +275,15 @@ class BlendProfile:
         if found is None:
             starts, _, xs, _ = self._rows
             i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
-            found = self._memo[x] = barycentric4(xs[i], _WEIGHTS, x, self._transfer_rows[i])
+            nodes = xs[i]
+            node = -1 if x == nodes[-1] and x != nodes[0] else (0 if x == nodes[0] else None)
+            if node is None:
+                found = barycentric4(nodes, _WEIGHTS, x, self._transfer_rows[i])
+            else:  # (a panel's end or start, mostly a piece's: that node's Φ, as barycentric4
+                # gives it, without the lists of every node)
+                a11, a12, a21, a22 = self.transfer_nodes[i, node].ravel().tolist()
+                found = (a11, a12, a21, a22)
+            self._memo[x] = found
         return found
 
     @cached_property
@@ -302,6 +311,14 @@ class BlendProfile:
         return _interpolate_many(self.x[p], xa, phi).reshape(xa.size, 2, 2)
 
 
+def dynamics_rows(dynamics: Sequence[BlendDynamics]) -> FloatArray:
+    """The (n, 6) rows (c, x_f, H_f, g, x_r, u_r) of many dynamics: read as one flat stream
+    (``np.array`` of a list of named tuples takes each through the generic sequence protocol,
+    ~6× slower for a plan's hundred; the same values)."""
+    flat = itertools.chain.from_iterable(dynamics)
+    return np.fromiter(flat, dtype=float, count=6 * len(dynamics)).reshape(len(dynamics), 6)
+
+
 @dataclass(frozen=True)
 class ProfileRequest:
     """A profile to build: the dynamics and the x range."""
@@ -318,7 +335,7 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         return []
     grid = chebyshev_grid(ORDER)
     mids = _midpoint_weights(ORDER)
-    rows = np.array([r.dynamics for r in requests], dtype=float)  # (n, 6): the named tuples
+    rows = dynamics_rows([r.dynamics for r in requests])  # (n, 6)
     owner = np.arange(len(requests))
     lo = np.array([r.x_low for r in requests])
     hi = np.array([r.x_high for r in requests])
