@@ -6,8 +6,10 @@ integration of the lateral motion (DOP853 in x), narrow blends included."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.integrate import quad, solve_ivp
 
+from footplan.dynamics import blend_profile
 from footplan.dynamics.blend_profile import (
     _WEIGHTS,
     BlendDynamics,
@@ -122,3 +124,30 @@ def test_scalar_transfers_at_nodes_are_the_interpolated_ones() -> None:
                 rtol=1e-14,
                 atol=1e-15,
             )
+
+
+def test_x_at_time_late_in_long_profiles(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Newton on t(x) stops at the rounding of t (``newton_floor``), not only of x: late in a
+    long profile (t ~ 10 s) it converges in a few steps (the rounding of x alone kept it to
+    the cap) and its x is still the root of the interpolant t(x) = t to the last bits
+    (bisection on ``time_at``), vectorised and scalar alike."""
+    dyn = BlendDynamics(1e-6, 0.0, 1e4, G, -0.1, 0.36)  # (nearly uniform: ẋ ≈ 0.6 m/s)
+    (prof,) = build_profiles([ProfileRequest(dyn, -0.1, 9.5)])
+    assert prof.duration_s > 10.0
+    t = np.linspace(0.0, prof.duration_s, 37)[1:-1]
+    steps = []
+    interpolate = blend_profile._interpolate
+    monkeypatch.setattr(
+        blend_profile, "_interpolate", lambda *a: steps.append(1) or interpolate(*a)
+    )
+    x = prof.x_at_time(t)
+    assert len(steps) < blend_profile.NEWTON_ITERATIONS
+    for ti, xi in zip(t.tolist(), x.tolist(), strict=True):
+        lo, hi = prof.x_low, prof.x_high
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if mid in (lo, hi):
+                break
+            lo, hi = (mid, hi) if float(prof.time_at(mid)[0]) < ti else (lo, mid)
+        assert abs(xi - lo) <= 1e-14 * (1.0 + abs(lo))
+        assert abs(prof.x_at(ti) - xi) <= 1e-14 * (1.0 + abs(xi))

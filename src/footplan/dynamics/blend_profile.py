@@ -262,10 +262,11 @@ class BlendProfile:
         x = x0 + (x1 - x0) * min(max((t - t0) / (t1 - t0), 0.0), 1.0) if t1 > t0 else x0
         lo, hi = nodes[0], nodes[-1]
         for _ in range(NEWTON_ITERATIONS):
-            step = (t - barycentric(nodes, _WEIGHTS, x, times)) * self.dynamics.scalar_speed(x)
+            speed = self.dynamics.scalar_speed(x)
+            step = (t - barycentric(nodes, _WEIGHTS, x, times)) * speed
             x = min(max(x + step, lo), hi)
-            if abs(step) <= 2e-16 * (1.0 + abs(x)):
-                break
+            if abs(step) <= 2e-16 * (1.0 + abs(x)) + 4.0 * EPS * abs(t) * speed:
+                break  # (:func:`newton_floor`, in plain floats)
         return x
 
     def transfer_at_x(self, x: float) -> tuple[float, float, float, float]:
@@ -473,9 +474,17 @@ def x_on_panels(
         v = np.sqrt(np.maximum(a * params[5] + b, 0.0))
         step = (t - _interpolate(nodes, x, times)) * v
         x = np.clip(x + step, lo, hi)
-        if np.all(np.abs(step) <= 2e-16 * (1.0 + np.abs(x))):
+        if np.all(np.abs(step) <= newton_floor(x, t, v)):
             break
     return np.asarray(x, dtype=float)
+
+
+def newton_floor(x: FloatArray | float, t: FloatArray | float, v: FloatArray | float) -> FloatArray:
+    """The smallest Newton step on t(x) = t that still means something: the rounding of x
+    (2e-16 (1 + |x|)) plus that of t − t(x) carried into x (ε|t| per unit, times ẋ, with a
+    margin of 4). Without the second term a point late in a long profile (t of seconds)
+    oscillates by a few 1e-15 m for ever and keeps every point iterating to the cap."""
+    return np.asarray(2e-16 * (1.0 + np.abs(x)) + 4.0 * EPS * np.abs(t) * v)
 
 
 def panel_kinematics(
