@@ -30,7 +30,6 @@ import bisect
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import NamedTuple
 
@@ -320,9 +319,9 @@ def dynamics_rows(dynamics: Sequence[BlendDynamics]) -> FloatArray:
     return np.fromiter(flat, dtype=float, count=6 * len(dynamics)).reshape(len(dynamics), 6)
 
 
-@dataclass(frozen=True)
-class ProfileRequest:
-    """A profile to build: the dynamics and the x range."""
+class ProfileRequest(NamedTuple):
+    """A profile to build: the dynamics and the x range (a named tuple: a plan asks for a
+    hundred at once)."""
 
     dynamics: BlendDynamics
     x_low: float
