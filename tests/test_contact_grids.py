@@ -156,6 +156,26 @@ def test_stacked_load_extremes_equal_separate_refinements(rough_motion, monkeypa
             assert value == pytest.approx(value_ref, rel=1e-12)
 
 
+def test_load_samples_equal_the_interpolated_load(rough_motion, monkeypatch):
+    """The samples a blend family's refinement starts from (on a dual blend: the collocation
+    solution's own node values, interpolated only where clipped to the piece) are the family's
+    load function (interpolating the solution) at those points."""
+    seen = []
+    real = vertical_load._extremes
+
+    def spy(load, points, values):
+        seen.append((load, points, values))
+        return real(load, points, values)
+
+    monkeypatch.setattr(vertical_load, "_extremes", spy)
+    vertical_load._blend_extremes(rough_motion)
+    assert len(seen) == 2
+    for load, points, values in seen:
+        rows = np.repeat(np.arange(points.shape[0]), points.shape[1])
+        again = load(points.ravel(), rows)[0].reshape(points.shape)
+        np.testing.assert_allclose(values, again, rtol=1e-13, atol=0.0)
+
+
 def test_no_dense_sample_beats_the_refined_load_extremes(rough_motion):
     """Sampling the whole plan at 20 kHz (phase by phase, as trajectory sampling does) finds no
     load below the reported least or above the reported largest (beyond 1e-9), and the refined

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.blend_pivot import BlendBasis
-from footplan.dynamics.blend_profile import speed_terms, tangent_heights
+from footplan.dynamics.blend_profile import tangent_heights
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.exact_curve import ExactCurve
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER, load_ratio
@@ -129,11 +129,12 @@ def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[
 
     def load(x: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
         par, (x0, slope, intercept, c) = params[:, sel], geometry[:, sel]
-        a, b = speed_terms(par, x)
-        u = a * par[5] + b
-        h = intercept + slope * x + 0.5 * c * (x - x0) ** 2
-        height = tangent_heights(par, x)[0]
-        return (g + c * u) / height * (h - z_f[sel]) / g, u, (h - z_f[sel]) / height
+        # ẋ² = A u_r + B (blend_profile.speed_terms, from the one H(x) computed here)
+        height, h_r, dd = tangent_heights(par, x)
+        ratio = h_r / height
+        u = ratio * ratio * par[5] + 0.5 * par[3] * dd * (h_r + height) / (height * height)
+        lever = intercept + slope * x + 0.5 * c * (x - x0) ** 2 - z_f[sel]  # h − z_f
+        return (g + c * u) / height * lever / g, u, lever / height
 
     xs = np.clip(panels.x, panels.x_range[:, :1], panels.x_range[:, 1:])
     results = []
@@ -177,12 +178,15 @@ def _dual_blends(
     start, span = columns[0], columns[1]
     grid = chebyshev_grid(CHEBYSHEV_ORDER)
 
-    def load(t: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
-        t_0, t_span, x0, slope, intercept, c, x_t, x_l, z_t, z_l, duration, g = columns[:, sel]
-        w = interpolation_matrix(grid, (t - t_0) / t_span)
+    def state(t: FloatArray, sel: slice | NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+        w = interpolation_matrix(grid, (t - columns[0, sel]) / columns[1, sel])
         nodes = xv[sel]
-        x = np.einsum("nj,nj->n", w, nodes[:, 0])
-        v = np.einsum("nj,nj->n", w, nodes[:, 1])
+        return np.einsum("nj,nj->n", w, nodes[:, 0]), np.einsum("nj,nj->n", w, nodes[:, 1])
+
+    def state_load(
+        t: FloatArray, x: FloatArray, v: FloatArray, sel: slice | NDArray[np.intp]
+    ) -> tuple[FloatArray, ...]:
+        _, _, x0, slope, intercept, c, x_t, x_l, z_t, z_l, duration, g = columns[:, sel]
         s = load_ratio(t / duration)
         x_q = x_t + s * (x_l - x_t)
         z_q = z_t + s * (z_l - z_t)
@@ -191,10 +195,19 @@ def _dual_blends(
         u = v * v
         return (g + c * u) / height * (h - z_q) / g, u, (h - z_q) / height
 
-    ts = np.clip(start[:, None] + span[:, None] * grid.nodes, lo[:, None], hi[:, None])
-    values = load(ts.ravel(), np.repeat(np.arange(len(bases)), grid.nodes.size))[0].reshape(
-        ts.shape
-    )
+    def load(t: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
+        return state_load(t, *state(t, sel), sel)
+
+    # first at the nodes inside each piece, where (x, ẋ) are the solution's own node values
+    # (interpolated only at the points clipped to the piece's ends)
+    node_t = start[:, None] + span[:, None] * grid.nodes
+    ts = np.clip(node_t, lo[:, None], hi[:, None])
+    x, v = xv[:, 0].copy(), xv[:, 1].copy()
+    moved = np.nonzero(ts != node_t)
+    if moved[0].size:
+        x[moved], v[moved] = state(ts[moved], moved[0])
+    rows = np.repeat(np.arange(len(bases)), grid.nodes.size)
+    values = state_load(ts.ravel(), x.ravel(), v.ravel(), rows)[0].reshape(ts.shape)
     results = []
     for e in _extremes(load, ts, values):
         ph = pieces[e.row][0]
