@@ -243,22 +243,24 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
     unit[:, -1, 1] = 1.0
     sens_x = np.linalg.solve(jac, unit)  # (m, M+1, 2): ∂x_j/∂(x_s, v_s)
     sens_v = np.einsum("mij,mjk->mik", d1, sens_x)
-    out = []
-    for i, job in enumerate(jobs):
-        sens = np.stack((sens_x[i].T, sens_v[i].T))  # (2 rows, 2 columns, M+1)
-        out.append(
-            BlendBasis(
-                segment=job.segment,
-                duration=job.duration,
-                gravity=job.gravity,
-                time_start=float(t_s[i]),
-                time_end=float(t_end[i]),
-                sagittal_nodes=np.stack((x[i], v[i])),
-                sensitivity=sens,
-                lam_nodes=lam[i],
-            )
+    # all phases' node arrays in two stacks (each basis holds its rows): (m, 2, M+1) x, ẋ and
+    # (m, 2 rows, 2 columns, M+1) the sensitivity
+    sagittal = np.stack((x, v), axis=1)
+    sens = np.stack((sens_x.transpose(0, 2, 1), sens_v.transpose(0, 2, 1)), axis=1)
+    starts, ends = t_s.tolist(), np.asarray(t_end, dtype=float).tolist()
+    return [
+        BlendBasis(
+            segment=job.segment,
+            duration=job.duration,
+            gravity=job.gravity,
+            time_start=starts[i],
+            time_end=ends[i],
+            sagittal_nodes=sagittal[i],
+            sensitivity=sens[i],
+            lam_nodes=lam[i],
         )
-    return out
+        for i, job in enumerate(jobs)
+    ]
 
 
 def fill_lateral(bases: Sequence[BlendBasis]) -> None:
