@@ -12,11 +12,12 @@ from hypothesis import strategies as st
 import footplan
 from footplan import kernels
 from footplan.contact import forces as contact_forces
+from footplan.contact import vertical_load
 from footplan.dynamics import dual_phase_map as phase_map
 from footplan.dynamics.pivot_bases import BasisBank, BasisCache, prepare_caches
 from footplan.scenario.generators import rough_blocks
 
-from .scenarios import dual_phase_caches, feasible_scenario
+from .scenarios import blended_scenario, dual_phase_caches, feasible_scenario
 
 pytestmark = pytest.mark.skipif(
     kernels.compiled("phase_map") is None, reason="numba is not installed (the fast extra)"
@@ -218,7 +219,7 @@ def test_required_kernels_without_numba_name_the_extra(monkeypatch, tmp_path):
 
     monkeypatch.setattr(kernels, "_LOADED", {})
     monkeypatch.setitem(sys.modules, "numba", None)
-    for name in ("phase_map", "split_dual"):
+    for name in ("phase_map", "split_dual", "load_extremes"):
         monkeypatch.delitem(sys.modules, f"footplan.kernels.{name}", raising=False)
     monkeypatch.setenv("FOOTPLAN_NUMBA", "1")
     with pytest.raises(footplan.MissingDependencyError) as err:
@@ -369,3 +370,47 @@ def test_an_unusable_numba_warns_and_falls_back(monkeypatch):
     monkeypatch.setattr(kernels.importlib, "import_module", ours)
     with pytest.raises(ImportError, match="a bug of ours"):
         kernels.compiled("phase_map")
+
+
+def _load_extreme_samples(motion):
+    return [
+        (s.load, s.time_s, s.step, s.speed_sq, s.factor, s.x)
+        for pair in vertical_load._blend_extremes(motion)
+        for s in pair
+    ]
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        footplan.scenario_from_dict(rough_blocks(20, 2012)),
+        blended_scenario(5, steps=4, dual=True),
+        blended_scenario(8, steps=4, dual=False),
+    ],
+    ids=["rough20", "blended-dual", "blended-single"],
+)
+def test_compiled_load_extremes_equal_numpy(scenario, monkeypatch):
+    """The compiled blend-load extremes (single- and dual-support families) are numpy's: the
+    same steps, the loads, times, speeds and line factors to rounding."""
+    motion = footplan.plan(scenario).motion
+    fast = _load_extreme_samples(motion)
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")
+    slow = _load_extreme_samples(motion)
+    assert len(fast) == len(slow) >= 2
+    for a, b in zip(fast, slow, strict=True):
+        assert a[2] == b[2]
+        np.testing.assert_allclose(
+            np.array(a[:2] + a[3:], dtype=float),
+            np.array(b[:2] + b[3:], dtype=float),
+            rtol=1e-12,
+            atol=1e-14,
+        )
+
+
+def test_a_non_finite_load_defers_to_numpy(monkeypatch):
+    motion = footplan.plan(blended_scenario(5, steps=4, dual=True)).motion
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")
+    slow = _load_extreme_samples(motion)
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "1")
+    monkeypatch.setitem(kernels._LOADED, "load_extremes", lambda *args: False)
+    assert _load_extreme_samples(motion) == slow

@@ -30,6 +30,7 @@ from footplan.dynamics.exact_curve import ExactCurve
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER, load_ratio
 from footplan.dynamics.surface import ComSurface, Segment
 from footplan.errors import SCHEMA_LIMITS, VerticalLoadError
+from footplan.kernels import LOAD_DUAL, LOAD_SINGLE, compiled
 from footplan.motion.kinematics import Kinematics
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase
@@ -137,8 +138,12 @@ def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[
         return (g + c * u) / height * lever / g, u, lever / height
 
     xs = np.clip(panels.x, panels.x_range[:, :1], panels.x_range[:, 1:])
+    rows = np.vstack((params, geometry, z_f[None], np.full((1, z_f.size), g))).T
+    found = _compiled_extremes(LOAD_SINGLE, rows, xs)
+    if found is None:
+        found = _extremes(load, xs, load(xs.T)[0].T)
     results = []
-    for e in _extremes(load, xs, load(xs.T)[0].T):
+    for e in found:
         ph, stance, piece = panels.pieces[int(panels.piece[e.row])]
         t = ph.apex_time_s + stance.time_at(e.at)
         seg = surface.segment(piece.segment)
@@ -198,18 +203,21 @@ def _dual_blends(
     def load(t: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
         return state_load(t, *state(t, sel), sel)
 
-    # first at the nodes inside each piece, where (x, ẋ) are the solution's own node values
-    # (interpolated only at the points clipped to the piece's ends)
     node_t = start[:, None] + span[:, None] * grid.nodes
     ts = np.clip(node_t, lo[:, None], hi[:, None])
-    x, v = xv[:, 0].copy(), xv[:, 1].copy()
-    moved = np.nonzero(ts != node_t)
-    if moved[0].size:
-        x[moved], v[moved] = state(ts[moved], moved[0])
-    rows = np.repeat(np.arange(len(bases)), grid.nodes.size)
-    values = state_load(ts.ravel(), x.ravel(), v.ravel(), rows)[0].reshape(ts.shape)
+    found = _compiled_extremes(LOAD_DUAL, columns.T, ts, xv)
+    if found is None:
+        # first at the nodes inside each piece, where (x, ẋ) are the solution's own node
+        # values (interpolated only at the points clipped to the piece's ends)
+        x, v = xv[:, 0].copy(), xv[:, 1].copy()
+        moved = np.nonzero(ts != node_t)
+        if moved[0].size:
+            x[moved], v[moved] = state(ts[moved], moved[0])
+        rows = np.repeat(np.arange(len(bases)), grid.nodes.size)
+        values = state_load(ts.ravel(), x.ravel(), v.ravel(), rows)[0].reshape(ts.shape)
+        found = _extremes(load, ts, values)
     results = []
-    for e in _extremes(load, ts, values):
+    for e in found:
         ph = pieces[e.row][0]
         seg = bases[e.row].segment
         results.append(_Sample(e.load, ph.start_time_s + e.at, ph.step, seg, e.speed_sq, e.factor))
@@ -257,6 +265,26 @@ def _extremes(
         )
         for i, j in enumerate(pick.tolist())
     )
+    return low, high
+
+
+def _compiled_extremes(
+    kind: int, params: FloatArray, points: FloatArray, xv: FloatArray | None = None
+) -> tuple[_Extreme, _Extreme] | None:
+    """:func:`_extremes` of the family ``kind`` by the compiled loop of
+    :mod:`footplan.kernels.load_extremes` (``params`` one row per piece or panel, the columns
+    it lists; ``xv`` a dual blend's solution at its nodes), or None without numba or where a
+    load is not finite (the numpy code then runs, and reports it)."""
+    kernel = compiled("load_extremes")
+    if kernel is None:
+        return None
+    grid = chebyshev_grid(CHEBYSHEV_ORDER)
+    out = np.empty((2, 5))
+    states = np.zeros((points.shape[0], 2, 1)) if xv is None else np.ascontiguousarray(xv)
+    rows, at = np.ascontiguousarray(params), np.ascontiguousarray(points)
+    if not kernel(kind, rows, states, at, grid.nodes, grid.weights, out):
+        return None
+    low, high = (_Extreme(int(r[0]), r[1], r[2], r[3], r[4]) for r in out.tolist())
     return low, high
 
 

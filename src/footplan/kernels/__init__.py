@@ -13,6 +13,8 @@ raise). The tests compare the two.
 (:mod:`footplan.dynamics.dual_phase_map`).
 * :mod:`footplan.kernels.split_dual` — the internal-force optimum of two contacts
   (:func:`footplan.contact_forces.split_dual`).
+* :mod:`footplan.kernels.load_extremes` — the least and largest vertical load over the blend
+  pieces (:mod:`footplan.contact.vertical_load`).
 
 numba is imported on first use only; each kernel is compiled on its first call, or loaded from
 numba's on-disk cache (``__pycache__`` next to the module, or ``NUMBA_CACHE_DIR``).
@@ -36,6 +38,10 @@ _LOADED: dict[str, Any] = {}
 # a phase-map status (:mod:`footplan.kernels.phase_map`): the transition has more pieces than
 # the record arrays have room for (the caller grows them and runs it again)
 PIECES_FULL = -3
+# the blend-load families of :mod:`footplan.kernels.load_extremes` (single support: explicit in
+# x on the stance's panels; dual support: in time on the collocation solution)
+LOAD_SINGLE = 0
+LOAD_DUAL = 1
 
 
 def compiled(name: str) -> Any | None:
