@@ -146,6 +146,7 @@ def test_stacked_load_extremes_equal_separate_refinements(rough_motion, monkeypa
         )
         return found
 
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")  # the numpy reference (the kernel: test_kernels)
     monkeypatch.setattr(vertical_load, "_extremes", both)
     assert len(vertical_load._blend_extremes(rough_motion)) == 2
     assert len(calls) == 2
@@ -167,6 +168,7 @@ def test_load_samples_equal_the_interpolated_load(rough_motion, monkeypatch):
         seen.append((load, points, values))
         return real(load, points, values)
 
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")  # the numpy reference (the kernel: test_kernels)
     monkeypatch.setattr(vertical_load, "_extremes", spy)
     vertical_load._blend_extremes(rough_motion)
     assert len(seen) == 2
