@@ -219,7 +219,7 @@ def test_required_kernels_without_numba_name_the_extra(monkeypatch, tmp_path):
 
     monkeypatch.setattr(kernels, "_LOADED", {})
     monkeypatch.setitem(sys.modules, "numba", None)
-    for name in ("phase_map", "split_dual", "load_extremes"):
+    for name in ("phase_map", "split_dual", "load_extremes", "panel_kinematics"):
         monkeypatch.delitem(sys.modules, f"footplan.kernels.{name}", raising=False)
     monkeypatch.setenv("FOOTPLAN_NUMBA", "1")
     with pytest.raises(footplan.MissingDependencyError) as err:
@@ -414,3 +414,24 @@ def test_a_non_finite_load_defers_to_numpy(monkeypatch):
     monkeypatch.setenv("FOOTPLAN_NUMBA", "1")
     monkeypatch.setitem(kernels._LOADED, "load_extremes", lambda *args: False)
     assert _load_extreme_samples(motion) == slow
+
+
+def test_compiled_panel_kinematics_equal_numpy(monkeypatch):
+    """The stance table's blend rows evaluated by the compiled loop (x by Newton per point on
+    its panel, ẋ, ẍ, λ and Φ) are numpy's to rounding, at random times all over each panel."""
+    motion = footplan.plan(footplan.scenario_from_dict(rough_blocks(20, 2012))).motion
+    panels = motion.stance_table.blends
+    rng = np.random.default_rng(11)
+    p = np.repeat(np.arange(panels.x.shape[0]), 25)
+    lo, hi = panels.start_time[p], panels.time[p, -1]
+    t = lo + rng.random(p.size) * (hi - lo)
+    t[::25] = lo[::25]  # the panels' own start and end times too
+    t[1::25] = hi[1::25]
+    fast = panels._kinematics(p, t)
+    monkeypatch.setenv("FOOTPLAN_NUMBA", "0")
+    slow = panels._kinematics(p, t)
+    for a, b in zip(fast[:4], slow[:4], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13)
+    # Φ (entries O(1)) changes by up to ~60/m on a narrow panel: x's last ulps (each point's
+    # Newton stops on its own step) give it ~2e-13
+    np.testing.assert_allclose(fast[4], slow[4], rtol=0, atol=1e-12)

@@ -15,6 +15,8 @@ raise). The tests compare the two.
   (:func:`footplan.contact_forces.split_dual`).
 * :mod:`footplan.kernels.load_extremes` — the least and largest vertical load over the blend
   pieces (:mod:`footplan.contact.vertical_load`).
+* :mod:`footplan.kernels.panel_kinematics` — single support on the blend panels of the stance
+  table (:func:`footplan.dynamics.blend_profile.panel_kinematics`).
 
 numba is imported on first use only; each kernel is compiled on its first call, or loaded from
 numba's on-disk cache (``__pycache__`` next to the module, or ``NUMBA_CACHE_DIR``).

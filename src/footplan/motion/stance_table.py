@@ -20,12 +20,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.dynamics.blend_profile import NEWTON_ITERATIONS as PANEL_NEWTON_ITERATIONS
 from footplan.dynamics.blend_profile import ORDER, panel_kinematics
+from footplan.dynamics.chebyshev import chebyshev_grid
 from footplan.dynamics.exact_curve import BlendPiece, CurvePiece, ExactCurve, Matrix2, propagate
 from footplan.dynamics.surface import ComSurface
+from footplan.kernels import compiled
 from footplan.motion.schedule import Phase, SinglePhase
 
 FloatArray = NDArray[np.float64]
+_PANEL_WEIGHTS = chebyshev_grid(ORDER).weights
 
 
 @dataclass(frozen=True)
@@ -55,13 +59,24 @@ class BlendPanels:
         """(x, ẋ, ẍ, y, ẏ, ÿ) at ``times``, which must lie in blend rows whose last panels are
         ``last`` (a time shared with the next row belongs to this one)."""
         p = np.clip(np.searchsorted(self.start_time, times, side="right") - 1, 0, last)
-        x, v, a, lam, phi = panel_kinematics(
-            self.x[p], self.time[p], self.params[:, p], times, phi=self.phi[p]
-        )
+        x, v, a, lam, phi = self._kinematics(p, times)
         b0, b1 = self.lateral[p, 0], self.lateral[p, 1]
         e = phi[:, 0] * b0 + phi[:, 1] * b1
         ve = phi[:, 2] * b0 + phi[:, 3] * b1
         return x, v, a, self.foot_y[p] + e, ve, lam * e
+
+    def _kinematics(self, p: NDArray[np.intp], times: FloatArray) -> tuple[FloatArray, ...]:
+        """:func:`~footplan.dynamics.blend_profile.panel_kinematics` at ``times`` on panels
+        ``p``: by the compiled loop of :mod:`footplan.kernels.panel_kinematics` when numba is
+        installed (equal to rounding), else — or where a result is not finite — numpy."""
+        kernel = compiled("panel_kinematics")
+        if kernel is not None:
+            out = np.empty((times.size, 8))
+            t = np.ascontiguousarray(times, dtype=float)
+            args = (self.x, self.time, self.params, self.phi, p.astype(np.int64), t)
+            if kernel(*args, _PANEL_WEIGHTS, PANEL_NEWTON_ITERATIONS, out):
+                return out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4:]
+        return panel_kinematics(self.x[p], self.time[p], self.params[:, p], times, phi=self.phi[p])
 
 
 @dataclass(frozen=True)
