@@ -48,15 +48,19 @@ def chebyshev_grid(order: int) -> ChebyshevGrid:
 
 def interpolation_matrix(grid: ChebyshevGrid, u: FloatArray) -> FloatArray:
     """Rows L(u_i) with f(u_i) = L(u_i) · f(nodes), barycentric formula."""
-    u = np.atleast_1d(np.asarray(u, dtype=float))
-    diff = u[:, None] - grid.nodes[None, :]
+    if not (isinstance(u, np.ndarray) and u.ndim == 1 and u.dtype == np.float64):
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+    diff = u[:, None] - grid.nodes
     exact = diff == 0.0
+    if not exact.any():  # (the common case: no point on a node)
+        terms: FloatArray = grid.weights / diff
+        mat: FloatArray = terms / terms.sum(axis=1, keepdims=True)
+        return mat
     diff[exact] = 1.0
     terms = grid.weights[None, :] / diff
     mat = terms / terms.sum(axis=1, keepdims=True)
     rows = exact.any(axis=1)
-    if rows.any():
-        mat[rows] = exact[rows].astype(float)
+    mat[rows] = exact[rows].astype(float)
     return np.asarray(mat, dtype=np.float64)
 
 
@@ -92,6 +96,8 @@ def solve_linear_ivp_batch(
 def barycentric(nodes: list[float], weights: list[float], x: float, values: list[float]) -> float:
     """One value of the interpolant through (``nodes``, ``values``) at x, in plain floats: the
     barycentric formula Σ w_j f_j/(x − x_j) / Σ w_j/(x − x_j) (the node value at a node)."""
+    if x == nodes[-1] and x != nodes[0]:  # (a panel's end: asked for often)
+        return values[-1]
     num = den = 0.0
     for xj, wj, fj in zip(nodes, weights, values, strict=True):
         diff = x - xj
@@ -107,6 +113,9 @@ def barycentric4(
     nodes: list[float], weights: list[float], x: float, rows: list[tuple[float, ...]]
 ) -> tuple[float, float, float, float]:
     """:func:`barycentric` of four columns at once: ``rows`` holds (f₁, f₂, f₃, f₄) per node."""
+    if x == nodes[-1] and x != nodes[0]:  # (a panel's end: asked for often)
+        last = rows[-1]
+        return last[0], last[1], last[2], last[3]
     a = b = c = d = den = 0.0
     for xj, wj, row in zip(nodes, weights, rows, strict=True):
         diff = x - xj

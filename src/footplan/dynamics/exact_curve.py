@@ -20,9 +20,9 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple, TypeVar
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -150,8 +150,12 @@ IDENTITY: Matrix2 = (1.0, 0.0, 0.0, 1.0)
 
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
-    """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile."""
-    a11, a12, a21, a22 = piece.transfer_from_start(x_a)
+    """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile (Φ(x_b) itself
+    when x_a is the profile's start, where Φ is the identity)."""
+    start = piece.transfer_from_start(x_a)
+    if start == IDENTITY:
+        return piece.transfer_from_start(x_b)
+    a11, a12, a21, a22 = start
     det = a11 * a22 - a12 * a21
     return compose(piece.transfer_from_start(x_b), (a22 / det, -a12 / det, -a21 / det, a11 / det))
 
@@ -214,29 +218,29 @@ class ExactCurve:
             lo, hi = max(p.x_start, x_low), min(p.x_end, x_high)
             if hi <= lo and not (lo == hi == x_low == x_high):
                 continue
-            v0 = p.velocity_start if lo == p.x_start else self.velocity_at(lo)
-            v1 = p.velocity_end if hi == p.x_end else self.velocity_at(hi)
-            # on a blend, time_at(lo) is p's own: p.time_start + its profile's time − offset
-            lo_time = p.profile.time_at_x(lo) if isinstance(p, BlendPiece) else 0.0
-            if lo == p.x_start:
-                t0 = p.time_start
-            elif isinstance(p, BlendPiece):
-                t0 = p.time_start + lo_time - p.profile_offset
-            else:
-                t0 = self.time_at(lo)
-            t1 = p.time_end if hi == p.x_end else self.time_at(hi)
-            alpha, beta = (p.alpha_start, p.beta_start) if lo == p.x_start else self.affine_at(lo)
-            ends = ((lo, hi), (v0, v1), (t0, t1))
-            if isinstance(p, CurvePiece):
-                pieces.append(_cut(p, *ends, affine=(alpha, beta)))
+            starts, ends = lo == p.x_start, hi == p.x_end
+            if starts and ends and isinstance(p, CurvePiece):
+                pieces.append(p)  # (a whole line piece: unchanged)
                 continue
-            dyn = p.dynamics if lo == p.x_start else p.dynamics._replace(x_ref=lo, u_ref=v0 * v0)
-            # a blend piece keeps its profile, re-referenced at its new start
-            blend = _cut(p, *ends, affine=(alpha, beta))._replace(
-                dynamics=dyn, profile_offset=lo_time
-            )
-            pieces.append(blend)
-        return replace(self, pieces=tuple(pieces))
+            v0 = p.velocity_start if starts else self.velocity_at(lo)
+            v1 = p.velocity_end if ends else self.velocity_at(hi)
+            t1 = p.time_end if ends else self.time_at(hi)
+            alpha, beta = (p.alpha_start, p.beta_start) if starts else self.affine_at(lo)
+            if isinstance(p, CurvePiece):
+                t0 = p.time_start if starts else self.time_at(lo)
+                cut = (p.omega, p.orbital_energy, alpha, beta)
+                pieces.append(CurvePiece(p.segment, lo, hi, v0, v1, t0, t1, *cut))
+                continue
+            # a blend piece keeps its profile, re-referenced at its new start: time_at(lo) is
+            # p's own, p.time_start + its profile's time − offset
+            lo_time = p.profile.time_at_x(lo)
+            t0 = p.time_start if starts else p.time_start + lo_time - p.profile_offset
+            dyn = p.dynamics
+            if not starts:
+                dyn = BlendDynamics(dyn[0], dyn[1], dyn[2], dyn[3], lo, v0 * v0)
+            cut_b = (dyn, p.profile, lo_time, alpha, beta)
+            pieces.append(BlendPiece(p.segment, lo, hi, v0, v1, t0, t1, *cut_b))
+        return _curve_like(self, tuple(pieces))
 
     def velocity_at(self, x: float) -> float:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on a line, from K on a blend."""
@@ -253,6 +257,16 @@ class ExactCurve:
         if isinstance(p, BlendPiece):
             return p.dynamics.scalar_acceleration(x)
         return p.omega * p.omega * (x - self.foot_x)
+
+    def motion_at(self, x: float) -> tuple[float, float]:
+        """(ẋ, ẍ) at position x: :meth:`velocity_at` and :meth:`acceleration_at` at once."""
+        p = self._piece_at_x(x)
+        if isinstance(p, BlendPiece):
+            return p.dynamics.scalar_motion(x)
+        d = x - self.foot_x
+        w2 = p.omega * p.omega
+        v_sq = p.orbital_energy + w2 * d * d
+        return math.sqrt(v_sq) if v_sq > 0.0 else 0.0, w2 * d
 
     def affine_at(self, x: float) -> tuple[float, float]:
         """(α, β) with ẋ(x)² = α v² + β, v the anchor speed: α > 0 and β depend only on the
@@ -407,30 +421,6 @@ class ExactCurve:
         return best, best_t
 
 
-_P = TypeVar("_P", CurvePiece, BlendPiece)
-
-
-def _cut(
-    p: _P,
-    x: tuple[float, float],
-    v: tuple[float, float],
-    t: tuple[float, float],
-    *,
-    affine: tuple[float, float],
-) -> _P:
-    """Piece ``p`` over [x₀, x₁] with those end speeds and times and (α, β) at x₀."""
-    return p._replace(
-        x_start=x[0],
-        x_end=x[1],
-        velocity_start=v[0],
-        velocity_end=v[1],
-        time_start=t[0],
-        time_end=t[1],
-        alpha_start=affine[0],
-        beta_start=affine[1],
-    )
-
-
 def _apply(phi: Matrix2, e: float, ve: float) -> tuple[float, float]:
     return phi[0] * e + phi[1] * ve, phi[2] * e + phi[3] * ve
 
@@ -487,17 +477,21 @@ def build_exact_curves(
         pieces = tuple(reversed(pieces_l)) + tuple(pieces_r)
         if not pieces:
             raise ValueError("a curve needs a non-empty x range")
-        out.append(
-            ExactCurve(
-                step=req.step,
-                foot_x=req.foot_x,
-                foot_z=req.foot_z,
-                anchor_x=req.anchor_x,
-                anchor_velocity=req.anchor_velocity,
-                pieces=pieces,
-            )
-        )
+        out.append(_curve_like(req, pieces))
     return out
+
+
+def _curve_like(like: CurveRequest | ExactCurve, pieces: tuple[Piece, ...]) -> ExactCurve:
+    """The curve over ``pieces`` of the stance foot and anchor of ``like`` (a request; or a
+    curve: that curve with other pieces, as :func:`dataclasses.replace` without its cost)."""
+    return ExactCurve(
+        step=like.step,
+        foot_x=like.foot_x,
+        foot_z=like.foot_z,
+        anchor_x=like.anchor_x,
+        anchor_velocity=like.anchor_velocity,
+        pieces=pieces,
+    )
 
 
 class _BlendDraft(NamedTuple):
@@ -580,10 +574,14 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
     out: list[Piece] = []
     t = 0.0
     for d in drafts:
-        if isinstance(d, CurvePiece):
+        if isinstance(d, CurvePiece) and t == 0.0:  # (the draft's own times are these)
+            out.append(d)
+            t0, t1 = d.time_start, d.time_end
+        elif isinstance(d, CurvePiece):
             dt = d.time_end - d.time_start
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            out.append(d._replace(time_start=t0, time_end=t1))
+            ends = (d.x_start, d.x_end, d.velocity_start, d.velocity_end)
+            out.append(CurvePiece(d.segment, *ends, t0, t1, *d[7:]))
         else:
             prof = next(profiles)
             dt = prof.duration_s
@@ -616,10 +614,13 @@ def _check_moving(
     (:meth:`BlendDynamics.scalar_affine`) at the end the sweep goes to (x1 forward, else x0)."""
     x0, x1 = span
     closest = min(max(dyn.foot_x, x0), x1)
-    a0, b0 = dyn.scalar_affine(x0)
-    a1, b1 = dyn.scalar_affine(x1)
-    ac, bc = dyn.scalar_affine(closest)
-    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1, ac * dyn.u_ref + bc)
+    # (at the reference end u is u_ref itself; the closest point is mostly an end)
+    a0, b0 = (1.0, 0.0) if forward and x0 == dyn.x_ref else dyn.scalar_affine(x0)
+    a1, b1 = (1.0, 0.0) if not forward and x1 == dyn.x_ref else dyn.scalar_affine(x1)
+    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1)
+    if closest != x0 and closest != x1:
+        ac, bc = dyn.scalar_affine(closest)
+        u = min(u, ac * dyn.u_ref + bc)
     if u <= 0.0:
         where = "after" if forward else "before"
         x_from = x0 if forward else x1
@@ -634,7 +635,7 @@ def _check_moving(
 
 def join_exact_curves(left: ExactCurve, right: ExactCurve) -> ExactCurve:
     """Concatenate the curve of a foot up to its apex with the one after it (same anchor)."""
-    return replace(left, pieces=left.pieces + right.pieces)
+    return _curve_like(left, left.pieces + right.pieces)
 
 
 def prepare_lateral(curves: Sequence[ExactCurve]) -> None:

@@ -1,0 +1,96 @@
+"""Blend time profiles built in one batch (``docs/method.md`` §10): the batch gives every
+piece the profile it gets alone (its panels, split where 1/√u is steep, in x order), and the
+times agree with an independent quadrature of dt/dx = 1/√u, the lateral transfers with an
+integration of the lateral motion (DOP853 in x), narrow blends included."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import quad, solve_ivp
+
+from footplan.dynamics.blend_profile import (
+    BlendDynamics,
+    ProfileRequest,
+    build_profiles,
+    prepare_transfers,
+)
+
+G = 9.81
+
+
+def _requests() -> list[ProfileRequest]:
+    """Blends of both curvature signs: short ones on one panel, and long ones where the CoM
+    nearly stops over the foot (1/√u steep: split into several panels)."""
+    out = []
+    for c, x0, width, u_ref in [
+        (0.5, 0.2, 0.06, 0.36),
+        (-0.8, -0.25, 0.05, 0.49),
+        (0.5, -0.3, 0.29, 0.95),
+        (-0.5, -0.3, 0.3, 0.9),
+        (2.0, 0.0, 0.5, 0.01),
+        (-0.5, -0.2, 0.4, 0.45),
+    ]:
+        dyn = BlendDynamics(c, 0.0, 1.0 + 0.5 * c * x0 * x0, G, x0, u_ref)
+        out.append(ProfileRequest(dyn, x0, x0 + width))
+    return out
+
+
+def test_batched_profiles_equal_single_ones() -> None:
+    requests = _requests()
+    batch = build_profiles(requests)
+    assert max(p.x.shape[0] for p in batch) > 1  # (the sharp blends are split)
+    for req, prof in zip(requests, batch, strict=True):
+        (alone,) = build_profiles([req])
+        for name in ("x", "speed", "lam"):
+            np.testing.assert_array_equal(getattr(prof, name), getattr(alone, name))
+        # (the time integral is one matrix product over the batch: rounding may differ)
+        np.testing.assert_allclose(prof.time, alone.time, rtol=1e-14, atol=1e-18)
+        np.testing.assert_array_equal(prof.starts, prof.x[:, 0])
+        np.testing.assert_array_equal(prof.t_starts, prof.time[:, 0])
+
+
+def test_profile_times_match_quadrature() -> None:
+    for req, prof in zip(_requests(), build_profiles(_requests()), strict=True):
+        dyn = req.dynamics
+        xs = np.linspace(req.x_low, req.x_high, 7)
+        for x in xs[1:]:
+            ref, _ = quad(
+                lambda s, d=dyn: 1.0 / float(np.sqrt(d.speed_squared(s))),
+                req.x_low,
+                float(x),
+                epsabs=0.0,
+                epsrel=1e-13,
+                limit=200,
+            )
+            assert abs(prof.time_at_x(float(x)) - ref) <= 1e-12 * ref
+            assert abs(float(prof.time_at(x)[0]) - ref) <= 1e-12 * ref
+
+
+def _lateral_reference(dyn: BlendDynamics, x0: float, x1: float) -> np.ndarray:
+    """Φ from x0 to x1 by DOP853 in x on d/dx (e, ė) = (ė/v, λe/v)."""
+
+    def rhs(x: float, y: np.ndarray) -> list[float]:
+        v = float(np.sqrt(dyn.speed_squared(x)))
+        return [y[1] / v, float(dyn.lam(x)) * y[0] / v]
+
+    cols = [
+        solve_ivp(rhs, (x0, x1), start, method="DOP853", rtol=1e-13, atol=1e-16).y[:, -1]
+        for start in ([1.0, 0.0], [0.0, 1.0])
+    ]
+    return np.column_stack(cols)
+
+
+def test_lateral_transfers_match_integration() -> None:
+    # the requests above, and narrow sharp blends like a plan's (panels under a millimetre)
+    requests = _requests()
+    for c, width in [(-21.37, 0.0007174), (-21.37, 0.00245), (35.0, 0.0004)]:
+        dyn = BlendDynamics(c, 0.0, 1.0 + 0.5 * c * 0.09, G, 0.3, 0.36)
+        requests.append(ProfileRequest(dyn, 0.3, 0.3 + width))
+    profiles = build_profiles(requests)
+    prepare_transfers(profiles)
+    for req, prof in zip(requests, profiles, strict=True):
+        ref = _lateral_reference(req.dynamics, req.x_low, req.x_high)
+        np.testing.assert_allclose(prof.transfer_nodes[-1, -1], ref, rtol=1e-12, atol=1e-12)
+        mid = 0.5 * (req.x_low + req.x_high)
+        ref_mid = _lateral_reference(req.dynamics, req.x_low, mid)
+        np.testing.assert_allclose(prof.transfer(mid)[0], ref_mid, rtol=1e-12, atol=1e-12)
