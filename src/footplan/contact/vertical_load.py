@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.blend_pivot import BlendBasis
-from footplan.dynamics.blend_profile import tangent_heights
+from footplan.dynamics.blend_profile import speed_and_height_terms
 from footplan.dynamics.chebyshev import chebyshev_grid, interpolation_matrix
 from footplan.dynamics.exact_curve import ExactCurve
 from footplan.dynamics.pivot_bases import CHEBYSHEV_ORDER, load_ratio
@@ -130,10 +130,8 @@ def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[
 
     def load(x: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
         par, (x0, slope, intercept, c) = params[:, sel], geometry[:, sel]
-        # ẋ² = A u_r + B (blend_profile.speed_terms, from the one H(x) computed here)
-        height, h_r, dd = tangent_heights(par, x)
-        ratio = h_r / height
-        u = ratio * ratio * par[5] + 0.5 * par[3] * dd * (h_r + height) / (height * height)
+        a, b, height = speed_and_height_terms(par, x)  # ẋ² = A u_r + B, and H(x)
+        u = a * par[5] + b
         lever = intercept + slope * x + 0.5 * c * (x - x0) ** 2 - z_f[sel]  # h − z_f
         return (g + c * u) / height * lever / g, u, lever / height
 
