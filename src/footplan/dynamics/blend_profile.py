@@ -30,7 +30,7 @@ import bisect
 import itertools
 import math
 from collections.abc import Sequence
-from functools import cached_property, lru_cache
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -38,6 +38,7 @@ from numpy.polynomial import chebyshev as cheb
 from numpy.typing import NDArray
 
 from footplan.dynamics.chebyshev import barycentric, barycentric4, chebyshev_grid
+from footplan.dynamics.lazy import lazy
 
 FloatArray = NDArray[np.float64]
 ORDER = 16  # Chebyshev order of a panel (17 nodes)
@@ -197,12 +198,12 @@ class BlendProfile:
         self._transfer: FloatArray | None = None
         self._memo: dict[float, tuple[float, float, float, float]] = {}
 
-    @cached_property
+    @lazy
     def starts(self) -> FloatArray:
         """x at the start of each panel (built on first use: most profiles never need it)."""
         return np.ascontiguousarray(self.x[:, 0])
 
-    @cached_property
+    @lazy
     def t_starts(self) -> FloatArray:
         """t at the start of each panel."""
         return np.ascontiguousarray(self.time[:, 0])
@@ -239,7 +240,7 @@ class BlendProfile:
 
     # -- one point at a time, in plain floats (the planner's scalar queries) ----------------
 
-    @cached_property
+    @lazy
     def _rows(self) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
         xs, ts = self.x.tolist(), self.time.tolist()
         return [row[0] for row in xs], [row[0] for row in ts], xs, ts
@@ -286,7 +287,7 @@ class BlendProfile:
             self._memo[x] = found
         return found
 
-    @cached_property
+    @lazy
     def _transfer_rows(self) -> list[list[list[float]]]:
         """Φ at the nodes as plain lists: (Φ11, Φ12, Φ21, Φ22) per node, per panel."""
         rows: list[list[list[float]]] = self.transfer_nodes.reshape(

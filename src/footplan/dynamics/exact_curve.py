@@ -21,7 +21,6 @@ import bisect
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -34,6 +33,7 @@ from footplan.dynamics.blend_profile import (
     build_profiles,
     prepare_transfers,
 )
+from footplan.dynamics.lazy import lazy
 from footplan.dynamics.pendulum import check_blend_height, omega_squared, pendulum_height
 from footplan.dynamics.surface import ComSurface, Segment
 from footplan.errors import InfeasiblePlanError
@@ -195,11 +195,11 @@ class ExactCurve:
     def has_blends(self) -> bool:
         return any(isinstance(p, BlendPiece) for p in self.pieces)
 
-    @cached_property
+    @lazy
     def _x_starts(self) -> list[float]:
         return [p.x_start for p in self.pieces]
 
-    @cached_property
+    @lazy
     def _time_starts(self) -> list[float]:
         return [p.time_start for p in self.pieces]
 
@@ -352,7 +352,7 @@ class ExactCurve:
                 out.append((p, lo, hi))
         return out
 
-    @cached_property
+    @lazy
     def _blend_transfers(self) -> dict[tuple[float, float], Matrix2]:
         """Φ over (t_a, t_b) within a blend piece, remembered: :meth:`lateral_speed_peak`
         crosses the pieces :meth:`lateral_transfer` crossed (pieces are disjoint in time, so
