@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import bisect
 import itertools
 from dataclasses import dataclass
 
@@ -155,44 +156,54 @@ def velocity_jumps(motion: PlanMotion) -> tuple[VelocityJump, ...]:
 
     A single-support phase crosses the kinks within its x range; a dual phase crosses one where
     each of its pieces after the first begins (the phase map found the crossing time there).
-    Stances are ordered in x and so are kinks: one merged sweep, linear in their number.
+    Stances are ordered in x and so are kinks: one merged sweep over the kinks within the
+    stances' x range (a replan's motion covers a few steps of a long surface), linear in their
+    number; the slope jump at boundary i is piece i's slope at its start minus piece i−1's at
+    its end.
     """
     surface = motion.surface
-    kinks = set(surface.kinks)
+    kinks = surface.kinks
     if not kinks:
         return ()  # a blended surface: h is C¹, ż never jumps
     xs = surface.breakpoints_x
-    # the slope jump at boundary i: the slope of piece i at its start minus piece i−1's at its end
-    slopes = [surface.segment(i).slope for i in range(surface.segment_count)]
-    ends = [surface.segment(i).slope_end for i in range(surface.segment_count)]
+    pieces = surface.pieces
     singles = [p for p in motion.phases if isinstance(p, SinglePhase)]
     jumps: list[VelocityJump] = []
-    k = 0
-    for i in sorted(kinks):
-        xb = xs[i]
-        while k < len(singles) - 1 and xb >= singles[k].stance.x_high:
-            k += 1
-        stance = singles[k].stance
-        if not stance.x_low <= xb <= stance.x_high:
-            continue
-        v = stance.velocity_at(xb)
-        time_s = singles[k].apex_time_s + stance.time_at(xb)
-        jump = (slopes[i] - ends[i - 1]) * v
-        jumps.append(
-            VelocityJump(step=singles[k].step, phase="single", time_s=time_s, x=xb, jump_vz=jump)
-        )
+    if singles:
+        x_of = xs.__getitem__
+        first = bisect.bisect_left(kinks, singles[0].stance.x_low, key=x_of)
+        last = bisect.bisect_right(kinks, singles[-1].stance.x_high, key=x_of)
+        k = 0
+        for i in kinks[first:last]:
+            xb = xs[i]
+            while k < len(singles) - 1 and xb >= singles[k].stance.x_high:
+                k += 1
+            stance = singles[k].stance
+            if not stance.x_low <= xb <= stance.x_high:
+                continue
+            v = stance.velocity_at(xb)
+            time_s = singles[k].apex_time_s + stance.time_at(xb)
+            jump = (pieces[i].slope - pieces[i - 1].slope_end) * v
+            jumps.append(
+                VelocityJump(
+                    step=singles[k].step, phase="single", time_s=time_s, x=xb, jump_vz=jump
+                )
+            )
+    kink_set: set[int] | None = None
     for ph in motion.phases:
         if not isinstance(ph, DualPhase):
             continue
+        if kink_set is None:
+            kink_set = set(kinks)
         for before, piece in itertools.pairwise(ph.motion.pieces):
             assert piece.boundary is not None  # every piece after the first has its crossing
+            i = piece.basis.segment.number
+            if i not in kink_set:
+                continue
             _, rates_before, _, _ = piece.boundary  # the solutions' rates there, before it
             v = sum(r * c for r, c in zip(rates_before, before.sagittal, strict=True))
-            i = piece.basis.segment.number
-            if i not in kinks:
-                continue
             time_s = ph.start_time_s + piece.time_start
-            jump = (slopes[i] - ends[i - 1]) * v
+            jump = (pieces[i].slope - pieces[i - 1].slope_end) * v
             jumps.append(
                 VelocityJump(step=ph.step, phase="dual", time_s=time_s, x=xs[i], jump_vz=jump)
             )

@@ -587,6 +587,17 @@ def _stance(
     before, after = transitions[i - 1], (transitions[i] if i < len(transitions) else None)
     planned = ctx.planned.get(j)
     own = planned.stance if planned is not None else None
+    if (
+        own is not None
+        and after is not None
+        and before.reused
+        and after.reused
+        and before.handover.in_x == own.x_low
+        and after.handover.out_x == own.x_high
+    ):
+        # both hand-overs kept: the plan's stance itself — it was cut and joined at the apex
+        # from these very hand-overs, so the two restrictions below would rebuild its pieces
+        return own
     if before.reused and own is not None:
         left = own.restricted(before.handover.in_x, spec.x)
     else:
