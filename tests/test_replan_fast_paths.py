@@ -1,6 +1,7 @@
 """The replan's shortcuts against the reference paths they replace (``docs/method.md`` §3,
-§11): the vertical-velocity jumps swept over the kinks in the stances' range only, and a
-stance whose two hand-overs were kept taken from the plan as it is."""
+§11): the vertical-velocity jumps swept over the kinks in the stances' range only, a stance
+whose two hand-overs were kept taken from the plan as it is, and the plan's parts read by
+step index instead of by scanning the whole plan."""
 
 from __future__ import annotations
 
@@ -15,6 +16,9 @@ from footplan.dynamics.exact_curve import ExactCurve, join_exact_curves
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.assemble import velocity_jumps
+from footplan.planning.lateral import sides
+from footplan.planning.replan import _sides
+from footplan.planning.replan_transition import PlannedStep, planned_steps, step_position
 from footplan.results.records import VelocityJump
 from footplan.scenario.generators import rough_blocks
 from footplan.scenario.schema import DEFAULT_SCENARIO
@@ -127,3 +131,72 @@ def test_a_stance_between_kept_hand_overs_is_the_plans_restricted_and_joined(kin
         assert own.x_high == (off.dual_support.start_x if off.dual_support else off.switch_x)
     # the stances of steps k+2 … k+3 sit between two kept hand-overs (an unadjusted push)
     assert shared == 2
+
+
+def _reference_sides(plan: footplan.Plan, k: int, count: int) -> tuple[str, ...]:
+    """The sides as read before the index look-ups: every step of the plan and scenario."""
+    results = {s.index: s.side for s in plan.steps}
+    every = sides(plan.scenario.steps, plan.scenario.lateral)
+    if k in results and results[k] != every[k]:
+        every = tuple(results[k] if (j - k) % 2 == 0 else every[k] for j in range(len(every)))
+    return tuple(results.get(j, every[j]) for j in range(k, k + count + 1))
+
+
+def _reference_planned(plan: footplan.Plan, steps: range) -> dict[int, tuple]:
+    """What planned_steps gives, read by scanning every phase, step and transition."""
+    singles = {ph.step: ph for ph in plan.phases if isinstance(ph, SinglePhase)}
+    duals = {ph.step: ph for ph in plan.phases if isinstance(ph, DualPhase)}
+    stances = {s.index: c for s, c in zip(plan.steps, plan.stances, strict=True)}
+    transitions = {t.from_step: t for t in plan.transitions}
+    out = {}
+    for j in steps:
+        if j not in stances:
+            continue
+        curve, nxt, tr = stances[j], stances.get(j + 1), transitions.get(j)
+        own = curve if isinstance(curve, ExactCurve) and curve.anchor_x == curve.foot_x else None
+        h = None
+        if tr is not None and nxt is not None and j in singles and j + 1 in singles:
+            a, b = singles[j], singles[j + 1]
+            h = (
+                a.end_time_s - a.apex_time_s,
+                curve.pieces[-1].x_end,
+                b.start_time_s - b.apex_time_s,
+                nxt.pieces[0].x_start,
+                duals[j].motion if j in duals else None,
+            )
+        start = duals[j].start_time_s if j in duals else None
+        out[j] = (own, h, None if tr is None else tr.switch_time_s, start)
+    return out
+
+
+def _read(parts: dict[int, PlannedStep]) -> dict[int, tuple]:
+    out = {}
+    for j, p in parts.items():
+        h = p.handover
+        hand = None if h is None else (h.out_time_s, h.out_x, h.in_time_s, h.in_x, h.dual)
+        out[j] = (p.stance, hand, p.switch_time_s, p.dual_start_s)
+    return out
+
+
+@pytest.mark.parametrize(("kinked", "dual"), [(True, True), (True, False), (False, True)])
+def test_the_index_look_ups_read_what_scanning_the_plan_reads(kinked, dual):
+    plan = walk(kinked, dual)
+    n = len(plan.scenario.steps)
+    again = replanned(plan, 2, 0.03, horizon=2)  # a replanned plan: history, then 3 steps
+    twice = replanned(again, 3, 0.0, horizon=None)
+    for p in (plan, again, twice):
+        indices = [s.index for s in p.steps]
+        for j in range(-1, n + 1):
+            expected = indices.index(j) if j in indices else None
+            assert step_position(p, j) == expected
+        for k in range(p.replanned_from.step if p.replanned_from else 0, n - 1):
+            for count in range(1, n - k):
+                assert _sides(p, k, count) == _reference_sides(p, k, count)
+            steps = range(k, min(k + 4, n))
+            got, ref = _read(planned_steps(p, steps)), _reference_planned(p, steps)
+            assert got.keys() == ref.keys()
+            for j in got:
+                assert got[j][0] is ref[j][0] and got[j][2:] == ref[j][2:]
+                assert (got[j][1] is None) == (ref[j][1] is None)
+                if got[j][1] is not None:
+                    assert got[j][1][:4] == ref[j][1][:4] and got[j][1][4] is ref[j][1][4]

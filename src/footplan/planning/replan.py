@@ -64,6 +64,7 @@ from footplan.planning.replan_transition import (
     Measured,
     SagittalReplan,
     planned_first_duration,
+    step_position,
 )
 from footplan.results.records import Plan, PlanDiagnostics
 from footplan.results.replanning import ComState, ReplanOrigin
@@ -150,8 +151,10 @@ def validate(
     n = len(plan.scenario.steps)
     state = _state(com_state)
     surface = plan.surface
-    nxt = [s for s in plan.steps if s.index == k + 1]
-    x_next = nxt[0].foot_position_world[0] if nxt else plan.scenario.steps[k + 1].x
+    nxt = step_position(plan, k + 1)
+    x_next = (
+        plan.steps[nxt].foot_position_world[0] if nxt is not None else plan.scenario.steps[k + 1].x
+    )
     if not surface.x_min <= state[0] < x_next:
         raise ReplanInputError(
             f"x = {state[0]:.4f} m is not in the single support of step {k}: the replan needs "
@@ -303,8 +306,9 @@ def _plan_specs(plan: Plan, k: int, count: int) -> tuple[dict[int, StepSpec], di
     """The resolved spec and the foot y of every step the replan may use (k … k+count+1):
     the plan's footholds where it has them, else the scenario's read from the terrain."""
     scenario = plan.scenario
-    results = {s.index: s for s in plan.steps}
     last = min(k + count + 1, len(scenario.steps) - 1)
+    positions = {j: step_position(plan, j) for j in range(k, last + 1)}
+    results = {j: plan.steps[i] for j, i in positions.items() if i is not None}
     missing = [j for j in range(k, last + 1) if j not in results]
     resolved = None
     if missing:
@@ -341,11 +345,20 @@ def _plan_specs(plan: Plan, k: int, count: int) -> tuple[dict[int, StepSpec], di
 
 
 def _sides(plan: Plan, k: int, count: int) -> tuple[Side, ...]:
-    results = {s.index: s.side for s in plan.steps}
-    every = alternate_sides(plan.scenario.steps, plan.scenario.lateral)
-    if k in results and results[k] != every[k]:  # (sides alternate from step k's)
-        every = tuple(results[k] if (j - k) % 2 == 0 else every[k] for j in range(len(every)))
-    return tuple(results.get(j, every[j]) for j in range(k, k + count + 1))
+    """The sides of steps k … k+count: the plan's where it has the step, else alternating —
+    from step 0's side (:func:`footplan.planning.lateral.sides`), or from step k's when the
+    plan's differs (only these steps are looked at)."""
+    (first,) = alternate_sides(plan.scenario.steps[:1], plan.scenario.lateral)
+    other: Side = "right" if first == "left" else "left"
+    every = (first, other)  # by the parity of j
+    at_k = step_position(plan, k)
+    if at_k is not None and plan.steps[at_k].side != every[k % 2]:
+        every = (every[1], every[0])  # (sides alternate from step k's)
+    out = []
+    for j in range(k, k + count + 1):
+        i = step_position(plan, j)
+        out.append(plan.steps[i].side if i is not None else every[j % 2])
+    return tuple(out)
 
 
 def _replan(
@@ -542,7 +555,8 @@ def _assemble(
     # the steps before the stance step, and their transitions, as the plan had them: every
     # step's index stays its position (the motion starts at the measured instant)
     k = sagittal.first
-    past = [i for i, s in enumerate(plan.steps) if s.index < k]
+    at_k = step_position(plan, k)
+    past = range(k) if at_k == k else [i for i, s in enumerate(plan.steps) if s.index < k]
     return Plan(
         scenario=scenario,
         steps=tuple(plan.steps[i] for i in past) + steps,

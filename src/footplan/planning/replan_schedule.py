@@ -27,7 +27,7 @@ from footplan.motion.schedule import DualPhase, Phase, SinglePhase, quintic_coef
 from footplan.motion.swing_path import Swing, lift_bump
 from footplan.motion.swing_retarget import RetargetedSwing
 from footplan.planning.replan_lateral import LateralReplan
-from footplan.planning.replan_transition import Measured, SagittalReplan
+from footplan.planning.replan_transition import Measured, SagittalReplan, step_position
 from footplan.planning.swing import SwingSpec, plan_batch
 from footplan.results.records import DualSupportResult, Plan, StepResult, TransitionResult
 from footplan.scenario.model import Scenario, Side
@@ -45,7 +45,9 @@ def replanned_steps(
 ) -> tuple[StepResult, ...]:
     """The step results of the replan (the module docstring)."""
     k = sagittal.first
-    before = next(s for s in plan.steps if s.index == k)
+    at_k = step_position(plan, k)
+    assert at_k is not None  # (the stance step: the replan starts in its single support)
+    before = plan.steps[at_k]
     specs, origins, transitions = sagittal.specs, sagittal.origins_s, sagittal.transitions
     surface = plan.surface
     n = len(specs)
@@ -234,7 +236,8 @@ def replanned_swings(
     last, end_time = steps[-1], steps[-1].apex_time_s
     if n >= 2 and steps[-2].contact_end_time_s < end_time:
         a = steps[-2]
-        later = next((s for s in plan.steps if s.index == last.index + 1), None)
+        after = step_position(plan, last.index + 1)
+        later = None if after is None else plan.steps[after]
         if last.index == len(scenario.steps) - 1:
             x, _, z_last = last.foot_position_world
             y = a.foot_position_world[1]
@@ -253,7 +256,9 @@ def replanned_swings(
                 )
             )
         elif later is not None:
-            shift = end_time - next(s for s in plan.steps if s.index == last.index).apex_time_s
+            at_last = step_position(plan, last.index)
+            assert at_last is not None  # (the plan holds the step after it)
+            shift = end_time - plan.steps[at_last].apex_time_s
             specs.append(
                 SwingSpec(  # named by the last step of this plan: `later` is beyond it
                     a.index,

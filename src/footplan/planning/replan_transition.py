@@ -34,13 +34,14 @@ from footplan.dynamics.exact_curve import (
     join_exact_curves,
 )
 from footplan.dynamics.pivot_bases import BasisCache, PivotBasis, prepare_caches
+from footplan.dynamics.stance_motion import StanceMotion
 from footplan.dynamics.surface import ComSurface
 from footplan.errors import Interval, TransitionError
 from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.curves import CurvePair
 from footplan.planning.dual_transition import DualJob, solve_dual_transitions
 from footplan.planning.transition import Handover, Switch, find_switch_exact
-from footplan.results.records import Plan
+from footplan.results.records import Plan, TransitionResult
 from footplan.results.replanning import Adjustment
 from footplan.scenario.model import Scenario, StepSpec
 
@@ -109,26 +110,51 @@ class PlannedStep:
     dual_start_s: float | None = None
 
 
+def step_position(plan: Plan, index: int) -> int | None:
+    """Where step ``index`` is in ``plan.steps`` (its own index: a plan's steps are its rows,
+    a replanned plan's too), ``None`` when the plan has no such step (it ends before)."""
+    steps = plan.steps
+    if 0 <= index < len(steps) and steps[index].index == index:
+        return index
+    return next((i for i, s in enumerate(steps) if s.index == index), None)
+
+
+def _transition_from(plan: Plan, step: int) -> TransitionResult | None:
+    transitions = plan.transitions
+    if 0 <= step < len(transitions) and transitions[step].from_step == step:
+        return transitions[step]
+    return next((t for t in transitions if t.from_step == step), None)
+
+
 def planned_steps(plan: Plan, steps: range) -> dict[int, PlannedStep]:
     """The reusable parts of ``plan`` for ``steps``, by step index: stance curves anchored
-    at their apex, and each transition's hand-over rebuilt from the contact schedule."""
-    singles = {ph.step: ph for ph in plan.phases if isinstance(ph, SinglePhase)}
-    duals = {ph.step: ph for ph in plan.phases if isinstance(ph, DualPhase)}
-    stances = {
-        s.index: c for s, c in zip(plan.steps, plan.stances, strict=True) if s.index in steps
-    }
-    stances.update(
-        {s.index: c for s, c in zip(plan.steps, plan.stances, strict=True) if s.index == steps.stop}
-    )
-    transitions = {t.from_step: t for t in plan.transitions if t.from_step in steps}
+    at their apex, and each transition's hand-over rebuilt from the contact schedule (only
+    the phases, stances and transitions of those steps and the one after are read)."""
+    singles: dict[int, SinglePhase] = {}
+    duals: dict[int, DualPhase] = {}
+    for ph in plan.phases:  # (in time order: their steps never decrease)
+        if ph.step > steps.stop:
+            break
+        if ph.step < steps.start:
+            continue
+        if isinstance(ph, SinglePhase):
+            singles[ph.step] = ph
+        elif isinstance(ph, DualPhase):
+            duals[ph.step] = ph
+    stances: dict[int, StanceMotion] = {}
+    for j in range(steps.start, steps.stop + 1):
+        i = step_position(plan, j)
+        if i is not None:
+            stances[j] = plan.stances[i]
     out: dict[int, PlannedStep] = {}
-    for j, curve in stances.items():
-        if j not in steps:
+    for j in steps:
+        curve = stances.get(j)
+        if curve is None:
             continue
         own = curve if isinstance(curve, ExactCurve) and curve.anchor_x == curve.foot_x else None
         h = None
         nxt = stances.get(j + 1)
-        tr = transitions.get(j)
+        tr = _transition_from(plan, j)
         if (
             tr is not None
             and isinstance(curve, ExactCurve)
@@ -180,10 +206,14 @@ class Context:
         self.foot_y = foot_y  # updated as the replan solves them (terrain that varies with y)
         self.planned_y = dict(foot_y)
         self._curves: dict[CurveRequest, ExactCurve] = {}
-        landing = [s.contact_start_time_s for s in plan.steps if s.index == measured.step + 1]
+        landing = step_position(plan, measured.step + 1)
         # the next foot may take load no sooner than planned, nor within the delay of now
         delay = plan.scenario.replan.min_touchdown_delay_s
-        self.earliest_touchdown_s = min(landing[0] - measured.time_s, delay) if landing else delay
+        self.earliest_touchdown_s = (
+            delay
+            if landing is None
+            else min(plan.steps[landing].contact_start_time_s - measured.time_s, delay)
+        )
 
     def step_x_bounds(self, specs: Sequence[StepSpec]) -> tuple[float, float]:
         """Where foothold k+1 may move (``step_x``): its planned x plus ``[replan] reach``,
