@@ -18,7 +18,12 @@ from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.assemble import velocity_jumps
 from footplan.planning.lateral import sides
 from footplan.planning.replan import _sides
-from footplan.planning.replan_transition import PlannedStep, planned_steps, step_position
+from footplan.planning.replan_transition import (
+    PlannedStep,
+    plan_side,
+    planned_steps,
+    step_position,
+)
 from footplan.results.records import VelocityJump
 from footplan.scenario.generators import rough_blocks
 from footplan.scenario.schema import DEFAULT_SCENARIO
@@ -200,3 +205,19 @@ def test_the_index_look_ups_read_what_scanning_the_plan_reads(kinked, dual):
                 assert (got[j][1] is None) == (ref[j][1] is None)
                 if got[j][1] is not None:
                     assert got[j][1][:4] == ref[j][1][:4] and got[j][1][4] is ref[j][1][4]
+
+
+@pytest.mark.parametrize(("kinked", "dual"), [(True, True), (True, False), (False, True)])
+def test_a_side_of_a_plans_stance_is_its_restriction(kinked, dual):
+    plan = walk(kinked, dual)
+    checked = 0
+    for own in plan.stances[1:-1]:
+        assert isinstance(own, ExactCurve)
+        for lo, hi in ((own.x_low, own.foot_x), (own.foot_x, own.x_high)):
+            fast, cut = plan_side(own, lo, hi), own.restricted(lo, hi)
+            assert fast.pieces == cut.pieces and fast.pieces != own.pieces  # (a side only)
+            checked += 1
+        # any other range is cut as before
+        mid = 0.5 * (own.x_low + own.foot_x)
+        assert plan_side(own, mid, own.foot_x).pieces == own.restricted(mid, own.foot_x).pieces
+    assert checked == 2 * (len(plan.stances) - 2)

@@ -629,7 +629,7 @@ def _stance(
         # from these very hand-overs, so the two restrictions below would rebuild its pieces
         return own
     if before.reused and own is not None:
-        left = own.restricted(before.handover.in_x, spec.x)
+        left = plan_side(own, before.handover.in_x, spec.x)
     else:
         prev = specs[i - 1]
         x_low = x_low_of(ctx, prev) if i == 1 else prev.x
@@ -638,11 +638,26 @@ def _stance(
     if after is None:
         return left
     if after.reused and own is not None:
-        right = own.restricted(spec.x, after.handover.out_x)
+        right = plan_side(own, spec.x, after.handover.out_x)
     else:
         (curve,) = ctx.curves([apex_request(j, spec, spec.x, specs[i + 1].x)])
         right = curve.restricted(spec.x, after.handover.out_x)
     return join_exact_curves(left, right)
+
+
+def plan_side(own: ExactCurve, x_low: float, x_high: float) -> ExactCurve:
+    """``own.restricted(x_low, x_high)`` (a plan's stance): when [x_low, x_high] is one side of
+    its apex between its ends, that side's pieces as they are — the planner joined the stance
+    at the apex from two cut curves, and cutting a piece at its own ends rebuilds it unchanged
+    (the same ends, times, speeds and blend offset) — else the cut."""
+    foot = own.foot_x
+    if x_low < x_high and (
+        (x_low == own.x_low and x_high == foot) or (x_low == foot and x_high == own.x_high)
+    ):
+        pieces = tuple(p for p in own.pieces if x_low <= p.x_start < p.x_end <= x_high)
+        if pieces and pieces[0].x_start == x_low and pieces[-1].x_end == x_high:
+            return replace(own, pieces=pieces)
+    return own.restricted(x_low, x_high)
 
 
 def planned_first_duration(ctx: Context, specs: Sequence[StepSpec]) -> float | None:
