@@ -9,6 +9,7 @@ import copy
 import itertools
 from functools import cache
 
+import numpy as np
 import pytest
 
 import footplan
@@ -17,7 +18,7 @@ from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.assemble import velocity_jumps
 from footplan.planning.lateral import sides
-from footplan.planning.replan import _sides
+from footplan.planning.replan import _sides, _stance_step
 from footplan.planning.replan_transition import (
     PlannedStep,
     plan_side,
@@ -221,3 +222,40 @@ def test_a_side_of_a_plans_stance_is_its_restriction(kinked, dual):
         mid = 0.5 * (own.x_low + own.foot_x)
         assert plan_side(own, mid, own.foot_x).pieces == own.restricted(mid, own.foot_x).pieces
     assert checked == 2 * (len(plan.stances) - 2)
+
+
+@pytest.mark.parametrize(("kinked", "dual"), [(True, True), (False, True)])
+def test_the_footholds_of_a_replan_are_its_steps_rows(kinked, dual):
+    plan = walk(kinked, dual)
+    for result in (replanned(plan, 2, 0.03), replanned(plan, 0, 0.0, horizon=None)):
+        rows = result.motion.footholds
+        assert rows.side == tuple(s.side for s in result.steps)
+        table = (
+            (rows.position_world, [s.foot_position_world for s in result.steps]),
+            (rows.normal, [s.normal for s in result.steps]),
+            (rows.friction, [s.friction for s in result.steps]),
+            (rows.contact_start_time_s, [s.contact_start_time_s for s in result.steps]),
+            (rows.contact_end_time_s, [s.contact_end_time_s for s in result.steps]),
+        )
+        for got, expected in table:
+            assert got.dtype == np.float64 and got.flags.c_contiguous
+            assert np.array_equal(got, np.array(expected))
+        # the rows before the replan are the plan's own
+        k = result.replanned_from.step
+        assert np.array_equal(rows.position_world[:k], plan.motion.footholds.position_world[:k])
+
+
+@pytest.mark.parametrize(("kinked", "dual"), [(True, True), (True, False), (False, True)])
+def test_the_stance_step_of_a_time_is_the_first_single_support_holding_it(kinked, dual):
+    plan = walk(kinked, dual)
+    for p in (plan, replanned(plan, 2, 0.03, horizon=None)):
+        singles = [ph for ph in p.phases if isinstance(ph, SinglePhase)]
+        times = [t for ph in singles for t in (ph.start_time_s, ph.end_time_s)]
+        times += [0.5 * (ph.start_time_s + ph.end_time_s) for ph in p.phases]
+        for t in times:
+            holding = [ph.step for ph in singles if ph.start_time_s <= t <= ph.end_time_s]
+            if holding:
+                assert _stance_step(p, t) == holding[0]
+            else:  # inside a dual phase
+                with pytest.raises(footplan.ReplanInputError, match="inside the dual-support"):
+                    _stance_step(p, t)

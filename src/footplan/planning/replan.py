@@ -278,7 +278,12 @@ def _state(com_state: Any) -> ComState:
 def _stance_step(plan: Plan, t: float) -> int:
     """The step whose single support holds t (its ends included); a time inside a dual phase
     is refused, naming the single supports on either side."""
-    singles = [ph for ph in plan.phases if isinstance(ph, SinglePhase)]
+    phases = plan.phases
+    # the first phase that does not end before t (phases in time order: a binary search)
+    first = phases[int(np.searchsorted(plan.motion.phase_ends_s, t, side="left"))]
+    if isinstance(first, SinglePhase) and first.start_time_s <= t <= first.end_time_s:
+        return first.step  # (every earlier phase ends before t)
+    singles = [ph for ph in phases if isinstance(ph, SinglePhase)]
     for ph in singles:
         if ph.start_time_s <= t <= ph.end_time_s:
             return ph.step

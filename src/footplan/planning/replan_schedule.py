@@ -156,21 +156,38 @@ def replanned_motion(
                 )
             )
     old = plan.motion.footholds
-    footholds = Footholds(
-        position_world=np.vstack(
-            (old.position_world[:k], np.array([s.foot_position_world for s in steps]))
-        ),
-        side=old.side[:k] + tuple(s.side for s in steps),
-        normal=np.vstack((old.normal[:k], np.array([s.normal for s in steps]))),
-        friction=np.concatenate((old.friction[:k], [s.friction for s in steps])),
-        contact_start_time_s=np.concatenate(
-            (old.contact_start_time_s[:k], [s.contact_start_time_s for s in steps])
-        ),
-        contact_end_time_s=np.concatenate(
-            (old.contact_end_time_s[:k], [s.contact_end_time_s for s in steps])
-        ),
+    # the replan's rows in one table: position, normal, friction, contact window
+    rows = np.array(
+        [
+            (
+                *s.foot_position_world,
+                *s.normal,
+                s.friction,
+                s.contact_start_time_s,
+                s.contact_end_time_s,
+            )
+            for s in steps
+        ]
     )
-    return replace(plan.motion, phases=tuple(phases), footholds=footholds, swings=())
+    footholds = Footholds(
+        position_world=np.concatenate((old.position_world[:k], rows[:, 0:3])),
+        side=old.side[:k] + tuple(s.side for s in steps),
+        normal=np.concatenate((old.normal[:k], rows[:, 3:6])),
+        friction=np.concatenate((old.friction[:k], rows[:, 6])),
+        contact_start_time_s=np.concatenate((old.contact_start_time_s[:k], rows[:, 7])),
+        contact_end_time_s=np.concatenate((old.contact_end_time_s[:k], rows[:, 8])),
+    )
+    motion = plan.motion
+    return PlanMotion(  # (a constructor: cheaper than dataclasses.replace)
+        surface=motion.surface,
+        phases=tuple(phases),
+        footholds=footholds,
+        swings=(),
+        mass=motion.mass,
+        gravity=motion.gravity,
+        legs=motion.legs,
+        terrain=motion.terrain,
+    )
 
 
 def replanned_swings(
@@ -373,7 +390,7 @@ def transition_results(
             )
             mid = CHEBYSHEV_ORDER // 2
             state = (float(x[mid]), float(vx[mid]), float(y[mid]), float(vy[mid]))
-            peak = max(peak, float(np.max(vx)))
+            peak = max(peak, float(vx.max()))
             dual = DualSupportResult(
                 start_time_s=t0,
                 end_time_s=t0 + h.dual.duration,
