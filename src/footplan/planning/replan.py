@@ -24,6 +24,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -444,7 +445,7 @@ def _replan_with(
             foot_y=ctx.foot_y[k],
             measured=(measured.y, measured.velocity_y),
             settings=scenario.lateral,
-            capture_point=capture_point(ctx, specs[0]),
+            capture_point=partial(capture_point, ctx, specs[0]),  # (for an error only)
         )
         if not follows:
             break

@@ -13,7 +13,7 @@ state is not recoverable laterally.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -164,15 +164,15 @@ def replan_lateral(
     foot_y: float,
     measured: tuple[float, float],
     settings: LateralSettings,
-    capture_point: tuple[float, float],
+    capture_point: Callable[[], tuple[float, float]],
 ) -> LateralReplan:
     """Solve the feet's y from the measured lateral state (the module docstring); ``sides``
     and ``given_y`` (the scenario's y, ``None``: solved) are those of the replan's steps,
     ``foot_y`` the stance foot's y. When the rule leaves a width bound, foot k+1 takes the y
     nearest the rule's that keeps every width within bounds (the correction spread over two
     steps: ẏ = 0 again from apex k+2). Raises :class:`NotRecoverableError` ("lateral") when
-    none does, :class:`LateralSpeedError` when the lateral speed exceeds
-    ``max_com_speed_y``."""
+    none does (with the linear pendulum's ``capture_point()``, evaluated then only),
+    :class:`LateralSpeedError` when the lateral speed exceeds ``max_com_speed_y``."""
     k = sagittal.first
     stances, transitions, origins = sagittal.stances, sagittal.transitions, sagittal.origins_s
     n = len(stances)
@@ -203,7 +203,7 @@ def replan_lateral(
                 sweep.widths[i] or 0.0,
                 y_prev=sweep.feet[i - 1],
                 settings=settings,
-                capture_point=capture_point,
+                capture_point=capture_point(),
                 n=n,
             )
         wanted, held = spread
