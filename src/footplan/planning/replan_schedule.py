@@ -177,17 +177,7 @@ def replanned_motion(
         contact_start_time_s=np.concatenate((old.contact_start_time_s[:k], rows[:, 7])),
         contact_end_time_s=np.concatenate((old.contact_end_time_s[:k], rows[:, 8])),
     )
-    motion = plan.motion
-    return PlanMotion(  # (a constructor: cheaper than dataclasses.replace)
-        surface=motion.surface,
-        phases=tuple(phases),
-        footholds=footholds,
-        swings=(),
-        mass=motion.mass,
-        gravity=motion.gravity,
-        legs=motion.legs,
-        terrain=motion.terrain,
-    )
+    return replace(plan.motion, phases=tuple(phases), footholds=footholds, swings=())
 
 
 def replanned_swings(
