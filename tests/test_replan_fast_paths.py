@@ -18,11 +18,21 @@ from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.assemble import velocity_jumps
 from footplan.planning.lateral import sides
-from footplan.planning.replan import _sides, _stance_step
+from footplan.planning.recovery import (
+    TouchdownTooSoonError,
+    _landing_in_time,
+    _shorten,
+    measured_curve,
+)
+from footplan.planning.replan import _plan_specs, _sides, _stance_step
 from footplan.planning.replan_transition import (
+    Context,
+    Measured,
     PlannedStep,
     plan_side,
+    planned_first_duration,
     planned_steps,
+    solve_first,
     step_position,
 )
 from footplan.results.records import VelocityJump
@@ -259,3 +269,57 @@ def test_the_stance_step_of_a_time_is_the_first_single_support_holding_it(kinked
             else:  # inside a dual phase
                 with pytest.raises(footplan.ReplanInputError, match="inside the dual-support"):
                     _stance_step(p, t)
+
+
+def _first_transition(plan: footplan.Plan, step: int, fraction: float, dvx: float):
+    """A fresh replan context at a push, its resolved specs and the measured state's curve."""
+    s = plan.steps[step]
+    t = s.stance_start_time_s + fraction * (s.stance_end_time_s - s.stance_start_time_s)
+    tr = plan.sample_times([t])
+    x, vx = float(tr.com_position[0, 0]), float(tr.com_velocity[0, 0]) + dvx
+    y, vy = float(tr.com_position[0, 1]), float(tr.com_velocity[0, 1])
+    measured = Measured(t, step, x, vx, y, vy)
+    original, feet = _plan_specs(plan, step, 3)
+    specs = tuple(original[j] for j in range(step, step + 4))
+    ctx = Context(plan, measured, original, feet)
+    return ctx, specs, measured_curve(ctx, specs[0], specs[1].x)
+
+
+def test_a_landing_too_soon_shortens_the_phase_as_the_solving_bisection_does():
+    plan = walk(False, True)  # the default walk: a late push lands the next foot too soon
+    lengths = []
+    for err in (TouchdownTooSoonError("too soon", step=2), footplan.InfeasiblePlanError("x")):
+        ctx, specs, forward = _first_transition(plan, 2, 0.95, 0.15)
+        duration = planned_first_duration(ctx, specs)
+        assert duration is not None
+        with pytest.raises(TouchdownTooSoonError):  # (the premise: the full phase is solved)
+            _landing_in_time(ctx, solve_first(ctx, forward, specs[:2], duration))
+        first, length = _shorten(ctx, forward, specs[:2], duration, err=err)
+        h = first.handover
+        lengths.append((length, h.out_time_s, h.out_x, h.in_time_s, h.in_x, h.in_velocity))
+    known, solved = lengths
+    assert known == solved  # the same bits: the bisection's trials all fit
+    assert 0.0 < known[0] < 0.7 * duration
+
+
+def test_a_first_transition_is_solved_once_per_request():
+    plan = walk(False, True)
+    ctx, specs, forward = _first_transition(plan, 2, 0.75, 0.05)
+    duration = planned_first_duration(ctx, specs)
+    first = solve_first(ctx, forward, specs[:2], duration)
+    assert solve_first(ctx, forward, specs[:2], duration) is first
+    fresh, fresh_specs, fresh_forward = _first_transition(plan, 2, 0.75, 0.05)
+    again = solve_first(fresh, fresh_forward, fresh_specs[:2], duration)
+    assert again is not first
+    assert (again.handover.out_time_s, again.handover.in_x, again.instant_velocity) == (
+        first.handover.out_time_s,
+        first.handover.in_x,
+        first.instant_velocity,
+    )
+    # another length, or another curve, is another request; a failure is remembered too
+    assert solve_first(ctx, forward, specs[:2], 0.5 * duration) is not first
+    with pytest.raises(footplan.InfeasiblePlanError) as one:  # (too long a phase)
+        solve_first(ctx, forward, specs[:2], 5.0 * duration)
+    with pytest.raises(footplan.InfeasiblePlanError) as two:
+        solve_first(ctx, forward, specs[:2], 5.0 * duration)
+    assert one.value is two.value

@@ -210,12 +210,22 @@ def _shorten(
 ) -> tuple[TransitionSolve, float | None]:
     """Transition k with the longest dual phase that fits (``timing``): the shooting's own
     bound when it gave one, else bisection; an instant switch when none of
-    :data:`SHORTEST_DUAL_S` fits."""
+    :data:`SHORTEST_DUAL_S` fits.
+
+    When only the landing was too soon (:class:`TouchdownTooSoonError`), the phase of the
+    full ``duration`` was solved: every shorter one the bisection tries fits too (the
+    bisection's own premise, fitting is monotone in the length), so its result — each trial
+    raising ``lo`` — is known without solving them; the phase taken is solved below all the
+    same."""
     longest = err.longest_duration_s if isinstance(err, DualSupportTooLongError) else None
     if longest is None:
+        fits = isinstance(err, TouchdownTooSoonError)  # (raised after a solve of ``duration``)
         lo, hi = 0.0, duration
         while hi - lo > 1e-3 * duration:
             mid = 0.5 * (lo + hi)
+            if fits:
+                lo = mid
+                continue
             try:
                 solve_first(ctx, forward, specs, mid)
                 lo = mid

@@ -36,7 +36,7 @@ from footplan.dynamics.exact_curve import (
 from footplan.dynamics.pivot_bases import BasisCache, PivotBasis, prepare_caches
 from footplan.dynamics.stance_motion import StanceMotion
 from footplan.dynamics.surface import ComSurface
-from footplan.errors import Interval, TransitionError
+from footplan.errors import InfeasiblePlanError, Interval, TransitionError
 from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.curves import CurvePair
 from footplan.planning.dual_transition import DualJob, solve_dual_transitions
@@ -206,6 +206,11 @@ class Context:
         self.foot_y = foot_y  # updated as the replan solves them (terrain that varies with y)
         self.planned_y = dict(foot_y)
         self._curves: dict[CurveRequest, ExactCurve] = {}
+        # transition k's solves (:func:`solve_first`), by curve, specs and dual length
+        self.firsts: dict[
+            tuple[int, tuple[StepSpec, StepSpec], float | None],
+            tuple[ExactCurve, TransitionSolve | InfeasiblePlanError],
+        ] = {}
         landing = step_position(plan, measured.step + 1)
         # the next foot may take load no sooner than planned, nor within the delay of now
         delay = plan.scenario.replan.min_touchdown_delay_s
@@ -454,7 +459,30 @@ def solve_first(
     """Transition k from the measured state's curve ``forward`` to apex k+1 of ``specs[1]``:
     the crossing, then the dual phase of ``duration`` when there is one. Raises
     :class:`TransitionError` (no crossing), :class:`DualSupportTooLongError` or
-    :class:`InfeasiblePlanError` (the CoM stops in the dual phase)."""
+    :class:`InfeasiblePlanError` (the CoM stops in the dual phase).
+
+    Each distinct request is solved once per replan (the sets of adjustments try the planned
+    transition again, each from the same curve): the solve or its error is remembered in
+    ``ctx``."""
+    key = (id(forward), specs, duration)
+    done = ctx.firsts.get(key)
+    if done is None or done[0] is not forward:
+        try:
+            done = (forward, _solve_first(ctx, forward, specs, duration))
+        except InfeasiblePlanError as err:
+            done = (forward, err)
+        ctx.firsts[key] = done
+    if isinstance(done[1], InfeasiblePlanError):
+        raise done[1]
+    return done[1]
+
+
+def _solve_first(
+    ctx: Context,
+    forward: ExactCurve,
+    specs: tuple[StepSpec, StepSpec],
+    duration: float | None,
+) -> TransitionSolve:
     k = ctx.measured.step
     a, b = specs
     x_low = x_low_of(ctx, a)
