@@ -34,13 +34,14 @@ from footplan.dynamics.exact_curve import (
     join_exact_curves,
 )
 from footplan.dynamics.pivot_bases import BasisCache, PivotBasis, prepare_caches
+from footplan.dynamics.stance_motion import StanceMotion
 from footplan.dynamics.surface import ComSurface
-from footplan.errors import Interval, TransitionError
+from footplan.errors import InfeasiblePlanError, Interval, TransitionError
 from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.curves import CurvePair
 from footplan.planning.dual_transition import DualJob, solve_dual_transitions
 from footplan.planning.transition import Handover, Switch, find_switch_exact
-from footplan.results.records import Plan
+from footplan.results.records import Plan, TransitionResult
 from footplan.results.replanning import Adjustment
 from footplan.scenario.model import Scenario, StepSpec
 
@@ -109,26 +110,51 @@ class PlannedStep:
     dual_start_s: float | None = None
 
 
+def step_position(plan: Plan, index: int) -> int | None:
+    """Where step ``index`` is in ``plan.steps`` (its own index: a plan's steps are its rows,
+    a replanned plan's too), ``None`` when the plan has no such step (it ends before)."""
+    steps = plan.steps
+    if 0 <= index < len(steps) and steps[index].index == index:
+        return index
+    return next((i for i, s in enumerate(steps) if s.index == index), None)
+
+
+def _transition_from(plan: Plan, step: int) -> TransitionResult | None:
+    transitions = plan.transitions
+    if 0 <= step < len(transitions) and transitions[step].from_step == step:
+        return transitions[step]
+    return next((t for t in transitions if t.from_step == step), None)
+
+
 def planned_steps(plan: Plan, steps: range) -> dict[int, PlannedStep]:
     """The reusable parts of ``plan`` for ``steps``, by step index: stance curves anchored
-    at their apex, and each transition's hand-over rebuilt from the contact schedule."""
-    singles = {ph.step: ph for ph in plan.phases if isinstance(ph, SinglePhase)}
-    duals = {ph.step: ph for ph in plan.phases if isinstance(ph, DualPhase)}
-    stances = {
-        s.index: c for s, c in zip(plan.steps, plan.stances, strict=True) if s.index in steps
-    }
-    stances.update(
-        {s.index: c for s, c in zip(plan.steps, plan.stances, strict=True) if s.index == steps.stop}
-    )
-    transitions = {t.from_step: t for t in plan.transitions if t.from_step in steps}
+    at their apex, and each transition's hand-over rebuilt from the contact schedule (only
+    the phases, stances and transitions of those steps and the one after are read)."""
+    singles: dict[int, SinglePhase] = {}
+    duals: dict[int, DualPhase] = {}
+    for ph in plan.phases:  # (in time order: their steps never decrease)
+        if ph.step > steps.stop:
+            break
+        if ph.step < steps.start:
+            continue
+        if isinstance(ph, SinglePhase):
+            singles[ph.step] = ph
+        elif isinstance(ph, DualPhase):
+            duals[ph.step] = ph
+    stances: dict[int, StanceMotion] = {}
+    for j in range(steps.start, steps.stop + 1):
+        i = step_position(plan, j)
+        if i is not None:
+            stances[j] = plan.stances[i]
     out: dict[int, PlannedStep] = {}
-    for j, curve in stances.items():
-        if j not in steps:
+    for j in steps:
+        curve = stances.get(j)
+        if curve is None:
             continue
         own = curve if isinstance(curve, ExactCurve) and curve.anchor_x == curve.foot_x else None
         h = None
         nxt = stances.get(j + 1)
-        tr = transitions.get(j)
+        tr = _transition_from(plan, j)
         if (
             tr is not None
             and isinstance(curve, ExactCurve)
@@ -180,10 +206,19 @@ class Context:
         self.foot_y = foot_y  # updated as the replan solves them (terrain that varies with y)
         self.planned_y = dict(foot_y)
         self._curves: dict[CurveRequest, ExactCurve] = {}
-        landing = [s.contact_start_time_s for s in plan.steps if s.index == measured.step + 1]
+        # transition k's solves (:func:`solve_first`), by curve, specs and dual length
+        self.firsts: dict[
+            tuple[int, tuple[StepSpec, StepSpec], float | None],
+            tuple[ExactCurve, TransitionSolve | InfeasiblePlanError],
+        ] = {}
+        landing = step_position(plan, measured.step + 1)
         # the next foot may take load no sooner than planned, nor within the delay of now
         delay = plan.scenario.replan.min_touchdown_delay_s
-        self.earliest_touchdown_s = min(landing[0] - measured.time_s, delay) if landing else delay
+        self.earliest_touchdown_s = (
+            delay
+            if landing is None
+            else min(plan.steps[landing].contact_start_time_s - measured.time_s, delay)
+        )
 
     def step_x_bounds(self, specs: Sequence[StepSpec]) -> tuple[float, float]:
         """Where foothold k+1 may move (``step_x``): its planned x plus ``[replan] reach``,
@@ -424,7 +459,30 @@ def solve_first(
     """Transition k from the measured state's curve ``forward`` to apex k+1 of ``specs[1]``:
     the crossing, then the dual phase of ``duration`` when there is one. Raises
     :class:`TransitionError` (no crossing), :class:`DualSupportTooLongError` or
-    :class:`InfeasiblePlanError` (the CoM stops in the dual phase)."""
+    :class:`InfeasiblePlanError` (the CoM stops in the dual phase).
+
+    Each distinct request is solved once per replan (the sets of adjustments try the planned
+    transition again, each from the same curve): the solve or its error is remembered in
+    ``ctx``."""
+    key = (id(forward), specs, duration)
+    done = ctx.firsts.get(key)
+    if done is None or done[0] is not forward:
+        try:
+            done = (forward, _solve_first(ctx, forward, specs, duration))
+        except InfeasiblePlanError as err:
+            done = (forward, err)
+        ctx.firsts[key] = done
+    if isinstance(done[1], InfeasiblePlanError):
+        raise done[1]
+    return done[1]
+
+
+def _solve_first(
+    ctx: Context,
+    forward: ExactCurve,
+    specs: tuple[StepSpec, StepSpec],
+    duration: float | None,
+) -> TransitionSolve:
     k = ctx.measured.step
     a, b = specs
     x_low = x_low_of(ctx, a)
@@ -587,8 +645,19 @@ def _stance(
     before, after = transitions[i - 1], (transitions[i] if i < len(transitions) else None)
     planned = ctx.planned.get(j)
     own = planned.stance if planned is not None else None
+    if (
+        own is not None
+        and after is not None
+        and before.reused
+        and after.reused
+        and before.handover.in_x == own.x_low
+        and after.handover.out_x == own.x_high
+    ):
+        # both hand-overs kept: the plan's stance itself — it was cut and joined at the apex
+        # from these very hand-overs, so the two restrictions below would rebuild its pieces
+        return own
     if before.reused and own is not None:
-        left = own.restricted(before.handover.in_x, spec.x)
+        left = plan_side(own, before.handover.in_x, spec.x)
     else:
         prev = specs[i - 1]
         x_low = x_low_of(ctx, prev) if i == 1 else prev.x
@@ -597,11 +666,26 @@ def _stance(
     if after is None:
         return left
     if after.reused and own is not None:
-        right = own.restricted(spec.x, after.handover.out_x)
+        right = plan_side(own, spec.x, after.handover.out_x)
     else:
         (curve,) = ctx.curves([apex_request(j, spec, spec.x, specs[i + 1].x)])
         right = curve.restricted(spec.x, after.handover.out_x)
     return join_exact_curves(left, right)
+
+
+def plan_side(own: ExactCurve, x_low: float, x_high: float) -> ExactCurve:
+    """``own.restricted(x_low, x_high)`` (a plan's stance): when [x_low, x_high] is one side of
+    its apex between its ends, that side's pieces as they are — the planner joined the stance
+    at the apex from two cut curves, and cutting a piece at its own ends rebuilds it unchanged
+    (the same ends, times, speeds and blend offset) — else the cut."""
+    foot = own.foot_x
+    if x_low < x_high and (
+        (x_low == own.x_low and x_high == foot) or (x_low == foot and x_high == own.x_high)
+    ):
+        pieces = tuple(p for p in own.pieces if x_low <= p.x_start < p.x_end <= x_high)
+        if pieces and pieces[0].x_start == x_low and pieces[-1].x_end == x_high:
+            return replace(own, pieces=pieces)
+    return own.restricted(x_low, x_high)
 
 
 def planned_first_duration(ctx: Context, specs: Sequence[StepSpec]) -> float | None:
