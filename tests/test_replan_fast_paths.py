@@ -323,3 +323,32 @@ def test_a_first_transition_is_solved_once_per_request():
     with pytest.raises(footplan.InfeasiblePlanError) as two:
         solve_first(ctx, forward, specs[:2], 5.0 * duration)
     assert one.value is two.value
+
+
+def test_a_control_loop_replanning_from_kept_dual_phases_does_not_grow_their_memos() -> None:
+    """A kept dual phase of the plan remembers the lateral start states it was asked for; a
+    control loop brings a new measured state each tick, and the memo stays bounded (it grew by
+    one entry per replan: 3 KB a replan, 3 MB/s at 1 kHz). The answers do not depend on what
+    was forgotten."""
+    from footplan.dynamics.moving_pivot import MEMO_ENTRIES
+
+    plan = walk(False, True, 8)
+    s = plan.steps[2]
+    t = s.stance_start_time_s + 0.75 * (s.stance_end_time_s - s.stance_start_time_s)
+    tr = plan.sample_times([t])
+    com = [float(tr.com_position[0, 0]), float(tr.com_velocity[0, 0]), 0.0, 0.0]
+    com[2], com[3] = float(tr.com_position[0, 1]), float(tr.com_velocity[0, 1])
+
+    def tick(i: int) -> footplan.Plan:
+        state = (com[0], com[1] + 0.05 + 1e-5 * i, com[2], com[3] + 0.02)
+        return footplan.replan(plan, time_s=t, com_state=state, horizon=3, contacts=False)
+
+    first = tick(0).sample(200.0)
+    for i in range(1, 4 * MEMO_ENTRIES):
+        tick(i)
+    duals = [ph.motion for ph in plan.motion.phases if isinstance(ph, DualPhase)]
+    assert max(len(m._node_cache) for m in duals) == MEMO_ENTRIES  # (asked for more: bounded)
+    assert max(len(m._coefficient_cache) for m in duals) <= MEMO_ENTRIES
+    again = tick(0).sample(200.0)
+    np.testing.assert_array_equal(again.com_position, first.com_position)
+    np.testing.assert_array_equal(again.com_velocity, first.com_velocity)

@@ -44,6 +44,7 @@ from footplan.errors import InfeasiblePlanError
 
 FloatArray = NDArray[np.float64]
 _NODES = NODES
+MEMO_ENTRIES = 8  # lateral start states remembered per dual phase (a plan asks for 2–4)
 
 
 # (values, rates) of the previous piece's solutions and of this piece's, at a crossing
@@ -203,7 +204,7 @@ class DualPhaseMotion:
                 state = (_dot4(vp, c), _dot4(rp, c))
                 c1, c2 = match_coefficients(vn, rn, state, (y_trailing, y_leading))
                 coefs.append((c1, c2, y_trailing, y_leading))
-            self._coefficient_cache[key] = coefs
+            remember(self._coefficient_cache, key, coefs)
         return list(coefs)
 
     def _piece_nodes(self, piece: PivotPiece, nodes: slice) -> FloatArray:
@@ -300,6 +301,15 @@ class DualPhaseMotion:
         return _dot4(values, c), _dot4(rates, c)
 
 
+def remember(memo: dict[Any, Any], key: Any, value: Any) -> None:
+    """``memo[key] = value``, the oldest entry dropped past :data:`MEMO_ENTRIES`: a phase is
+    asked for a handful of lateral start states by one plan, but a control loop replanning
+    from a kept phase brings a new one each time, and the memo must not grow with them."""
+    if len(memo) >= MEMO_ENTRIES:
+        del memo[next(iter(memo))]
+    memo[key] = value
+
+
 def fill_node_kinematics(
     requests: Sequence[tuple[DualPhaseMotion, float, float, float, float]],
 ) -> None:
@@ -330,7 +340,7 @@ def fill_node_kinematics(
     ay = lam * (y - ((1.0 - s) * feet[:, 0:1] + s * feet[:, 1:2]))
     for i, (motion, *key) in enumerate(todo):
         times, (x, vx, ax), _, _ = motion.sagittal_nodes
-        motion._node_cache[tuple(key)] = (times, (x, vx, ax, y[i], vy[i], ay[i]))
+        remember(motion._node_cache, tuple(key), (times, (x, vx, ax, y[i], vy[i], ay[i])))
 
 
 def _prepare_node_bases(motions: Sequence[DualPhaseMotion]) -> None:
