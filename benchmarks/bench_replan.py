@@ -14,7 +14,9 @@ planned. Each row times, alternated in one loop so that the shared machine's dri
 affects them alike (``bench_plan.alternate``: garbage collector off, medians and minima):
 
 * ``replan(horizon=3, contacts=False)`` — the control-loop fast path (the next three steps,
-  no swing feet or contact checks, as ``plan(contacts=False)``);
+  no swing feet or contact checks, as ``plan(contacts=False)``), from a new measured state
+  every call (ẋ moved by 1 nm/s a call, as a control loop's sensed state moves), so that no
+  memo of the plan's kept phases is hit by repeating one state;
 * ``replan(horizon=3)`` and ``replan()`` — with swings and every contact check;
 * ``plan(contacts=False)`` and ``plan()`` of the same walk — today's cost of planning anew.
 
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import itertools
 import os
 import statistics
 import subprocess
@@ -64,6 +67,22 @@ def request(plan: footplan.Plan, step: int, fraction: float, dv: tuple[float, fl
         float(tr.com_velocity[0, 1]) + dv[1],
     )
     return t, state
+
+
+def control_loop(
+    plan: footplan.Plan, time_s: float, state: tuple[float, float, float, float], **options: Any
+) -> Callable[[], object]:
+    """``replan(plan, time_s=…, com_state=…, **options)`` with a new measured state each call,
+    as in a control loop (ẋ moved by 1 nm/s a call): nothing the plan's kept phases remember
+    from an earlier call is asked for again."""
+    ticks = itertools.count()
+
+    def call() -> object:
+        x, xd, y, yd = state
+        measured = (x, xd + 1e-9 * next(ticks), y, yd)
+        return footplan.replan(plan, time_s=time_s, com_state=measured, **options)
+
+    return call
 
 
 def ms(values: list[float]) -> tuple[float, float]:
@@ -128,8 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     for label, plan in cases.items():
         t, state = request(plan, 2, FRACTION, PUSH)
 
-        def fast(p=plan, t=t, s=state) -> object:
-            return footplan.replan(p, time_s=t, com_state=s, horizon=3, contacts=False)
+        fast = control_loop(plan, t, state, horizon=3, contacts=False)
 
         def checked(p=plan, t=t, s=state) -> object:
             return footplan.replan(p, time_s=t, com_state=s, horizon=3)
@@ -157,20 +175,16 @@ def main(argv: list[str] | None = None) -> int:
     where = {}
     for step in (2, 10, 16):
         t, state = request(long, step, FRACTION, PUSH)
-        where[f"at step {step}"] = lambda t=t, s=state: footplan.replan(
-            long, time_s=t, com_state=s, horizon=3, contacts=False
-        )
+        where[f"at step {step}"] = control_loop(long, t, state, horizon=3, contacts=False)
     row("20-step kinked walk, h3 fast", where, repeats)
     plan = cases["kinked surface, dual"]
     t, state = request(plan, 2, FRACTION, PUSH)
     row(
         "kinked dual, h3 fast, numpy only",
         {
-            "compiled": lambda: footplan.replan(
-                plan, time_s=t, com_state=state, horizon=3, contacts=False
-            ),
+            "compiled": control_loop(plan, t, state, horizon=3, contacts=False),
             "numpy (FOOTPLAN_NUMBA=0)": without_kernels(
-                lambda: footplan.replan(plan, time_s=t, com_state=state, horizon=3, contacts=False)
+                control_loop(plan, t, state, horizon=3, contacts=False)
             ),
         },
         max(10, repeats // 2),
@@ -183,12 +197,8 @@ def main(argv: list[str] | None = None) -> int:
     row(
         "timing (default) / step_x (kinked)",
         {
-            "timing": lambda: footplan.replan(
-                default, time_s=t1, com_state=s1, horizon=3, contacts=False
-            ),
-            "step_x": lambda: footplan.replan(
-                plan, time_s=t2, com_state=s2, horizon=3, contacts=False, adjust=("step_x",)
-            ),
+            "timing": control_loop(default, t1, s1, horizon=3, contacts=False),
+            "step_x": control_loop(plan, t2, s2, horizon=3, contacts=False, adjust=("step_x",)),
         },
         max(5, repeats // 10),
     )
