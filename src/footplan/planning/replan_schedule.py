@@ -27,7 +27,7 @@ from footplan.motion.schedule import DualPhase, Phase, SinglePhase, quintic_coef
 from footplan.motion.swing_path import Swing, lift_bump
 from footplan.motion.swing_retarget import RetargetedSwing
 from footplan.planning.replan_lateral import LateralReplan
-from footplan.planning.replan_transition import Measured, SagittalReplan
+from footplan.planning.replan_transition import Measured, SagittalReplan, step_position
 from footplan.planning.swing import SwingSpec, plan_batch
 from footplan.results.records import DualSupportResult, Plan, StepResult, TransitionResult
 from footplan.scenario.model import Scenario, Side
@@ -45,7 +45,9 @@ def replanned_steps(
 ) -> tuple[StepResult, ...]:
     """The step results of the replan (the module docstring)."""
     k = sagittal.first
-    before = next(s for s in plan.steps if s.index == k)
+    at_k = step_position(plan, k)
+    assert at_k is not None  # (the stance step: the replan starts in its single support)
+    before = plan.steps[at_k]
     specs, origins, transitions = sagittal.specs, sagittal.origins_s, sagittal.transitions
     surface = plan.surface
     n = len(specs)
@@ -154,19 +156,26 @@ def replanned_motion(
                 )
             )
     old = plan.motion.footholds
+    # the replan's rows in one table: position, normal, friction, contact window
+    rows = np.array(
+        [
+            (
+                *s.foot_position_world,
+                *s.normal,
+                s.friction,
+                s.contact_start_time_s,
+                s.contact_end_time_s,
+            )
+            for s in steps
+        ]
+    )
     footholds = Footholds(
-        position_world=np.vstack(
-            (old.position_world[:k], np.array([s.foot_position_world for s in steps]))
-        ),
+        position_world=np.concatenate((old.position_world[:k], rows[:, 0:3])),
         side=old.side[:k] + tuple(s.side for s in steps),
-        normal=np.vstack((old.normal[:k], np.array([s.normal for s in steps]))),
-        friction=np.concatenate((old.friction[:k], [s.friction for s in steps])),
-        contact_start_time_s=np.concatenate(
-            (old.contact_start_time_s[:k], [s.contact_start_time_s for s in steps])
-        ),
-        contact_end_time_s=np.concatenate(
-            (old.contact_end_time_s[:k], [s.contact_end_time_s for s in steps])
-        ),
+        normal=np.concatenate((old.normal[:k], rows[:, 3:6])),
+        friction=np.concatenate((old.friction[:k], rows[:, 6])),
+        contact_start_time_s=np.concatenate((old.contact_start_time_s[:k], rows[:, 7])),
+        contact_end_time_s=np.concatenate((old.contact_end_time_s[:k], rows[:, 8])),
     )
     return replace(plan.motion, phases=tuple(phases), footholds=footholds, swings=())
 
@@ -234,7 +243,8 @@ def replanned_swings(
     last, end_time = steps[-1], steps[-1].apex_time_s
     if n >= 2 and steps[-2].contact_end_time_s < end_time:
         a = steps[-2]
-        later = next((s for s in plan.steps if s.index == last.index + 1), None)
+        after = step_position(plan, last.index + 1)
+        later = None if after is None else plan.steps[after]
         if last.index == len(scenario.steps) - 1:
             x, _, z_last = last.foot_position_world
             y = a.foot_position_world[1]
@@ -253,7 +263,9 @@ def replanned_swings(
                 )
             )
         elif later is not None:
-            shift = end_time - next(s for s in plan.steps if s.index == last.index).apex_time_s
+            at_last = step_position(plan, last.index)
+            assert at_last is not None  # (the plan holds the step after it)
+            shift = end_time - plan.steps[at_last].apex_time_s
             specs.append(
                 SwingSpec(  # named by the last step of this plan: `later` is beyond it
                     a.index,
@@ -368,7 +380,7 @@ def transition_results(
             )
             mid = CHEBYSHEV_ORDER // 2
             state = (float(x[mid]), float(vx[mid]), float(y[mid]), float(vy[mid]))
-            peak = max(peak, float(np.max(vx)))
+            peak = max(peak, float(vx.max()))
             dual = DualSupportResult(
                 start_time_s=t0,
                 end_time_s=t0 + h.dual.duration,
