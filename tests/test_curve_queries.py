@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from footplan.dynamics.exact_curve import (
+    _TRANSFER_MEMO,
     BlendPiece,
     CurvePiece,
     ExactCurve,
@@ -99,3 +100,15 @@ def test_remembered_blend_transfers_are_the_fresh_ones() -> None:
         assert used.lateral_transfer(t_a, t_b) == _curve(0.1, 0.55, -0.1, 1.0).lateral_transfer(
             t_a, t_b
         )
+
+
+def test_remembered_blend_transfers_are_bounded() -> None:
+    """A curve asked about ever new spans (kept across replans) remembers a bounded number,
+    and still answers each exactly."""
+    used = _curve(0.1, 0.55, -0.1, 1.0)
+    t_end = used.time_high
+    for i in range(3 * _TRANSFER_MEMO):
+        t_b = t_end * (0.5 + 0.4 * i / (3 * _TRANSFER_MEMO))
+        fresh = _curve(0.1, 0.55, -0.1, 1.0)
+        assert used.lateral_transfer(0.0, t_b) == fresh.lateral_transfer(0.0, t_b)
+    assert len(used._blend_transfers) <= _TRANSFER_MEMO

@@ -147,6 +147,7 @@ def compose(second: Matrix2, first: Matrix2) -> Matrix2:
 
 
 IDENTITY: Matrix2 = (1.0, 0.0, 0.0, 1.0)
+_TRANSFER_MEMO = 32  # blend-piece spans a curve remembers (a plan asks about a few)
 
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
@@ -356,7 +357,8 @@ class ExactCurve:
     def _blend_transfers(self) -> dict[tuple[float, float], Matrix2]:
         """Φ over (t_a, t_b) within a blend piece, remembered: :meth:`lateral_speed_peak`
         crosses the pieces :meth:`lateral_transfer` crossed (pieces are disjoint in time, so
-        the span names its piece)."""
+        the span names its piece). At most :data:`_TRANSFER_MEMO` spans: a curve kept across
+        replans is asked about new spans each time."""
         return {}
 
     def _transfer(self, p: Piece, t_a: float, t_b: float) -> Matrix2:
@@ -364,7 +366,9 @@ class ExactCurve:
             memo = self._blend_transfers
             found = memo.get((t_a, t_b))
             if found is None:
-                found = memo[t_a, t_b] = _blend_transfer(p, p.x_at(t_a), p.x_at(t_b))
+                found = _blend_transfer(p, p.x_at(t_a), p.x_at(t_b))
+                if len(memo) < _TRANSFER_MEMO:
+                    memo[t_a, t_b] = found
             return found
         return transfer_matrix(p.omega, t_b - t_a)
 
