@@ -4,8 +4,9 @@ see :mod:`footplan.kernels`).
 The same computation as :func:`footplan.dynamics.blend_profile.panel_kinematics` (x by
 Newton's method on the panel's t(x) interpolant from the chord of the node interval holding t,
 then ẋ, ẍ, λ and the lateral transfer Φ interpolated at x), each point on its own panel; one
-difference: each point's Newton iteration stops once its own step is at rounding (numpy stops
-when all points' steps are), so the two agree to rounding.
+difference: each point's Newton iteration stops once its own step is below
+:func:`~footplan.dynamics.blend_profile.newton_floor` (numpy stops when all points' steps
+are), so the two agree to rounding.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+_EPS = float(np.finfo(np.float64).eps)  # blend_profile.EPS
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -82,7 +84,9 @@ def panel_kinematics(
             v = math.sqrt(max(a * par[5] + b, 0.0))
             step = (ti - _barycentric(xs, weights, x, ts)) * v
             x = min(max(x + step, lo), hi)
-            if abs(step) <= 2e-16 * (1.0 + abs(x)):
+            # blend_profile.newton_floor: the rounding of x and that of t - t(x) carried
+            # into x (without it a point late in a long profile iterates to the cap)
+            if abs(step) <= 2e-16 * (1.0 + abs(x)) + 4.0 * _EPS * abs(ti) * v:
                 break
         a, b, h = _speed_terms(par, x)
         u = max(a * par[5] + b, 0.0)

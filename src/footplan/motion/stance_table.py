@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.blend_profile import NEWTON_ITERATIONS as PANEL_NEWTON_ITERATIONS
-from footplan.dynamics.blend_profile import ORDER, panel_kinematics
+from footplan.dynamics.blend_profile import ORDER, dynamics_rows, panel_kinematics
 from footplan.dynamics.chebyshev import chebyshev_grid
 from footplan.dynamics.exact_curve import BlendPiece, CurvePiece, ExactCurve, Matrix2, propagate
 from footplan.dynamics.surface import ComSurface
@@ -244,7 +244,7 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
     x_nodes = np.concatenate([prof.x for prof in profiles])
     profile_time = np.concatenate([prof.time for prof in profiles])
     phi = np.concatenate([prof.transfer_nodes for prof in profiles]).reshape(-1, ORDER + 1, 4)
-    params = np.array([prof.dynamics for prof in profiles]).T  # (6, rows)
+    params = dynamics_rows([prof.dynamics for prof in profiles]).T  # (6, rows)
     times = profile_time + shift[owner][:, None]
     overlap = (times[:, -1] > window[owner, 0]) & (times[:, 0] < window[owner, 1])
     kept = np.bincount(owner[overlap], minlength=rows)
