@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -182,10 +183,10 @@ def stance_table(phases: Sequence[Phase], surface: ComSurface) -> StanceTable | 
     )
 
 
-@dataclass(frozen=True)
-class _Span:
+class _Span(NamedTuple):
     """The part [lo, hi] (times relative to the apex) of one piece of a phase's stance curve
-    that the phase spans."""
+    that the phase spans (a named tuple: a plan has ~75, a frozen dataclass takes ~3× as long
+    to build)."""
 
     phase: SinglePhase
     stance: ExactCurve
