@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from footplan.dynamics.chebyshev import barycentric, barycentric4, chebyshev_grid
 from footplan.dynamics.lazy import lazy
+from footplan.kernels import compiled
 
 FloatArray = NDArray[np.float64]
 ORDER = 16  # Chebyshev order of a panel (17 nodes)
@@ -46,6 +47,7 @@ TOLERANCE = 1e-13  # relative interpolation error of 1/√u accepted between a p
 MAX_SPLITS = 14  # a panel is halved at most this many times
 NEWTON_ITERATIONS = 8
 EPS = float(np.finfo(float).eps)
+TRANSFER_MEMO = 16  # points whose transfer a profile remembers (transfer_at_x)
 NOISE_FACTOR = 16.0  # the interpolation error accepted above the rounding floor, in floors
 _WEIGHTS: list[float] = chebyshev_grid(ORDER).weights.tolist()
 
@@ -271,7 +273,8 @@ class BlendProfile:
 
     def transfer_at_x(self, x: float) -> tuple[float, float, float, float]:
         """:meth:`transfer` at one x, row-major (Φ11, Φ12, Φ21, Φ22); remembered (the planner
-        asks for the same piece ends several times)."""
+        asks for the same piece ends several times; at most :data:`TRANSFER_MEMO` points, a
+        profile kept across replans being asked about new points each time)."""
         found = self._memo.get(x)
         if found is None:
             starts, _, xs, _ = self._rows
@@ -284,6 +287,8 @@ class BlendProfile:
                 # gives it, without the lists of every node)
                 a11, a12, a21, a22 = self.transfer_nodes[i, node].ravel().tolist()
                 found = (a11, a12, a21, a22)
+            if len(self._memo) >= TRANSFER_MEMO:
+                self._memo.clear()
             self._memo[x] = found
         return found
 
@@ -391,7 +396,7 @@ def prepare_transfers(profiles: Sequence[BlendProfile]) -> None:
     todo = [p for p in profiles if p._transfer is None]
     if not todo:
         return
-    local = panel_transfers(
+    local = _local_transfers(
         np.concatenate([p.x for p in todo]),
         np.concatenate([p.speed for p in todo]),
         np.concatenate([p.lam for p in todo]),
@@ -424,6 +429,17 @@ def _rate_integration(order: int) -> FloatArray:
     q *= 0.5  # dξ = 2 du
     q.setflags(write=False)
     return q
+
+
+def _local_transfers(x: FloatArray, speed: FloatArray, lam: FloatArray) -> FloatArray:
+    """:func:`panel_transfers` by the compiled loop of :mod:`footplan.kernels.panel_transfers`
+    when numba is there (numpy where it is not, or where a result is not finite)."""
+    kernel = compiled("panel_transfers")
+    if kernel is not None:
+        out = np.empty((x.shape[0], x.shape[1], 2, 2))
+        if kernel(x, speed, lam, _rate_integration(x.shape[1] - 1), out):
+            return out
+    return panel_transfers(x, speed, lam)
 
 
 def panel_transfers(x: FloatArray, speed: FloatArray, lam: FloatArray) -> FloatArray:

@@ -17,6 +17,8 @@ raise). The tests compare the two.
   pieces (:mod:`footplan.contact.vertical_load`).
 * :mod:`footplan.kernels.panel_kinematics` — single support on the blend panels of the stance
   table (:func:`footplan.dynamics.blend_profile.panel_kinematics`).
+* :mod:`footplan.kernels.panel_transfers` — the lateral transfer of the blend panels
+  (:func:`footplan.dynamics.blend_profile.panel_transfers`).
 
 numba is imported on first use only; each kernel is compiled on its first call, or loaded from
 numba's on-disk cache (``__pycache__`` next to the module, or ``NUMBA_CACHE_DIR``).
