@@ -7,7 +7,8 @@ The same collocation as :func:`footplan.dynamics.blend_profile.panel_transfers`:
 
 for the starts (e₀, ė₀) = (1, 0) and (0, 1), then e = e₀ + W Q (ė/v). The system is solved by
 Gaussian elimination with partial pivoting (numpy: LAPACK's LU, also partial pivoting), the
-sums in node order: the two agree to rounding.
+sums in node order (:func:`~footplan.kernels.blend_collocation.lu_factor` and ``lu_solve``):
+the two agree to rounding.
 """
 
 from __future__ import annotations
@@ -16,40 +17,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from footplan.kernels.blend_collocation import lu_factor, lu_solve
+
 FloatArray = NDArray[np.float64]
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _solve(a: FloatArray, b: FloatArray) -> None:
-    """a x = b in place (b ← x; a destroyed): Gaussian elimination, partial pivoting."""
-    m = a.shape[0]
-    k_rhs = b.shape[1]
-    for col in range(m):
-        pivot = col
-        best = abs(a[col, col])
-        for r in range(col + 1, m):
-            if abs(a[r, col]) > best:
-                best = abs(a[r, col])
-                pivot = r
-        if pivot != col:
-            for c in range(m):
-                a[col, c], a[pivot, c] = a[pivot, c], a[col, c]
-            for c in range(k_rhs):
-                b[col, c], b[pivot, c] = b[pivot, c], b[col, c]
-        inv = 1.0 / a[col, col]
-        for r in range(col + 1, m):
-            f = a[r, col] * inv
-            if f != 0.0:
-                for c in range(col + 1, m):
-                    a[r, c] -= f * a[col, c]
-                for c in range(k_rhs):
-                    b[r, c] -= f * b[col, c]
-    for col in range(m - 1, -1, -1):
-        for c in range(k_rhs):
-            s = b[col, c]
-            for j in range(col + 1, m):
-                s -= a[col, j] * b[j, c]
-            b[col, c] = s / a[col, col]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -66,7 +36,9 @@ def panel_transfers(
     gain = np.empty(m)
     right = np.empty((m, m))
     system = np.empty((m, m))
-    rhs = np.empty((m, 2))
+    piv = np.empty(m, dtype=np.int64)
+    start_e = np.empty(m)  # ė at the nodes from the start (1, 0) …
+    start_v = np.empty(m)  # … and from (0, 1)
     for p in range(n):
         width = x[p, m] - x[p, 0]
         for i in range(m):
@@ -85,21 +57,25 @@ def panel_transfers(
                 for j in range(m):
                     system[i, j] -= left * right[k, j]
             system[i, i] += 1.0
-            rhs[i, 0] = s
-            rhs[i, 1] = 1.0
-        _solve(system, rhs)
+            start_e[i] = s
+            start_v[i] = 1.0
+        lu_factor(system, piv)
+        lu_solve(system, piv, start_e)
+        lu_solve(system, piv, start_v)
         out[p, 0, 0, 0] = 1.0
         out[p, 0, 0, 1] = 0.0
         out[p, 0, 1, 0] = 0.0
         out[p, 0, 1, 1] = 1.0
         for i in range(m):
-            for c in range(2):
-                out[p, i + 1, 1, c] = rhs[i, c]
-                s = 0.0
-                for k in range(m):
-                    s += wq[i, k] * (inv_v[k] * rhs[k, c])
-                out[p, i + 1, 0, c] = s
-            out[p, i + 1, 0, 0] += 1.0
+            out[p, i + 1, 1, 0] = start_e[i]
+            out[p, i + 1, 1, 1] = start_v[i]
+            s0 = 0.0
+            s1 = 0.0
+            for k in range(m):
+                s0 += wq[i, k] * (inv_v[k] * start_e[k])
+                s1 += wq[i, k] * (inv_v[k] * start_v[k])
+            out[p, i + 1, 0, 0] = s0 + 1.0
+            out[p, i + 1, 0, 1] = s1
         for i in range(m1):
             for r in range(2):
                 for c in range(2):
