@@ -125,16 +125,20 @@ def _speed_squared(curve: ExactCurve) -> Callable[[float], float]:
     :meth:`ExactCurve.velocity_at`, its pieces looked up in plain lists (the width rounds ask
     a few hundred times per plan)."""
     starts = [p.x_start for p in curve.pieces]
-    lines = [(p.orbital_energy, p.omega) for p in curve.pieces if isinstance(p, CurvePiece)]
+    # (σ, ω²) per piece: ω² as velocity_at's ω·ω, the same products in the same order
+    lines = [
+        (p.orbital_energy, p.omega * p.omega) for p in curve.pieces if isinstance(p, CurvePiece)
+    ]
     assert len(lines) == len(starts)  # (a kinked surface has no blends)
     foot = curve.foot_x
+    find, sqrt = bisect.bisect_right, math.sqrt
 
     def at(x: float) -> float:
-        i = bisect.bisect_right(starts, x) - 1
-        sigma, omega = lines[i if i > 0 else 0]
+        i = find(starts, x) - 1
+        sigma, w2 = lines[i if i > 0 else 0]
         d = x - foot
-        v_sq = sigma + omega * omega * d * d
-        return (math.sqrt(v_sq) if v_sq > 0.0 else 0.0) ** 2
+        v_sq = sigma + w2 * d * d
+        return (sqrt(v_sq) if v_sq > 0.0 else 0.0) ** 2
 
     return at
 
