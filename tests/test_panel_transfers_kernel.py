@@ -3,6 +3,8 @@ the numpy reference (blend_profile.panel_transfers), and the bound of a profile'
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -10,11 +12,13 @@ import footplan
 from footplan import kernels
 from footplan.dynamics import blend_profile
 from footplan.dynamics.blend_profile import (
+    _WEIGHTS,
     TRANSFER_MEMO,
     _local_transfers,
     panel_transfers,
     prepare_transfers,
 )
+from footplan.dynamics.chebyshev import barycentric
 from footplan.dynamics.exact_curve import BlendPiece, build_exact_curve
 from footplan.dynamics.surface import blended_surface
 from footplan.scenario.generators import rough_blocks
@@ -93,3 +97,29 @@ def test_a_profile_remembers_a_bounded_number_of_points():
     assert 0 < len(prof._memo) <= TRANSFER_MEMO
     assert [prof.transfer_at_x(x) for x in xs] == first
     assert first[0] == pytest.approx((1.0, 0.0, 0.0, 1.0))
+
+
+def test_time_at_x_low_is_the_interpolants():
+    """time_at_x at x_low (read from the node table) is the barycentric interpolant's value
+    there, and the other points are unchanged by it."""
+    surface = blended_surface([(-0.2, 1.0), (0.15, 0.97), (0.45, 1.02)], [0.08])
+    curve = build_exact_curve(
+        surface,
+        step=0,
+        foot_x=0.1,
+        foot_z=0.0,
+        gravity=9.81,
+        anchor_x=0.1,
+        anchor_velocity=0.55,
+        x_low=0.0,
+        x_high=0.4,
+    )
+    for piece in curve.pieces:
+        if not isinstance(piece, BlendPiece):
+            continue
+        prof = piece.profile
+        quick = prof.time_at_x(prof.x_low)
+        _, _, xs, ts = prof._rows
+        assert quick == barycentric(xs[0], _WEIGHTS, prof.x_low, ts[0])
+        inner = 0.5 * (prof.x_low + prof.x_high)
+        assert math.isclose(prof.time_at_x(inner), float(prof.time_at(inner)[0]), rel_tol=1e-14)

@@ -248,7 +248,10 @@ class BlendProfile:
         return [row[0] for row in xs], [row[0] for row in ts], xs, ts
 
     def time_at_x(self, x: float) -> float:
-        """:meth:`time_at` at one x."""
+        """:meth:`time_at` at one x; at x_low (a cut piece's start, asked once of most
+        profiles) the node's own time, without the node lists."""
+        if x == self.x_low:
+            return float(self.time[0, 0])
         starts, _, xs, ts = self._rows
         i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
         return barycentric(xs[i], _WEIGHTS, x, ts[i])
