@@ -19,7 +19,7 @@ from footplan.dynamics.blend_profile import (
     prepare_transfers,
 )
 from footplan.dynamics.chebyshev import barycentric
-from footplan.dynamics.exact_curve import BlendPiece, build_exact_curve
+from footplan.dynamics.exact_curve import BlendPiece, ExactCurve, build_exact_curve
 from footplan.dynamics.surface import blended_surface
 from footplan.scenario.generators import rough_blocks
 
@@ -76,10 +76,10 @@ def test_plans_with_and_without_the_kernel_agree(monkeypatch):
         np.testing.assert_allclose(a[:, 1], b[:, 1], rtol=1e-12, atol=1e-13)
 
 
-def test_a_profile_remembers_a_bounded_number_of_points():
-    """transfer_at_x keeps at most TRANSFER_MEMO points, and its answers do not change."""
+def _blend_curve() -> ExactCurve:
+    """A curve over one blend (0.08 m wide) of a three-point surface."""
     surface = blended_surface([(-0.2, 1.0), (0.15, 0.97), (0.45, 1.02)], [0.08])
-    curve = build_exact_curve(
+    return build_exact_curve(
         surface,
         step=0,
         foot_x=0.1,
@@ -90,6 +90,11 @@ def test_a_profile_remembers_a_bounded_number_of_points():
         x_low=0.0,
         x_high=0.4,
     )
+
+
+def test_a_profile_remembers_a_bounded_number_of_points():
+    """transfer_at_x keeps at most TRANSFER_MEMO points, and its answers do not change."""
+    curve = _blend_curve()
     prof = next(p.profile for p in curve.pieces if isinstance(p, BlendPiece))
     prepare_transfers([prof])
     xs = np.linspace(prof.x_low, prof.x_high, 3 * TRANSFER_MEMO).tolist()
@@ -102,18 +107,7 @@ def test_a_profile_remembers_a_bounded_number_of_points():
 def test_time_at_x_low_is_the_interpolants():
     """time_at_x at x_low (read from the node table) is the barycentric interpolant's value
     there, and the other points are unchanged by it."""
-    surface = blended_surface([(-0.2, 1.0), (0.15, 0.97), (0.45, 1.02)], [0.08])
-    curve = build_exact_curve(
-        surface,
-        step=0,
-        foot_x=0.1,
-        foot_z=0.0,
-        gravity=9.81,
-        anchor_x=0.1,
-        anchor_velocity=0.55,
-        x_low=0.0,
-        x_high=0.4,
-    )
+    curve = _blend_curve()
     for piece in curve.pieces:
         if not isinstance(piece, BlendPiece):
             continue
