@@ -396,7 +396,7 @@ def dual_and_terrain(repeats: int) -> None:
     dual = footplan.scenario_from_dict(data)
     instant_data = dict(data, dual_support={"enabled": False})
     instant = footplan.scenario_from_dict(instant_data)
-    n = max(10, repeats // 4)
+    n = max(20, repeats // 2)  # (the ratio sits near its target: a steadier median)
     kernels = compiled("phase_map") is not None
     if kernels:
         import numba
@@ -472,7 +472,7 @@ def smooth_vs_kinked(repeats: int) -> None:
     smooth = footplan.scenario_from_dict(data)
     kinked_data = dict(data, com_surface={**data["com_surface"], "allow_impulses": True})
     kinked = footplan.scenario_from_dict(kinked_data)
-    n = max(10, repeats // 4)
+    n = max(20, repeats // 2)  # (the ratio sits near its target: a steadier median)
     fns: list[Callable[[], object]] = [lambda: footplan.plan(smooth), lambda: footplan.plan(kinked)]
     labels = ["with the kernels"] if compiled("phase_map") is not None else ["numpy only"]
     if compiled("phase_map") is not None:
