@@ -396,7 +396,7 @@ def dual_and_terrain(repeats: int) -> None:
     dual = footplan.scenario_from_dict(data)
     instant_data = dict(data, dual_support={"enabled": False})
     instant = footplan.scenario_from_dict(instant_data)
-    n = max(20, repeats // 2)  # (the ratio sits near its target: a steadier median)
+    n = max(20, repeats // 2)  # alternated rounds (more samples: a steadier median)
     kernels = compiled("phase_map") is not None
     if kernels:
         import numba
