@@ -100,14 +100,21 @@ def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
         )
 
 
-def _blend_collocations():
-    """Inputs of :func:`footplan.kernels.blend_collocation.collocate` on blends of
-    rough_blocks(10): (geometry, feet, g, T, t_start, t_end, x_start, v_start), a few dozen."""
+def test_the_runge_kutta_guess_is_near_the_collocation_solution():
+    """Newton on a blend starts from a Runge–Kutta integration over the nodes: within 1e-7 m
+    of the converged collocation solution on the intervals a blend takes (the quadratic start
+    is ~1e-4 m off), close enough for Newton to converge in two steps."""
+    from footplan.dynamics.chebyshev import chebyshev_grid
+    from footplan.kernels import blend_collocation as bc
+
     result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, 2012)))
     caches, _, v0 = dual_phase_caches(result)
     bank = BasisBank(caches)
+    grid = chebyshev_grid(20)
+    m = grid.nodes.size
     blends = [i for i, g in enumerate(bank.geometry) if g[4] != 0.0]
     rng = np.random.default_rng(1)
+    checked = 0
     for j in range(len(caches)):
         seg = int(np.searchsorted(bank.geometry[:, 0], bank.feet[j].mean())) - 1
         near = [i for i in blends if abs(i - seg) <= 2]
@@ -119,61 +126,18 @@ def _blend_collocations():
         t_s = rng.uniform(0.0, 0.5) * big_t
         t_e = min(t_s + rng.uniform(0.02, 0.06), big_t)  # (a blend's: ~0.045 s here)
         x_s, v_s = float(geometry[0]), float(v0[j]) * rng.uniform(0.9, 1.1)
-        yield (geometry, feet, 9.81, big_t, t_s, t_e, x_s, v_s)
-
-
-def _collocate(function, args):
-    """(code, x and ẋ, sensitivity, λ) of ``function`` (collocate or its Python form)."""
-    from footplan.dynamics.chebyshev import chebyshev_grid
-
-    grid = chebyshev_grid(20)
-    m = grid.nodes.size
-    xv, sens, lam = np.empty((2, m)), np.empty((4, m)), np.empty(m)
-    code = function(
-        *args, grid.nodes, grid.diff, grid.diff2, phase_map.BLEND_SETTINGS,
-        xv, sens, lam, np.empty((m, m)), np.empty(m, dtype=np.int64),
-    )  # fmt: skip
-    return code, xv, sens, lam
-
-
-def test_the_runge_kutta_guess_is_near_the_collocation_solution():
-    """Newton on a blend starts from a Runge–Kutta integration over the nodes: within 1e-7 m
-    of the converged collocation solution on the intervals a blend takes (the quadratic start
-    is ~1e-4 m off), close enough for Newton to converge in two steps."""
-    from footplan.dynamics.chebyshev import chebyshev_grid
-    from footplan.kernels import blend_collocation as bc
-
-    grid = chebyshev_grid(20)
-    checked = 0
-    for args in _blend_collocations():
-        code, xv, _, _ = _collocate(bc.collocate, args)
-        geometry, feet, g, big_t, t_s, t_e, x_s, v_s = args
-        guess = np.empty(grid.nodes.size)
-        ok = bc._rk4_guess(geometry, feet, g, big_t, t_s, t_e - t_s, x_s, v_s, grid.nodes, guess)
+        args = (geometry, feet, 9.81, big_t, t_s, t_e, x_s, v_s)
+        xv, sens, lam = np.empty((2, m)), np.empty((4, m)), np.empty(m)
+        code = bc.collocate(
+            *args, grid.nodes, grid.diff, grid.diff2, phase_map.BLEND_SETTINGS,
+            xv, sens, lam, np.empty((m, m)), np.empty(m, dtype=np.int64),
+        )  # fmt: skip
+        guess = np.empty(m)
+        ok = bc._rk4_guess(geometry, feet, 9.81, big_t, t_s, t_e - t_s, x_s, v_s, grid.nodes, guess)
         assert code == bc.OK and ok
         np.testing.assert_allclose(guess, xv[0] - x_s, rtol=0, atol=1e-7)
         checked += 1
     assert checked >= 5
-
-
-def test_the_chord_step_equals_full_newton(monkeypatch):
-    """The compiled collocation's second step by the first step's matrix (CHORD_BELOW) against
-    full Newton (its Python form with CHORD_BELOW = 0: a new matrix every step): x, ẋ and λ to
-    rounding, the sensitivity (from a matrix ~1e-10 m off the solution's) to 1e-7 of each row's
-    size."""
-    from footplan.kernels import blend_collocation as bc
-
-    compiled_cases = [(args, _collocate(bc.collocate, args)) for args in _blend_collocations()]
-    monkeypatch.setattr(bc, "CHORD_BELOW", 0.0)
-    python = getattr(bc.collocate, "py_func", bc.collocate)
-    for args, (code, xv, sens, lam) in compiled_cases[:6]:
-        ref_code, ref_xv, ref_sens, ref_lam = _collocate(python, args)
-        assert code == ref_code == bc.OK
-        np.testing.assert_allclose(xv, ref_xv, rtol=1e-15, atol=1e-15)
-        np.testing.assert_allclose(lam, ref_lam, rtol=1e-14, atol=0)
-        scale = np.abs(ref_sens).max(axis=1, keepdims=True)
-        assert np.all(np.abs(sens - ref_sens) <= 1e-7 * scale)
-    assert len(compiled_cases) >= 5
 
 
 def test_record_arrays_grow_for_transitions_with_more_pieces(monkeypatch):

@@ -8,10 +8,8 @@ from the last Newton matrix — with the dense solves written out (LU with parti
 instead of LAPACK's. One difference: Newton starts from a Runge–Kutta integration of the ODE
 over the nodes (:func:`_rk4_guess`, ~1e-10 m off the collocation solution) instead of the
 quadratic ξ = vτ + aτ²/2 (~1e-4 m off), and so converges in two steps instead of three (a
-quarter of the loop's cost on a blend), and the second step is a chord step (the first step's
-matrix, :data:`CHORD_BELOW`: one LU factorisation per blend piece instead of two, and the
-sensitivity from that matrix, ~4e-9 relative off); the converged solutions are the same, and
-the two agree to rounding (``tests/test_kernels.py``). The lateral solutions on a blend
+quarter of the loop's cost on a blend); the converged solutions are the same, and the two agree
+to rounding (``tests/test_kernels.py``). The lateral solutions on a blend
 (:func:`lateral_solutions`) use LAPACK's solve, as numpy does.
 """
 
@@ -28,11 +26,6 @@ IntArray = NDArray[np.int64]
 
 OK = 0
 NOT_POSITIVE = 1  # the pendulum height is not positive at a node: numpy reports it
-# after a first Newton step from the Runge–Kutta guess smaller than this (relative to the
-# motion; it is ~1e-10), the second step is solved with the first step's matrix (a chord step:
-# that matrix is ~1e-10 off the solution's, which changes the step, itself at rounding
-# ~1e-16, by ~1e-26): one LU factorisation per blend piece instead of two
-CHORD_BELOW = 1e-8
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -208,7 +201,6 @@ def collocate(
     inv1 = 1.0 / span
     inv2 = inv1 * inv1
     last_step = np.inf
-    chord = False  # this step by the previous step's matrix (see CHORD_BELOW)
     for _ in range(iterations):
         for i in range(n1):
             acc = 0.0
@@ -229,17 +221,16 @@ def collocate(
             f_v[i] = 2.0 * c * v[i] * d / h
         res[0] = xi[0]
         res[n1 - 1] = v[0] - v_start
-        if not chord:
-            for i in range(n1):
-                for j in range(n1):
-                    work[i, j] = diff2[i, j] * inv2 - f_v[i] * diff[i, j] * inv1
-            for i in range(1, n1 - 1):
-                work[i, i] -= f_x[i]
+        for i in range(n1):
             for j in range(n1):
-                work[0, j] = 0.0
-                work[n1 - 1, j] = diff[0, j] * inv1
-            work[0, 0] = 1.0
-            lu_factor(work, piv)
+                work[i, j] = diff2[i, j] * inv2 - f_v[i] * diff[i, j] * inv1
+        for i in range(1, n1 - 1):
+            work[i, i] -= f_x[i]
+        for j in range(n1):
+            work[0, j] = 0.0
+            work[n1 - 1, j] = diff[0, j] * inv1
+        work[0, 0] = 1.0
+        lu_factor(work, piv)
         lu_solve(work, piv, res)
         size = 0.0
         big = 0.0
@@ -255,7 +246,6 @@ def collocate(
             or (size <= settled * scale and predicted <= predicted_error * scale)
         ):
             break
-        chord = guessed and not chord and last_step == np.inf and size <= CHORD_BELOW * scale
         last_step = size
     for i in range(n1):
         acc = 0.0
