@@ -22,24 +22,23 @@ from typing import Any
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner, Result
 
 import footplan
 from footplan.batch import InProcess, ProcessPool, load_sweep, run_sweep, spec_from_dict
 from footplan.batch.expand import run_mapping, run_values
 from footplan.batch.runs import RunRecord, SweepJob
 from footplan.batch.store import RESULT_COLUMNS, ResultStore, load_results
-from footplan.cli.app import app
 from footplan.errors import MissingDependencyError, SweepError
 from footplan.io.scenario_file import read_mapping
 from footplan.scenario.generators import rough_blocks
 from tests import batch_planners
 
+from .cli_runner import invoke
+
 ROOT = Path(__file__).parent.parent
 FLAT = ROOT / "examples" / "flat_1p2.toml"
 APEX = [0.5, 0.7, 0.9]
 FRACTION = [0.1, 0.2]
-runner = CliRunner()
 
 GRID_TOML = """\
 name = "grid"
@@ -74,15 +73,6 @@ def sweep_dir(tmp_path: Path, text: str = GRID_TOML, name: str = "sweep.toml") -
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
     return path
-
-
-def invoke(*args: str | Path) -> Result:
-    result = runner.invoke(app, [str(a) for a in args])
-    assert result.exception is None or isinstance(result.exception, SystemExit), (
-        f"uncaught {type(result.exception).__name__}: {result.exception}\n{result.output}"
-    )
-    assert "Traceback" not in result.output
-    return result
 
 
 def flat_plan(apex: float, fraction: float) -> footplan.Plan:

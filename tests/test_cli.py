@@ -30,6 +30,7 @@ from footplan.io.plan_json import plan_to_dict
 from footplan.io.toml_writer import to_toml
 from footplan.scenario.schema import default_scenario
 
+from .cli_runner import invoke
 from .scenarios import two_blocks_toml
 
 DEFAULT = default_scenario()  # what `footplan plan` uses without a file
@@ -69,16 +70,6 @@ points = [[-1.0, 1.0], [10.0, 1.0]]
 def _wide_console(monkeypatch: pytest.MonkeyPatch) -> None:
     # rich wraps at 80 columns when not on a terminal; long tmp paths would be split
     monkeypatch.setenv("COLUMNS", "10000")
-
-
-def invoke(*args: str | Path) -> Result:
-    result = runner.invoke(app, [str(a) for a in args])
-    # an exception other than SystemExit means a traceback would reach the user
-    assert result.exception is None or isinstance(result.exception, SystemExit), (
-        f"uncaught {type(result.exception).__name__}: {result.exception}\n{result.output}"
-    )
-    assert "Traceback" not in result.output
-    return result
 
 
 def write(path: Path, text: str) -> Path:

@@ -27,17 +27,14 @@ from typing import Any
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner, Result
 
 import footplan
 from footplan import InputLimitError, ScenarioError, load_scenario, scenario_from_dict
-from footplan.cli.app import app
 from footplan.cli.console import shown
 from footplan.scenario.generators import rough_blocks
 
+from .cli_runner import invoke
 from .scenarios import two_blocks_toml
-
-runner = CliRunner()
 
 # Rich markup (a closing tag with no opening one raises MarkupError; a known tag is silently
 # swallowed; an emoji code is replaced), an ANSI escape, NUL, CR, DEL, a C1 code and a bidi
@@ -59,15 +56,6 @@ def toml_string(text: str) -> str:
 @pytest.fixture(autouse=True)
 def _wide_console(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("COLUMNS", "10000")  # rich wraps tables at 80 columns off a terminal
-
-
-def invoke(*args: str | Path) -> Result:
-    result = runner.invoke(app, [str(a) for a in args])
-    assert result.exception is None or isinstance(result.exception, SystemExit), (
-        f"uncaught {type(result.exception).__name__}: {result.exception}\n{result.output}"
-    )
-    assert "Traceback" not in result.output
-    return result
 
 
 def assert_safe(text: str) -> None:
