@@ -763,3 +763,24 @@ def test_heavy_packages_load_lazily():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_an_mp4_ffmpeg_cannot_write_is_one_output_error_and_leaves_no_file(tmp_path, default_plan):
+    """ffmpeg's failures (imageio-ffmpeg raises RuntimeError) end as one OutputError naming the
+    file; neither the target nor the temporary file beside it is left."""
+    from footplan.errors import OutputError
+    from footplan.viz.animation import AnimationSettings, _write_mp4
+
+    seen: list[str] = []
+
+    class BrokenFfmpeg:
+        @staticmethod
+        def write_frames(name, *args, **kwargs):
+            seen.append(name)
+            raise RuntimeError("ffmpeg: no encoder")
+
+    out = tmp_path / "walk.mp4"
+    with pytest.raises(OutputError, match=r"cannot write .*walk\.mp4: ffmpeg: no encoder"):
+        _write_mp4(BrokenFfmpeg, default_plan, out, AnimationSettings())
+    assert seen and seen[0].endswith(".mp4")  # (ffmpeg picks the format by the extension)
+    assert list(tmp_path.iterdir()) == []

@@ -13,12 +13,13 @@ from footplan.errors import OutputError
 
 
 @contextmanager
-def atomic_target(path: Path) -> Iterator[Path]:
+def atomic_target(path: Path, *, suffix: str = ".tmp") -> Iterator[Path]:
     """A temporary file beside ``path`` to write; renamed to ``path`` (with the usual
-    permissions) when the block ends without error, removed otherwise."""
+    permissions) when the block ends without error, removed otherwise. ``suffix`` ends its name
+    (a writer that picks its format from the extension needs the target's)."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
         os.close(fd)
     except OSError as err:
         raise OutputError(f"cannot write into {path.parent}: {err.strerror or err}") from None

@@ -15,8 +15,6 @@ GIFs are written with Pillow (a matplotlib dependency); MP4 (H.264) needs imagei
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +24,7 @@ import numpy as np
 
 from footplan.errors import OutputError, ScenarioError
 from footplan.extras import require
-from footplan.io.atomic import atomic_write_bytes
+from footplan.io.atomic import atomic_target, atomic_write_bytes
 from footplan.viz.palette import (
     COM_COLOUR,
     GROUND_COLOUR,
@@ -278,33 +276,24 @@ def _write_gif(plan: Plan, path: Path, settings: AnimationSettings) -> int:
 
 
 def _write_mp4(ffmpeg: Any, plan: Plan, path: Path, settings: AnimationSettings) -> int:
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".mp4", dir=path.parent)
-        os.close(fd)
-    except OSError as err:
-        raise OutputError(f"cannot write into {path.parent}: {err.strerror or err}") from None
     count = 0
-    try:
-        writer = ffmpeg.write_frames(
-            tmp,
-            (settings.width_px, settings.height_px),
-            fps=settings.fps,
-            codec="libx264",
-            pix_fmt_in="rgb24",
-            pix_fmt_out="yuv420p",
-            macro_block_size=2,
-            ffmpeg_log_level="error",
-        )
-        writer.send(None)
-        for frame in frames(plan, settings):
-            writer.send(frame)
-            count += 1
-        writer.close()
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except (OSError, RuntimeError) as err:  # imageio-ffmpeg reports ffmpeg's failures so
-        raise OutputError(f"cannot write {path}: {getattr(err, 'strerror', None) or err}") from None
-    finally:
-        Path(tmp).unlink(missing_ok=True)
+    with atomic_target(path, suffix=".mp4") as tmp:  # (ffmpeg picks the format by extension)
+        try:
+            writer = ffmpeg.write_frames(
+                str(tmp),
+                (settings.width_px, settings.height_px),
+                fps=settings.fps,
+                codec="libx264",
+                pix_fmt_in="rgb24",
+                pix_fmt_out="yuv420p",
+                macro_block_size=2,
+                ffmpeg_log_level="error",
+            )
+            writer.send(None)
+            for frame in frames(plan, settings):
+                writer.send(frame)
+                count += 1
+            writer.close()
+        except RuntimeError as err:  # imageio-ffmpeg reports ffmpeg's failures so
+            raise OutputError(f"cannot write {path}: {err}") from None
     return count
