@@ -45,14 +45,6 @@ def friction_margin(force: FloatArray, normal: FloatArray, mu: float | FloatArra
     return np.asarray(mu * fn - ft, dtype=float)
 
 
-def friction_ratio(force: FloatArray, normal: FloatArray) -> FloatArray:
-    """‖f_t‖ / (n·f): the μ a force needs (inf when it pulls)."""
-    fn = force @ normal
-    ft = np.linalg.norm(force - fn[:, None] * normal[None, :], axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(fn > 0.0, ft / np.where(fn > 0.0, fn, 1.0), np.inf)
-
-
 def split_dual(
     net: FloatArray,
     s: FloatArray,
@@ -230,40 +222,3 @@ def _slope(c: tuple[FloatArray, ...], tau: FloatArray) -> FloatArray:
 def _margin(c: tuple[FloatArray, ...], tau: FloatArray) -> FloatArray:
     mua, mub, aa, ab, bb = c
     return np.asarray(mua + mub * tau - np.sqrt(np.maximum(aa + tau * (2.0 * ab + tau * bb), 0.0)))
-
-
-def required_friction_dual(
-    net: FloatArray,
-    s: FloatArray,
-    q_trailing: FloatArray,
-    q_leading: FloatArray,
-    *,
-    normal_trailing: FloatArray,
-    normal_leading: FloatArray,
-) -> FloatArray:
-    """The smallest common μ for which some τ puts both forces in their cones, per sample.
-
-    Bisection on μ (to 1e-6): the best worst margin max_τ min(m_k, m_{k+1}) is increasing in μ,
-    so μ is enough iff it is ≥ 0 — up to 1e-7 ‖F‖, since at s = 0 or 1 the unloaded foot's
-    margin is exactly zero at best and the search must not chase rounding.
-    """
-    net = np.atleast_2d(net)
-    tol = -1e-7 * np.linalg.norm(net, axis=1)
-    lo = np.zeros(net.shape[0])
-    hi = np.full(net.shape[0], 20.0)
-    while np.max(hi - lo) > 1e-6:
-        mid = 0.5 * (lo + hi)
-        *_, m_t, m_l = split_dual(
-            net,
-            np.atleast_1d(s),
-            q_trailing,
-            q_leading,
-            normal_trailing=normal_trailing,
-            mu_trailing=mid,
-            normal_leading=normal_leading,
-            mu_leading=mid,
-        )
-        ok = np.minimum(m_t, m_l) >= tol
-        hi = np.where(ok, mid, hi)
-        lo = np.where(ok, lo, mid)
-    return hi

@@ -95,10 +95,6 @@ class BlendBasis:
         w = self._weights(t)
         return w @ self.sagittal_nodes[0], w @ self.sagittal_nodes[1]
 
-    def sensitivity_at(self, t: float) -> FloatArray:
-        """∂(x, ẋ)(t)/∂(x, ẋ)(time_start), 2 × 2."""
-        return np.asarray(self.sensitivity @ self._weights(np.array([t]))[0])
-
     @property
     def stacked(self) -> FloatArray:
         """(8, M+1): the lateral solutions and their rates at the nodes."""

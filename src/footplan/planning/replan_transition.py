@@ -61,13 +61,6 @@ class TransitionSolve:
     def dual_duration_s(self) -> float | None:
         return None if self.handover.dual is None else self.handover.dual.duration
 
-    def instant_switch(self) -> Switch:
-        """The instant switch, when the hand-over is one (its states are the switch's)."""
-        h = self.handover
-        return Switch(
-            x=h.out_x, velocity=h.out_velocity, out_time_s=h.out_time_s, in_time_s=h.in_time_s
-        )
-
 
 @dataclass(frozen=True, kw_only=True)
 class SagittalReplan:
