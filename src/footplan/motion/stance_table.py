@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from footplan.dynamics.blend_profile import NEWTON_ITERATIONS as PANEL_NEWTON_ITERATIONS
-from footplan.dynamics.blend_profile import ORDER, dynamics_rows, panel_kinematics
+from footplan.dynamics.blend_profile import ORDER, BlendProfile, dynamics_rows, panel_kinematics
 from footplan.dynamics.chebyshev import chebyshev_grid
 from footplan.dynamics.exact_curve import BlendPiece, CurvePiece, ExactCurve, Matrix2, propagate
 from footplan.dynamics.surface import ComSurface
@@ -232,21 +232,40 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
     (absolute; the panel holding t_lo if none does). x at both ends of the window comes from
     ``BlendPiece.x_at`` at the curve's own time (the piece's end exactly when the window ends
     there, Newton's method only where a phase starts or ends inside the piece) and Φ there
-    from ``transfer_from_start`` (remembered by the profile)."""
-    pieces = tuple((s.phase, s.stance, s.piece) for s in spans if isinstance(s.piece, BlendPiece))
-    profiles = [p.profile for _, _, p in pieces]
+    from ``transfer_from_start`` (remembered by the profile). The rows' scalars are read in
+    one pass into one array (a list and an array per quantity cost more than the sums)."""
+    pieces: list[tuple[SinglePhase, ExactCurve, BlendPiece]] = []
+    profiles: list[BlendProfile] = []
+    transfers: list[tuple[Matrix2, Matrix2]] = []
+    scalars: list[tuple[float, ...]] = []
+    for sp in spans:
+        ph, stance, p = sp.phase, sp.stance, sp.piece
+        assert isinstance(p, BlendPiece)
+        prof, seg, apex = p.profile, surface.segment(p.segment), ph.apex_time_s
+        x_lo, x_hi = p.x_at(sp.lo), p.x_at(sp.hi)
+        pieces.append((ph, stance, p))
+        profiles.append(prof)
+        transfers.append((p.transfer_from_start(x_lo), p.transfer_from_start(x_hi)))
+        scalars.append(
+            (
+                *(apex + sp.lo, apex + sp.hi, apex + p.time_shift, prof.x.shape[0]),
+                *(stance.foot_x, ph.foot_y, stance.foot_z, x_lo, x_hi),
+                *(seg.x_start, seg.slope, seg.intercept, seg.curvature),
+            )
+        )
     rows = len(pieces)
-    count = np.array([prof.x.shape[0] for prof in profiles])
+    # columns: window (0, 1), profile time shift (2), panel count (3), feet x, y, z (4–6),
+    # x at the window's ends (7, 8), the surface piece's geometry (9–12)
+    cols = np.array(scalars).T
+    count = cols[3].astype(np.intp)
     owner = np.repeat(np.arange(rows), count)
     first = np.cumsum(count) - count  # each row's first panel
-    apex = np.array([s.phase.apex_time_s for s in spans])
-    window = np.column_stack((apex + [s.lo for s in spans], apex + [s.hi for s in spans]))
-    shift = np.array([ph.apex_time_s + p.time_shift for ph, _, p in pieces])
+    window = cols[0:2].T
     x_nodes = np.concatenate([prof.x for prof in profiles])
     profile_time = np.concatenate([prof.time for prof in profiles])
     phi = np.concatenate([prof.transfer_nodes for prof in profiles]).reshape(-1, ORDER + 1, 4)
     params = dynamics_rows([prof.dynamics for prof in profiles]).T  # (6, rows)
-    times = profile_time + shift[owner][:, None]
+    times = profile_time + cols[2][owner][:, None]
     overlap = (times[:, -1] > window[owner, 0]) & (times[:, 0] < window[owner, 1])
     kept = np.bincount(owner[overlap], minlength=rows)
     if np.any(kept == 0):  # an empty window: the panel holding its time
@@ -254,36 +273,22 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
         below = np.bincount(owner, weights=times[:, 0] < window[owner, 0], minlength=rows)
         overlap[first[empty] + np.maximum(below[empty].astype(np.intp) - 1, 0)] = True
     keep = np.flatnonzero(overlap)
-    # x at both ends of each window (the piece's own end exactly where the window ends there,
-    # as it does unless a phase starts or ends inside the piece) and Φ there, memoised
-    ends = [(p.x_at(sp.lo), p.x_at(sp.hi)) for sp, (_, _, p) in zip(spans, pieces, strict=True)]
-    transfers = [
-        (p.transfer_from_start(lo), p.transfer_from_start(hi))
-        for (lo, hi), (_, _, p) in zip(ends, pieces, strict=True)
-    ]
-    x_range = np.array(ends)
-    feet = np.array([(st.foot_x, ph.foot_y, st.foot_z) for ph, st, _ in pieces])
-    geometry = np.array(
-        [
-            (seg.x_start, seg.slope, seg.intercept, seg.curvature)
-            for seg in (surface.segment(p.segment) for _, _, p in pieces)
-        ]
-    ).T
     mine = owner[keep]
+    own = cols[:, mine]
     table = BlendPanels(
-        start_time=np.maximum(times[keep, 0], window[mine, 0]),
+        start_time=np.maximum(times[keep, 0], own[0]),
         x=x_nodes[keep],
         time=times[keep],
         phi=phi[keep],
         params=params[:, mine],
         lateral=np.zeros((keep.size, 2)),
-        foot_x=feet[mine, 0],
-        foot_y=feet[mine, 1],
-        x_range=x_range[mine],
-        geometry=geometry[:, mine],
-        foot_z=feet[mine, 2],
+        foot_x=own[4],
+        foot_y=own[5],
+        x_range=own[7:9].T,
+        geometry=own[9:13],
+        foot_z=own[6],
         piece=mine,
-        pieces=pieces,
+        pieces=tuple(pieces),
     )
     last = (np.cumsum(np.bincount(mine, minlength=rows)) - 1).tolist()
     return _BlendWindows(transfers=transfers, last_panel=last, table=table, owner=mine)
