@@ -27,7 +27,7 @@ KIND_SINGLE = LOAD_SINGLE
 KIND_DUAL = LOAD_DUAL
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _single_load(p: FloatArray, x: float) -> tuple[float, float, float]:
     """(load, ẋ², F) at x on a single-support blend panel (``vertical_load._single_blends``)."""
     c, x_f, h_f, g_dyn, x_r, u_r = p[0], p[1], p[2], p[3], p[4], p[5]
@@ -42,7 +42,7 @@ def _single_load(p: FloatArray, x: float) -> tuple[float, float, float]:
     return (g + c_s * u) / height * lever / g, u, lever / height
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _dual_state(
     p: FloatArray, xv: FloatArray, t: float, nodes: FloatArray, weights: FloatArray
 ) -> tuple[float, float]:
@@ -63,7 +63,7 @@ def _dual_state(
     return x / total, v / total
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _dual_load(p: FloatArray, t: float, x: float, v: float) -> tuple[float, float, float]:
     """(load, ẋ², F) at time t, state (x, ẋ), on a dual blend piece
     (``vertical_load._dual_blends``)."""
@@ -79,7 +79,7 @@ def _dual_load(p: FloatArray, t: float, x: float, v: float) -> tuple[float, floa
     return (g + c * u) / height * (h - z_q) / g, u, (h - z_q) / height
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _load(
     kind: int,
     p: FloatArray,
@@ -115,12 +115,19 @@ def load_extremes(
     best = np.empty((2, n))
     for row in range(n):
         p = params[row]
+        # the family chosen once per row, not per sample (a branch in the sample loop kept
+        # LLVM from optimising it: 5x as slow on a plan's 36 single-support panels)
+        if kind == KIND_SINGLE:
+            for q in range(k):
+                values[q] = _single_load(p, points[row, q])[0]
+        else:
+            for q in range(k):
+                at = points[row, q]
+                if at == p[0] + p[1] * nodes[q]:
+                    values[q] = _dual_load(p, at, xv[row, 0, q], xv[row, 1, q])[0]
+                else:
+                    values[q] = _load(kind, p, xv[row], at, nodes, weights)[0]
         for q in range(k):
-            at = points[row, q]
-            if kind == KIND_DUAL and at == p[0] + p[1] * nodes[q]:
-                values[q] = _dual_load(p, at, xv[row, 0, q], xv[row, 1, q])[0]
-            else:
-                values[q] = _load(kind, p, xv[row], at, nodes, weights)[0]
             if not np.isfinite(values[q]):
                 return False
         for side in range(2):
