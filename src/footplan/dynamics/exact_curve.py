@@ -548,7 +548,7 @@ def _sweep(
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
             w = math.sqrt(w2)
             sigma = v * v - w2 * d0 * d0
-            if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
+            if sigma + w2 * closest_square(d0, d1) <= 0.0:
                 raise _stop_error(step, fx, x0, v, w2=w2, sigma=sigma, forward=True)
             v1 = math.sqrt(sigma + w2 * d1 * d1)
             dt = hyperbolic_time(w, (d0, v), (d1, v1))
@@ -573,7 +573,7 @@ def _sweep(
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
             w = math.sqrt(w2)
             sigma = v * v - w2 * d1 * d1
-            if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
+            if sigma + w2 * closest_square(d0, d1) <= 0.0:
                 raise _stop_error(step, fx, x1, v, w2=w2, sigma=sigma, forward=False)
             v0 = math.sqrt(sigma + w2 * d0 * d0)
             dt = hyperbolic_time(w, (d0, v0), (d1, v))
@@ -658,7 +658,7 @@ def prepare_lateral(curves: Sequence[ExactCurve]) -> None:
     prepare_transfers([p.profile for c in curves for p in c.pieces if isinstance(p, BlendPiece)])
 
 
-def _closest_sq(d0: float, d1: float) -> float:
+def closest_square(d0: float, d1: float) -> float:
     """min (x − x_f)² over a piece from d0 to d1: where ẋ² = σ + ω² d² is smallest."""
     return 0.0 if d0 * d1 <= 0.0 else min(d0 * d0, d1 * d1)
 
@@ -685,6 +685,7 @@ __all__ = [
     "ExactCurve",
     "build_exact_curve",
     "build_exact_curves",
+    "closest_square",
     "compose",
     "hyperbolic_time",
     "join_exact_curves",

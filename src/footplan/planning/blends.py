@@ -18,10 +18,9 @@ import itertools
 import math
 from collections.abc import Callable, Sequence
 
-from footplan.dynamics.exact_curve import CurvePiece, ExactCurve
-from footplan.dynamics.surface import blended_surface, polyline_slopes, surface_points
-from footplan.errors import InfeasiblePlanError, KinkedSurfaceError, VerticalLoadError
-from footplan.planning.curves import instant_switches, phase_curves
+from footplan.dynamics.surface import polyline_slopes, surface_points
+from footplan.errors import KinkedSurfaceError, VerticalLoadError
+from footplan.planning.kinked_curves import KinkedTransition, kinked_transitions
 from footplan.scenario.model import Scenario, blend_room
 
 MARGIN = 1.02
@@ -34,11 +33,9 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
     :class:`VerticalLoadError` when two needed blends do not fit between their points."""
     settings = scenario.com_surface
     points = surface_points(settings, scenario.steps)
-    kinked = blended_surface(points, [0.0] * (len(points) - 2))
-    try:
-        curves = phase_curves(kinked, scenario, method="exact", time_step_s=0.0)
-        switches = instant_switches(kinked, scenario, curves, time_step_s=0.0)
-    except InfeasiblePlanError:
+    timed = [_reach_needs_duration(scenario, k) for k in range(len(scenario.steps) - 1)]
+    transitions = kinked_transitions(points, scenario, timed=timed)
+    if transitions is None:
         return _rough_widths(scenario)  # the blended plan will say what is wrong
     lines = polyline_slopes(points)
     xs = [p[0] for p in points]
@@ -59,50 +56,61 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         if k is None:
             widths.append(min(UNREACHED_WIDTH, room))
             continue
+        tr = transitions[k]
         if k not in speeds:  # (two corners or so per transition)
-            fwd, bwd = curves[k].forward, curves[k].backward
-            assert isinstance(fwd, ExactCurve) and isinstance(bwd, ExactCurve)
-            speeds[k] = _speed_squared(fwd), _speed_squared(bwd), _dual_reach(scenario, k, switches)
+            reach = _dual_reach(scenario, k, tr)
+            speeds[k] = tr.forward.speed_squared, tr.backward.speed_squared, reach
         fwd_u, bwd_u, reach = speeds[k]
-        x_sw = switches[k].x
+        x_sw = tr.switch_x
         low = delta < 0.0
         bound = settings.min_load if low else settings.max_load
         slopes = (lines[i - 1][0], lines[i][0])
         # the worst factor of each pivot set _pivots can give (they depend on the width only
         # through which set applies), and ẋ² at the corner on each curve
         factors: dict[int, float] = {}
-        u_corner = (fwd_u(x_i), bwd_u(x_i))
+        u_f, u_b = fwd_u(x_i), bwd_u(x_i)
+        x_a, x_b = feet[k][0], feet[k + 1][0]
+        scale = MARGIN * abs(delta)
         width = 0.0
         for _ in range(ROUNDS):
             # the blend reaches the switch (or the dual phase around it): both curves may
             # carry the CoM over it, and every pivot between the feet
             near = reach + 0.5 * width
             which = -1 if x_i < x_sw - near else (1 if x_i > x_sw + near else 0)
-            if which not in factors:
+            factor = factors.get(which)
+            if factor is None:
                 pivots = _pivots(feet, k, x_i, x_switch=x_sw, reach=near)
                 each = [
                     (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
                     for x_q, z_q in pivots
                     for a in slopes
                 ]
-                factors[which] = min(each) if low else max(each)
-            factor = factors[which]
+                factor = factors[which] = min(each) if low else max(each)
             share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
             if share <= 0.0:
                 raise _line_load_error(scenario, i, k, factor=factor, bound=bound, low=low)
-            lo, hi = max(x_i - width / 2, feet[k][0]), min(x_i + width / 2, feet[k + 1][0])
-            # ẋ² over the blend, the larger on the curves that may carry the CoM there (the
-            # first round's blend is the corner itself: lo = hi = x_i)
+            # ẋ² over the blend [lo, hi] (cut to the feet), the larger on the curves that may
+            # carry the CoM there (the first round's blend is the corner itself); the
+            # comparisons are max()'s and min()'s: the first of equal values is kept
             u = 0.0
-            if x_i <= x_sw + near:
-                u = max(u_corner[0], fwd_u(lo), fwd_u(hi)) if width > 0.0 else u_corner[0]
-            if x_i >= x_sw - near:
-                u = (
-                    max(u, u_corner[1], bwd_u(lo), bwd_u(hi))
-                    if width > 0.0
-                    else max(u, u_corner[1])
-                )
-            width = MARGIN * abs(delta) * u / (g * share)
+            if width > 0.0:
+                lo, hi = x_i - width / 2, x_i + width / 2
+                lo, hi = x_a if x_a > lo else lo, x_b if x_b < hi else hi
+                if x_i <= x_sw + near:
+                    u, u_lo, u_hi = u_f, fwd_u(lo), fwd_u(hi)
+                    u = u_lo if u_lo > u else u
+                    u = u_hi if u_hi > u else u
+                if x_i >= x_sw - near:
+                    u_lo, u_hi = bwd_u(lo), bwd_u(hi)
+                    u = u_b if u_b > u else u
+                    u = u_lo if u_lo > u else u
+                    u = u_hi if u_hi > u else u
+            else:
+                if x_i <= x_sw + near:
+                    u = u_f
+                if x_i >= x_sw - near:
+                    u = u_b if u_b > u else u
+            width = scale * u / (g * share)
         widths.append(width)
     problems = blend_room(xs, widths)
     if problems:
@@ -118,29 +126,6 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             ),
         )
     return tuple(widths)
-
-
-def _speed_squared(curve: ExactCurve) -> Callable[[float], float]:
-    """x ↦ ẋ(x)² along a phase curve on the kinked surface (lines only): the square of
-    :meth:`ExactCurve.velocity_at`, its pieces looked up in plain lists (the width rounds ask
-    a few hundred times per plan)."""
-    starts = [p.x_start for p in curve.pieces]
-    # (σ, ω²) per piece: ω² as velocity_at's ω·ω, the same products in the same order
-    lines = [
-        (p.orbital_energy, p.omega * p.omega) for p in curve.pieces if isinstance(p, CurvePiece)
-    ]
-    assert len(lines) == len(starts)  # (a kinked surface has no blends)
-    foot = curve.foot_x
-    find, sqrt = bisect.bisect_right, math.sqrt
-
-    def at(x: float) -> float:
-        i = find(starts, x) - 1
-        sigma, w2 = lines[i if i > 0 else 0]
-        d = x - foot
-        v_sq = sigma + w2 * d * d
-        return (sqrt(v_sq) if v_sq > 0.0 else 0.0) ** 2
-
-    return at
 
 
 def _transition_over(foot_xs: Sequence[float], x: float, *, ordered: bool) -> int | None:
@@ -187,18 +172,23 @@ def _pivots(
     return [(xa + s * (xb - xa), za + s * (zb - za)) for s in (0.0, 0.25, 0.5, 0.75, 1.0)]
 
 
-def _dual_reach(scenario: Scenario, k: int, switches: Sequence[object]) -> float:
+def _reach_needs_duration(scenario: Scenario, k: int) -> bool:
+    """Whether :func:`_dual_reach` of transition k reads the step's duration."""
+    settings = scenario.dual_support_of(k)
+    return settings.enabled and (settings.duration_s is None or settings.model == "quintic")
+
+
+def _dual_reach(scenario: Scenario, k: int, transition: KinkedTransition) -> float:
     """How far from the instant switch (in x) the dual phase of transition k may reach: the
     switch speed over its whole length (a generous bound), 0 without dual support."""
     settings = scenario.dual_support_of(k)
-    sw = switches[k]
     if not settings.enabled:
         return 0.0
-    step_s = sw.step_duration_s  # type: ignore[attr-defined]
+    step_s = transition.step_duration_s
     length = settings.duration_s if settings.duration_s is not None else settings.fraction * step_s
     if settings.model == "quintic":
         length = 2.0 * settings.quintic_window * step_s
-    return float(sw.velocity) * length  # type: ignore[attr-defined]
+    return transition.switch_velocity * length
 
 
 def _line_load_error(

@@ -20,11 +20,13 @@ with H fixed by footholds and surface, and a crossing exists iff v_{k+1}² − v
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
-from footplan.dynamics.exact_curve import CurvePiece, ExactCurve, Piece
+from footplan.dynamics.exact_curve import CurvePiece, ExactCurve
 from footplan.dynamics.moving_pivot import DualPhaseMotion
 from footplan.dynamics.paper_curve import PaperCurve
 from footplan.dynamics.stance_motion import StanceMotion
@@ -87,32 +89,72 @@ class Handover:
         return self.out_time_s + self.dual_duration_s - self.in_time_s
 
 
-def _piece_at(curve: ExactCurve, x: float) -> Piece:
-    for p in curve.pieces:
+class Spanned(Protocol):
+    """A curve piece's x range."""
+
+    @property
+    def x_start(self) -> float: ...
+
+    @property
+    def x_end(self) -> float: ...
+
+
+class LinePiece(Spanned, Protocol):
+    """A curve piece on a line: its range, ω and σ (a :class:`CurvePiece`, or the auto
+    widths' lean pieces, :mod:`footplan.planning.kinked_curves`)."""
+
+    @property
+    def omega(self) -> float: ...
+
+    @property
+    def orbital_energy(self) -> float: ...
+
+
+P = TypeVar("P", bound=Spanned)
+
+
+class Bracket(NamedTuple):
+    """An interval [lo, hi] between consecutive cuts holding the sign change of D, and D at
+    its ends (``d_lo`` < 0 ≤ ``d_hi``, or D(lo) < 0 … at the curves' ends)."""
+
+    lo: float
+    hi: float
+    d_lo: float
+    d_hi: float
+
+
+def piece_at(pieces: Sequence[P], x: float) -> P:
+    """The first piece whose range holds x (the end pieces beyond the ends)."""
+    for p in pieces:
         if p.x_start <= x <= p.x_end:
             return p
-    return curve.pieces[-1] if x > curve.pieces[-1].x_end else curve.pieces[0]
+    return pieces[-1] if x > pieces[-1].x_end else pieces[0]
 
 
-def _cuts(forward: ExactCurve, backward: ExactCurve, x_low: float, x_high: float) -> list[float]:
-    """x_low, every piece boundary of either curve strictly between, x_high: in order."""
-    cuts = {x_low, x_high}
-    for p in forward.pieces + backward.pieces:
+def cuts(pieces: Iterable[Spanned], x_low: float, x_high: float) -> list[float]:
+    """x_low, every piece boundary strictly between, x_high: in order."""
+    out = {x_low, x_high}
+    for p in pieces:
         for xb in (p.x_start, p.x_end):
             if x_low < xb < x_high:
-                cuts.add(xb)
-    return sorted(cuts)
+                out.add(xb)
+    return sorted(out)
 
 
-def _d(x: float, pf: CurvePiece, pb: CurvePiece, feet: tuple[float, float]) -> float:
-    """D(x) on one interval: pieces ``pf`` (foot x_k) and ``pb`` (foot x_{k+1}) = ``feet``."""
-    df, db = x - feet[0], x - feet[1]
-    return pf.orbital_energy + pf.omega**2 * df * df - pb.orbital_energy - pb.omega**2 * db * db
-
-
-def _d_slope(x: float, pf: CurvePiece, pb: CurvePiece, feet: tuple[float, float]) -> float:
-    """dD/dx on one interval (see :func:`_d`)."""
-    return 2.0 * pf.omega**2 * (x - feet[0]) - 2.0 * pb.omega**2 * (x - feet[1])
+def sign_change(
+    cut: Sequence[float], d_of: Callable[[float], float], d_low: float, d_high: float
+) -> Bracket:
+    """The interval between consecutive ``cut`` points where the increasing D changes sign,
+    by bisection (``d_low``, ``d_high``: D at the first and last cut)."""
+    i_lo, i_hi, d_prev, d_next = 0, len(cut) - 1, d_low, d_high
+    while i_hi - i_lo > 1:
+        mid = (i_lo + i_hi) // 2
+        d_mid = d_of(cut[mid])
+        if d_mid < 0.0:
+            i_lo, d_prev = mid, d_mid
+        else:
+            i_hi, d_next = mid, d_mid
+    return Bracket(cut[i_lo], cut[i_hi], d_prev, d_next)
 
 
 def _bracketed_root(gamma: float, beta: float, alpha: float, width: float) -> float:
@@ -122,9 +164,33 @@ def _bracketed_root(gamma: float, beta: float, alpha: float, width: float) -> fl
     else:
         disc = max(beta * beta - 4.0 * alpha * gamma, 0.0)
         q = -0.5 * (beta + math.copysign(math.sqrt(disc), beta))
-        candidates = [q / alpha] + ([gamma / q] if q != 0.0 else [])
-        u = min(candidates, key=lambda c: abs(c - min(max(c, 0.0), width)))
+        # the candidate nearer [0, width], the first on a tie
+        u = q / alpha
+        if q != 0.0:
+            other = gamma / q
+            if abs(other - min(max(other, 0.0), width)) < abs(u - min(max(u, 0.0), width)):
+                u = other
     return min(max(u, 0.0), width)
+
+
+def line_root(bracket: Bracket, pf: LinePiece, pb: LinePiece, feet: tuple[float, float]) -> float:
+    """The root of D in ``bracket`` where both curves are on lines (``pf``, ``pb``; ``feet``:
+    x_k, x_{k+1}): D(x) = σ_k + ω_k²(x − x_k)² − σ_{k+1} − ω_{k+1}²(x − x_{k+1})² is one
+    quadratic there, solved in closed form and polished by two Newton steps on the exact D,
+    kept inside the bracket."""
+    lo, hi = bracket.lo, bracket.hi
+    (xf, xb), sf, sb = feet, pf.orbital_energy, pb.orbital_energy
+    wf2, wb2 = pf.omega**2, pb.omega**2
+    x = lo + _bracketed_root(
+        bracket.d_lo, 2.0 * wf2 * (lo - xf) - 2.0 * wb2 * (lo - xb), wf2 - wb2, hi - lo
+    )
+    for _ in range(2):
+        slope = 2.0 * wf2 * (x - xf) - 2.0 * wb2 * (x - xb)
+        if slope <= 0.0:
+            break
+        df, db = x - xf, x - xb
+        x = min(max(x - (sf + wf2 * df * df - sb - wb2 * db * db) / slope, lo), hi)
+    return x
 
 
 def d_range(forward: ExactCurve, backward: ExactCurve) -> tuple[float, float]:
@@ -157,29 +223,14 @@ def find_switch_exact(
     if not d_low < 0.0 < d_high:
         raise transition_error(forward, backward, step=step, next_apex_velocity=next_apex_velocity)
     xf, xb = forward.foot_x, backward.foot_x
-    cuts = _cuts(forward, backward, xf, xb)
-    # D increases: bisect the cuts for the interval holding the sign change
-    i_lo, i_hi, d_prev, d_next = 0, len(cuts) - 1, d_low, d_high
-    while i_hi - i_lo > 1:
-        mid = (i_lo + i_hi) // 2
-        d_mid = _d2(forward, backward, cuts[mid])
-        if d_mid < 0.0:
-            i_lo, d_prev = mid, d_mid
-        else:
-            i_hi, d_next = mid, d_mid
-    lo, hi = cuts[i_lo], cuts[i_hi]
-    pf, pb = _piece_at(forward, 0.5 * (lo + hi)), _piece_at(backward, 0.5 * (lo + hi))
+    cut = cuts(forward.pieces + backward.pieces, xf, xb)
+    bracket = sign_change(cut, lambda x: _d2(forward, backward, x), d_low, d_high)
+    mid = 0.5 * (bracket.lo + bracket.hi)
+    pf, pb = piece_at(forward.pieces, mid), piece_at(backward.pieces, mid)
     if not (isinstance(pf, CurvePiece) and isinstance(pb, CurvePiece)):
-        x = _blend_root(forward, backward, (lo, hi), (d_prev, d_next))
+        x = _blend_root(forward, backward, (bracket.lo, bracket.hi), (bracket.d_lo, bracket.d_hi))
         return _switch(forward, backward, x)
-    u = _bracketed_root(d_prev, _d_slope(lo, pf, pb, (xf, xb)), pf.omega**2 - pb.omega**2, hi - lo)
-    x = lo + u
-    for _ in range(2):  # Newton polish on the exact D, kept inside the bracket
-        slope = _d_slope(x, pf, pb, (xf, xb))
-        if slope <= 0.0:
-            break
-        x = min(max(x - _d(x, pf, pb, (xf, xb)) / slope, lo), hi)
-    return _switch(forward, backward, x)
+    return _switch(forward, backward, line_root(bracket, pf, pb, (xf, xb)))
 
 
 def _switch(forward: StanceMotion, backward: StanceMotion, x: float) -> Switch:
