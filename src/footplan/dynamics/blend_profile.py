@@ -387,6 +387,12 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     before = np.concatenate(([0.0], np.cumsum(local[:, -1])))
     offsets = before[:-1] - before[bounds[:-1]][own]
     time = local + offsets[:, None]
+    if x.shape[0] == len(requests):  # one panel each (most plans): the rows as (1, M+1) views
+        per = (part.reshape(-1, 1, ORDER + 1) for part in (x, speed, lam, time))
+        return [
+            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp)
+            for req, xp, sp, lp, tp in zip(requests, *per, strict=True)
+        ]
     return [
         BlendProfile(req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi])
         for req, lo, hi in zip(requests, bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)

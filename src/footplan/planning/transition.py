@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import NamedTuple, Protocol, TypeVar
 
 import numpy as np
@@ -224,7 +225,7 @@ def find_switch_exact(
         raise transition_error(forward, backward, step=step, next_apex_velocity=next_apex_velocity)
     xf, xb = forward.foot_x, backward.foot_x
     cut = cuts(forward.pieces + backward.pieces, xf, xb)
-    bracket = sign_change(cut, lambda x: _d2(forward, backward, x), d_low, d_high)
+    bracket = sign_change(cut, partial(_d2, forward, backward), d_low, d_high)
     mid = 0.5 * (bracket.lo + bracket.hi)
     pf, pb = piece_at(forward.pieces, mid), piece_at(backward.pieces, mid)
     if not (isinstance(pf, CurvePiece) and isinstance(pb, CurvePiece)):
