@@ -11,15 +11,19 @@ import math
 import numpy as np
 import pytest
 
+from footplan.dynamics.blend_profile import BlendDynamics
 from footplan.dynamics.exact_curve import (
     _TRANSFER_MEMO,
     BlendPiece,
     CurvePiece,
     ExactCurve,
+    _check_moving,
     build_exact_curve,
     join_exact_curves,
 )
-from footplan.dynamics.surface import blended_surface
+from footplan.dynamics.pendulum import check_blend_height
+from footplan.dynamics.surface import Segment, blended_surface
+from footplan.errors import InfeasiblePlanError, PendulumHeightError
 
 POINTS = [(-0.2, 1.0), (0.15, 0.97), (0.45, 1.02), (0.8, 0.98), (1.1, 1.0)]
 WIDTHS = [0.06, 0.08, 0.05]
@@ -112,3 +116,41 @@ def test_remembered_blend_transfers_are_bounded() -> None:
         fresh = _curve(0.1, 0.55, -0.1, 1.0)
         assert used.lateral_transfer(0.0, t_b) == fresh.lateral_transfer(0.0, t_b)
     assert len(used._blend_transfers) <= _TRANSFER_MEMO
+
+
+def test_blend_checks_decide_as_the_least_over_ends_and_closest_point() -> None:
+    """The sweep's blend checks (``check_blend_height``: H > 0, ``_check_moving``: u > 0 over
+    the span) against their definition: the least over the span's ends and the point of it
+    closest to the foot, ``min(max(x_f, x0), x1)``; feet inside, at and beyond the span."""
+    rng = np.random.default_rng(5)
+    decided = set()
+    for _ in range(400):
+        c = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 40.0))
+        x0 = float(rng.uniform(-0.3, 0.3))
+        x1 = x0 + float(rng.uniform(0.01, 0.2))
+        foot = float(rng.choice([x0, x1, rng.uniform(x0 - 0.3, x1 + 0.3)]))
+        segment = Segment(3, x0, x1, 0.1, 1.0 + float(rng.uniform(-1.1, 0.1)), c)
+        h_f = segment.height(foot) - 0.0
+        closest = min(max(foot, x0), x1)
+        least = min(h_f - 0.5 * c * (x - foot) ** 2 for x in {x0, x1, closest})
+        if least <= 0.0:
+            with pytest.raises(PendulumHeightError):
+                check_blend_height(segment, (x0, x1), foot, 0.0, step=0)
+            decided.add("height")
+            continue
+        assert check_blend_height(segment, (x0, x1), foot, 0.0, step=0) == h_f
+        forward = bool(rng.random() < 0.5)
+        v = float(rng.uniform(0.01, 1.0))
+        dyn = BlendDynamics(c, foot, h_f, 9.81, x0 if forward else x1, v * v)
+        speeds = [dyn.scalar_affine(x)[0] * v * v + dyn.scalar_affine(x)[1] for x in (x0, x1)]
+        if closest not in (x0, x1):
+            speeds.append(dyn.scalar_affine(closest)[0] * v * v + dyn.scalar_affine(closest)[1])
+        end = dyn.scalar_affine(x1 if forward else x0)
+        if min(speeds) <= 0.0:
+            with pytest.raises(InfeasiblePlanError):
+                _check_moving(dyn, (x0, x1), 0, v, forward=forward)
+            decided.add("stops")
+        else:
+            assert _check_moving(dyn, (x0, x1), 0, v, forward=forward) == end
+            decided.add("moves")
+    assert decided == {"height", "stops", "moves"}

@@ -355,18 +355,18 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     for depth in range(MAX_SPLITS + 1):
         width = (hi - lo)[:, None]
         nodes = lo[:, None] + width * grid.nodes
-        params = rows[owner].T[:, :, None]  # (6, m, 1)
+        params = (rows if depth == 0 else rows[owner]).T[:, :, None]  # (6, m, 1)
         a, b, h = speed_and_height_terms(params, nodes)
         u = a * params[5] + b
         f = 1.0 / np.sqrt(u)
         a_m, b_m = speed_terms(params, lo[:, None] + width * mids[0])
         exact = 1.0 / np.sqrt(a_m * params[5] + b_m)
-        err = np.max(np.abs(f @ mids[1:] - exact), axis=1) / np.max(np.abs(f), axis=1)
+        err = np.abs(f @ mids[1:] - exact).max(axis=1) / np.abs(f).max(axis=1)
         # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
         # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
         lam = (params[3] + params[0] * u) / h
         slope = lam * (nodes - params[1])
-        floor = NOISE_FACTOR * EPS * np.max(np.abs(nodes * slope / u), axis=1)
+        floor = NOISE_FACTOR * EPS * np.abs(nodes * slope / u).max(axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
         if ok.all():
             accepted.append((owner, lo, hi, nodes, u, lam))
@@ -375,10 +375,18 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         mid = 0.5 * (lo[~ok] + hi[~ok])
         owner = np.repeat(owner[~ok], 2)
         lo, hi = np.column_stack((lo[~ok], mid)).ravel(), np.column_stack((mid, hi[~ok])).ravel()
-    own, a_lo, a_hi, x, u, lam = (np.concatenate(part) for part in zip(*accepted, strict=True))
+    own, a_lo, a_hi, x, u, lam = accepted[0]  # (every panel accepted at once: in order)
     if len(accepted) > 1:  # panels in profile order, and in x within each
+        own = np.concatenate([p[0] for p in accepted])
+        a_lo, a_hi = (
+            np.concatenate([p[1] for p in accepted]),
+            np.concatenate([p[2] for p in accepted]),
+        )
         order = np.lexsort((a_lo, own))
-        own, a_lo, a_hi, x, u, lam = (part[order] for part in (own, a_lo, a_hi, x, u, lam))
+        own, a_lo, a_hi = own[order], a_lo[order], a_hi[order]
+        x = np.concatenate([p[3] for p in accepted])[order]
+        u = np.concatenate([p[4] for p in accepted])[order]
+        lam = np.concatenate([p[5] for p in accepted])[order]
     width = (a_hi - a_lo)[:, None]
     speed = np.sqrt(u)
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel

@@ -595,8 +595,8 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
         elif isinstance(d, CurvePiece):
             dt = d.time_end - d.time_start
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            ends = (d.x_start, d.x_end, d.velocity_start, d.velocity_end)
-            out.append(CurvePiece(d.segment, *ends, t0, t1, *d[7:]))
+            # (positional: the fields in order, the times replaced)
+            out.append(CurvePiece(d[0], d[1], d[2], d[3], d[4], t0, t1, d[7], d[8], d[9], d[10]))
         else:
             prof = next(profiles)
             dt = prof.duration_s
@@ -628,15 +628,18 @@ def _check_moving(
     in both cases at the point of the span closest to the foot. Returns the affine form
     (:meth:`BlendDynamics.scalar_affine`) at the end the sweep goes to (x1 forward, else x0)."""
     x0, x1 = span
-    closest = min(max(dyn.foot_x, x0), x1)
+    foot, x_ref, u_ref = dyn.foot_x, dyn.x_ref, dyn.u_ref
     # (at the reference end u is u_ref itself; the closest point is mostly an end)
-    a0, b0 = (1.0, 0.0) if forward and x0 == dyn.x_ref else dyn.scalar_affine(x0)
-    a1, b1 = (1.0, 0.0) if not forward and x1 == dyn.x_ref else dyn.scalar_affine(x1)
-    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1)
-    if closest != x0 and closest != x1:
-        ac, bc = dyn.scalar_affine(closest)
-        u = min(u, ac * dyn.u_ref + bc)
+    a0, b0 = (1.0, 0.0) if forward and x0 == x_ref else dyn.scalar_affine(x0)
+    a1, b1 = (1.0, 0.0) if not forward and x1 == x_ref else dyn.scalar_affine(x1)
+    u, u1 = a0 * u_ref + b0, a1 * u_ref + b1
+    u = u1 if u1 < u else u  # (min: the first of equal values)
+    if x0 < foot < x1:  # (the closest point inside the span: the foot)
+        ac, bc = dyn.scalar_affine(foot)
+        u_c = ac * u_ref + bc
+        u = u_c if u_c < u else u
     if u <= 0.0:
+        closest = min(max(foot, x0), x1)
         where = "after" if forward else "before"
         x_from = x0 if forward else x1
         raise InfeasiblePlanError(

@@ -30,12 +30,13 @@ def check_blend_height(
     foot of the surface's tangent line at x, is positive over ``span`` (its least value is at
     an end of the span or at the point closest to the foot). :class:`PendulumHeightError`
     otherwise."""
-    h_f = pendulum_height(segment, foot_x, foot_z)
+    h_f = segment.height(foot_x) - foot_z  # (pendulum_height)
     c = segment.curvature
-    closest = min(max(foot_x, span[0]), span[1])
-    least = min(h_f - 0.5 * c * (span[0] - foot_x) ** 2, h_f - 0.5 * c * (span[1] - foot_x) ** 2)
-    if closest != span[0] and closest != span[1]:
-        least = min(least, h_f - 0.5 * c * (closest - foot_x) ** 2)
+    x0, x1 = span
+    h0, h1 = h_f - 0.5 * c * (x0 - foot_x) ** 2, h_f - 0.5 * c * (x1 - foot_x) ** 2
+    least = h1 if h1 < h0 else h0  # (min: the first of equal values)
+    if x0 < foot_x < x1:  # (the closest point inside the span: over the foot, H = H_f)
+        least = h_f if h_f < least else least
     if least <= 0.0:
         raise PendulumHeightError(
             f"step {step}: over the CoM surface's blend {segment.number} (x in "
