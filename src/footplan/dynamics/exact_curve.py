@@ -152,7 +152,9 @@ _TRANSFER_MEMO = 32  # blend-piece spans a curve remembers (a plan asks about a 
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
     """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile (Φ(x_b) itself
-    when x_a is the profile's start, where Φ is the identity)."""
+    when x_a is the profile's start, where Φ is the identity: its first node's, set so)."""
+    if x_a == piece.profile.x_low:
+        return piece.transfer_from_start(x_b)
     start = piece.transfer_from_start(x_a)
     if start == IDENTITY:
         return piece.transfer_from_start(x_b)
@@ -204,7 +206,9 @@ class ExactCurve:
     def _time_starts(self) -> list[float]:
         return [p.time_start for p in self.pieces]
 
-    def _piece_at_x(self, x: float) -> Piece:
+    def piece_at_x(self, x: float) -> Piece:
+        """The piece holding x (the one starting there at a boundary; the end pieces beyond
+        the ends)."""
         i = bisect.bisect_right(self._x_starts, x) - 1
         return self.pieces[i if i > 0 else 0]
 
@@ -245,7 +249,7 @@ class ExactCurve:
 
     def velocity_at(self, x: float) -> float:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on a line, from K on a blend."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             return p.dynamics.scalar_speed(x)
         d = x - self.foot_x
@@ -254,14 +258,18 @@ class ExactCurve:
 
     def acceleration_at(self, x: float) -> float:
         """ẍ at position x: ω² (x − x_f) on a line, d (g + c ẋ²)/H on a blend."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             return p.dynamics.scalar_acceleration(x)
         return p.omega * p.omega * (x - self.foot_x)
 
     def motion_at(self, x: float) -> tuple[float, float]:
         """(ẋ, ẍ) at position x: :meth:`velocity_at` and :meth:`acceleration_at` at once."""
-        p = self._piece_at_x(x)
+        return self.motion_on(self.piece_at_x(x), x)
+
+    def motion_on(self, p: Piece, x: float) -> tuple[float, float]:
+        """:meth:`motion_at` on the piece ``p`` that holds x (:meth:`piece_at_x`), without the
+        look-up: a root search within one piece asks many times."""
         if isinstance(p, BlendPiece):
             return p.dynamics.scalar_motion(x)
         d = x - self.foot_x
@@ -272,7 +280,7 @@ class ExactCurve:
     def affine_at(self, x: float) -> tuple[float, float]:
         """(α, β) with ẋ(x)² = α v² + β, v the anchor speed: α > 0 and β depend only on the
         geometry (foot, surface), not on v."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             a, b = p.dynamics.scalar_affine(x)  # (referenced at the piece's start)
             return a * p.alpha_start, a * p.beta_start + b
@@ -281,7 +289,7 @@ class ExactCurve:
 
     def time_at(self, x: float) -> float:
         """Time (relative to the anchor) at which the CoM is at x."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             return p.time_start + p.profile.time_at_x(x) - p.profile_offset
         return p.time_start + hyperbolic_time(

@@ -254,9 +254,15 @@ def _blend_root(
     safeguarded Newton (a bisection step whenever Newton would leave the bracket)."""
     lo, hi = bracket
     d_lo, d_hi = values
+    # the pieces over [lo, hi) (no boundary of either curve inside the bracket); at hi itself
+    # the look-up's
+    end, pf, pb = hi, forward.piece_at_x(lo), backward.piece_at_x(lo)
     x = lo - d_lo * (hi - lo) / (d_hi - d_lo) if d_hi != d_lo else 0.5 * (lo + hi)
     for _ in range(100):
-        (v_f, a_f), (v_b, a_b) = forward.motion_at(x), backward.motion_at(x)
+        if x < end:
+            (v_f, a_f), (v_b, a_b) = forward.motion_on(pf, x), backward.motion_on(pb, x)
+        else:
+            (v_f, a_f), (v_b, a_b) = forward.motion_at(x), backward.motion_at(x)
         d = v_f**2 - v_b**2
         if d == 0.0:
             return x
