@@ -14,11 +14,14 @@ import pytest
 from footplan.dynamics.blend_profile import BlendDynamics
 from footplan.dynamics.exact_curve import (
     _TRANSFER_MEMO,
+    IDENTITY,
     BlendPiece,
     CurvePiece,
     ExactCurve,
+    _blend_transfer,
     _check_moving,
     build_exact_curve,
+    compose,
     join_exact_curves,
 )
 from footplan.dynamics.pendulum import check_blend_height
@@ -154,3 +157,23 @@ def test_blend_checks_decide_as_the_least_over_ends_and_closest_point() -> None:
             assert _check_moving(dyn, (x0, x1), 0, v, forward=forward) == end
             decided.add("moves")
     assert decided == {"height", "stops", "moves"}
+
+
+def test_blend_transfers_from_a_profiles_start_are_the_general_ones(implementation: str) -> None:
+    """Φ over a blend piece from its profile's start is read as Φ(x_b) alone: Φ there is the
+    identity (its first node's, numpy and compiled), so Φ(x_b) Φ(x_a)⁻¹ is Φ(x_b) bit for bit;
+    and Φ at a profile's end is its last node's, as the interpolation gives it."""
+    curve = _curve(0.3, 0.55, -0.2, 1.1)
+    blends = [p for p in curve.pieces if isinstance(p, BlendPiece)]
+    assert blends
+    for p in blends:
+        prof = p.profile
+        assert prof.transfer_at_x(prof.x_low) == IDENTITY
+        for x_b in (prof.x_high, 0.5 * (prof.x_low + prof.x_high), prof.x_low):
+            a11, a12, a21, a22 = prof.transfer_at_x(prof.x_low)
+            det = a11 * a22 - a12 * a21
+            inverse = (a22 / det, -a12 / det, -a21 / det, a11 / det)
+            general = compose(prof.transfer_at_x(x_b), inverse)
+            assert _blend_transfer(p, prof.x_low, x_b) == general
+        end = prof._transfer_within(prof.x_high)
+        assert prof.transfer_at_x(prof.x_high) == end

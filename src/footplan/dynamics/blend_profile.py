@@ -280,20 +280,30 @@ class BlendProfile:
         profile kept across replans being asked about new points each time)."""
         found = self._memo.get(x)
         if found is None:
-            starts, _, xs, _ = self._rows
-            i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
-            nodes = xs[i]
-            node = -1 if x == nodes[-1] and x != nodes[0] else (0 if x == nodes[0] else None)
-            if node is None:
-                found = barycentric4(nodes, _WEIGHTS, x, self._transfer_rows[i])
-            else:  # (a panel's end or start, mostly a piece's: that node's Φ, as barycentric4
-                # gives it, without the lists of every node)
-                a11, a12, a21, a22 = self.transfer_nodes[i, node].ravel().tolist()
+            if x == self.x_high and x != self.x[-1, 0]:
+                # (the profile's end, mostly a piece's: the last node's Φ, as below, without
+                # the node lists)
+                a11, a12, a21, a22 = self.transfer_nodes[-1, -1].ravel().tolist()
                 found = (a11, a12, a21, a22)
+            else:
+                found = self._transfer_within(x)
             if len(self._memo) >= TRANSFER_MEMO:
                 self._memo.clear()
             self._memo[x] = found
         return found
+
+    def _transfer_within(self, x: float) -> tuple[float, float, float, float]:
+        """Φ(x) on x's panel: a node's own where x is one, else interpolated."""
+        starts, _, xs, _ = self._rows
+        i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
+        nodes = xs[i]
+        node = -1 if x == nodes[-1] and x != nodes[0] else (0 if x == nodes[0] else None)
+        if node is None:
+            return barycentric4(nodes, _WEIGHTS, x, self._transfer_rows[i])
+        # (a panel's end or start, mostly a piece's: that node's Φ, as barycentric4 gives it,
+        # without the lists of every node)
+        a11, a12, a21, a22 = self.transfer_nodes[i, node].ravel().tolist()
+        return a11, a12, a21, a22
 
     @lazy
     def _transfer_rows(self) -> list[list[list[float]]]:
