@@ -489,12 +489,9 @@ def build_exact_curves(
     :class:`InfeasiblePlanError` if ẋ would reach zero inside [x_low, x_high].
     """
     drafts = [_sweep(surface, r, gravity) for r in requests]
-    blends = [d for draft in drafts for side in draft for d in side if isinstance(d, _BlendDraft)]
-    profiles = iter(
-        build_profiles([ProfileRequest(d.dynamics, d.x_start, d.x_end) for d in blends])
-    )
+    profiles = iter(build_profiles([q for d in drafts for q in d.wanted]))
     out = []
-    for req, (right, left) in zip(requests, drafts, strict=True):
+    for req, (right, left, _) in zip(requests, drafts, strict=True):
         pieces_r = _timed(right, profiles, forward=True)
         pieces_l = _timed(left, profiles, forward=False)
         pieces = tuple(reversed(pieces_l)) + tuple(pieces_r)
@@ -535,11 +532,19 @@ class _BlendDraft(NamedTuple):
 _Draft = CurvePiece | _BlendDraft
 
 
-def _sweep(
-    surface: ComSurface, req: CurveRequest, gravity: float
-) -> tuple[list[_Draft], list[_Draft]]:
+class _Swept(NamedTuple):
+    """A curve's swept pieces ``right`` and ``left`` of its anchor, each from the anchor
+    outwards, and the profiles its blend drafts want, in that order."""
+
+    right: list[_Draft]
+    left: list[_Draft]
+    wanted: list[ProfileRequest]
+
+
+def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
     right: list[_Draft] = []
     left: list[_Draft] = []
+    wanted: list[ProfileRequest] = []
     fx, fz, step = req.foot_x, req.foot_z, req.step
     if req.x_high > req.anchor_x:
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
@@ -551,6 +556,7 @@ def _sweep(
                 a, b = _check_moving(dyn, (x0, x1), step, v, forward=True)
                 v1 = math.sqrt(a * dyn.u_ref + b)
                 right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
+                wanted.append(ProfileRequest(dyn, x0, x1))
                 v, alpha, beta = v1, a * alpha, a * beta + b
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
@@ -576,6 +582,7 @@ def _sweep(
                 alpha, beta = a * alpha, a * beta + b
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
                 left.append(_BlendDraft(seg, dyn, x0, x1, v0, v, alpha, beta))
+                wanted.append(ProfileRequest(dyn, x0, x1))
                 v = v0
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
@@ -588,7 +595,7 @@ def _sweep(
             beta = beta + w2 * (d0 * d0 - d1 * d1)
             left.append(CurvePiece(seg.number, x0, x1, v0, v, -dt, 0.0, w, sigma, alpha, beta))
             v = v0
-    return right, left
+    return _Swept(right, left, wanted)
 
 
 def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: bool) -> list[Piece]:
