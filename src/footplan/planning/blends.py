@@ -65,9 +65,9 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         low = delta < 0.0
         bound = settings.min_load if low else settings.max_load
         slopes = (lines[i - 1][0], lines[i][0])
-        # the worst factor of each pivot set _pivots can give (they depend on the width only
-        # through which set applies), and ẋ² at the corner on each curve
-        factors: dict[int, float] = {}
+        # g·share for each pivot set _pivots can give (they depend on the width only through
+        # which set applies; share from its worst factor), and ẋ² at the corner on each curve
+        denominators: dict[int, float] = {}
         u_f, u_b = fwd_u(x_i), bwd_u(x_i)
         x_a, x_b = feet[k][0], feet[k + 1][0]
         scale = MARGIN * abs(delta)
@@ -77,40 +77,42 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             # carry the CoM over it, and every pivot between the feet
             near = reach + 0.5 * width
             which = -1 if x_i < x_sw - near else (1 if x_i > x_sw + near else 0)
-            factor = factors.get(which)
-            if factor is None:
+            denominator = denominators.get(which)
+            if denominator is None:
                 pivots = _pivots(feet, k, x_i, x_switch=x_sw, reach=near)
                 each = [
                     (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
                     for x_q, z_q in pivots
                     for a in slopes
                 ]
-                factor = factors[which] = min(each) if low else max(each)
-            share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
-            if share <= 0.0:
-                raise _line_load_error(scenario, i, k, factor=factor, bound=bound, low=low)
+                factor = min(each) if low else max(each)
+                share = (1.0 - bound / factor) if low else (bound / factor - 1.0)
+                if share <= 0.0:
+                    raise _line_load_error(scenario, i, k, factor=factor, bound=bound, low=low)
+                denominator = denominators[which] = g * share
             # ẋ² over the blend [lo, hi] (cut to the feet), the larger on the curves that may
-            # carry the CoM there (the first round's blend is the corner itself); the
-            # comparisons are max()'s and min()'s: the first of equal values is kept
+            # carry the CoM there: the forward one unless past the reach (which = 1), the
+            # backward one unless before it (which = −1); the first round's blend is the corner
+            # itself. (The comparisons are max()'s and min()'s: the first of equal values.)
             u = 0.0
             if width > 0.0:
                 lo, hi = x_i - width / 2, x_i + width / 2
                 lo, hi = x_a if x_a > lo else lo, x_b if x_b < hi else hi
-                if x_i <= x_sw + near:
+                if which <= 0:
                     u, u_lo, u_hi = u_f, fwd_u(lo), fwd_u(hi)
                     u = u_lo if u_lo > u else u
                     u = u_hi if u_hi > u else u
-                if x_i >= x_sw - near:
+                if which >= 0:
                     u_lo, u_hi = bwd_u(lo), bwd_u(hi)
                     u = u_b if u_b > u else u
                     u = u_lo if u_lo > u else u
                     u = u_hi if u_hi > u else u
             else:
-                if x_i <= x_sw + near:
+                if which <= 0:
                     u = u_f
-                if x_i >= x_sw - near:
+                if which >= 0:
                     u = u_b if u_b > u else u
-            width = scale * u / (g * share)
+            width = scale * u / denominator
         widths.append(width)
     problems = blend_room(xs, widths)
     if problems:
