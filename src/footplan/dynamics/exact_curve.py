@@ -355,8 +355,9 @@ class ExactCurve:
     def _spans(self, t_from: float, t_to: float) -> list[tuple[Piece, float, float]]:
         """(piece, start, end) of the pieces overlapping [t_from, t_to], in time."""
         out = []
-        for p in self.pieces:
-            lo, hi = max(p.time_start, t_from), min(p.time_end, t_to)
+        for p in self.pieces:  # (max and min as comparisons: the first of equal values)
+            t0, t1 = p.time_start, p.time_end
+            lo, hi = t_from if t_from > t0 else t0, t_to if t_to < t1 else t1
             if hi > lo:
                 out.append((p, lo, hi))
         return out
