@@ -229,8 +229,7 @@ def find_switch_exact(
     mid = 0.5 * (bracket.lo + bracket.hi)
     pf, pb = piece_at(forward.pieces, mid), piece_at(backward.pieces, mid)
     if not (isinstance(pf, CurvePiece) and isinstance(pb, CurvePiece)):
-        x = _blend_root(forward, backward, (bracket.lo, bracket.hi), (bracket.d_lo, bracket.d_hi))
-        return _switch(forward, backward, x)
+        return _switch(forward, backward, _blend_root(forward, backward, bracket))
     return _switch(forward, backward, line_root(bracket, pf, pb, (xf, xb)))
 
 
@@ -243,17 +242,11 @@ def _switch(forward: StanceMotion, backward: StanceMotion, x: float) -> Switch:
     )
 
 
-def _blend_root(
-    forward: ExactCurve,
-    backward: ExactCurve,
-    bracket: tuple[float, float],
-    values: tuple[float, float],
-) -> float:
-    """The root of D(x) = ẋ_k² − ẋ_{k+1}² in ``bracket`` (D there: ``values``, of opposite
-    signs) where a curve is on a blend: D is explicit and increasing, dD/dx = 2(ẍ_k − ẍ_{k+1});
+def _blend_root(forward: ExactCurve, backward: ExactCurve, bracket: Bracket) -> float:
+    """The root of D(x) = ẋ_k² − ẋ_{k+1}² in ``bracket`` (D at its ends of opposite signs)
+    where a curve is on a blend: D is explicit and increasing, dD/dx = 2(ẍ_k − ẍ_{k+1});
     safeguarded Newton (a bisection step whenever Newton would leave the bracket)."""
-    lo, hi = bracket
-    d_lo, d_hi = values
+    lo, hi, d_lo, d_hi = bracket
     # the pieces over [lo, hi) (no boundary of either curve inside the bracket); at hi itself
     # the look-up's
     end, pf, pb = hi, forward.piece_at_x(lo), backward.piece_at_x(lo)
