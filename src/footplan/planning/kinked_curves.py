@@ -212,7 +212,7 @@ def _switch(fwd: LineCurve, bwd: LineCurve, *, timed: bool) -> KinkedTransition 
     # (transition.cuts of the two curves: their pieces share the boundaries, which lie
     # strictly between the feet and increase)
     cut = [*fwd.starts, xb]
-    bracket = sign_change(cut, lambda x: u_f(x) - u_b(x), d_low, d_high)
+    bracket = sign_change(cut, fwd, bwd, (d_low, d_high))
     mid = 0.5 * (bracket.lo + bracket.hi)
     x = line_root(bracket, piece_at(fwd.pieces, mid), piece_at(bwd.pieces, mid), (xf, xb))
     duration = fwd.time_at(x) - bwd.time_at(x) if timed else math.nan

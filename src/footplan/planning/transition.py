@@ -20,9 +20,8 @@ with H fixed by footholds and surface, and a crossing exists iff v_{k+1}² − v
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import partial
 from typing import NamedTuple, Protocol, TypeVar
 
 import numpy as np
@@ -142,15 +141,23 @@ def cuts(pieces: Iterable[Spanned], x_low: float, x_high: float) -> list[float]:
     return sorted(out)
 
 
+class Moving(Protocol):
+    """A phase curve's speed at a position (an :class:`ExactCurve`, or the auto widths' lean
+    ones)."""
+
+    def velocity_at(self, x: float) -> float: ...
+
+
 def sign_change(
-    cut: Sequence[float], d_of: Callable[[float], float], d_low: float, d_high: float
+    cut: Sequence[float], forward: Moving, backward: Moving, ends: tuple[float, float]
 ) -> Bracket:
-    """The interval between consecutive ``cut`` points where the increasing D changes sign,
-    by bisection (``d_low``, ``d_high``: D at the first and last cut)."""
-    i_lo, i_hi, d_prev, d_next = 0, len(cut) - 1, d_low, d_high
+    """The interval between consecutive ``cut`` points where the increasing D = ẋ_k² − ẋ_{k+1}²
+    of the ``forward`` and ``backward`` curves changes sign, by bisection (``ends``: D at the
+    first and last cut)."""
+    i_lo, i_hi, (d_prev, d_next) = 0, len(cut) - 1, ends
     while i_hi - i_lo > 1:
         mid = (i_lo + i_hi) // 2
-        d_mid = d_of(cut[mid])
+        d_mid = forward.velocity_at(cut[mid]) ** 2 - backward.velocity_at(cut[mid]) ** 2
         if d_mid < 0.0:
             i_lo, d_prev = mid, d_mid
         else:
@@ -225,7 +232,7 @@ def find_switch_exact(
         raise transition_error(forward, backward, step=step, next_apex_velocity=next_apex_velocity)
     xf, xb = forward.foot_x, backward.foot_x
     cut = cuts(forward.pieces + backward.pieces, xf, xb)
-    bracket = sign_change(cut, partial(_d2, forward, backward), d_low, d_high)
+    bracket = sign_change(cut, forward, backward, (d_low, d_high))
     mid = 0.5 * (bracket.lo + bracket.hi)
     pf, pb = piece_at(forward.pieces, mid), piece_at(backward.pieces, mid)
     if not (isinstance(pf, CurvePiece) and isinstance(pb, CurvePiece)):
@@ -274,10 +281,6 @@ def _blend_root(forward: ExactCurve, backward: ExactCurve, bracket: Bracket) -> 
             return nxt
         x = nxt
     return x
-
-
-def _d2(forward: ExactCurve, backward: ExactCurve, x: float) -> float:
-    return forward.velocity_at(x) ** 2 - backward.velocity_at(x) ** 2
 
 
 def find_switch_paper(
