@@ -115,7 +115,7 @@ P = TypeVar("P", bound=Spanned)
 
 class Bracket(NamedTuple):
     """An interval [lo, hi] between consecutive cuts holding the sign change of D, and D at
-    its ends (``d_lo`` < 0 ≤ ``d_hi``, or D(lo) < 0 … at the curves' ends)."""
+    its ends (``d_lo`` < 0 ≤ ``d_hi``)."""
 
     lo: float
     hi: float
