@@ -184,7 +184,9 @@ def speed_and_height_terms(
 class BlendProfile:
     """Time and lateral transfer of a single-support motion over [x_low, x_high] within one
     blend (the module docstring); built by :func:`build_profiles`. Panel arrays: ``x``
-    (P, M+1) nodes, ``speed`` √u and ``lam`` λ there, ``time`` from x_low."""
+    (P, M+1) nodes, ``speed`` √u and ``lam`` λ there, ``time`` from x_low; ``ends`` holds
+    x_low = x[0, 0], x_high = x[−1, −1] and the duration t(x_high) − t(x_low) = time[−1, −1]
+    as plain floats (read for a whole batch at once)."""
 
     def __init__(
         self,
@@ -194,9 +196,11 @@ class BlendProfile:
         speed: FloatArray,
         lam: FloatArray,
         time: FloatArray,
+        ends: tuple[float, float, float],
     ) -> None:
         self.dynamics = dynamics
         self.x, self.speed, self.lam, self.time = x, speed, lam, time
+        self.x_low, self.x_high, self.duration_s = ends
         self._transfer: FloatArray | None = None
         self._memo: dict[float, tuple[float, float, float, float]] = {}
 
@@ -209,19 +213,6 @@ class BlendProfile:
     def t_starts(self) -> FloatArray:
         """t at the start of each panel."""
         return np.ascontiguousarray(self.time[:, 0])
-
-    @property
-    def x_low(self) -> float:
-        return float(self.x[0, 0])
-
-    @property
-    def x_high(self) -> float:
-        return float(self.x[-1, -1])
-
-    @property
-    def duration_s(self) -> float:
-        """t(x_high) − t(x_low)."""
-        return float(self.time[-1, -1])
 
     def _panel_of_x(self, x: FloatArray) -> NDArray[np.intp]:
         i = np.searchsorted(self.starts, x, side="right") - 1
@@ -405,15 +396,21 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     before = np.concatenate(([0.0], np.cumsum(local[:, -1])))
     offsets = before[:-1] - before[bounds[:-1]][own]
     time = local + offsets[:, None]
+    first, last = bounds[:-1], bounds[1:] - 1  # (each profile's first and last panel)
+    ends = zip(x[first, 0].tolist(), x[last, -1].tolist(), time[last, -1].tolist(), strict=True)
     if x.shape[0] == len(requests):  # one panel each (most plans): the rows as (1, M+1) views
         per = (part.reshape(-1, 1, ORDER + 1) for part in (x, speed, lam, time))
         return [
-            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp)
-            for req, xp, sp, lp, tp in zip(requests, *per, strict=True)
+            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp, ends=e)
+            for req, xp, sp, lp, tp, e in zip(requests, *per, ends, strict=True)
         ]
     return [
-        BlendProfile(req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi])
-        for req, lo, hi in zip(requests, bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)
+        BlendProfile(
+            req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi], ends=e
+        )
+        for req, lo, hi, e in zip(
+            requests, bounds[:-1].tolist(), bounds[1:].tolist(), ends, strict=True
+        )
     ]
 
 
