@@ -52,6 +52,9 @@ def test_batched_profiles_equal_single_ones() -> None:
         np.testing.assert_allclose(prof.time, alone.time, rtol=1e-14, atol=1e-18)
         np.testing.assert_array_equal(prof.starts, prof.x[:, 0])
         np.testing.assert_array_equal(prof.t_starts, prof.time[:, 0])
+        for one in (prof, alone):  # (the ends read for the whole batch: the arrays' own)
+            ends = (float(one.x[0, 0]), float(one.x[-1, -1]), float(one.time[-1, -1]))
+            assert (one.x_low, one.x_high, one.duration_s) == ends
 
 
 def test_profile_times_match_quadrature() -> None:
