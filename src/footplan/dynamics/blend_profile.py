@@ -184,7 +184,9 @@ def speed_and_height_terms(
 class BlendProfile:
     """Time and lateral transfer of a single-support motion over [x_low, x_high] within one
     blend (the module docstring); built by :func:`build_profiles`. Panel arrays: ``x``
-    (P, M+1) nodes, ``speed`` √u and ``lam`` λ there, ``time`` from x_low."""
+    (P, M+1) nodes, ``speed`` √u and ``lam`` λ there, ``time`` from x_low; ``ends`` holds
+    x_low = x[0, 0], x_high = x[−1, −1] and the duration t(x_high) − t(x_low) = time[−1, −1]
+    as plain floats (read for a whole batch at once)."""
 
     def __init__(
         self,
@@ -194,9 +196,11 @@ class BlendProfile:
         speed: FloatArray,
         lam: FloatArray,
         time: FloatArray,
+        ends: tuple[float, float, float],
     ) -> None:
         self.dynamics = dynamics
         self.x, self.speed, self.lam, self.time = x, speed, lam, time
+        self.x_low, self.x_high, self.duration_s = ends
         self._transfer: FloatArray | None = None
         self._memo: dict[float, tuple[float, float, float, float]] = {}
 
@@ -209,19 +213,6 @@ class BlendProfile:
     def t_starts(self) -> FloatArray:
         """t at the start of each panel."""
         return np.ascontiguousarray(self.time[:, 0])
-
-    @property
-    def x_low(self) -> float:
-        return float(self.x[0, 0])
-
-    @property
-    def x_high(self) -> float:
-        return float(self.x[-1, -1])
-
-    @property
-    def duration_s(self) -> float:
-        """t(x_high) − t(x_low)."""
-        return float(self.time[-1, -1])
 
     def _panel_of_x(self, x: FloatArray) -> NDArray[np.intp]:
         i = np.searchsorted(self.starts, x, side="right") - 1
@@ -280,20 +271,30 @@ class BlendProfile:
         profile kept across replans being asked about new points each time)."""
         found = self._memo.get(x)
         if found is None:
-            starts, _, xs, _ = self._rows
-            i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
-            nodes = xs[i]
-            node = -1 if x == nodes[-1] and x != nodes[0] else (0 if x == nodes[0] else None)
-            if node is None:
-                found = barycentric4(nodes, _WEIGHTS, x, self._transfer_rows[i])
-            else:  # (a panel's end or start, mostly a piece's: that node's Φ, as barycentric4
-                # gives it, without the lists of every node)
-                a11, a12, a21, a22 = self.transfer_nodes[i, node].ravel().tolist()
+            if x == self.x_high and x != self.x[-1, 0]:
+                # (the profile's end, mostly a piece's: the last node's Φ, as below, without
+                # the node lists)
+                a11, a12, a21, a22 = self.transfer_nodes[-1, -1].ravel().tolist()
                 found = (a11, a12, a21, a22)
+            else:
+                found = self._transfer_within(x)
             if len(self._memo) >= TRANSFER_MEMO:
                 self._memo.clear()
             self._memo[x] = found
         return found
+
+    def _transfer_within(self, x: float) -> tuple[float, float, float, float]:
+        """Φ(x) on x's panel: a node's own where x is one, else interpolated."""
+        starts, _, xs, _ = self._rows
+        i = min(max(bisect.bisect_right(starts, x) - 1, 0), len(starts) - 1)
+        nodes = xs[i]
+        node = -1 if x == nodes[-1] and x != nodes[0] else (0 if x == nodes[0] else None)
+        if node is None:
+            return barycentric4(nodes, _WEIGHTS, x, self._transfer_rows[i])
+        # (a panel's end or start, mostly a piece's: that node's Φ, as barycentric4 gives it,
+        # without the lists of every node)
+        a11, a12, a21, a22 = self.transfer_nodes[i, node].ravel().tolist()
+        return a11, a12, a21, a22
 
     @lazy
     def _transfer_rows(self) -> list[list[list[float]]]:
@@ -355,18 +356,18 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     for depth in range(MAX_SPLITS + 1):
         width = (hi - lo)[:, None]
         nodes = lo[:, None] + width * grid.nodes
-        params = rows[owner].T[:, :, None]  # (6, m, 1)
+        params = (rows if depth == 0 else rows[owner]).T[:, :, None]  # (6, m, 1)
         a, b, h = speed_and_height_terms(params, nodes)
         u = a * params[5] + b
         f = 1.0 / np.sqrt(u)
         a_m, b_m = speed_terms(params, lo[:, None] + width * mids[0])
         exact = 1.0 / np.sqrt(a_m * params[5] + b_m)
-        err = np.max(np.abs(f @ mids[1:] - exact), axis=1) / np.max(np.abs(f), axis=1)
+        err = np.abs(f @ mids[1:] - exact).max(axis=1) / np.abs(f).max(axis=1)
         # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
         # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
         lam = (params[3] + params[0] * u) / h
         slope = lam * (nodes - params[1])
-        floor = NOISE_FACTOR * EPS * np.max(np.abs(nodes * slope / u), axis=1)
+        floor = NOISE_FACTOR * EPS * np.abs(nodes * slope / u).max(axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
         if ok.all():
             accepted.append((owner, lo, hi, nodes, u, lam))
@@ -375,10 +376,18 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         mid = 0.5 * (lo[~ok] + hi[~ok])
         owner = np.repeat(owner[~ok], 2)
         lo, hi = np.column_stack((lo[~ok], mid)).ravel(), np.column_stack((mid, hi[~ok])).ravel()
-    own, a_lo, a_hi, x, u, lam = (np.concatenate(part) for part in zip(*accepted, strict=True))
+    own, a_lo, a_hi, x, u, lam = accepted[0]  # (every panel accepted at once: in order)
     if len(accepted) > 1:  # panels in profile order, and in x within each
+        own = np.concatenate([p[0] for p in accepted])
+        a_lo, a_hi = (
+            np.concatenate([p[1] for p in accepted]),
+            np.concatenate([p[2] for p in accepted]),
+        )
         order = np.lexsort((a_lo, own))
-        own, a_lo, a_hi, x, u, lam = (part[order] for part in (own, a_lo, a_hi, x, u, lam))
+        own, a_lo, a_hi = own[order], a_lo[order], a_hi[order]
+        x = np.concatenate([p[3] for p in accepted])[order]
+        u = np.concatenate([p[4] for p in accepted])[order]
+        lam = np.concatenate([p[5] for p in accepted])[order]
     width = (a_hi - a_lo)[:, None]
     speed = np.sqrt(u)
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
@@ -387,9 +396,21 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     before = np.concatenate(([0.0], np.cumsum(local[:, -1])))
     offsets = before[:-1] - before[bounds[:-1]][own]
     time = local + offsets[:, None]
+    first, last = bounds[:-1], bounds[1:] - 1  # (each profile's first and last panel)
+    ends = zip(x[first, 0].tolist(), x[last, -1].tolist(), time[last, -1].tolist(), strict=True)
+    if x.shape[0] == len(requests):  # one panel each (most plans): the rows as (1, M+1) views
+        per = (part.reshape(-1, 1, ORDER + 1) for part in (x, speed, lam, time))
+        return [
+            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp, ends=e)
+            for req, xp, sp, lp, tp, e in zip(requests, *per, ends, strict=True)
+        ]
     return [
-        BlendProfile(req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi])
-        for req, lo, hi in zip(requests, bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)
+        BlendProfile(
+            req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi], ends=e
+        )
+        for req, lo, hi, e in zip(
+            requests, bounds[:-1].tolist(), bounds[1:].tolist(), ends, strict=True
+        )
     ]
 
 

@@ -152,7 +152,9 @@ _TRANSFER_MEMO = 32  # blend-piece spans a curve remembers (a plan asks about a 
 
 def _blend_transfer(piece: BlendPiece, x_a: float, x_b: float) -> Matrix2:
     """Φ from x_a to x_b within a blend piece: Φ(x_b) Φ(x_a)⁻¹ of its profile (Φ(x_b) itself
-    when x_a is the profile's start, where Φ is the identity)."""
+    when x_a is the profile's start, where Φ is the identity: its first node's, set so)."""
+    if x_a == piece.profile.x_low:
+        return piece.transfer_from_start(x_b)
     start = piece.transfer_from_start(x_a)
     if start == IDENTITY:
         return piece.transfer_from_start(x_b)
@@ -204,7 +206,9 @@ class ExactCurve:
     def _time_starts(self) -> list[float]:
         return [p.time_start for p in self.pieces]
 
-    def _piece_at_x(self, x: float) -> Piece:
+    def piece_at_x(self, x: float) -> Piece:
+        """The piece holding x (the one starting there at a boundary; the end pieces beyond
+        the ends)."""
         i = bisect.bisect_right(self._x_starts, x) - 1
         return self.pieces[i if i > 0 else 0]
 
@@ -245,7 +249,7 @@ class ExactCurve:
 
     def velocity_at(self, x: float) -> float:
         """ẋ at position x: √(σ + ω²(x − x_f)²) on a line, from K on a blend."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             return p.dynamics.scalar_speed(x)
         d = x - self.foot_x
@@ -254,14 +258,18 @@ class ExactCurve:
 
     def acceleration_at(self, x: float) -> float:
         """ẍ at position x: ω² (x − x_f) on a line, d (g + c ẋ²)/H on a blend."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             return p.dynamics.scalar_acceleration(x)
         return p.omega * p.omega * (x - self.foot_x)
 
     def motion_at(self, x: float) -> tuple[float, float]:
         """(ẋ, ẍ) at position x: :meth:`velocity_at` and :meth:`acceleration_at` at once."""
-        p = self._piece_at_x(x)
+        return self.motion_on(self.piece_at_x(x), x)
+
+    def motion_on(self, p: Piece, x: float) -> tuple[float, float]:
+        """:meth:`motion_at` on the piece ``p`` that holds x (:meth:`piece_at_x`), without the
+        look-up: a root search within one piece asks many times."""
         if isinstance(p, BlendPiece):
             return p.dynamics.scalar_motion(x)
         d = x - self.foot_x
@@ -272,7 +280,7 @@ class ExactCurve:
     def affine_at(self, x: float) -> tuple[float, float]:
         """(α, β) with ẋ(x)² = α v² + β, v the anchor speed: α > 0 and β depend only on the
         geometry (foot, surface), not on v."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             a, b = p.dynamics.scalar_affine(x)  # (referenced at the piece's start)
             return a * p.alpha_start, a * p.beta_start + b
@@ -281,7 +289,7 @@ class ExactCurve:
 
     def time_at(self, x: float) -> float:
         """Time (relative to the anchor) at which the CoM is at x."""
-        p = self._piece_at_x(x)
+        p = self.piece_at_x(x)
         if isinstance(p, BlendPiece):
             return p.time_start + p.profile.time_at_x(x) - p.profile_offset
         return p.time_start + hyperbolic_time(
@@ -347,8 +355,9 @@ class ExactCurve:
     def _spans(self, t_from: float, t_to: float) -> list[tuple[Piece, float, float]]:
         """(piece, start, end) of the pieces overlapping [t_from, t_to], in time."""
         out = []
-        for p in self.pieces:
-            lo, hi = max(p.time_start, t_from), min(p.time_end, t_to)
+        for p in self.pieces:  # (max and min as comparisons: the first of equal values)
+            t0, t1 = p.time_start, p.time_end
+            lo, hi = t_from if t_from > t0 else t0, t_to if t_to < t1 else t1
             if hi > lo:
                 out.append((p, lo, hi))
         return out
@@ -481,12 +490,9 @@ def build_exact_curves(
     :class:`InfeasiblePlanError` if ẋ would reach zero inside [x_low, x_high].
     """
     drafts = [_sweep(surface, r, gravity) for r in requests]
-    blends = [d for draft in drafts for side in draft for d in side if isinstance(d, _BlendDraft)]
-    profiles = iter(
-        build_profiles([ProfileRequest(d.dynamics, d.x_start, d.x_end) for d in blends])
-    )
+    profiles = iter(build_profiles([q for d in drafts for q in d.wanted]))
     out = []
-    for req, (right, left) in zip(requests, drafts, strict=True):
+    for req, (right, left, _) in zip(requests, drafts, strict=True):
         pieces_r = _timed(right, profiles, forward=True)
         pieces_l = _timed(left, profiles, forward=False)
         pieces = tuple(reversed(pieces_l)) + tuple(pieces_r)
@@ -527,11 +533,19 @@ class _BlendDraft(NamedTuple):
 _Draft = CurvePiece | _BlendDraft
 
 
-def _sweep(
-    surface: ComSurface, req: CurveRequest, gravity: float
-) -> tuple[list[_Draft], list[_Draft]]:
+class _Swept(NamedTuple):
+    """A curve's swept pieces ``right`` and ``left`` of its anchor, each from the anchor
+    outwards, and the profiles its blend drafts want, in that order."""
+
+    right: list[_Draft]
+    left: list[_Draft]
+    wanted: list[ProfileRequest]
+
+
+def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
     right: list[_Draft] = []
     left: list[_Draft] = []
+    wanted: list[ProfileRequest] = []
     fx, fz, step = req.foot_x, req.foot_z, req.step
     if req.x_high > req.anchor_x:
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
@@ -543,12 +557,13 @@ def _sweep(
                 a, b = _check_moving(dyn, (x0, x1), step, v, forward=True)
                 v1 = math.sqrt(a * dyn.u_ref + b)
                 right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
+                wanted.append(ProfileRequest(dyn, x0, x1))
                 v, alpha, beta = v1, a * alpha, a * beta + b
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
             w = math.sqrt(w2)
             sigma = v * v - w2 * d0 * d0
-            if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
+            if sigma + w2 * closest_square(d0, d1) <= 0.0:
                 raise _stop_error(step, fx, x0, v, w2=w2, sigma=sigma, forward=True)
             v1 = math.sqrt(sigma + w2 * d1 * d1)
             dt = hyperbolic_time(w, (d0, v), (d1, v1))
@@ -568,19 +583,20 @@ def _sweep(
                 alpha, beta = a * alpha, a * beta + b
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
                 left.append(_BlendDraft(seg, dyn, x0, x1, v0, v, alpha, beta))
+                wanted.append(ProfileRequest(dyn, x0, x1))
                 v = v0
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
             w = math.sqrt(w2)
             sigma = v * v - w2 * d1 * d1
-            if sigma + w2 * _closest_sq(d0, d1) <= 0.0:
+            if sigma + w2 * closest_square(d0, d1) <= 0.0:
                 raise _stop_error(step, fx, x1, v, w2=w2, sigma=sigma, forward=False)
             v0 = math.sqrt(sigma + w2 * d0 * d0)
             dt = hyperbolic_time(w, (d0, v0), (d1, v))
             beta = beta + w2 * (d0 * d0 - d1 * d1)
             left.append(CurvePiece(seg.number, x0, x1, v0, v, -dt, 0.0, w, sigma, alpha, beta))
             v = v0
-    return right, left
+    return _Swept(right, left, wanted)
 
 
 def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: bool) -> list[Piece]:
@@ -595,8 +611,8 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
         elif isinstance(d, CurvePiece):
             dt = d.time_end - d.time_start
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            ends = (d.x_start, d.x_end, d.velocity_start, d.velocity_end)
-            out.append(CurvePiece(d.segment, *ends, t0, t1, *d[7:]))
+            # (positional: the fields in order, the times replaced)
+            out.append(CurvePiece(d[0], d[1], d[2], d[3], d[4], t0, t1, d[7], d[8], d[9], d[10]))
         else:
             prof = next(profiles)
             dt = prof.duration_s
@@ -628,15 +644,18 @@ def _check_moving(
     in both cases at the point of the span closest to the foot. Returns the affine form
     (:meth:`BlendDynamics.scalar_affine`) at the end the sweep goes to (x1 forward, else x0)."""
     x0, x1 = span
-    closest = min(max(dyn.foot_x, x0), x1)
+    foot, x_ref, u_ref = dyn.foot_x, dyn.x_ref, dyn.u_ref
     # (at the reference end u is u_ref itself; the closest point is mostly an end)
-    a0, b0 = (1.0, 0.0) if forward and x0 == dyn.x_ref else dyn.scalar_affine(x0)
-    a1, b1 = (1.0, 0.0) if not forward and x1 == dyn.x_ref else dyn.scalar_affine(x1)
-    u = min(a0 * dyn.u_ref + b0, a1 * dyn.u_ref + b1)
-    if closest != x0 and closest != x1:
-        ac, bc = dyn.scalar_affine(closest)
-        u = min(u, ac * dyn.u_ref + bc)
+    a0, b0 = (1.0, 0.0) if forward and x0 == x_ref else dyn.scalar_affine(x0)
+    a1, b1 = (1.0, 0.0) if not forward and x1 == x_ref else dyn.scalar_affine(x1)
+    u, u1 = a0 * u_ref + b0, a1 * u_ref + b1
+    u = u1 if u1 < u else u  # (min: the first of equal values)
+    if x0 < foot < x1:  # (the closest point inside the span: the foot)
+        ac, bc = dyn.scalar_affine(foot)
+        u_c = ac * u_ref + bc
+        u = u_c if u_c < u else u
     if u <= 0.0:
+        closest = min(max(foot, x0), x1)
         where = "after" if forward else "before"
         x_from = x0 if forward else x1
         raise InfeasiblePlanError(
@@ -658,7 +677,7 @@ def prepare_lateral(curves: Sequence[ExactCurve]) -> None:
     prepare_transfers([p.profile for c in curves for p in c.pieces if isinstance(p, BlendPiece)])
 
 
-def _closest_sq(d0: float, d1: float) -> float:
+def closest_square(d0: float, d1: float) -> float:
     """min (x − x_f)² over a piece from d0 to d1: where ẋ² = σ + ω² d² is smallest."""
     return 0.0 if d0 * d1 <= 0.0 else min(d0 * d0, d1 * d1)
 
@@ -685,6 +704,7 @@ __all__ = [
     "ExactCurve",
     "build_exact_curve",
     "build_exact_curves",
+    "closest_square",
     "compose",
     "hyperbolic_time",
     "join_exact_curves",
