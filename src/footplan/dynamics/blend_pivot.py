@@ -7,8 +7,11 @@ z̈ = h'ẍ + cẋ² give λ (h − z_q − h'(x − x_q)) = g + cẋ², so
 
 A(t) = h_c(x_q) − z_q the height over the pivot of the blend's parabola extended to it. λ now
 depends on ẋ: the sagittal motion is nonlinear. It is solved by Chebyshev collocation
-(order 20) on [t_s, t_e], from the state at t_s, by Newton's method on the collocation system
-— whose Jacobian also gives the sensitivity ∂(x, ẋ)(t)/∂(x, ẋ)(t_s) the shooting needs. t_e is
+(order 20) on [t_s, t_e], from the state at t_s: by the fixed-point iteration ξ ← P r(ξ, ξ̇)
+(P inverts the collocation matrix of ξ'' = r with the initial conditions: the Picard
+iteration of the initial-value problem, ~1e-2 per update over a blend), or by Newton's method
+on the collocation system where that converges slowly — the Newton matrix at the solution
+also gives the sensitivity ∂(x, ẋ)(t)/∂(x, ẋ)(t_s) the shooting needs. t_e is
 where the CoM leaves the blend (found on the interpolant) or the end of the phase. Once x(t)
 is known, λ(t) is, and the lateral motion ÿ = λ (y − y_q) is linear again: its solutions
 h₁, h₂, p₁, p₂ on the same grid, as on a line (:mod:`footplan.dynamics.pivot_bases`).
@@ -21,6 +24,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +46,12 @@ SETTLED_STEP = 1e-13
 PREDICTED_ERROR = 1e-14
 STALL_BELOW = 1e-10  # m: a Newton step this small that did not shrink fourfold is rounding
 LOOKAHEAD = 1.3  # the first interval covers 1.3 × the time to the blend's end at the start speed
+# the fixed-point iteration (_picard): a row goes to Newton's method unless, after the first
+# PICARD_UNCHECKED updates, each update shrinks at least by PICARD_CONTRACTION and it
+# converges within PICARD_ITERATIONS
+PICARD_ITERATIONS = 16
+PICARD_UNCHECKED = 6  # the first updates, taken without looking
+PICARD_CONTRACTION = 0.25
 
 
 @dataclass(frozen=True)
@@ -160,59 +170,250 @@ def solve_blends(jobs: Sequence[BlendJob]) -> list[BlendBasis]:
     return [o for o in out if o is not None]
 
 
-def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
-    """Newton's method on the collocation system of ẍ = f(t, x, ẋ) on [t_s, t_end], batched:
-    rows 1…M−1 the ODE at the interior nodes, row 0 x(t_s) = x_s, row M ẋ(t_s) = v_s."""
-    m = len(jobs)
-    n1 = GRID.nodes.size
-    t_s = np.array([j.time_start for j in jobs])
+class _System(NamedTuple):
+    """The collocation problems of a batch of blend jobs (rows): interval start and length,
+    gravity, curvature, the entry point x_r and speed, and per node the offset d_r = x_r − x_q
+    and the tangent-line height H_r of the pivot (``docs/method.md`` §10), the node times,
+    and Newton's quadratic start ξ = v τ + a τ²/2 with its rate."""
+
+    t_s: FloatArray  # (m,)
+    span: FloatArray  # (m,)
+    g: FloatArray  # (m, 1)
+    c: FloatArray  # (m, 1)
+    x_r: FloatArray  # (m, 1)
+    v_start: FloatArray  # (m,)
+    d_r: FloatArray  # (m, M+1)
+    h_r: FloatArray  # (m, M+1)
+    times: FloatArray  # (m, M+1)
+    start: FloatArray  # (m, M+1): ξ
+    start_rate: FloatArray  # (m, M+1): ξ̇
+
+    def take(self, rows: NDArray[np.intp]) -> _System:
+        return _System(*(a[rows] for a in self))
+
+
+def _system(jobs: Sequence[BlendJob], t_end: FloatArray) -> _System:
+    """The :class:`_System` of ``jobs`` on [t_s, t_end]."""
+    table = np.array(
+        [
+            (
+                j.time_start,
+                j.duration,
+                j.gravity,
+                j.segment.curvature,
+                j.trailing[0],
+                j.leading[0],
+                j.trailing[2],
+                j.leading[2],
+                j.segment.x_start,
+                j.segment.slope,
+                j.segment.intercept,
+                j.x_start,
+                j.v_start,
+            )
+            for j in jobs
+        ]
+    )
+    t_s, v_start = table[:, 0], table[:, 12]
+    big_t, g, c, x0, slope, intercept, x_r = (table[:, k : k + 1] for k in (1, 2, 3, 8, 9, 10, 11))
     span = t_end - t_s
-    big_t = np.array([j.duration for j in jobs])[:, None]
-    g = np.array([j.gravity for j in jobs])[:, None]
-    c = np.array([j.segment.curvature for j in jobs])[:, None]
-    feet = np.array([(j.trailing[0], j.leading[0]) for j in jobs])
-    heights = np.array([(j.trailing[2], j.leading[2]) for j in jobs])
     times = t_s[:, None] + span[:, None] * GRID.nodes[None, :]
     s = load_ratio(times / big_t)
-    x_q = _pivot(s, feet)
-    z_q = _pivot(s, heights)
-    x0 = np.array([j.segment.x_start for j in jobs])[:, None]
-    slope = np.array([j.segment.slope for j in jobs])[:, None]
-    intercept = np.array([j.segment.intercept for j in jobs])[:, None]
-    d1 = GRID.diff[None, :, :] / span[:, None, None]
-    d2 = GRID.diff2[None, :, :] / (span * span)[:, None, None]
+    x_q = _pivot(s, table[:, 4:6])
+    z_q = _pivot(s, table[:, 6:8])
     # local coordinates: ξ = x − x_r with x_r the entry point, and the pivot's tangent-line
     # height H_r there; H = H_r − (c/2) ξ (ξ + 2 d_r), d_r = x_r − x_q (cf. blend_profile)
-    x_r = np.array([j.x_start for j in jobs])[:, None]
-    v_start = np.array([j.v_start for j in jobs])
     d_r = x_r - x_q
     h_r = intercept + slope * x_r + 0.5 * c * (x_r - x0) ** 2 - z_q
     h_r -= (slope + c * (x_r - x0)) * d_r
     a_start = (g[:, 0] + c[:, 0] * v_start * v_start) * d_r[:, 0] / h_r[:, 0]
     tau = times - t_s[:, None]
     xi = v_start[:, None] * tau + 0.5 * a_start[:, None] * tau * tau
-    rows = np.arange(1, n1 - 1)
-    jac = np.zeros((m, n1, n1))
+    rate = v_start[:, None] + a_start[:, None] * tau
+    return _System(t_s, span, g, c, x_r, v_start, d_r, h_r, times, xi, rate)
+
+
+def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
+    """The collocation solutions of ẍ = f(t, x, ẋ) on [t_s, t_end], batched — rows 1…M−1 the
+    ODE at the interior nodes, row 0 x(t_s) = x_s, row M ẋ(t_s) = v_s — by the fixed-point
+    iteration of :func:`_picard` where it converges fast, else by Newton's method
+    (:func:`_newton`); the sensitivity from the Newton matrix of the solution (the last
+    iterate's, for Newton)."""
+    system = _system(jobs, t_end)
+    m, n1 = system.start.shape
+    xi, converged = _picard(system)
+    # ẋ = D ξ / span (as Newton's method: the fixed point's own D P r is as close, not closer)
+    v = np.einsum("ij,mj->mi", GRID.diff, xi) / system.span[:, None]
+    jac = np.empty((m, n1, n1))
+    unit = np.zeros((m, n1, 2))  # the right-hand sides of ∂/∂x_s and ∂/∂v_s
+    unit[:, 0, 0] = 1.0
+    newton = np.flatnonzero(~converged)
+    if newton.size:
+        part = system.take(newton)
+        xi[newton], jac[newton] = _newton(part, [jobs[i] for i in newton.tolist()])
+        v[newton] = np.einsum("mij,mj->mi", _scaled_diff(part.span)[0], xi[newton])
+        unit[newton, -1, 1] = 1.0
+    if newton.size < m:  # the matrix with rows scaled as in _picard: ẋ(t_s) = v_s times span
+        fixed = np.flatnonzero(converged)
+        part = system if fixed.size == m else system.take(fixed)
+        _, f_x, f_v = _partials(part, xi[fixed], v[fixed])
+        span = part.span[:, None]
+        jac[fixed] = _newton_matrix(
+            GRID.diff[None], GRID.diff2[None], span * span * f_x, span * f_v
+        )
+        unit[fixed, -1, 1] = part.span
+    h = system.h_r - 0.5 * system.c * xi * (xi + 2.0 * system.d_r)
+    lam = (system.g + system.c * v * v) / h
+    x = system.x_r + xi
+    # (m, 2, M+1): ∂x/∂x_s, ∂x/∂v_s at the nodes, and their rates
+    sens_x = np.ascontiguousarray(np.linalg.solve(jac, unit).transpose(0, 2, 1))
+    sens_v = np.einsum("ij,mkj->mki", GRID.diff, sens_x) / system.span[:, None, None]
+    # all phases' node arrays in two stacks (each basis holds its rows): (m, 2, M+1) x, ẋ and
+    # (m, 2 rows, 2 columns, M+1) the sensitivity
+    sagittal = np.stack((x, v), axis=1)
+    sens = np.stack((sens_x, sens_v), axis=1)
+    starts, ends = system.t_s.tolist(), np.asarray(t_end, dtype=float).tolist()
+    return [
+        BlendBasis(
+            segment=job.segment,
+            duration=job.duration,
+            gravity=job.gravity,
+            time_start=starts[i],
+            time_end=ends[i],
+            sagittal_nodes=sagittal[i],
+            sensitivity=sens[i],
+            lam_nodes=lam[i],
+        )
+        for i, job in enumerate(jobs)
+    ]
+
+
+def _picard_operators() -> FloatArray:
+    """(2(M+1), M+1): [P; D P], P = A⁻¹ for the collocation matrix A of ξ'' = r on u ∈ [0, 1]
+    (rows 1…M−1 D², row 0 ξ(0), row M ξ'(0)): ξ = P r and ξ' = D P r. Column 0 is zeroed
+    (r₀ = ξ(0) = 0: any finite r₀ gives the same ξ)."""
+    a = np.array(GRID.diff2)
+    a[0] = 0.0
+    a[0, 0] = 1.0
+    a[-1] = GRID.diff[0]
+    p = np.linalg.inv(a)
+    operators = np.vstack((p, GRID.diff @ p))
+    operators[:, 0] = 0.0
+    operators.setflags(write=False)
+    return operators
+
+
+PICARD = _picard_operators()
+
+
+def _picard(system: _System) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """ξ at the nodes by the fixed-point iteration ξ ← P r(ξ, ξ̇) of the collocation system,
+    r = span² f(t, x_r + ξ, ξ̇) at the interior nodes, r_M = span·v_s (P, D P of
+    :func:`_picard_operators`), from Newton's quadratic start, and whether each row converged.
+
+    Its fixed point solves the same equations as Newton's method (``docs/method.md`` §10).
+    P integrates twice from t_s (an initial-value problem's Picard iteration), so the k-th
+    update shrinks by about λ span²/(2k(2k − 1)), λ ≈ ∂f/∂x: over a blend at walking speed
+    (λ span² ≈ 0.02) PICARD_UNCHECKED updates take the start's ~1e-3 m to ~1e-14 m. From
+    then on a row is done once its update, or the error it predicts (q/(1 − q) × update, q
+    the contraction seen), is below STEP_TOLERANCE of the motion; it is given up (for
+    Newton's method) if an update is above PICARD_CONTRACTION × the one before, it has not
+    converged in PICARD_ITERATIONS, or the pendulum height is not positive at its end. A
+    row's iterates do not depend on the batch."""
+    m, n1 = system.start.shape
+    span = system.span[:, None]
+    span2 = span * span
+    c, d_r = system.c, system.d_r
+    half_c = 0.5 * c
+    g2, c2 = span2 * system.g, span2 * c
+    # H = H_r − (c/2) ξ (ξ + 2 d_r) = (H_r + (c/2) d_r²) − (c/2) d², d = ξ + d_r
+    base = system.h_r + half_c * d_r * d_r
+    top = system.span * system.v_start
+    xi, v = system.start, system.start_rate
+    tolerance = STEP_TOLERANCE * (1.0 + np.abs(xi).max(axis=1))
+    last = np.full(m, np.inf)
+    done = np.zeros(m, dtype=bool)
+    failed = np.zeros(m, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for k in range(PICARD_ITERATIONS):
+            d = xi + d_r
+            r = (g2 + c2 * v * v) * d / (base - half_c * d * d)
+            r[:, -1] = top
+            both = np.einsum("ij,mj->mi", PICARD, r)
+            if k < PICARD_UNCHECKED - 1:
+                xi, v = both[:, :n1], both[:, n1:] / span
+                continue
+            size = np.abs(both[:, :n1] - xi).max(axis=1)
+            if not (done | failed).any():
+                xi, v = both[:, :n1], both[:, n1:] / span
+            else:  # (rows already done keep their iterate)
+                live = ~(done | failed)[:, None]
+                xi = np.where(live, both[:, :n1], xi)
+                v = np.where(live, both[:, n1:] / span, v)
+            if k == PICARD_UNCHECKED - 1:
+                last = size
+                continue
+            q = size / last
+            done |= ~failed & ((size <= tolerance) | (q * size <= (1.0 - q) * tolerance))
+            failed |= ~done & ~(q < PICARD_CONTRACTION)
+            last = size
+            if (done | failed).all():
+                break
+        h = system.h_r - half_c * xi * (xi + 2.0 * d_r)
+    return xi, done & ~failed & (h > 0.0).all(axis=1)
+
+
+def _scaled_diff(span: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """d/dt and d²/dt² at the nodes of each row's interval: (m, M+1, M+1) each."""
+    d1 = GRID.diff[None, :, :] / span[:, None, None]
+    d2 = GRID.diff2[None, :, :] / (span * span)[:, None, None]
+    return d1, d2
+
+
+def _newton_matrix(d1: FloatArray, d2: FloatArray, f_x: FloatArray, f_v: FloatArray) -> FloatArray:
+    """The collocation system's Newton matrix, ∂f/∂x = ``f_x`` and ∂f/∂ẋ = ``f_v`` at the
+    nodes: D² − f_v D − f_x at the interior rows, the initial conditions' rows 0 and M."""
+    rows = np.arange(1, d1.shape[1] - 1)
+    jac = d2 - f_v[:, :, None] * d1
+    jac[:, rows, rows] -= f_x[:, rows]
+    jac[:, 0, :] = 0.0
+    jac[:, 0, 0] = 1.0
+    jac[:, -1, :] = d1[:, 0, :]
+    return jac
+
+
+def _partials(system: _System, xi: FloatArray, v: FloatArray) -> tuple[FloatArray, ...]:
+    """f = (g + cẋ²)(ξ + d_r)/H at the nodes and its partials ∂f/∂x, ∂f/∂ẋ."""
+    g, c, d_r = system.g, system.c, system.d_r
+    d = xi + d_r
+    h = system.h_r - 0.5 * c * xi * (xi + 2.0 * d_r)
+    pull = g + c * v * v
+    f = pull * d / h
+    f_x = pull / h * (1.0 + c * d * d / h)
+    f_v = 2.0 * c * v * d / h
+    return f, f_x, f_v
+
+
+def _newton(system: _System, jobs: Sequence[BlendJob]) -> tuple[FloatArray, FloatArray]:
+    """ξ at the nodes by Newton's method on the collocation system from the quadratic start,
+    and the Newton matrix of its last iterate; raises :class:`PendulumHeightError` where the
+    pendulum height is not positive at an iterate."""
+    m = len(jobs)
+    d1, d2 = _scaled_diff(system.span)
+    xi = system.start
+    jac = np.zeros((m, GRID.nodes.size, GRID.nodes.size))
     last_step = np.full(m, np.inf)
     done = np.zeros(m, dtype=bool)
     for _ in range(NEWTON_ITERATIONS):
         v = np.einsum("mij,mj->mi", d1, xi)
-        d = xi + d_r
-        h = h_r - 0.5 * c * xi * (xi + 2.0 * d_r)
+        h = system.h_r - 0.5 * system.c * xi * (xi + 2.0 * system.d_r)
         if np.any(h <= 0.0):
-            raise _height_error(jobs, h, times)
-        pull = g + c * v * v
-        f = pull * d / h
-        f_x = pull / h * (1.0 + c * d * d / h)
-        f_v = 2.0 * c * v * d / h
+            raise _height_error(jobs, h, system.times)
+        f, f_x, f_v = _partials(system, xi, v)
         res = np.einsum("mij,mj->mi", d2, xi) - f
         res[:, 0] = xi[:, 0]
-        res[:, -1] = v[:, 0] - v_start
-        jac[:] = d2 - f_v[:, :, None] * d1
-        jac[:, rows, rows] -= f_x[:, rows]
-        jac[:, 0, :] = 0.0
-        jac[:, 0, 0] = 1.0
-        jac[:, -1, :] = d1[:, 0, :]
+        res[:, -1] = v[:, 0] - system.v_start
+        jac = _newton_matrix(d1, d2, f_x, f_v)
         step = np.linalg.solve(jac, res[:, :, None])[:, :, 0]
         xi = np.where(done[:, None], xi, xi - step)
         size = np.abs(step).max(axis=1)
@@ -230,33 +431,7 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
         if done.all():
             break
         last_step = size
-    v = np.einsum("mij,mj->mi", d1, xi)
-    h = h_r - 0.5 * c * xi * (xi + 2.0 * d_r)
-    lam = (g + c * v * v) / h
-    x = x_r + xi
-    unit = np.zeros((m, n1, 2))
-    unit[:, 0, 0] = 1.0
-    unit[:, -1, 1] = 1.0
-    sens_x = np.linalg.solve(jac, unit)  # (m, M+1, 2): ∂x_j/∂(x_s, v_s)
-    sens_v = np.einsum("mij,mjk->mik", d1, sens_x)
-    # all phases' node arrays in two stacks (each basis holds its rows): (m, 2, M+1) x, ẋ and
-    # (m, 2 rows, 2 columns, M+1) the sensitivity
-    sagittal = np.stack((x, v), axis=1)
-    sens = np.stack((sens_x.transpose(0, 2, 1), sens_v.transpose(0, 2, 1)), axis=1)
-    starts, ends = t_s.tolist(), np.asarray(t_end, dtype=float).tolist()
-    return [
-        BlendBasis(
-            segment=job.segment,
-            duration=job.duration,
-            gravity=job.gravity,
-            time_start=starts[i],
-            time_end=ends[i],
-            sagittal_nodes=sagittal[i],
-            sensitivity=sens[i],
-            lam_nodes=lam[i],
-        )
-        for i, job in enumerate(jobs)
-    ]
+    return xi, jac
 
 
 def fill_lateral(bases: Sequence[BlendBasis]) -> None:

@@ -8,8 +8,9 @@ from the last Newton matrix — with the dense solves written out (LU with parti
 instead of LAPACK's. One difference: Newton starts from a Runge–Kutta integration of the ODE
 over the nodes (:func:`_rk4_guess`, ~1e-10 m off the collocation solution) instead of the
 quadratic ξ = vτ + aτ²/2 (~1e-4 m off), and so converges in two steps instead of three (a
-quarter of the loop's cost on a blend); the converged solutions are the same, and the two agree
-to rounding (``tests/test_kernels.py``). The lateral solutions on a blend
+quarter of the loop's cost on a blend); numpy solves most rows by a fixed-point iteration
+instead (cheaper in stacked numpy, dearer here than two LUs). The solutions are the same
+collocation solution, and the two agree to rounding (``tests/test_kernels.py``). The lateral solutions on a blend
 (:func:`lateral_solutions`) use LAPACK's solve, as numpy does.
 """
 

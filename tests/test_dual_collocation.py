@@ -1,0 +1,124 @@
+"""The numpy collocation of dual support over a blend (footplan.dynamics.blend_pivot): the
+fixed-point iteration that solves it where it contracts fast finds Newton's solution, rows it
+gives up on are Newton's exactly, and no row depends on the batch it is solved in."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import footplan
+from footplan.dynamics import blend_pivot
+from footplan.dynamics.blend_pivot import BlendJob
+from footplan.errors import PendulumHeightError
+from footplan.scenario.generators import rough_blocks
+
+from .scenarios import dual_phase_caches
+
+
+@pytest.fixture(scope="module")
+def jobs() -> list[BlendJob]:
+    """Dual phases entering the blends near their feet, at random times and speeds."""
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, 2012)))
+    caches, _, v0 = dual_phase_caches(result)
+    blends = result.surface.blends
+    rng = np.random.default_rng(4)
+    out = []
+    for cache, v in zip(caches, v0.tolist(), strict=True):
+        middle = 0.5 * (cache.trailing[0] + cache.leading[0])
+        segment = min(blends, key=lambda s: abs(s.x_start - middle))
+        for _ in range(3):
+            out.append(
+                BlendJob(
+                    segment,
+                    cache.trailing,
+                    cache.leading,
+                    cache.duration,
+                    cache.gravity,
+                    rng.uniform(0.0, 0.6) * cache.duration,
+                    segment.x_start,
+                    v * rng.uniform(0.9, 1.1),
+                    cache.step,
+                )
+            )
+    return out
+
+
+def _intervals(jobs: list[BlendJob], length: float) -> np.ndarray:
+    return np.array([min(j.time_start + length, j.duration) for j in jobs])
+
+
+def _long(job: BlendJob) -> BlendJob:
+    """``job`` over a whole phase of 2.5 s (λ T² ≈ 60: the iteration contracts slowly), from
+    0.3 m/s on an almost flat blend (so that the pendulum height stays positive)."""
+    segment = job.segment._replace(curvature=1e-8 * job.segment.curvature)
+    return dataclasses.replace(job, segment=segment, duration=2.5, time_start=0.0, v_start=0.3)
+
+
+def _by_newton(monkeypatch, jobs, t_end):
+    """The reference: every row by Newton's method (the fixed-point iteration gives up)."""
+    with monkeypatch.context() as patch:
+        patch.setattr(
+            blend_pivot, "_picard", lambda s: (s.start.copy(), np.zeros(len(s.t_s), dtype=bool))
+        )
+        return blend_pivot._collocate(jobs, t_end)
+
+
+def test_the_fixed_point_is_newtons_solution(jobs, monkeypatch):
+    t_end = _intervals(jobs, 0.045)  # (a blend's interval: ~0.045 s)
+    _, converged = blend_pivot._picard(blend_pivot._system(jobs, t_end))
+    assert converged.all()
+    fast = blend_pivot._collocate(jobs, t_end)
+    reference = _by_newton(monkeypatch, jobs, t_end)
+    for a, b in zip(fast, reference, strict=True):
+        np.testing.assert_allclose(a.sagittal_nodes[0], b.sagittal_nodes[0], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(a.sagittal_nodes[1], b.sagittal_nodes[1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.lam_nodes, b.lam_nodes, rtol=1e-12)
+        # (the sensitivity: one solve of the ill-conditioned collocation matrix, ~1e-11)
+        np.testing.assert_allclose(a.sensitivity, b.sensitivity, rtol=1e-9, atol=1e-10)
+
+
+def test_rows_that_contract_slowly_are_newtons_exactly(jobs, monkeypatch):
+    """Over a long interval the iteration contracts too slowly and is given up: those rows
+    are Newton's, to the bit, next to rows it solves."""
+    slow = [_long(j) for j in jobs[4:8]]
+    t_end = np.concatenate((_intervals(jobs[:4], 0.045), np.full(4, 2.5)))
+    _, converged = blend_pivot._picard(blend_pivot._system(jobs[:4] + slow, t_end))
+    assert converged.tolist() == [True] * 4 + [False] * 4
+    mixed = blend_pivot._collocate(jobs[:4] + slow, t_end)
+    reference = _by_newton(monkeypatch, slow, t_end[4:])
+    for a, b in zip(mixed[4:], reference, strict=True):
+        np.testing.assert_array_equal(a.sagittal_nodes, b.sagittal_nodes)
+        np.testing.assert_array_equal(a.lam_nodes, b.lam_nodes)
+        np.testing.assert_array_equal(a.sensitivity, b.sensitivity)
+
+
+def test_no_row_depends_on_its_batch(jobs):
+    t_end = _intervals(jobs, 0.045)
+    jobs = [_long(j) if i % 5 == 0 else j for i, j in enumerate(jobs)]
+    t_end[::5] = 2.5  # (some rows by Newton's method)
+    batched = blend_pivot._collocate(jobs, t_end)
+    for i, job in enumerate(jobs):
+        (alone,) = blend_pivot._collocate([job], t_end[i : i + 1])
+        np.testing.assert_array_equal(alone.sagittal_nodes, batched[i].sagittal_nodes)
+        np.testing.assert_array_equal(alone.lam_nodes, batched[i].lam_nodes)
+        if i % 5:
+            np.testing.assert_array_equal(alone.sensitivity, batched[i].sensitivity)
+        else:  # (Newton's matrix is its last iterate's, and a row done early iterates on)
+            np.testing.assert_allclose(
+                alone.sensitivity, batched[i].sensitivity, rtol=1e-9, atol=1e-12
+            )
+
+
+def test_a_height_that_is_not_positive_is_still_reported(jobs):
+    """A pivot far below the blend's tangent line: the fixed-point iteration gives the row up
+    and Newton's method reports the height, as without it."""
+    job = jobs[0]
+    low = job.trailing[0], job.trailing[1], job.trailing[2] + 5.0
+    bad = BlendJob(
+        job.segment, low, job.leading, job.duration, job.gravity, 0.0, job.x_start, 1.0, 3
+    )
+    with pytest.raises(PendulumHeightError, match="transition 3 → 4"):
+        blend_pivot._collocate([jobs[1], bad], np.array([0.045, 0.045]))
