@@ -243,7 +243,7 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
     m, n1 = system.start.shape
     xi, converged = _picard(system)
     # ẋ = D ξ / span (as Newton's method: the fixed point's own D P r is as close, not closer)
-    v = np.einsum("ij,mj->mi", GRID.diff, xi) / system.span[:, None]
+    v = (xi[:, None, :] @ DIFF_T)[:, 0] / system.span[:, None]
     jac = np.empty((m, n1, n1))
     unit = np.zeros((m, n1, 2))  # the right-hand sides of ∂/∂x_s and ∂/∂v_s
     unit[:, 0, 0] = 1.0
@@ -267,7 +267,7 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
     x = system.x_r + xi
     # (m, 2, M+1): ∂x/∂x_s, ∂x/∂v_s at the nodes, and their rates
     sens_x = np.ascontiguousarray(np.linalg.solve(jac, unit).transpose(0, 2, 1))
-    sens_v = np.einsum("ij,mkj->mki", GRID.diff, sens_x) / system.span[:, None, None]
+    sens_v = (sens_x @ DIFF_T) / system.span[:, None, None]
     # all phases' node arrays in two stacks (each basis holds its rows): (m, 2, M+1) x, ẋ and
     # (m, 2 rows, 2 columns, M+1) the sensitivity
     sagittal = np.stack((x, v), axis=1)
@@ -289,21 +289,24 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
 
 
 def _picard_operators() -> FloatArray:
-    """(2(M+1), M+1): [P; D P], P = A⁻¹ for the collocation matrix A of ξ'' = r on u ∈ [0, 1]
-    (rows 1…M−1 D², row 0 ξ(0), row M ξ'(0)): ξ = P r and ξ' = D P r. Column 0 is zeroed
+    """[P; D P]ᵀ (M+1, 2(M+1)), P = A⁻¹ for the collocation matrix A of ξ'' = r on u ∈ [0, 1]
+    (rows 1…M−1 D², row 0 ξ(0), row M ξ'(0)): ξ = P r and ξ' = D P r. Row 0 is zeroed
     (r₀ = ξ(0) = 0: any finite r₀ gives the same ξ)."""
     a = np.array(GRID.diff2)
     a[0] = 0.0
     a[0, 0] = 1.0
     a[-1] = GRID.diff[0]
     p = np.linalg.inv(a)
-    operators = np.vstack((p, GRID.diff @ p))
-    operators[:, 0] = 0.0
+    operators = np.ascontiguousarray(np.vstack((p, GRID.diff @ p)).T)
+    operators[0] = 0.0
     operators.setflags(write=False)
     return operators
 
 
+# (M+1, 2(M+1)): rows times this give ξ = P r and ξ' = D P r of each row r (one stacked
+# matmul: each row its own product, as no row may depend on the batch it is solved in)
 PICARD = _picard_operators()
+DIFF_T = np.ascontiguousarray(GRID.diff.T)  # (rows times this: d/du at the nodes)
 
 
 def _picard(system: _System) -> tuple[FloatArray, NDArray[np.bool_]]:
@@ -339,7 +342,7 @@ def _picard(system: _System) -> tuple[FloatArray, NDArray[np.bool_]]:
             d = xi + d_r
             r = (g2 + c2 * v * v) * d / (base - half_c * d * d)
             r[:, -1] = top
-            both = np.einsum("ij,mj->mi", PICARD, r)
+            both = (r[:, None, :] @ PICARD)[:, 0]
             if k < PICARD_UNCHECKED - 1:
                 xi, v = both[:, :n1], both[:, n1:] / span
                 continue

@@ -10,8 +10,8 @@ over the nodes (:func:`_rk4_guess`, ~1e-10 m off the collocation solution) inste
 quadratic ξ = vτ + aτ²/2 (~1e-4 m off), and so converges in two steps instead of three (a
 quarter of the loop's cost on a blend); numpy solves most rows by a fixed-point iteration
 instead (cheaper in stacked numpy, dearer here than two LUs). The solutions are the same
-collocation solution, and the two agree to rounding (``tests/test_kernels.py``). The lateral solutions on a blend
-(:func:`lateral_solutions`) use LAPACK's solve, as numpy does.
+collocation solution, and the two agree to rounding (``tests/test_kernels.py``). The lateral
+solutions on a blend (:func:`lateral_solutions`) use LAPACK's solve, as numpy does.
 """
 
 from __future__ import annotations
