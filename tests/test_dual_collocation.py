@@ -4,8 +4,6 @@ gives up on are Newton's exactly, and no row depends on the batch it is solved i
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -54,7 +52,7 @@ def _long(job: BlendJob) -> BlendJob:
     """``job`` over a whole phase of 2.5 s (λ T² ≈ 60: the iteration contracts slowly), from
     0.3 m/s on an almost flat blend (so that the pendulum height stays positive)."""
     segment = job.segment._replace(curvature=1e-8 * job.segment.curvature)
-    return dataclasses.replace(job, segment=segment, duration=2.5, time_start=0.0, v_start=0.3)
+    return job._replace(segment=segment, duration=2.5, time_start=0.0, v_start=0.3)
 
 
 def _by_newton(monkeypatch, jobs, t_end):
@@ -72,12 +70,11 @@ def test_the_fixed_point_is_newtons_solution(jobs, monkeypatch):
     assert converged.all()
     fast = blend_pivot._collocate(jobs, t_end)
     reference = _by_newton(monkeypatch, jobs, t_end)
-    for a, b in zip(fast, reference, strict=True):
-        np.testing.assert_allclose(a.sagittal_nodes[0], b.sagittal_nodes[0], rtol=0, atol=1e-14)
-        np.testing.assert_allclose(a.sagittal_nodes[1], b.sagittal_nodes[1], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(a.lam_nodes, b.lam_nodes, rtol=1e-12)
-        # (the sensitivity: one solve of the ill-conditioned collocation matrix, ~1e-11)
-        np.testing.assert_allclose(a.sensitivity, b.sensitivity, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(fast.sagittal[:, 0], reference.sagittal[:, 0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(fast.sagittal[:, 1], reference.sagittal[:, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.lam, reference.lam, rtol=1e-12)
+    # (the sensitivity: one solve of the ill-conditioned collocation matrix, ~1e-11)
+    np.testing.assert_allclose(fast.sensitivity, reference.sensitivity, rtol=1e-9, atol=1e-10)
 
 
 def test_rows_that_contract_slowly_are_newtons_exactly(jobs, monkeypatch):
@@ -89,10 +86,8 @@ def test_rows_that_contract_slowly_are_newtons_exactly(jobs, monkeypatch):
     assert converged.tolist() == [True] * 4 + [False] * 4
     mixed = blend_pivot._collocate(jobs[:4] + slow, t_end)
     reference = _by_newton(monkeypatch, slow, t_end[4:])
-    for a, b in zip(mixed[4:], reference, strict=True):
-        np.testing.assert_array_equal(a.sagittal_nodes, b.sagittal_nodes)
-        np.testing.assert_array_equal(a.lam_nodes, b.lam_nodes)
-        np.testing.assert_array_equal(a.sensitivity, b.sensitivity)
+    for a, b in zip(mixed, reference, strict=True):
+        np.testing.assert_array_equal(a[4:], b)
 
 
 def test_no_row_depends_on_its_batch(jobs):
@@ -101,14 +96,14 @@ def test_no_row_depends_on_its_batch(jobs):
     t_end[::5] = 2.5  # (some rows by Newton's method)
     batched = blend_pivot._collocate(jobs, t_end)
     for i, job in enumerate(jobs):
-        (alone,) = blend_pivot._collocate([job], t_end[i : i + 1])
-        np.testing.assert_array_equal(alone.sagittal_nodes, batched[i].sagittal_nodes)
-        np.testing.assert_array_equal(alone.lam_nodes, batched[i].lam_nodes)
+        alone = blend_pivot._collocate([job], t_end[i : i + 1])
+        np.testing.assert_array_equal(alone.sagittal[0], batched.sagittal[i])
+        np.testing.assert_array_equal(alone.lam[0], batched.lam[i])
         if i % 5:
-            np.testing.assert_array_equal(alone.sensitivity, batched[i].sensitivity)
+            np.testing.assert_array_equal(alone.sensitivity[0], batched.sensitivity[i])
         else:  # (Newton's matrix is its last iterate's, and a row done early iterates on)
             np.testing.assert_allclose(
-                alone.sensitivity, batched[i].sensitivity, rtol=1e-9, atol=1e-12
+                alone.sensitivity[0], batched.sensitivity[i], rtol=1e-9, atol=1e-12
             )
 
 

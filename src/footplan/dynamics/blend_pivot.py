@@ -54,8 +54,7 @@ PICARD_UNCHECKED = 6  # the first updates, taken without looking
 PICARD_CONTRACTION = 0.25
 
 
-@dataclass(frozen=True)
-class BlendJob:
+class BlendJob(NamedTuple):
     """A dual phase entering (or starting on) a blend: its surface piece, the feet (x, ·, z),
     the phase length T, gravity, and the start time and state on the blend."""
 
@@ -138,12 +137,22 @@ def _pivot(job_s: FloatArray, feet: FloatArray) -> FloatArray:
     return np.asarray(feet[:, 0:1] + job_s * (feet[:, 1:2] - feet[:, 0:1]))
 
 
-def solve_blends(jobs: Sequence[BlendJob]) -> list[BlendBasis]:
+class BlendSolutions(NamedTuple):
+    """:func:`solve_blends`' answer: a basis per job, and their node arrays stacked (rows in
+    the jobs' order; each basis holds views of its rows)."""
+
+    bases: list[BlendBasis]
+    time_start: FloatArray  # (m,)
+    time_end: FloatArray  # (m,)
+    sagittal: FloatArray  # (m, 2, M+1): x, ẋ
+    sensitivity: FloatArray  # (m, 2, 2, M+1): rows x, ẋ; columns ∂/∂x_s, ∂/∂v_s
+    lam: FloatArray  # (m, M+1)
+
+
+def solve_blends(jobs: Sequence[BlendJob]) -> BlendSolutions:
     """The sagittal motion of each job over its blend (the module docstring), all together: an
     interval is lengthened (×1.5, up to the phase's end) while the CoM has not left the blend."""
-    if not jobs:
-        return []
-    m = len(jobs)
+    m, n1 = len(jobs), GRID.nodes.size
     x_end = np.array([j.segment.x_end for j in jobs])
     t_s = np.array([j.time_start for j in jobs])
     big_t = np.array([j.duration for j in jobs])
@@ -151,23 +160,41 @@ def solve_blends(jobs: Sequence[BlendJob]) -> list[BlendBasis]:
     v_s = np.array([j.v_start for j in jobs])
     guess = t_s + LOOKAHEAD * np.maximum(x_end - x_s, 0.0) / np.maximum(v_s, 1e-9)
     t_e = np.minimum(np.maximum(guess, t_s + 1e-6 * big_t), big_t)
-    out: list[BlendBasis | None] = [None] * m
+    sagittal, sensitivity, lam = np.empty((m, 2, n1)), np.empty((m, 2, 2, n1)), np.empty((m, n1))
     todo = np.arange(m)
     for _ in range(40):
-        sols = _collocate([jobs[i] for i in todo.tolist()], t_e[todo])
-        again = []
-        for i, sol in zip(todo.tolist(), sols, strict=True):
-            left = sol.sagittal_nodes[0, -1] >= x_end[i] or sol.time_end >= big_t[i]
-            if left:
-                out[i] = sol
-            else:
-                t_e[i] = min(t_s[i] + 1.5 * (t_e[i] - t_s[i]), big_t[i])
-                again.append(i)
-        if not again:
+        if not todo.size:
             break
-        todo = np.array(again)
-    assert all(o is not None for o in out)
-    return [o for o in out if o is not None]
+        sol = _collocate([jobs[i] for i in todo.tolist()], t_e[todo])
+        left = (sol.sagittal[:, 0, -1] >= x_end[todo]) | (t_e[todo] >= big_t[todo])
+        rows = todo[left]
+        sagittal[rows], sensitivity[rows], lam[rows] = (a[left] for a in sol)
+        todo = todo[~left]
+        t_e[todo] = np.minimum(t_s[todo] + 1.5 * (t_e[todo] - t_s[todo]), big_t[todo])
+    assert not todo.size
+    starts, ends = t_s.tolist(), t_e.tolist()
+    bases = [
+        BlendBasis(
+            segment=job.segment,
+            duration=job.duration,
+            gravity=job.gravity,
+            time_start=starts[i],
+            time_end=ends[i],
+            sagittal_nodes=sagittal[i],
+            sensitivity=sensitivity[i],
+            lam_nodes=lam[i],
+        )
+        for i, job in enumerate(jobs)
+    ]
+    return BlendSolutions(bases, t_s, t_e, sagittal, sensitivity, lam)
+
+
+class _Collocated(NamedTuple):
+    """:func:`_collocate`'s solutions, stacked as in :class:`BlendSolutions`."""
+
+    sagittal: FloatArray
+    sensitivity: FloatArray
+    lam: FloatArray
 
 
 class _System(NamedTuple):
@@ -233,7 +260,7 @@ def _system(jobs: Sequence[BlendJob], t_end: FloatArray) -> _System:
     return _System(t_s, span, g, c, x_r, v_start, d_r, h_r, times, xi, rate)
 
 
-def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
+def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> _Collocated:
     """The collocation solutions of ẍ = f(t, x, ẋ) on [t_s, t_end], batched — rows 1…M−1 the
     ODE at the interior nodes, row 0 x(t_s) = x_s, row M ẋ(t_s) = v_s — by the fixed-point
     iteration of :func:`_picard` where it converges fast, else by Newton's method
@@ -268,24 +295,7 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> list[BlendBasis]:
     # (m, 2, M+1): ∂x/∂x_s, ∂x/∂v_s at the nodes, and their rates
     sens_x = np.ascontiguousarray(np.linalg.solve(jac, unit).transpose(0, 2, 1))
     sens_v = (sens_x @ DIFF_T) / system.span[:, None, None]
-    # all phases' node arrays in two stacks (each basis holds its rows): (m, 2, M+1) x, ẋ and
-    # (m, 2 rows, 2 columns, M+1) the sensitivity
-    sagittal = np.stack((x, v), axis=1)
-    sens = np.stack((sens_x, sens_v), axis=1)
-    starts, ends = system.t_s.tolist(), np.asarray(t_end, dtype=float).tolist()
-    return [
-        BlendBasis(
-            segment=job.segment,
-            duration=job.duration,
-            gravity=job.gravity,
-            time_start=starts[i],
-            time_end=ends[i],
-            sagittal_nodes=sagittal[i],
-            sensitivity=sens[i],
-            lam_nodes=lam[i],
-        )
-        for i, job in enumerate(jobs)
-    ]
+    return _Collocated(np.stack((x, v), axis=1), np.stack((sens_x, sens_v), axis=1), lam)
 
 
 def _picard_operators() -> FloatArray:

@@ -410,23 +410,23 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
                 c.step,
             )
         )
-    bases = solve_blends(jobs)
+    solved = solve_blends(jobs)
+    bases = solved.bases
     if record:
         fill_lateral(bases)
     members = active.tolist()
     x_b = np.array([job.segment.x_end for job in jobs])
-    xv = np.array([b.sagittal_nodes for b in bases])  # (m, 2, M+1)
+    xv = solved.sagittal  # (m, 2, M+1)
     stays = xv[:, 0, -1] < x_b  # the phase ends on the blend (its time_end is T)
     t_to = duration[active].copy()
+    start, span = solved.time_start, solved.time_end - solved.time_start
     leave = np.flatnonzero(~stays)
     if leave.size:
         t_to[leave] = _blend_crossings([bases[i] for i in leave.tolist()], x_b[leave], xv[leave])
-    start = np.array([b.time_start for b in bases])
-    span = np.array([b.span for b in bases])
     weights = interpolation_matrix(_GRID, (t_to - start) / span)  # (m, M+1)
     v_at = np.einsum("mn,mn->m", weights, xv[:, 1])
-    lam_at = np.einsum("mn,mn->m", weights, np.array([b.lam_nodes for b in bases]))
-    sens = np.einsum("mrcn,mn->mrc", np.array([b.sensitivity for b in bases]), weights)
+    lam_at = np.einsum("mn,mn->m", weights, solved.lam)
+    sens = np.einsum("mrcn,mn->mrc", solved.sensitivity, weights)
     dstate = _mul(sens.reshape(-1, 4), jac[active])
     if record:
         lateral = np.einsum("mkn,mn->mk", np.array([b.stacked for b in bases]), weights)
@@ -461,7 +461,7 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
         values = np.concatenate(
             (
                 np.einsum("mtn,mrn->mrt", w_nodes, xv),
-                np.einsum("mtn,mn->mt", w_nodes, np.array([b.lam_nodes for b in bases]))[:, None],
+                np.einsum("mtn,mn->mt", w_nodes, solved.lam)[:, None],
             ),
             axis=1,
         )
@@ -480,9 +480,9 @@ def _interpolation_rows(times: FloatArray, start: FloatArray, span: FloatArray) 
 def _blend_crossings(bases: list[BlendBasis], x_b: FloatArray, xv: FloatArray) -> FloatArray:
     """The times where the blend solutions reach x_b (they do by their ends), all together:
     the chord of the bracketing node interval, then Newton on the interpolants."""
-    times = np.array([b.node_times for b in bases])
     start = np.array([b.time_start for b in bases])
     span = np.array([b.span for b in bases])
+    times = start[:, None] + _NODES * span[:, None]  # (each basis's node_times)
     x = xv[:, 0]
     j = np.argmax(x >= x_b[:, None], axis=1)
     rows = np.arange(len(bases))
