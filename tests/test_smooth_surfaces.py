@@ -171,9 +171,9 @@ def test_blend_crossings_stop_at_their_predicted_error(monkeypatch):
     calls = []
     real = dpm._blend_crossings
 
-    def record(bases, x_b, xv):
-        calls.append((bases, x_b.copy(), xv.copy()))
-        return real(bases, x_b, xv)
+    def record(interval, x_b, xv):
+        calls.append((interval, x_b.copy(), xv.copy()))
+        return real(interval, x_b, xv)
 
     monkeypatch.setattr(dpm, "_blend_crossings", record)
     footplan.plan(footplan.scenario_from_dict(rough_blocks(20, 2012)))
@@ -187,16 +187,17 @@ def test_blend_crossings_stop_at_their_predicted_error(monkeypatch):
         return counting(grid, u)
 
     monkeypatch.setattr(dpm, "interpolation_matrix", count)
-    for bases, x_b, xv in calls:
+    for interval, x_b, xv in calls:
         weights.clear()
-        times = dpm._blend_crossings(bases, x_b, xv)
+        times = dpm._blend_crossings(interval, x_b, xv)
         assert len(weights) <= 4  # Newton iterations (each interpolates once)
-        for basis, target, t in zip(bases, x_b.tolist(), times.tolist(), strict=True):
-            lo, hi = basis.time_start, basis.time_end
+        for i, (start, span, duration) in enumerate(zip(*interval, strict=True)):
+            lo, hi = start, start + span
             for _ in range(100):  # x(t) increases: bisection of the interpolant
                 mid = 0.5 * (lo + hi)
-                if float(basis.sagittal_at(np.array([mid]))[0][0]) < target:
+                w = counting(dpm._GRID, np.array([(mid - start) / span]))
+                if float(w[0] @ xv[i, 0]) < x_b[i]:
                     lo = mid
                 else:
                     hi = mid
-            assert abs(t - 0.5 * (lo + hi)) <= 1e-13 * basis.duration  # x rounding: ε|x|/ẋ
+            assert abs(times[i] - 0.5 * (lo + hi)) <= 1e-13 * duration  # x rounding: ε|x|/ẋ

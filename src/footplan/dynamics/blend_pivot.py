@@ -138,15 +138,31 @@ def _pivot(job_s: FloatArray, feet: FloatArray) -> FloatArray:
 
 
 class BlendSolutions(NamedTuple):
-    """:func:`solve_blends`' answer: a basis per job, and their node arrays stacked (rows in
-    the jobs' order; each basis holds views of its rows)."""
+    """:func:`solve_blends`' answer: the jobs' intervals and node arrays, stacked (rows in the
+    jobs' order)."""
 
-    bases: list[BlendBasis]
     time_start: FloatArray  # (m,)
     time_end: FloatArray  # (m,)
     sagittal: FloatArray  # (m, 2, M+1): x, ẋ
     sensitivity: FloatArray  # (m, 2, 2, M+1): rows x, ẋ; columns ∂/∂x_s, ∂/∂v_s
     lam: FloatArray  # (m, M+1)
+
+    def bases(self, jobs: Sequence[BlendJob]) -> list[BlendBasis]:
+        """A :class:`BlendBasis` per job (of these solutions), holding views of its rows."""
+        starts, ends = self.time_start.tolist(), self.time_end.tolist()
+        return [
+            BlendBasis(
+                segment=job.segment,
+                duration=job.duration,
+                gravity=job.gravity,
+                time_start=starts[i],
+                time_end=ends[i],
+                sagittal_nodes=self.sagittal[i],
+                sensitivity=self.sensitivity[i],
+                lam_nodes=self.lam[i],
+            )
+            for i, job in enumerate(jobs)
+        ]
 
 
 def solve_blends(jobs: Sequence[BlendJob]) -> BlendSolutions:
@@ -172,21 +188,7 @@ def solve_blends(jobs: Sequence[BlendJob]) -> BlendSolutions:
         todo = todo[~left]
         t_e[todo] = np.minimum(t_s[todo] + 1.5 * (t_e[todo] - t_s[todo]), big_t[todo])
     assert not todo.size
-    starts, ends = t_s.tolist(), t_e.tolist()
-    bases = [
-        BlendBasis(
-            segment=job.segment,
-            duration=job.duration,
-            gravity=job.gravity,
-            time_start=starts[i],
-            time_end=ends[i],
-            sagittal_nodes=sagittal[i],
-            sensitivity=sensitivity[i],
-            lam_nodes=lam[i],
-        )
-        for i, job in enumerate(jobs)
-    ]
-    return BlendSolutions(bases, t_s, t_e, sagittal, sensitivity, lam)
+    return BlendSolutions(t_s, t_e, sagittal, sensitivity, lam)
 
 
 class _Collocated(NamedTuple):

@@ -411,7 +411,7 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
             )
         )
     solved = solve_blends(jobs)
-    bases = solved.bases
+    bases = solved.bases(jobs) if record else []
     if record:
         fill_lateral(bases)
     members = active.tolist()
@@ -422,7 +422,8 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
     start, span = solved.time_start, solved.time_end - solved.time_start
     leave = np.flatnonzero(~stays)
     if leave.size:
-        t_to[leave] = _blend_crossings([bases[i] for i in leave.tolist()], x_b[leave], xv[leave])
+        interval = (start[leave], span[leave], duration[active[leave]])
+        t_to[leave] = _blend_crossings(interval, x_b[leave], xv[leave])
     weights = interpolation_matrix(_GRID, (t_to - start) / span)  # (m, M+1)
     v_at = np.einsum("mn,mn->m", weights, xv[:, 1])
     lam_at = np.einsum("mn,mn->m", weights, solved.lam)
@@ -477,23 +478,25 @@ def _interpolation_rows(times: FloatArray, start: FloatArray, span: FloatArray) 
     return interpolation_matrix(_GRID, u.ravel()).reshape(m, n, -1)
 
 
-def _blend_crossings(bases: list[BlendBasis], x_b: FloatArray, xv: FloatArray) -> FloatArray:
-    """The times where the blend solutions reach x_b (they do by their ends), all together:
-    the chord of the bracketing node interval, then Newton on the interpolants."""
-    start = np.array([b.time_start for b in bases])
-    span = np.array([b.span for b in bases])
-    times = start[:, None] + _NODES * span[:, None]  # (each basis's node_times)
+def _blend_crossings(
+    interval: tuple[FloatArray, FloatArray, FloatArray], x_b: FloatArray, xv: FloatArray
+) -> FloatArray:
+    """The times where the blend solutions (x, ẋ at the nodes: ``xv``) reach x_b (they do by
+    their ends), all together: the chord of the bracketing node interval, then Newton on the
+    interpolants. ``interval`` holds each solution's start time and span and its phase's
+    length T."""
+    start, span, duration = interval
+    times = start[:, None] + _NODES * span[:, None]  # (each solution's node times)
     x = xv[:, 0]
     j = np.argmax(x >= x_b[:, None], axis=1)
-    rows = np.arange(len(bases))
+    rows = np.arange(x_b.size)
     lo = times[rows, np.maximum(j - 1, 0)]
     hi = times[rows, j]
     xa, xb = x[rows, np.maximum(j - 1, 0)], x[rows, j]
     chord = np.where(xb != xa, (x_b - xa) / np.where(xb != xa, xb - xa, 1.0), 1.0)
     t = lo + chord * (hi - lo)
-    duration = np.array([b.duration for b in bases])
-    rows = np.arange(len(bases))  # those still iterating
-    last = np.full(len(bases), np.inf)
+    rows = np.arange(x_b.size)  # those still iterating
+    last = np.full(x_b.size, np.inf)
     for _ in range(CROSSING_ITERATIONS):
         w = interpolation_matrix(_GRID, (t[rows] - start[rows]) / span[rows])
         xt = np.einsum("mn,mn->m", w, x[rows])
