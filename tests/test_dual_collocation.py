@@ -117,3 +117,24 @@ def test_a_height_that_is_not_positive_is_still_reported(jobs):
     )
     with pytest.raises(PendulumHeightError, match="transition 3 → 4"):
         blend_pivot._collocate([jobs[1], bad], np.array([0.045, 0.045]))
+
+
+def test_a_map_without_its_jacobian_is_the_same_map():
+    """``jacobian=False`` (the recorded map of the plan's dual phases) skips the blend pieces'
+    sensitivities: the same end states, node states and pieces, bit for bit."""
+    from footplan.dynamics.dual_phase_map import phase_map_numpy
+
+    result = footplan.plan(footplan.scenario_from_dict(rough_blocks(12, 2012)))
+    caches, x0, v0 = dual_phase_caches(result)
+    full = phase_map_numpy(caches, x0, v0)
+    lean = phase_map_numpy(caches, x0, v0, jacobian=False)
+    np.testing.assert_array_equal(lean.x_end, full.x_end)
+    np.testing.assert_array_equal(lean.v_end, full.v_end)
+    np.testing.assert_array_equal(lean.node_states, full.node_states)
+    assert np.isfinite(full.jacobian).all() and np.isnan(lean.jacobian).any()
+    for a, b in zip(lean.pieces, full.pieces, strict=True):
+        assert [p[:5] for p in a] == [p[:5] for p in b]
+        for pa, pb in zip(a, b, strict=True):
+            if pb.blend is not None:
+                np.testing.assert_array_equal(pa.blend.sagittal_nodes, pb.blend.sagittal_nodes)
+                np.testing.assert_array_equal(pa.blend.stacked, pb.blend.stacked)

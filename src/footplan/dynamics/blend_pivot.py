@@ -165,9 +165,10 @@ class BlendSolutions(NamedTuple):
         ]
 
 
-def solve_blends(jobs: Sequence[BlendJob]) -> BlendSolutions:
+def solve_blends(jobs: Sequence[BlendJob], *, sensitivity: bool = True) -> BlendSolutions:
     """The sagittal motion of each job over its blend (the module docstring), all together: an
-    interval is lengthened (×1.5, up to the phase's end) while the CoM has not left the blend."""
+    interval is lengthened (×1.5, up to the phase's end) while the CoM has not left the blend.
+    With ``sensitivity=False`` the sensitivities are not solved (NaN)."""
     m, n1 = len(jobs), GRID.nodes.size
     x_end = np.array([j.segment.x_end for j in jobs])
     t_s = np.array([j.time_start for j in jobs])
@@ -176,19 +177,19 @@ def solve_blends(jobs: Sequence[BlendJob]) -> BlendSolutions:
     v_s = np.array([j.v_start for j in jobs])
     guess = t_s + LOOKAHEAD * np.maximum(x_end - x_s, 0.0) / np.maximum(v_s, 1e-9)
     t_e = np.minimum(np.maximum(guess, t_s + 1e-6 * big_t), big_t)
-    sagittal, sensitivity, lam = np.empty((m, 2, n1)), np.empty((m, 2, 2, n1)), np.empty((m, n1))
+    sagittal, sens, lam = np.empty((m, 2, n1)), np.empty((m, 2, 2, n1)), np.empty((m, n1))
     todo = np.arange(m)
     for _ in range(40):
         if not todo.size:
             break
-        sol = _collocate([jobs[i] for i in todo.tolist()], t_e[todo])
+        sol = _collocate([jobs[i] for i in todo.tolist()], t_e[todo], sensitivity=sensitivity)
         left = (sol.sagittal[:, 0, -1] >= x_end[todo]) | (t_e[todo] >= big_t[todo])
         rows = todo[left]
-        sagittal[rows], sensitivity[rows], lam[rows] = (a[left] for a in sol)
+        sagittal[rows], sens[rows], lam[rows] = (a[left] for a in sol)
         todo = todo[~left]
         t_e[todo] = np.minimum(t_s[todo] + 1.5 * (t_e[todo] - t_s[todo]), big_t[todo])
     assert not todo.size
-    return BlendSolutions(t_s, t_e, sagittal, sensitivity, lam)
+    return BlendSolutions(t_s, t_e, sagittal, sens, lam)
 
 
 class _Collocated(NamedTuple):
@@ -262,12 +263,14 @@ def _system(jobs: Sequence[BlendJob], t_end: FloatArray) -> _System:
     return _System(t_s, span, g, c, x_r, v_start, d_r, h_r, times, xi, rate)
 
 
-def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> _Collocated:
+def _collocate(
+    jobs: Sequence[BlendJob], t_end: FloatArray, *, sensitivity: bool = True
+) -> _Collocated:
     """The collocation solutions of ẍ = f(t, x, ẋ) on [t_s, t_end], batched — rows 1…M−1 the
     ODE at the interior nodes, row 0 x(t_s) = x_s, row M ẋ(t_s) = v_s — by the fixed-point
     iteration of :func:`_picard` where it converges fast, else by Newton's method
     (:func:`_newton`); the sensitivity from the Newton matrix of the solution (the last
-    iterate's, for Newton)."""
+    iterate's, for Newton), unless ``sensitivity=False`` (then NaN)."""
     system = _system(jobs, t_end)
     m, n1 = system.start.shape
     xi, converged = _picard(system)
@@ -282,6 +285,11 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> _Collocated:
         xi[newton], jac[newton] = _newton(part, [jobs[i] for i in newton.tolist()])
         v[newton] = np.einsum("mij,mj->mi", _scaled_diff(part.span)[0], xi[newton])
         unit[newton, -1, 1] = 1.0
+    h = system.h_r - 0.5 * system.c * xi * (xi + 2.0 * system.d_r)
+    lam = (system.g + system.c * v * v) / h
+    sagittal = np.stack((system.x_r + xi, v), axis=1)
+    if not sensitivity:
+        return _Collocated(sagittal, np.full((m, 2, 2, n1), np.nan), lam)
     if newton.size < m:  # the matrix with rows scaled as in _picard: ẋ(t_s) = v_s times span
         fixed = np.flatnonzero(converged)
         part = system if fixed.size == m else system.take(fixed)
@@ -291,13 +299,10 @@ def _collocate(jobs: Sequence[BlendJob], t_end: FloatArray) -> _Collocated:
             GRID.diff[None], GRID.diff2[None], span * span * f_x, span * f_v
         )
         unit[fixed, -1, 1] = part.span
-    h = system.h_r - 0.5 * system.c * xi * (xi + 2.0 * system.d_r)
-    lam = (system.g + system.c * v * v) / h
-    x = system.x_r + xi
     # (m, 2, M+1): ∂x/∂x_s, ∂x/∂v_s at the nodes, and their rates
     sens_x = np.ascontiguousarray(np.linalg.solve(jac, unit).transpose(0, 2, 1))
     sens_v = (sens_x @ DIFF_T) / system.span[:, None, None]
-    return _Collocated(np.stack((x, v), axis=1), np.stack((sens_x, sens_v), axis=1), lam)
+    return _Collocated(sagittal, np.stack((sens_x, sens_v), axis=1), lam)
 
 
 def _picard_operators() -> FloatArray:

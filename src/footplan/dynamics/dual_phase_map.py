@@ -122,10 +122,13 @@ def phase_map(
     *,
     record: bool = True,
     bank: BasisBank | None = None,
+    jacobian: bool = True,
 ) -> PhaseMap:
     """The phase map of transition ``caches[j]`` from (x0[j], v0[j]), for every j; with
     ``record=False`` the pieces are not kept (Newton iterations need only the end states).
     ``bank`` (of these caches) saves rebuilding it, when the caller maps them repeatedly.
+    With ``jacobian=False`` the numpy code may leave the Jacobians NaN (it skips the blend
+    pieces' sensitivities; the compiled loop computes them anyway).
 
     Runs the compiled loop of :mod:`footplan.kernels.phase_map` when numba is installed (the
     ``fast`` extra) and not disabled with ``FOOTPLAN_NUMBA=0``, else the batched numpy code
@@ -138,24 +141,31 @@ def phase_map(
         or not caches
         or any(c.surface is not caches[0].surface for c in caches)  # (a bank: one surface)
     ):
-        return phase_map_numpy(caches, x0, v0, record=record)
+        return phase_map_numpy(caches, x0, v0, record=record, jacobian=jacobian)
     if bank is None or bank.caches != list(caches):
         bank = BasisBank(caches)
     try:
         result = _phase_map_compiled(kernel, bank, (x0, v0), record=record)
     except PendulumHeightError:  # report the transition the reference order meets first
-        return phase_map_numpy(caches, x0, v0, record=record)
+        return phase_map_numpy(caches, x0, v0, record=record, jacobian=jacobian)
     if not (
         np.isfinite(result.x_end).all()
         and np.isfinite(result.v_end).all()
         and np.isfinite(result.jacobian).all()
     ):
-        return phase_map_numpy(caches, x0, v0, record=record)  # raises what went wrong
+        return phase_map_numpy(
+            caches, x0, v0, record=record, jacobian=jacobian
+        )  # raises what went wrong
     return result
 
 
 def phase_map_numpy(
-    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True
+    caches: Sequence[BasisCache],
+    x0: FloatArray,
+    v0: FloatArray,
+    *,
+    record: bool = True,
+    jacobian: bool = True,
 ) -> PhaseMap:
     """:func:`phase_map` in batched numpy: all transitions advance together, one surface piece
     per round (the module docstring). On a line the motion is the piece's linear bases; on a
@@ -170,6 +180,7 @@ def phase_map_numpy(
     st = _MapState(
         caches=caches,
         record=record,
+        jacobian=jacobian,
         duration=duration,
         node_times=_NODES[None, :] * duration[:, None],
         seg=[
@@ -212,6 +223,7 @@ class _MapState:
 
     caches: Sequence[BasisCache]
     record: bool
+    jacobian: bool  # (False: the blend pieces' sensitivities are not solved, J is NaN)
     duration: FloatArray
     node_times: FloatArray
     seg: list[int]
@@ -410,7 +422,7 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
                 c.step,
             )
         )
-    solved = solve_blends(jobs)
+    solved = solve_blends(jobs, sensitivity=st.jacobian)
     bases = solved.bases(jobs) if record else []
     if record:
         fill_lateral(bases)
@@ -600,7 +612,7 @@ def dual_motions(
 ) -> list[DualPhaseMotion]:
     """The dual phases from (x0[j], v0[j]), crossing breakpoints as the CoM reaches them; their
     node states (x, ẋ, ẍ = λ (x − x_q(s)), λ) come from the phase map, for all at once."""
-    result = phase_map(caches, x0, v0, bank=bank)
+    result = phase_map(caches, x0, v0, bank=bank, jacobian=False)
     x, vx, lam = result.node_states[:, 0], result.node_states[:, 1], result.node_states[:, 2]
     feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(-1, 2)
     s = NODE_LOAD_RATIO
