@@ -345,11 +345,11 @@ def _picard(system: _System) -> tuple[FloatArray, NDArray[np.bool_]]:
     span2 = span * span
     c, d_r = system.c, system.d_r
     half_c = 0.5 * c
-    g2, c2 = span2 * system.g, span2 * c
+    g2 = span2 * system.g
     # H = H_r − (c/2) ξ (ξ + 2 d_r) = (H_r + (c/2) d_r²) − (c/2) d², d = ξ + d_r
     base = system.h_r + half_c * d_r * d_r
     top = system.span * system.v_start
-    xi, v = system.start, system.start_rate
+    xi, w = system.start, span * system.start_rate  # (w = dξ/du = span ξ̇)
     tolerance = STEP_TOLERANCE * (1.0 + np.abs(xi).max(axis=1))
     last = np.full(m, np.inf)
     done = np.zeros(m, dtype=bool)
@@ -357,19 +357,19 @@ def _picard(system: _System) -> tuple[FloatArray, NDArray[np.bool_]]:
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for k in range(PICARD_ITERATIONS):
             d = xi + d_r
-            r = (g2 + c2 * v * v) * d / (base - half_c * d * d)
+            r = (g2 + c * w * w) * d / (base - half_c * d * d)
             r[:, -1] = top
             both = (r[:, None, :] @ PICARD)[:, 0]
             if k < PICARD_UNCHECKED - 1:
-                xi, v = both[:, :n1], both[:, n1:] / span
+                xi, w = both[:, :n1], both[:, n1:]
                 continue
             size = np.abs(both[:, :n1] - xi).max(axis=1)
             if not (done | failed).any():
-                xi, v = both[:, :n1], both[:, n1:] / span
+                xi, w = both[:, :n1], both[:, n1:]
             else:  # (rows already done keep their iterate)
                 live = ~(done | failed)[:, None]
                 xi = np.where(live, both[:, :n1], xi)
-                v = np.where(live, both[:, n1:] / span, v)
+                w = np.where(live, both[:, n1:], w)
             if k == PICARD_UNCHECKED - 1:
                 last = size
                 continue
@@ -460,9 +460,11 @@ def fill_lateral(bases: Sequence[BlendBasis]) -> None:
     todo = [b for b in bases if "stacked" not in b.lateral]
     if not todo:
         return
+    start = np.array([b.time_start for b in todo])
     span = np.array([b.span for b in todo])
+    duration = np.array([b.duration for b in todo])
     lam = np.array([b.lam_nodes for b in todo])
-    s = load_ratio(np.array([b.node_times / b.duration for b in todo]))
+    s = load_ratio((start[:, None] + GRID.nodes * span[:, None]) / duration[:, None])
     forcings = np.stack((-lam * (1.0 - s), -lam * s), axis=1)
     values = solve_linear_ivp_batch(GRID, span, lam, forcings)
     stacked = np.concatenate((values, values @ GRID.diff.T / span[:, None, None]), axis=1)

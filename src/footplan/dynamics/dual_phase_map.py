@@ -511,8 +511,7 @@ def _blend_crossings(
     last = np.full(x_b.size, np.inf)
     for _ in range(CROSSING_ITERATIONS):
         w = interpolation_matrix(_GRID, (t[rows] - start[rows]) / span[rows])
-        xt = np.einsum("mn,mn->m", w, x[rows])
-        vt = np.einsum("mn,mn->m", w, xv[rows, 1])
+        xt, vt = np.einsum("mn,mkn->km", w, xv[rows])
         dt = np.where(vt > 0.0, (x_b[rows] - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
         t[rows] = np.clip(t[rows] + dt, lo[rows], hi[rows])
         settled = blend_crossing_settled(np.abs(dt), last[rows], duration[rows])
