@@ -138,3 +138,42 @@ def test_a_map_without_its_jacobian_is_the_same_map():
             if pb.blend is not None:
                 np.testing.assert_array_equal(pa.blend.sagittal_nodes, pb.blend.sagittal_nodes)
                 np.testing.assert_array_equal(pa.blend.stacked, pb.blend.stacked)
+
+
+def test_the_compiled_fixed_point_is_the_compiled_newton_solution(jobs):
+    """The compiled collocation's fixed-point iteration (from its Runge–Kutta guess) and its
+    Newton's method (the iteration given no updates) find the same solution; a long interval,
+    where the iteration contracts too slowly, is Newton's to the bit."""
+    pytest.importorskip("numba")
+    from footplan.dynamics.dual_phase_map import BLEND_SETTINGS
+    from footplan.kernels import blend_collocation as bc
+
+    grid = blend_pivot.GRID
+    m = grid.nodes.size
+    newton_only = BLEND_SETTINGS.copy()
+    newton_only[7] = 0  # (no fixed-point updates)
+
+    def solve(job, t_end, settings):
+        seg = job.segment
+        geometry = np.array([seg.x_start, seg.x_end, seg.slope, seg.intercept, seg.curvature])
+        feet = np.array([job.trailing[0], job.leading[0], job.trailing[2], job.leading[2]])
+        xv, sens, lam = np.empty((2, m)), np.empty((4, m)), np.empty(m)
+        code = bc.collocate(
+            geometry, feet, job.gravity, job.duration, job.time_start, t_end, job.x_start,
+            job.v_start, grid.nodes, grid.diff, grid.diff2, blend_pivot.PICARD, settings,
+            xv, sens, lam, np.empty((m, m)), np.empty(m, dtype=np.int64),
+        )  # fmt: skip
+        assert code == bc.OK
+        return xv, sens, lam
+
+    for job, t_end in zip(jobs, _intervals(jobs, 0.045), strict=True):
+        (xv, sens, lam), (xv_n, sens_n, lam_n) = (
+            solve(job, t_end, s) for s in (BLEND_SETTINGS, newton_only)
+        )
+        np.testing.assert_allclose(xv[0], xv_n[0], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(xv[1], xv_n[1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(lam, lam_n, rtol=1e-12)
+        np.testing.assert_allclose(sens, sens_n, rtol=1e-9, atol=1e-10)
+    slow = _long(jobs[0])
+    for a, b in zip(solve(slow, 2.5, BLEND_SETTINGS), solve(slow, 2.5, newton_only), strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -129,11 +129,13 @@ def test_the_runge_kutta_guess_is_near_the_collocation_solution():
         args = (geometry, feet, 9.81, big_t, t_s, t_e, x_s, v_s)
         xv, sens, lam = np.empty((2, m)), np.empty((4, m)), np.empty(m)
         code = bc.collocate(
-            *args, grid.nodes, grid.diff, grid.diff2, phase_map.BLEND_SETTINGS,
+            *args, grid.nodes, grid.diff, grid.diff2, phase_map.PICARD, phase_map.BLEND_SETTINGS,
             xv, sens, lam, np.empty((m, m)), np.empty(m, dtype=np.int64),
         )  # fmt: skip
-        guess = np.empty(m)
-        ok = bc._rk4_guess(geometry, feet, 9.81, big_t, t_s, t_e - t_s, x_s, v_s, grid.nodes, guess)
+        guess, rate = np.empty(m), np.empty(m)
+        ok = bc._rk4_guess(
+            geometry, feet, 9.81, big_t, t_s, t_e - t_s, x_s, v_s, grid.nodes, guess, rate
+        )
         assert code == bc.OK and ok
         np.testing.assert_allclose(guess, xv[0] - x_s, rtol=0, atol=1e-7)
         checked += 1

@@ -33,6 +33,9 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_pivot import (
     LOOKAHEAD,
     NEWTON_ITERATIONS,
+    PICARD,
+    PICARD_CONTRACTION,
+    PICARD_ITERATIONS,
     PREDICTED_ERROR,
     SETTLED_STEP,
     STALL_BELOW,
@@ -73,7 +76,8 @@ CROSSING_PREDICTED = (
     1e-15  # a blend crossing's Newton stops once its predicted error is below this × T
 )
 # the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead,
-# settled step, predicted error (of the collocation), predicted error of a crossing
+# settled step, predicted error (of the collocation), predicted error of a crossing, the
+# fixed-point iteration's updates and contraction
 BLEND_SETTINGS = np.array(
     [
         NEWTON_ITERATIONS,
@@ -83,6 +87,8 @@ BLEND_SETTINGS = np.array(
         SETTLED_STEP,
         PREDICTED_ERROR,
         CROSSING_PREDICTED,
+        PICARD_ITERATIONS,
+        PICARD_CONTRACTION,
     ],
     dtype=float,
 )
@@ -695,6 +701,7 @@ def _phase_map_compiled(
             bank.gravity,
             grid.diff,
             grid.diff2,
+            PICARD,
             BLEND_SETTINGS,
             blend_xv,
             blend_sens,

@@ -1,17 +1,19 @@
 """Dual support over a blend, compiled (numba; see :mod:`footplan.kernels`).
 
 The same computation as :func:`footplan.dynamics.blend_pivot.solve_blends` for one phase —
-Chebyshev collocation of ẍ = (g + cẋ²)(x − x_q)/H in the local coordinate ξ = x − x_r, Newton's
-method on the collocation system (stopping on the same rules), the interval lengthened ×1.5
-until the CoM leaves the blend or the phase ends, and the sensitivity ∂(x, ẋ)/∂(x, ẋ)(entry)
-from the last Newton matrix — with the dense solves written out (LU with partial pivoting)
-instead of LAPACK's. One difference: Newton starts from a Runge–Kutta integration of the ODE
-over the nodes (:func:`_rk4_guess`, ~1e-10 m off the collocation solution) instead of the
-quadratic ξ = vτ + aτ²/2 (~1e-4 m off), and so converges in two steps instead of three (a
-quarter of the loop's cost on a blend); numpy solves most rows by a fixed-point iteration
-instead (cheaper in stacked numpy, dearer here than two LUs). The solutions are the same
-collocation solution, and the two agree to rounding (``tests/test_kernels.py``). The lateral
-solutions on a blend (:func:`lateral_solutions`) use LAPACK's solve, as numpy does.
+Chebyshev collocation of ẍ = (g + cẋ²)(x − x_q)/H in the local coordinate ξ = x − x_r, the
+fixed-point iteration ξ ← P r(ξ, ξ̇) (:func:`_fixed_point`) or Newton's method on the
+collocation system (stopping on the same rules), the interval lengthened ×1.5 until the CoM
+leaves the blend or the phase ends, and the sensitivity ∂(x, ẋ)/∂(x, ẋ)(entry) from the
+Newton matrix — with the dense solves written out (LU with partial pivoting) instead of
+LAPACK's. The iteration starts from a Runge–Kutta integration of the ODE over the nodes
+(:func:`_rk4_guess`, ~1e-10 m off the collocation solution) instead of the quadratic
+ξ = vτ + aτ²/2 (~1e-3 m off), and so converges in ~3 updates instead of ~7; one LU of the
+Newton matrix at its solution then gives one Newton step (a correction at rounding: ẋ = D ξ
+at the nodes stays as close to numpy's as with Newton's method) and the sensitivity. Where it
+does not converge, Newton's method from the same guess (two steps). The solutions are the
+same collocation solution, and the two agree to rounding (``tests/test_kernels.py``). The
+lateral solutions on a blend (:func:`lateral_solutions`) use LAPACK's solve, as numpy does.
 """
 
 from __future__ import annotations
@@ -115,13 +117,16 @@ def _rk4_guess(
     v_start: float,
     nodes: FloatArray,
     out: FloatArray,
+    out_rate: FloatArray,
 ) -> bool:
-    """Newton's first iterate for :func:`collocate`: ξ at the nodes by one classical
-    Runge–Kutta step per node interval (error ~1e-10 m on a blend's span, so that Newton
-    converges in two steps instead of three from the quadratic ξ = v τ + a τ²/2); False (and
-    the quadratic is used) if the height is not positive on the way."""
+    """The first iterate for :func:`collocate`: ξ (into ``out``) and ξ̇ (``out_rate``) at the
+    nodes by one classical Runge–Kutta step per node interval (error ~1e-10 m on a blend's
+    span: the fixed-point iteration converges in ~3 updates, Newton in two steps instead of
+    three from the quadratic ξ = v τ + a τ²/2); False (and the quadratic is used) if the
+    height is not positive on the way."""
     xi, v = 0.0, v_start
     out[0] = 0.0
+    out_rate[0] = v_start
     g, big_t, x_s = gravity, duration, x_start
     for k in range(nodes.size - 1):
         t = t_start + span * nodes[k]
@@ -138,6 +143,112 @@ def _rk4_guess(
         if not (math.isfinite(xi) and math.isfinite(v)):
             return False
         out[k + 1] = xi
+        out_rate[k + 1] = v
+    return True
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _fixed_point(
+    ops: FloatArray,
+    d_r: FloatArray,
+    h_r: FloatArray,
+    c: float,
+    gravity: float,
+    span: float,
+    v_start: float,
+    settings: FloatArray,
+    xi: FloatArray,
+    w: FloatArray,
+) -> bool:
+    """The fixed-point iteration of :func:`footplan.dynamics.blend_pivot._picard` for one
+    phase, in place from (ξ, w = dξ/du) at the nodes: ξ ← P r, w ← D P r (``ops`` = [P; D P]ᵀ
+    with row 0 zeroed), r = span² (g + c w²/span²)(ξ + d_r)/H at the interior nodes and
+    span·v_s in row M; its rules (settings[1] the tolerance relative to 1 + |ξ|, settings[7]
+    the updates allowed, settings[8] the contraction below which an update must stay), checked
+    from the first update. False if it does not converge or a height is not positive."""
+    n1 = xi.size
+    tolerance = settings[1] * (1.0 + np.max(np.abs(xi)))
+    iterations, contraction = int(settings[7]), settings[8]
+    g2 = span * span * gravity
+    half_c = 0.5 * c
+    r = np.empty(n1)
+    both = np.empty(2 * n1)
+    last = np.inf
+    for _ in range(iterations):
+        for i in range(1, n1 - 1):
+            d = xi[i] + d_r[i]
+            h = h_r[i] + half_c * (d_r[i] * d_r[i] - d * d)
+            if not h > 0.0:
+                return False
+            r[i] = (g2 + c * w[i] * w[i]) * d / h
+        r[n1 - 1] = span * v_start
+        both[:] = 0.0
+        for i in range(1, n1):  # (r times ops, row by row: contiguous)
+            ri = r[i]
+            for j in range(2 * n1):
+                both[j] += ri * ops[i, j]
+        size = 0.0
+        for j in range(n1):
+            size = max(size, abs(both[j] - xi[j]))
+            xi[j] = both[j]
+            w[j] = both[n1 + j]
+        if not math.isfinite(size):
+            return False
+        q = size / last
+        if size <= tolerance or (last < np.inf and q * size <= (1.0 - q) * tolerance):
+            return True
+        if last < np.inf and not q < contraction:
+            return False
+        last = size
+    return False
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _newton_system(
+    xi: FloatArray,
+    d_r: FloatArray,
+    h_r: FloatArray,
+    c: float,
+    gravity: float,
+    v_start: float,
+    diff: FloatArray,
+    diff2: FloatArray,
+    inv1: float,
+    v: FloatArray,
+    res: FloatArray,
+    work: FloatArray,
+) -> bool:
+    """The collocation system's residual ``res`` and Newton matrix ``work`` at ξ (rates into
+    ``v``); False where the pendulum height is not positive."""
+    n1 = xi.size
+    inv2 = inv1 * inv1
+    for i in range(n1):
+        acc = 0.0
+        for j in range(n1):
+            acc += diff[i, j] * xi[j]
+        v[i] = acc * inv1
+    for i in range(n1):
+        d = xi[i] + d_r[i]
+        h = h_r[i] - 0.5 * c * xi[i] * (xi[i] + 2.0 * d_r[i])
+        if not h > 0.0:
+            return False
+        pull = gravity + c * v[i] * v[i]
+        acc = 0.0
+        for j in range(n1):
+            acc += diff2[i, j] * xi[j]
+        res[i] = acc * inv2 - pull * d / h
+        f_x = pull / h * (1.0 + c * d * d / h)
+        f_v = 2.0 * c * v[i] * d / h
+        for j in range(n1):
+            work[i, j] = diff2[i, j] * inv2 - f_v * diff[i, j] * inv1
+        if 0 < i < n1 - 1:
+            work[i, i] -= f_x
+    res[0] = xi[0]
+    res[n1 - 1] = v[0] - v_start
+    for j in range(n1):
+        work[0, j] = 0.0
+        work[n1 - 1, j] = diff[0, j] * inv1
+    work[0, 0] = 1.0
     return True
 
 
@@ -154,6 +265,7 @@ def collocate(
     nodes: FloatArray,
     diff: FloatArray,
     diff2: FloatArray,
+    picard: FloatArray,
     settings: FloatArray,
     out_xv: FloatArray,
     out_sens: FloatArray,
@@ -164,9 +276,13 @@ def collocate(
     """The motion over [t_start, t_end] from (x_start, v_start) on the blend ``geometry`` =
     (x_start, x_end, slope, intercept, curvature) of the surface piece; ``feet`` =
     (x_k, x_{k+1}, z_k, z_{k+1}); the grid's ``nodes`` on [0, 1] and ``diff``, ``diff2`` its
-    d/du and d²/du²; ``settings`` = (Newton iterations, step tolerance, stall threshold,
-    lookahead (unused here), settled step, predicted error: the rules of
-    :func:`footplan.dynamics.blend_pivot.solve_blends`).
+    d/du and d²/du²; ``picard`` = [P; D P]ᵀ of :func:`_fixed_point`; ``settings`` = (Newton
+    iterations, step tolerance, stall threshold, lookahead (unused here), settled step,
+    predicted error, (unused), fixed-point updates, contraction: the rules of
+    :func:`footplan.dynamics.blend_pivot.solve_blends`). From the Runge–Kutta guess the
+    fixed-point iteration (~3 updates), then one LU of the Newton matrix at its solution: one
+    Newton step (a correction at rounding) and the sensitivity; Newton's method where the
+    iteration does not converge.
     Writes x, ẋ (2, M+1), the sensitivity (4, M+1) rows ∂x/∂x_s, ∂x/∂v_s, ∂ẋ/∂x_s, ∂ẋ/∂v_s,
     and λ at the nodes; returns :data:`OK` or :data:`NOT_POSITIVE`."""
     n1 = nodes.size
@@ -180,8 +296,6 @@ def collocate(
     xi = np.empty(n1)
     v = np.empty(n1)
     res = np.empty(n1)
-    f_x = np.empty(n1)
-    f_v = np.empty(n1)
     for k in range(n1):
         t = t_start + span * nodes[k]
         r = min(max(t / duration, 0.0), 1.0)
@@ -193,44 +307,32 @@ def collocate(
         h_r[k] -= (slope + c * (x_start - x0)) * d_r[k]
         tau[k] = t - t_start
     guessed = _rk4_guess(
-        geometry, feet, gravity, duration, t_start, span, x_start, v_start, nodes, xi
+        geometry, feet, gravity, duration, t_start, span, x_start, v_start, nodes, xi, v
     )
-    if not guessed:
+    inv1 = 1.0 / span
+    fixed = False
+    if guessed:  # the fixed-point iteration from the Runge–Kutta guess (kept for Newton)
+        fixed_xi = xi.copy()
+        w = v * span
+        fixed = _fixed_point(picard, d_r, h_r, c, gravity, span, v_start, settings, fixed_xi, w)
+        if fixed:
+            xi[:] = fixed_xi
+            if not _newton_system(
+                xi, d_r, h_r, c, gravity, v_start, diff, diff2, inv1, v, res, work
+            ):
+                return NOT_POSITIVE
+            lu_factor(work, piv)  # (the Newton matrix at the solution: the sensitivity's)
+            lu_solve(work, piv, res)  # and one Newton step with it (a correction at rounding)
+            for i in range(n1):
+                xi[i] -= res[i]
+    else:
         a_start = (gravity + c * v_start * v_start) * d_r[0] / h_r[0]
         for k in range(n1):
             xi[k] = v_start * tau[k] + 0.5 * a_start * tau[k] * tau[k]
-    inv1 = 1.0 / span
-    inv2 = inv1 * inv1
     last_step = np.inf
-    for _ in range(iterations):
-        for i in range(n1):
-            acc = 0.0
-            for j in range(n1):
-                acc += diff[i, j] * xi[j]
-            v[i] = acc * inv1
-        for i in range(n1):
-            d = xi[i] + d_r[i]
-            h = h_r[i] - 0.5 * c * xi[i] * (xi[i] + 2.0 * d_r[i])
-            if not h > 0.0:
-                return NOT_POSITIVE
-            pull = gravity + c * v[i] * v[i]
-            acc = 0.0
-            for j in range(n1):
-                acc += diff2[i, j] * xi[j]
-            res[i] = acc * inv2 - pull * d / h
-            f_x[i] = pull / h * (1.0 + c * d * d / h)
-            f_v[i] = 2.0 * c * v[i] * d / h
-        res[0] = xi[0]
-        res[n1 - 1] = v[0] - v_start
-        for i in range(n1):
-            for j in range(n1):
-                work[i, j] = diff2[i, j] * inv2 - f_v[i] * diff[i, j] * inv1
-        for i in range(1, n1 - 1):
-            work[i, i] -= f_x[i]
-        for j in range(n1):
-            work[0, j] = 0.0
-            work[n1 - 1, j] = diff[0, j] * inv1
-        work[0, 0] = 1.0
+    for _ in range(0 if fixed else iterations):
+        if not _newton_system(xi, d_r, h_r, c, gravity, v_start, diff, diff2, inv1, v, res, work):
+            return NOT_POSITIVE
         lu_factor(work, piv)
         lu_solve(work, piv, res)
         size = 0.0

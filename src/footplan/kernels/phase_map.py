@@ -88,6 +88,7 @@ def phase_map(
     gravity: FloatArray,
     diff: FloatArray,
     diff2: FloatArray,
+    picard: FloatArray,
     blend_settings: FloatArray,
     blend_xv: FloatArray,
     blend_sens: FloatArray,
@@ -101,8 +102,9 @@ def phase_map(
     bank; rows (n, S) its row of each (transition, segment), −1 when missing. ``geometry``
     (S, 5) holds every surface piece's (x_start, x_end, slope, intercept, curvature), blends
     having c ≠ 0; ``feet_z`` (n, 2), ``gravity`` (n,); ``diff``, ``diff2`` the grid's d/du and
-    d²/du²; ``blend_settings`` = (Newton iterations, step tolerance, stall threshold,
-    lookahead, settled step, predicted errors of a collocation and of a crossing). Outputs
+    d²/du², ``picard`` the fixed-point operator of a blend's collocation; ``blend_settings`` =
+    (Newton iterations, step tolerance, stall threshold, lookahead, settled step, predicted
+    errors of a collocation and of a crossing, fixed-point updates and contraction). Outputs
     are written in place: x_end, v_end (n,), jac_end (n, 4), status (n,) and, if ``record``,
     the pieces (count, (t_from, t_to), segment, coefficients — the entry state on a blend —,
     boundary at t_from, and a blend's solution with its lateral solutions ``blend_lateral``
@@ -166,6 +168,7 @@ def phase_map(
                         nodes,
                         diff,
                         diff2,
+                        picard,
                         blend_settings,
                         xv,
                         sens,
