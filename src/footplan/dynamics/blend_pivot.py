@@ -50,7 +50,7 @@ LOOKAHEAD = 1.3  # the first interval covers 1.3 × the time to the blend's end 
 # PICARD_UNCHECKED updates, each update shrinks at least by PICARD_CONTRACTION and it
 # converges within PICARD_ITERATIONS
 PICARD_ITERATIONS = 16
-PICARD_UNCHECKED = 6  # the first updates, taken without looking
+PICARD_UNCHECKED = 5  # the first updates, taken without looking
 PICARD_CONTRACTION = 0.25
 
 
@@ -334,7 +334,7 @@ def _picard(system: _System) -> tuple[FloatArray, NDArray[np.bool_]]:
     Its fixed point solves the same equations as Newton's method (``docs/method.md`` §10).
     P integrates twice from t_s (an initial-value problem's Picard iteration), so the k-th
     update shrinks by about λ span²/(2k(2k − 1)), λ ≈ ∂f/∂x: over a blend at walking speed
-    (λ span² ≈ 0.02) PICARD_UNCHECKED updates take the start's ~1e-3 m to ~1e-14 m. From
+    (λ span² ≈ 0.02) PICARD_UNCHECKED updates take the start's ~1e-3 m to ~1e-12 m. From
     then on a row is done once its update, or the error it predicts (q/(1 − q) × update, q
     the contraction seen), is below STEP_TOLERANCE of the motion; it is given up (for
     Newton's method) if an update is above PICARD_CONTRACTION × the one before, it has not
