@@ -304,12 +304,8 @@ def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> Non
     lines = np.flatnonzero(~on_blend)
     if lines.size:
         w = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), u[lines])
-        at = np.array(
-            [
-                caches[j].get(seg[j]).stacked @ w_j
-                for j, w_j in zip(idx[lines].tolist(), w, strict=True)
-            ]
-        )  # (the bases at the crossings: values, rates)
+        stacked = np.array([caches[j].get(seg[j]).stacked for j in idx[lines].tolist()])
+        at = (stacked @ w[:, :, None])[:, :, 0]  # (the bases at the crossings: values, rates)
         for i, row in zip(lines.tolist(), at, strict=True):
             new[i] = (_quad(row[:4]), _quad(row[4:]))
         j_lines = idx[lines]
