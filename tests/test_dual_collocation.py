@@ -177,3 +177,19 @@ def test_the_compiled_fixed_point_is_the_compiled_newton_solution(jobs):
     slow = _long(jobs[0])
     for a, b in zip(solve(slow, 2.5, BLEND_SETTINGS), solve(slow, 2.5, newton_only), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_intervals_are_lengthened_until_the_blend_is_left(jobs, monkeypatch):
+    """With a first interval too short (a third of the way), each job's interval grows ×1.5
+    until the CoM leaves the blend or the phase ends: its rows are the collocation on that
+    interval, the same as solved alone."""
+    monkeypatch.setattr(blend_pivot, "LOOKAHEAD", 0.3)
+    solved = blend_pivot.solve_blends(jobs)
+    for i, job in enumerate(jobs):
+        t_end = solved.time_end[i]
+        left = solved.sagittal[i, 0, -1] >= job.segment.x_end
+        assert left or t_end == job.duration
+        assert t_end > job.time_start + 0.3 * (job.segment.x_end - job.x_start) / job.v_start
+        alone = blend_pivot._collocate([job], np.array([t_end]))
+        np.testing.assert_array_equal(alone.sagittal[0], solved.sagittal[i])
+        np.testing.assert_array_equal(alone.sensitivity[0], solved.sensitivity[i])

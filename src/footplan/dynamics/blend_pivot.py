@@ -16,7 +16,7 @@ where the CoM leaves the blend (found on the interpolant) or the end of the phas
 is known, λ(t) is, and the lateral motion ÿ = λ (y − y_q) is linear again: its solutions
 h₁, h₂, p₁, p₂ on the same grid, as on a line (:mod:`footplan.dynamics.pivot_bases`).
 
-All transitions on a blend in a round are solved together (stacked LAPACK solves).
+All transitions on a blend in a round are solved together (stacked products and solves).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ PREDICTED_ERROR = 1e-14
 STALL_BELOW = 1e-10  # m: a Newton step this small that did not shrink fourfold is rounding
 LOOKAHEAD = 1.3  # the first interval covers 1.3 × the time to the blend's end at the start speed
 # the fixed-point iteration (_picard): a row goes to Newton's method unless, after the first
-# PICARD_UNCHECKED updates, each update shrinks at least by PICARD_CONTRACTION and it
+# PICARD_UNCHECKED updates, each update is below PICARD_CONTRACTION × the one before and it
 # converges within PICARD_ITERATIONS
 PICARD_ITERATIONS = 16
 PICARD_UNCHECKED = 5  # the first updates, taken without looking
@@ -83,7 +83,8 @@ class BlendBasis:
     time_start: float
     time_end: float
     sagittal_nodes: FloatArray  # (2, M+1): x, ẋ
-    sensitivity: FloatArray  # (2, 2, M+1): rows x, ẋ; columns ∂/∂x_s, ∂/∂v_s
+    # (2, 2, M+1): rows x, ẋ; columns ∂/∂x_s, ∂/∂v_s (NaN if solved without: solve_blends)
+    sensitivity: FloatArray
     lam_nodes: FloatArray  # (M+1,)
     lateral: dict[str, FloatArray] = field(default_factory=dict, compare=False, repr=False)
 
