@@ -101,9 +101,10 @@ def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
 
 
 def test_the_runge_kutta_guess_is_near_the_collocation_solution():
-    """Newton on a blend starts from a Runge–Kutta integration over the nodes: within 1e-7 m
-    of the converged collocation solution on the intervals a blend takes (the quadratic start
-    is ~1e-4 m off), close enough for Newton to converge in two steps."""
+    """The compiled collocation starts from a Runge–Kutta integration over the nodes: within
+    1e-7 m of the converged collocation solution on the intervals a blend takes (the quadratic
+    start is ~1e-3 m off), close enough for the fixed-point iteration to converge in ~3 updates
+    (Newton's method: two steps)."""
     from footplan.dynamics.chebyshev import chebyshev_grid
     from footplan.kernels import blend_collocation as bc
 

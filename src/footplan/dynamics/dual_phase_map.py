@@ -159,9 +159,8 @@ def phase_map(
         and np.isfinite(result.v_end).all()
         and np.isfinite(result.jacobian).all()
     ):
-        return phase_map_numpy(
-            caches, x0, v0, record=record, jacobian=jacobian
-        )  # raises what went wrong
+        # (numpy raises what went wrong)
+        return phase_map_numpy(caches, x0, v0, record=record, jacobian=jacobian)
     return result
 
 
