@@ -33,6 +33,9 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_pivot import (
     LOOKAHEAD,
     NEWTON_ITERATIONS,
+    PICARD,
+    PICARD_CONTRACTION,
+    PICARD_ITERATIONS,
     PREDICTED_ERROR,
     SETTLED_STEP,
     STALL_BELOW,
@@ -73,7 +76,8 @@ CROSSING_PREDICTED = (
     1e-15  # a blend crossing's Newton stops once its predicted error is below this × T
 )
 # the compiled loop's blends: Newton iterations, step tolerance, stall threshold, lookahead,
-# settled step, predicted error (of the collocation), predicted error of a crossing
+# settled step, predicted error (of the collocation), predicted error of a crossing, the
+# fixed-point iteration's updates and contraction
 BLEND_SETTINGS = np.array(
     [
         NEWTON_ITERATIONS,
@@ -83,6 +87,8 @@ BLEND_SETTINGS = np.array(
         SETTLED_STEP,
         PREDICTED_ERROR,
         CROSSING_PREDICTED,
+        PICARD_ITERATIONS,
+        PICARD_CONTRACTION,
     ],
     dtype=float,
 )
@@ -122,10 +128,13 @@ def phase_map(
     *,
     record: bool = True,
     bank: BasisBank | None = None,
+    jacobian: bool = True,
 ) -> PhaseMap:
     """The phase map of transition ``caches[j]`` from (x0[j], v0[j]), for every j; with
     ``record=False`` the pieces are not kept (Newton iterations need only the end states).
     ``bank`` (of these caches) saves rebuilding it, when the caller maps them repeatedly.
+    With ``jacobian=False`` the numpy code may leave the Jacobians NaN (it skips the blend
+    pieces' sensitivities; the compiled loop computes them anyway).
 
     Runs the compiled loop of :mod:`footplan.kernels.phase_map` when numba is installed (the
     ``fast`` extra) and not disabled with ``FOOTPLAN_NUMBA=0``, else the batched numpy code
@@ -138,24 +147,30 @@ def phase_map(
         or not caches
         or any(c.surface is not caches[0].surface for c in caches)  # (a bank: one surface)
     ):
-        return phase_map_numpy(caches, x0, v0, record=record)
+        return phase_map_numpy(caches, x0, v0, record=record, jacobian=jacobian)
     if bank is None or bank.caches != list(caches):
         bank = BasisBank(caches)
     try:
         result = _phase_map_compiled(kernel, bank, (x0, v0), record=record)
     except PendulumHeightError:  # report the transition the reference order meets first
-        return phase_map_numpy(caches, x0, v0, record=record)
+        return phase_map_numpy(caches, x0, v0, record=record, jacobian=jacobian)
     if not (
         np.isfinite(result.x_end).all()
         and np.isfinite(result.v_end).all()
         and np.isfinite(result.jacobian).all()
     ):
-        return phase_map_numpy(caches, x0, v0, record=record)  # raises what went wrong
+        # (numpy raises what went wrong)
+        return phase_map_numpy(caches, x0, v0, record=record, jacobian=jacobian)
     return result
 
 
 def phase_map_numpy(
-    caches: Sequence[BasisCache], x0: FloatArray, v0: FloatArray, *, record: bool = True
+    caches: Sequence[BasisCache],
+    x0: FloatArray,
+    v0: FloatArray,
+    *,
+    record: bool = True,
+    jacobian: bool = True,
 ) -> PhaseMap:
     """:func:`phase_map` in batched numpy: all transitions advance together, one surface piece
     per round (the module docstring). On a line the motion is the piece's linear bases; on a
@@ -170,6 +185,7 @@ def phase_map_numpy(
     st = _MapState(
         caches=caches,
         record=record,
+        jacobian=jacobian,
         duration=duration,
         node_times=_NODES[None, :] * duration[:, None],
         seg=[
@@ -212,6 +228,7 @@ class _MapState:
 
     caches: Sequence[BasisCache]
     record: bool
+    jacobian: bool  # (False: the blend pieces' sensitivities are not solved, J is NaN)
     duration: FloatArray
     node_times: FloatArray
     seg: list[int]
@@ -286,12 +303,8 @@ def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> Non
     lines = np.flatnonzero(~on_blend)
     if lines.size:
         w = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), u[lines])
-        at = np.array(
-            [
-                caches[j].get(seg[j]).stacked @ w_j
-                for j, w_j in zip(idx[lines].tolist(), w, strict=True)
-            ]
-        )  # (the bases at the crossings: values, rates)
+        stacked = np.array([caches[j].get(seg[j]).stacked for j in idx[lines].tolist()])
+        at = (stacked @ w[:, :, None])[:, :, 0]  # (the bases at the crossings: values, rates)
         for i, row in zip(lines.tolist(), at, strict=True):
             new[i] = (_quad(row[:4]), _quad(row[4:]))
         j_lines = idx[lines]
@@ -410,23 +423,24 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
                 c.step,
             )
         )
-    bases = solve_blends(jobs)
+    solved = solve_blends(jobs, sensitivity=st.jacobian)
+    bases = solved.bases(jobs) if record else []
     if record:
         fill_lateral(bases)
     members = active.tolist()
     x_b = np.array([job.segment.x_end for job in jobs])
-    xv = np.array([b.sagittal_nodes for b in bases])  # (m, 2, M+1)
+    xv = solved.sagittal  # (m, 2, M+1)
     stays = xv[:, 0, -1] < x_b  # the phase ends on the blend (its time_end is T)
     t_to = duration[active].copy()
+    start, span = solved.time_start, solved.time_end - solved.time_start
     leave = np.flatnonzero(~stays)
     if leave.size:
-        t_to[leave] = _blend_crossings([bases[i] for i in leave.tolist()], x_b[leave], xv[leave])
-    start = np.array([b.time_start for b in bases])
-    span = np.array([b.span for b in bases])
+        interval = (start[leave], span[leave], duration[active[leave]])
+        t_to[leave] = _blend_crossings(interval, x_b[leave], xv[leave])
     weights = interpolation_matrix(_GRID, (t_to - start) / span)  # (m, M+1)
     v_at = np.einsum("mn,mn->m", weights, xv[:, 1])
-    lam_at = np.einsum("mn,mn->m", weights, np.array([b.lam_nodes for b in bases]))
-    sens = np.einsum("mrcn,mn->mrc", np.array([b.sensitivity for b in bases]), weights)
+    lam_at = np.einsum("mn,mn->m", weights, solved.lam)
+    sens = np.einsum("mrcn,mn->mrc", solved.sensitivity, weights)
     dstate = _mul(sens.reshape(-1, 4), jac[active])
     if record:
         lateral = np.einsum("mkn,mn->mk", np.array([b.stacked for b in bases]), weights)
@@ -461,7 +475,7 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
         values = np.concatenate(
             (
                 np.einsum("mtn,mrn->mrt", w_nodes, xv),
-                np.einsum("mtn,mn->mt", w_nodes, np.array([b.lam_nodes for b in bases]))[:, None],
+                np.einsum("mtn,mn->mt", w_nodes, solved.lam)[:, None],
             ),
             axis=1,
         )
@@ -477,27 +491,28 @@ def _interpolation_rows(times: FloatArray, start: FloatArray, span: FloatArray) 
     return interpolation_matrix(_GRID, u.ravel()).reshape(m, n, -1)
 
 
-def _blend_crossings(bases: list[BlendBasis], x_b: FloatArray, xv: FloatArray) -> FloatArray:
-    """The times where the blend solutions reach x_b (they do by their ends), all together:
-    the chord of the bracketing node interval, then Newton on the interpolants."""
-    times = np.array([b.node_times for b in bases])
-    start = np.array([b.time_start for b in bases])
-    span = np.array([b.span for b in bases])
+def _blend_crossings(
+    interval: tuple[FloatArray, FloatArray, FloatArray], x_b: FloatArray, xv: FloatArray
+) -> FloatArray:
+    """The times where the blend solutions (x, ẋ at the nodes: ``xv``) reach x_b (they do by
+    their ends), all together: the chord of the bracketing node interval, then Newton on the
+    interpolants. ``interval`` holds each solution's start time and span and its phase's
+    length T."""
+    start, span, duration = interval
+    times = start[:, None] + _NODES * span[:, None]  # (each solution's node times)
     x = xv[:, 0]
     j = np.argmax(x >= x_b[:, None], axis=1)
-    rows = np.arange(len(bases))
+    rows = np.arange(x_b.size)
     lo = times[rows, np.maximum(j - 1, 0)]
     hi = times[rows, j]
     xa, xb = x[rows, np.maximum(j - 1, 0)], x[rows, j]
     chord = np.where(xb != xa, (x_b - xa) / np.where(xb != xa, xb - xa, 1.0), 1.0)
     t = lo + chord * (hi - lo)
-    duration = np.array([b.duration for b in bases])
-    rows = np.arange(len(bases))  # those still iterating
-    last = np.full(len(bases), np.inf)
+    rows = np.arange(x_b.size)  # those still iterating
+    last = np.full(x_b.size, np.inf)
     for _ in range(CROSSING_ITERATIONS):
         w = interpolation_matrix(_GRID, (t[rows] - start[rows]) / span[rows])
-        xt = np.einsum("mn,mn->m", w, x[rows])
-        vt = np.einsum("mn,mn->m", w, xv[rows, 1])
+        xt, vt = np.einsum("mn,mkn->km", w, xv[rows])
         dt = np.where(vt > 0.0, (x_b[rows] - xt) / np.where(vt > 0.0, vt, 1.0), 0.0)
         t[rows] = np.clip(t[rows] + dt, lo[rows], hi[rows])
         settled = blend_crossing_settled(np.abs(dt), last[rows], duration[rows])
@@ -597,7 +612,7 @@ def dual_motions(
 ) -> list[DualPhaseMotion]:
     """The dual phases from (x0[j], v0[j]), crossing breakpoints as the CoM reaches them; their
     node states (x, ẋ, ẍ = λ (x − x_q(s)), λ) come from the phase map, for all at once."""
-    result = phase_map(caches, x0, v0, bank=bank)
+    result = phase_map(caches, x0, v0, bank=bank, jacobian=False)
     x, vx, lam = result.node_states[:, 0], result.node_states[:, 1], result.node_states[:, 2]
     feet = np.array([(c.trailing[0], c.leading[0]) for c in caches]).reshape(-1, 2)
     s = NODE_LOAD_RATIO
@@ -681,6 +696,7 @@ def _phase_map_compiled(
             bank.gravity,
             grid.diff,
             grid.diff2,
+            PICARD,
             BLEND_SETTINGS,
             blend_xv,
             blend_sens,
