@@ -17,9 +17,11 @@ from footplan.contact.check_grid import (
     probe_grid,
 )
 from footplan.contact.cone_search import cone_rows, screen_rows
+from footplan.dynamics.exact_curve import BlendPiece
 from footplan.dynamics.pivot_bases import NODES
 from footplan.motion.kinematics import kinematics_at, phase_kinematics
 from footplan.motion.schedule import BlendPhase, DualPhase, SinglePhase
+from footplan.motion.stance_table import _blend_windows, _phase_spans
 from footplan.scenario.generators import rough_blocks
 
 from .scenarios import blended_scenario
@@ -219,3 +221,26 @@ def test_the_stance_tables_blend_windows_equal_the_scalar_queries(rough_motion):
             assert ve == pytest.approx(vy[0], abs=1e-12)
             t_hi = min(piece.time_end, ph.end_time_s - ph.apex_time_s)  # the window's end
             assert x_hi == pytest.approx(piece.x_at(t_hi), rel=1e-14, abs=1e-14)
+
+
+def test_the_blend_windows_transfers_are_the_profiles_own(implementation):
+    """The windows' Φ at both ends is ``transfer_from_start``'s bit for bit: at a profile's
+    x_low (where most windows start) the identity, read without the profile's node lists."""
+    motion = footplan.plan(footplan.scenario_from_dict(rough_blocks(8, 5))).motion
+    spans = [
+        s
+        for ph in motion.phases
+        if isinstance(ph, SinglePhase)
+        for s in _phase_spans(ph, ph.stance)
+        if isinstance(s.piece, BlendPiece)
+    ]
+    windows = _blend_windows(spans, motion.surface)
+    firsts = np.unique(windows.owner, return_index=True)[1]  # each row's first panel
+    ends = windows.table.x_range[firsts]
+    starts = 0
+    for (lo, hi), (x_lo, x_hi), span in zip(windows.transfers, ends, spans, strict=True):
+        piece = span.piece
+        assert lo == piece.transfer_from_start(x_lo)
+        assert hi == piece.transfer_from_start(x_hi)
+        starts += x_lo == piece.profile.x_low
+    assert starts >= 2

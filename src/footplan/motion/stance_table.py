@@ -24,7 +24,14 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_profile import NEWTON_ITERATIONS as PANEL_NEWTON_ITERATIONS
 from footplan.dynamics.blend_profile import ORDER, BlendProfile, dynamics_rows, panel_kinematics
 from footplan.dynamics.chebyshev import chebyshev_grid
-from footplan.dynamics.exact_curve import BlendPiece, CurvePiece, ExactCurve, Matrix2, propagate
+from footplan.dynamics.exact_curve import (
+    IDENTITY,
+    BlendPiece,
+    CurvePiece,
+    ExactCurve,
+    Matrix2,
+    propagate,
+)
 from footplan.dynamics.surface import ComSurface
 from footplan.kernels import compiled
 from footplan.motion.schedule import Phase, SinglePhase
@@ -232,7 +239,9 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
     (absolute; the panel holding t_lo if none does). x at both ends of the window comes from
     ``BlendPiece.x_at`` at the curve's own time (the piece's end exactly when the window ends
     there, Newton's method only where a phase starts or ends inside the piece) and Φ there
-    from ``transfer_from_start`` (remembered by the profile). The rows' scalars are read in
+    from ``transfer_from_start`` (remembered by the profile) — at the profile's x_low, where
+    most windows start, the identity it is there (its first node's Φ, set so) without the
+    profile's node lists. The rows' scalars are read in
     one pass into one array (a list and an array per quantity cost more than the sums)."""
     pieces: list[tuple[SinglePhase, ExactCurve, BlendPiece]] = []
     profiles: list[BlendProfile] = []
@@ -245,7 +254,8 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
         x_lo, x_hi = p.x_at(sp.lo), p.x_at(sp.hi)
         pieces.append((ph, stance, p))
         profiles.append(prof)
-        transfers.append((p.transfer_from_start(x_lo), p.transfer_from_start(x_hi)))
+        start = IDENTITY if x_lo == prof.x_low else p.transfer_from_start(x_lo)
+        transfers.append((start, p.transfer_from_start(x_hi)))
         scalars.append(
             (
                 *(apex + sp.lo, apex + sp.hi, apex + p.time_shift, prof.x.shape[0]),
