@@ -21,7 +21,7 @@ from footplan.dynamics.exact_curve import BlendPiece
 from footplan.dynamics.pivot_bases import NODES
 from footplan.motion.kinematics import kinematics_at, phase_kinematics
 from footplan.motion.schedule import BlendPhase, DualPhase, SinglePhase
-from footplan.motion.stance_table import _blend_windows, _phase_spans
+from footplan.motion.stance_table import _blend_windows, _phase_spans, kept_panels
 from footplan.scenario.generators import rough_blocks
 
 from .scenarios import blended_scenario
@@ -244,3 +244,22 @@ def test_the_blend_windows_transfers_are_the_profiles_own(implementation):
         assert hi == piece.transfer_from_start(x_hi)
         starts += x_lo == piece.profile.x_low
     assert starts >= 2
+
+
+def test_a_blend_row_with_one_panel_keeps_it():
+    """The stance table's shortcut (one panel per blend row: each row keeps its own) is what
+    ``kept_panels`` finds, windows overlapping the panel or not; with two panels a row keeps
+    the overlapping ones, or the one holding its start."""
+    rng = np.random.default_rng(4)
+    starts = np.sort(rng.uniform(0.0, 10.0, 12))
+    times = starts[:, None] + np.linspace(0.0, 0.3, 17)
+    owner = np.arange(12)
+    for shift in (0.0, 0.1, -0.2, 0.25, 0.4):  # inside, across either end, before, after
+        window = np.column_stack((starts + shift, starts + shift + 0.05))
+        assert np.array_equal(kept_panels(owner, times, window), owner)
+    two = np.repeat(np.arange(6), 2)  # panels 2r, 2r + 1 of row r: [0.25 p, 0.25 (p + 1)]
+    joined = np.arange(12)[:, None] * 0.25 + np.linspace(0.0, 0.25, 17)
+    window = np.array(
+        [[0.1, 0.2], [0.8, 0.9], [1.2, 1.3], [1.55, 1.6], [2.25, 2.25], [2.75, 2.75]]
+    )  # in the first, the second, across both, the first, empty at the boundary, at the end
+    assert kept_panels(two, joined, window).tolist() == [0, 3, 4, 5, 6, 8, 10]

@@ -14,6 +14,7 @@ what its motion needs — so that any set of times is evaluated in a few array p
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import NamedTuple
@@ -266,23 +267,18 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
     rows = len(pieces)
     # columns: window (0, 1), profile time shift (2), panel count (3), feet x, y, z (4–6),
     # x at the window's ends (7, 8), the surface piece's geometry (9–12)
-    cols = np.array(scalars).T
+    flat = np.fromiter(itertools.chain.from_iterable(scalars), dtype=float, count=13 * rows)
+    cols = np.ascontiguousarray(flat.reshape(rows, 13).T)
     count = cols[3].astype(np.intp)
     owner = np.repeat(np.arange(rows), count)
-    first = np.cumsum(count) - count  # each row's first panel
     window = cols[0:2].T
     x_nodes = np.concatenate([prof.x for prof in profiles])
     profile_time = np.concatenate([prof.time for prof in profiles])
     phi = np.concatenate([prof.transfer_nodes for prof in profiles]).reshape(-1, ORDER + 1, 4)
     params = dynamics_rows([prof.dynamics for prof in profiles]).T  # (6, rows)
     times = profile_time + cols[2][owner][:, None]
-    overlap = (times[:, -1] > window[owner, 0]) & (times[:, 0] < window[owner, 1])
-    kept = np.bincount(owner[overlap], minlength=rows)
-    if np.any(kept == 0):  # an empty window: the panel holding its time
-        empty = np.flatnonzero(kept == 0)
-        below = np.bincount(owner, weights=times[:, 0] < window[owner, 0], minlength=rows)
-        overlap[first[empty] + np.maximum(below[empty].astype(np.intp) - 1, 0)] = True
-    keep = np.flatnonzero(overlap)
+    # one panel each (most plans): each row keeps its own, as kept_panels finds
+    keep = owner if owner.size == rows else kept_panels(owner, times, window)
     mine = owner[keep]
     own = cols[:, mine]
     table = BlendPanels(
@@ -302,3 +298,20 @@ def _blend_windows(spans: Sequence[_Span], surface: ComSurface) -> _BlendWindows
     )
     last = (np.cumsum(np.bincount(mine, minlength=rows)) - 1).tolist()
     return _BlendWindows(transfers=transfers, last_panel=last, table=table, owner=mine)
+
+
+def kept_panels(owner: NDArray[np.intp], times: FloatArray, window: FloatArray) -> NDArray[np.intp]:
+    """The panels (rows of ``times``, absolute node times; ``owner`` each one's blend row,
+    nondecreasing) that the blend rows keep: those whose times overlap the row's ``window``
+    (rows × [t_lo, t_hi]), and the panel holding t_lo where none does — so a row with one
+    panel keeps it."""
+    rows = window.shape[0]
+    overlap = (times[:, -1] > window[owner, 0]) & (times[:, 0] < window[owner, 1])
+    kept = np.bincount(owner[overlap], minlength=rows)
+    if np.any(kept == 0):  # an empty window: the panel holding its time
+        count = np.bincount(owner, minlength=rows)
+        first = np.cumsum(count) - count  # each row's first panel
+        empty = np.flatnonzero(kept == 0)
+        below = np.bincount(owner, weights=times[:, 0] < window[owner, 0], minlength=rows)
+        overlap[first[empty] + np.maximum(below[empty].astype(np.intp) - 1, 0)] = True
+    return np.flatnonzero(overlap)
