@@ -127,7 +127,9 @@ def _separate_extremes(load, points, values):
         def signed(at, sel, sign=sign):
             return sign * load(at, sel)[0]
 
-        at, _ = vertical_load._refine_rows(signed, points, sign * values)
+        at, _ = vertical_load._refine_rows(
+            lambda x, sel: (signed(x, sel),), points, (sign * values,)
+        )
         fresh = sign * load(at)[0]
         best = int(np.argmin(fresh))
         out.append((best, float(at[best]), float(sign * fresh[best])))
@@ -137,15 +139,21 @@ def _separate_extremes(load, points, values):
 def test_stacked_load_extremes_equal_separate_refinements(rough_motion, monkeypatch):
     """_extremes (least and largest refined in one stacked pass) picks the same rows, points and
     loads as refining each separately (the former code path), for the single- and the
-    dual-support blend families."""
+    dual-support blend families; the ẋ² and F it carries along are the load function's at the
+    winners, evaluated afresh (what it did before carrying them)."""
     calls = []
     real = vertical_load._extremes
 
-    def both(load, points, values):
-        found = real(load, points, values)
+    def both(load, points, first):
+        found = real(load, points, first)
         calls.append(
-            ([(e.row, e.at, e.load) for e in found], _separate_extremes(load, points, values))
+            ([(e.row, e.at, e.load) for e in found], _separate_extremes(load, points, first[0]))
         )
+        for e in found:
+            fresh = load(np.array([e.at]), np.array([e.row]))
+            carried = (e.load, e.speed_sq, e.factor)
+            for value, again in zip(carried, fresh, strict=True):
+                assert value == pytest.approx(float(again[0]), rel=1e-14, abs=0.0)
         return found
 
     monkeypatch.setenv("FOOTPLAN_NUMBA", "0")  # the numpy reference (the kernel: test_kernels)
@@ -166,18 +174,18 @@ def test_load_samples_equal_the_interpolated_load(rough_motion, monkeypatch):
     seen = []
     real = vertical_load._extremes
 
-    def spy(load, points, values):
-        seen.append((load, points, values))
-        return real(load, points, values)
+    def spy(load, points, first):
+        seen.append((load, points, first))
+        return real(load, points, first)
 
     monkeypatch.setenv("FOOTPLAN_NUMBA", "0")  # the numpy reference (the kernel: test_kernels)
     monkeypatch.setattr(vertical_load, "_extremes", spy)
     vertical_load._blend_extremes(rough_motion)
     assert len(seen) == 2
-    for load, points, values in seen:
+    for load, points, first in seen:
         rows = np.repeat(np.arange(points.shape[0]), points.shape[1])
-        again = load(points.ravel(), rows)[0].reshape(points.shape)
-        np.testing.assert_allclose(values, again, rtol=1e-13, atol=0.0)
+        for part, again in zip(first, load(points.ravel(), rows), strict=True):  # load, ẋ², F
+            np.testing.assert_allclose(part, again.reshape(points.shape), rtol=1e-13, atol=0.0)
 
 
 def test_no_dense_sample_beats_the_refined_load_extremes(rough_motion):

@@ -139,7 +139,7 @@ def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[
     rows = np.vstack((params, geometry, z_f[None], np.full((1, z_f.size), g))).T
     found = _compiled_extremes(LOAD_SINGLE, rows, xs)
     if found is None:
-        found = _extremes(load, xs, load(xs.T)[0].T)
+        found = _extremes(load, xs, tuple(part.T for part in load(xs.T)))
     results = []
     for e in found:
         ph, stance, piece = panels.pieces[int(panels.piece[e.row])]
@@ -212,8 +212,8 @@ def _dual_blends(
         if moved[0].size:
             x[moved], v[moved] = state(ts[moved], moved[0])
         rows = np.repeat(np.arange(len(bases)), grid.nodes.size)
-        values = state_load(ts.ravel(), x.ravel(), v.ravel(), rows)[0].reshape(ts.shape)
-        found = _extremes(load, ts, values)
+        first = state_load(ts.ravel(), x.ravel(), v.ravel(), rows)
+        found = _extremes(load, ts, tuple(part.reshape(ts.shape) for part in first))
     results = []
     for e in found:
         ph = pieces[e.row][0]
@@ -235,33 +235,34 @@ class _Extreme:
 
 
 def _extremes(
-    load: Callable[..., tuple[FloatArray, ...]], points: FloatArray, values: FloatArray
+    load: Callable[..., tuple[FloatArray, ...]],
+    points: FloatArray,
+    first: tuple[FloatArray, ...],
 ) -> tuple[_Extreme, _Extreme]:
     """The least and the largest load of ``load`` (at points, rows → (load, ẋ², F)) over the
-    rows of (``points``, ``values`` = load there), each row refined by :func:`_refine_rows` —
-    the least and the largest in one stacked pass (rows of −load below those of load) — and
-    the two winners evaluated once more for ẋ² and F."""
+    rows of (``points``, ``first`` = (load, ẋ², F) there), each row refined by
+    :func:`_refine_rows` — the least and the largest in one stacked pass (rows of −load below
+    those of load) — ẋ² and F carried along with each row's best point: what evaluating the
+    winners once more gave (the same function at the same points; at a dual blend's node not
+    moved by the refinement, from the solution's node values, which interpolating there
+    reproduces to rounding)."""
     n = points.shape[0]
     rows = np.tile(np.arange(n), 2)
     sign = np.repeat([1.0, -1.0], n)
 
-    def signed(at: FloatArray, sel: NDArray[np.intp]) -> FloatArray:
-        return np.asarray(sign[sel] * load(at, rows[sel])[0])
+    def signed(at: FloatArray, sel: NDArray[np.intp]) -> tuple[FloatArray, ...]:
+        value, speed_sq, factor = load(at, rows[sel])
+        return sign[sel] * value, speed_sq, factor
 
-    best_at, best = _refine_rows(
-        signed, np.concatenate((points, points)), np.concatenate((values, -values))
-    )
-    pick = np.array([int(np.argmin(best[:n])), n + int(np.argmin(best[n:]))])
-    found = load(best_at[pick], rows[pick])
+    values, *carried = first
+    stacked = (np.concatenate((values, -values)), *(np.concatenate((a, a)) for a in carried))
+    best_at, (best, u, f) = _refine_rows(signed, np.concatenate((points, points)), stacked)
+    pick = (int(np.argmin(best[:n])), n + int(np.argmin(best[n:])))
     low, high = (
         _Extreme(
-            int(rows[j]),
-            float(best_at[j]),
-            float(found[0][i]),
-            float(found[1][i]),
-            float(found[2][i]),
+            int(rows[j]), float(best_at[j]), float(sign[j] * best[j]), float(u[j]), float(f[j])
         )
-        for i, j in enumerate(pick.tolist())
+        for j in pick
     )
     return low, high
 
@@ -287,36 +288,46 @@ def _compiled_extremes(
 
 
 def _refine_rows(
-    f: Callable[[FloatArray, NDArray[np.intp]], FloatArray], xs: FloatArray, values: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Per row of (``xs``, ``values``) (points in increasing order), the argmin of f near the
-    least sampled value: two parabolic steps through it and its neighbours, kept inside their
-    bracket, each taken only where it lowers f (the sample itself at a row's ends)."""
+    f: Callable[[FloatArray, NDArray[np.intp]], tuple[FloatArray, ...]],
+    xs: FloatArray,
+    sampled: tuple[FloatArray, ...],
+) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+    """Per row of (``xs``, ``sampled``) (points in increasing order; ``sampled`` = f there: the
+    values to minimise, then any quantities to carry), the argmin of f near the least sampled
+    value: two parabolic steps through it and its neighbours, kept inside their bracket, each
+    taken only where it lowers f (the sample itself at a row's ends); with f and the carried
+    quantities at it."""
+    values = sampled[0]
     n, k = xs.shape
     rows = np.arange(n)
     i = np.argmin(values, axis=1)
-    x_b, f_b = xs[rows, i], values[rows, i]
+    x_b, at_b = xs[rows, i], [part[rows, i] for part in sampled]
+    f_b = at_b[0]
     inner = np.flatnonzero((i > 0) & (i < k - 1))
     if not inner.size:
-        return x_b, f_b
+        return x_b, tuple(at_b)
     a, c = xs[inner, i[inner] - 1], xs[inner, i[inner] + 1]
     fa, fc = values[inner, i[inner] - 1], values[inner, i[inner] + 1]
     b, fb = x_b[inner], f_b[inner]
+    carried = [part[inner] for part in at_b[1:]]
     for _ in range(2):
         den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
         safe = np.where(den == 0.0, 1.0, den)
         x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / safe
         ok = (den != 0.0) & (a < x) & (x < c)
         x = np.where(ok, x, b)
-        fx = f(x, inner)
+        fx, *extra = f(x, inner)
         better = ok & (fx < fb)
         left = better & (x < b)
         right = better & (x >= b)
         c, fc = np.where(left, b, c), np.where(left, fb, fc)
         a, fa = np.where(right, b, a), np.where(right, fb, fa)
         b, fb = np.where(better, x, b), np.where(better, fx, fb)
+        carried = [np.where(better, new, old) for new, old in zip(extra, carried, strict=True)]
     x_b[inner], f_b[inner] = b, fb
-    return x_b, f_b
+    for part, kept in zip(at_b[1:], carried, strict=True):
+        part[inner] = kept
+    return x_b, tuple(at_b)
 
 
 def _apex_speed_bound(
