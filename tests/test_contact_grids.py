@@ -127,9 +127,8 @@ def _separate_extremes(load, points, values):
         def signed(at, sel, sign=sign):
             return sign * load(at, sel)[0]
 
-        at, _ = vertical_load._refine_rows(
-            lambda x, sel: (signed(x, sel),), points, (sign * values,)
-        )
+        job = (lambda x, sel, signed=signed: (signed(x, sel),), points, (sign * values,))
+        ((at, _),) = vertical_load._refine_rows([job])
         fresh = sign * load(at)[0]
         best = int(np.argmin(fresh))
         out.append((best, float(at[best]), float(sign * fresh[best])))
@@ -137,27 +136,31 @@ def _separate_extremes(load, points, values):
 
 
 def test_stacked_load_extremes_equal_separate_refinements(rough_motion, monkeypatch):
-    """_extremes (least and largest refined in one stacked pass) picks the same rows, points and
-    loads as refining each separately (the former code path), for the single- and the
-    dual-support blend families; the ẋ² and F it carries along are the load function's at the
+    """_extremes_of (the least and largest load of both blend families refined in one stacked
+    pass) picks the same rows, points and loads as refining each separately (the former code
+    path), for the single- and the dual-support blend families; a family refined alone gives
+    the same bit for bit; the ẋ² and F it carries along are the load function's at the
     winners, evaluated afresh (what it did before carrying them)."""
     calls = []
-    real = vertical_load._extremes
+    real = vertical_load._extremes_of
 
-    def both(load, points, first):
-        found = real(load, points, first)
-        calls.append(
-            ([(e.row, e.at, e.load) for e in found], _separate_extremes(load, points, first[0]))
-        )
-        for e in found:
-            fresh = load(np.array([e.at]), np.array([e.row]))
-            carried = (e.load, e.speed_sq, e.factor)
-            for value, again in zip(carried, fresh, strict=True):
-                assert value == pytest.approx(float(again[0]), rel=1e-14, abs=0.0)
-        return found
+    def both(families):
+        assert len(families) == 2
+        together = real(families)
+        for family, found in zip(families, together, strict=True):
+            load, points, first = family.load, family.points, family.first
+            separate = _separate_extremes(load, points, first[0])
+            calls.append(([(e.row, e.at, e.load) for e in found], separate))
+            assert real([family]) == [found]
+            for e in found:
+                fresh = load(np.array([e.at]), np.array([e.row]))
+                carried = (e.load, e.speed_sq, e.factor)
+                for value, again in zip(carried, fresh, strict=True):
+                    assert value == pytest.approx(float(again[0]), rel=1e-14, abs=0.0)
+        return together
 
     monkeypatch.setenv("FOOTPLAN_NUMBA", "0")  # the numpy reference (the kernel: test_kernels)
-    monkeypatch.setattr(vertical_load, "_extremes", both)
+    monkeypatch.setattr(vertical_load, "_extremes_of", both)
     assert len(vertical_load._blend_extremes(rough_motion)) == 2
     assert len(calls) == 2
     for stacked, separate in calls:
@@ -172,17 +175,17 @@ def test_load_samples_equal_the_interpolated_load(rough_motion, monkeypatch):
     solution's own node values, interpolated only where clipped to the piece) are the family's
     load function (interpolating the solution) at those points."""
     seen = []
-    real = vertical_load._extremes
+    real = vertical_load._extremes_of
 
-    def spy(load, points, first):
-        seen.append((load, points, first))
-        return real(load, points, first)
+    def spy(families):
+        seen.extend(families)
+        return real(families)
 
     monkeypatch.setenv("FOOTPLAN_NUMBA", "0")  # the numpy reference (the kernel: test_kernels)
-    monkeypatch.setattr(vertical_load, "_extremes", spy)
+    monkeypatch.setattr(vertical_load, "_extremes_of", spy)
     vertical_load._blend_extremes(rough_motion)
     assert len(seen) == 2
-    for load, points, first in seen:
+    for load, points, first, _ in seen:
         rows = np.repeat(np.arange(points.shape[0]), points.shape[1])
         for part, again in zip(first, load(points.ravel(), rows), strict=True):  # load, ẋ², F
             np.testing.assert_allclose(part, again.reshape(points.shape), rtol=1e-13, atol=0.0)

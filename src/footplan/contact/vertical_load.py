@@ -17,8 +17,9 @@ W = |Δa| ẋ² / (g (1 − min_load/F)) (concave) or Δa ẋ² / (g (max_load/F
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -114,18 +115,36 @@ def _blend_extremes(motion: PlanMotion) -> list[tuple[_Sample, _Sample]]:
         for p in ph.motion.pieces
         if isinstance(p.basis, BlendBasis)
     ]
-    out = []
+    parts: list[tuple[_Sample, _Sample] | _Family] = []
     table = motion.stance_table
     if table is not None and table.blends is not None:
-        out.append(_single_blends(motion.surface, table.blends, motion.gravity))
+        parts.append(_single_blends(motion.surface, table.blends, motion.gravity))
     if duals:
-        out.append(_dual_blends(duals))
-    return out
+        parts.append(_dual_blends(duals))
+    pending = [part for part in parts if isinstance(part, _Family)]
+    if not pending:  # (the compiled loop found them all)
+        return [part for part in parts if not isinstance(part, _Family)]
+    found = iter(_extremes_of(pending))  # (the numpy code's families: one stacked refinement)
+    return [part.finish(*next(found)) if isinstance(part, _Family) else part for part in parts]
 
 
-def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[_Sample, _Sample]:
+class _Family(NamedTuple):
+    """A blend family for the numpy refinement (:func:`_extremes_of`): its ``load`` (points,
+    rows → (load, ẋ², F)), the sampled ``points`` (rows, increasing), ``first`` = (load, ẋ²,
+    F) there, and what turns its least and largest load into samples (``finish``)."""
+
+    load: Callable[..., tuple[FloatArray, ...]]
+    points: FloatArray
+    first: tuple[FloatArray, ...]
+    finish: Callable[[_Extreme, _Extreme], tuple[_Sample, _Sample]]
+
+
+def _single_blends(
+    surface: ComSurface, panels: BlendPanels, g: float
+) -> tuple[_Sample, _Sample] | _Family:
     """The load over the single-support blend pieces, explicit in x: on the nodes of their
-    profiles' panels (clipped to each piece's part), the extremes refined by parabolic steps."""
+    profiles' panels (clipped to each piece's part), the extremes refined by parabolic steps
+    (by the compiled loop, else the family the numpy refinement takes)."""
     params, geometry, z_f = panels.params, panels.geometry, panels.foot_z
 
     def load(x: FloatArray, sel: slice | NDArray[np.intp] = slice(None)) -> tuple[FloatArray, ...]:
@@ -137,23 +156,28 @@ def _single_blends(surface: ComSurface, panels: BlendPanels, g: float) -> tuple[
 
     xs = np.clip(panels.x, panels.x_range[:, :1], panels.x_range[:, 1:])
     rows = np.vstack((params, geometry, z_f[None], np.full((1, z_f.size), g))).T
+
+    def finish(*found: _Extreme) -> tuple[_Sample, _Sample]:
+        results = []
+        for e in found:
+            ph, stance, piece = panels.pieces[int(panels.piece[e.row])]
+            t = ph.apex_time_s + stance.time_at(e.at)
+            seg = surface.segment(piece.segment)
+            results.append(_Sample(e.load, t, ph.step, seg, e.speed_sq, e.factor, e.at, stance))
+        return results[0], results[1]
+
     found = _compiled_extremes(LOAD_SINGLE, rows, xs)
     if found is None:
-        found = _extremes(load, xs, tuple(part.T for part in load(xs.T)))
-    results = []
-    for e in found:
-        ph, stance, piece = panels.pieces[int(panels.piece[e.row])]
-        t = ph.apex_time_s + stance.time_at(e.at)
-        seg = surface.segment(piece.segment)
-        results.append(_Sample(e.load, t, ph.step, seg, e.speed_sq, e.factor, e.at, stance))
-    return results[0], results[1]
+        return _Family(load, xs, tuple(part.T for part in load(xs.T)), finish)
+    return finish(*found)
 
 
 def _dual_blends(
     pieces: list[tuple[DualPhase, BlendBasis, float, float]],
-) -> tuple[_Sample, _Sample]:
+) -> tuple[_Sample, _Sample] | _Family:
     """The load over dual-support blend pieces as a function of time (their collocation
-    solutions): at their nodes inside each piece, the extremes refined by parabolic steps."""
+    solutions): at their nodes inside each piece, the extremes refined by parabolic steps (by
+    the compiled loop, else the family the numpy refinement takes)."""
     bases = [b for _, b, _, _ in pieces]
     lo = np.array([p[2] for p in pieces])
     hi = np.array([p[3] for p in pieces])
@@ -203,6 +227,15 @@ def _dual_blends(
 
     node_t = start[:, None] + span[:, None] * grid.nodes
     ts = np.clip(node_t, lo[:, None], hi[:, None])
+
+    def finish(*found: _Extreme) -> tuple[_Sample, _Sample]:
+        results = []
+        for e in found:
+            ph, seg = pieces[e.row][0], bases[e.row].segment
+            at = ph.start_time_s + e.at
+            results.append(_Sample(e.load, at, ph.step, seg, e.speed_sq, e.factor))
+        return results[0], results[1]
+
     found = _compiled_extremes(LOAD_DUAL, columns.T, ts, xv)
     if found is None:
         # first at the nodes inside each piece, where (x, ẋ) are the solution's own node
@@ -213,13 +246,8 @@ def _dual_blends(
             x[moved], v[moved] = state(ts[moved], moved[0])
         rows = np.repeat(np.arange(len(bases)), grid.nodes.size)
         first = state_load(ts.ravel(), x.ravel(), v.ravel(), rows)
-        found = _extremes(load, ts, tuple(part.reshape(ts.shape) for part in first))
-    results = []
-    for e in found:
-        ph = pieces[e.row][0]
-        seg = bases[e.row].segment
-        results.append(_Sample(e.load, ph.start_time_s + e.at, ph.step, seg, e.speed_sq, e.factor))
-    return results[0], results[1]
+        return _Family(load, ts, tuple(part.reshape(ts.shape) for part in first), finish)
+    return finish(*found)
 
 
 @dataclass(frozen=True)
@@ -234,37 +262,51 @@ class _Extreme:
     factor: float
 
 
-def _extremes(
-    load: Callable[..., tuple[FloatArray, ...]],
-    points: FloatArray,
-    first: tuple[FloatArray, ...],
-) -> tuple[_Extreme, _Extreme]:
-    """The least and the largest load of ``load`` (at points, rows → (load, ẋ², F)) over the
-    rows of (``points``, ``first`` = (load, ẋ², F) there), each row refined by
-    :func:`_refine_rows` — the least and the largest in one stacked pass (rows of −load below
-    those of load) — ẋ² and F carried along with each row's best point: what evaluating the
+def _extremes_of(families: Sequence[_Family]) -> list[tuple[_Extreme, _Extreme]]:
+    """The least and the largest load of each family over its rows, each row refined by
+    :func:`_refine_rows` — the least and the largest, of every family, in one stacked pass
+    (rows of −load below those of load; each row refined on its own, so no family depends on
+    the others) — ẋ² and F carried along with each row's best point: what evaluating the
     winners once more gave (the same function at the same points; at a dual blend's node not
     moved by the refinement, from the solution's node values, which interpolating there
     reproduces to rounding)."""
-    n = points.shape[0]
-    rows = np.tile(np.arange(n), 2)
-    sign = np.repeat([1.0, -1.0], n)
+    jobs = []
+    for family in families:
+        n = family.points.shape[0]
+        rows, sign = np.tile(np.arange(n), 2), np.repeat([1.0, -1.0], n)
+        values, *carried = family.first
+        stacked = (np.concatenate((values, -values)), *(np.concatenate((a, a)) for a in carried))
+        jobs.append(
+            (_signed(family.load, rows, sign), np.concatenate([family.points] * 2), stacked)
+        )
+    out = []
+    for family, (best_at, (best, u, f)) in zip(families, _refine_rows(jobs), strict=True):
+        n = family.points.shape[0]
+        pick = (int(np.argmin(best[:n])), n + int(np.argmin(best[n:])))
+        low, high = (
+            _Extreme(
+                j % n,
+                float(best_at[j]),
+                float(best[j] if j < n else -best[j]),
+                *(float(u[j]), float(f[j])),
+            )
+            for j in pick
+        )
+        out.append((low, high))
+    return out
+
+
+def _signed(
+    load: Callable[..., tuple[FloatArray, ...]], rows: NDArray[np.intp], sign: FloatArray
+) -> Callable[[FloatArray, NDArray[np.intp]], tuple[FloatArray, ...]]:
+    """``load`` on the stacked rows ``rows`` (the family's rows twice), its value times ``sign``
+    (+1 for the least load, −1 for the largest)."""
 
     def signed(at: FloatArray, sel: NDArray[np.intp]) -> tuple[FloatArray, ...]:
         value, speed_sq, factor = load(at, rows[sel])
         return sign[sel] * value, speed_sq, factor
 
-    values, *carried = first
-    stacked = (np.concatenate((values, -values)), *(np.concatenate((a, a)) for a in carried))
-    best_at, (best, u, f) = _refine_rows(signed, np.concatenate((points, points)), stacked)
-    pick = (int(np.argmin(best[:n])), n + int(np.argmin(best[n:])))
-    low, high = (
-        _Extreme(
-            int(rows[j]), float(best_at[j]), float(sign[j] * best[j]), float(u[j]), float(f[j])
-        )
-        for j in pick
-    )
-    return low, high
+    return signed
 
 
 def _compiled_extremes(
@@ -287,36 +329,54 @@ def _compiled_extremes(
     return low, high
 
 
+Refine = Callable[[FloatArray, NDArray[np.intp]], tuple[FloatArray, ...]]
+
+
 def _refine_rows(
-    f: Callable[[FloatArray, NDArray[np.intp]], tuple[FloatArray, ...]],
-    xs: FloatArray,
-    sampled: tuple[FloatArray, ...],
-) -> tuple[FloatArray, tuple[FloatArray, ...]]:
-    """Per row of (``xs``, ``sampled``) (points in increasing order; ``sampled`` = f there: the
-    values to minimise, then any quantities to carry), the argmin of f near the least sampled
-    value: two parabolic steps through it and its neighbours, kept inside their bracket, each
-    taken only where it lowers f (the sample itself at a row's ends); with f and the carried
-    quantities at it."""
-    values = sampled[0]
-    n, k = xs.shape
-    rows = np.arange(n)
-    i = np.argmin(values, axis=1)
-    x_b, at_b = xs[rows, i], [part[rows, i] for part in sampled]
-    f_b = at_b[0]
-    inner = np.flatnonzero((i > 0) & (i < k - 1))
-    if not inner.size:
-        return x_b, tuple(at_b)
-    a, c = xs[inner, i[inner] - 1], xs[inner, i[inner] + 1]
-    fa, fc = values[inner, i[inner] - 1], values[inner, i[inner] + 1]
-    b, fb = x_b[inner], f_b[inner]
-    carried = [part[inner] for part in at_b[1:]]
+    jobs: Sequence[tuple[Refine, FloatArray, tuple[FloatArray, ...]]],
+) -> list[tuple[FloatArray, tuple[FloatArray, ...]]]:
+    """Per row of each job (f, ``xs``, ``sampled``) — points in increasing order, ``sampled`` =
+    f there: the values to minimise, then any quantities to carry — the argmin of f near the
+    least sampled value: two parabolic steps through it and its neighbours, kept inside their
+    bracket, each taken only where it lowers f (the sample itself at a row's ends); with f and
+    the carried quantities at it. The steps of all jobs' rows run stacked (each row's own
+    arithmetic), each job's f on its own rows."""
+    heads = []
+    for _, xs, sampled in jobs:
+        values = sampled[0]
+        n, k = xs.shape
+        i = np.argmin(values, axis=1)
+        x_b, at_b = xs[np.arange(n), i], [part[np.arange(n), i] for part in sampled]
+        inner = np.flatnonzero((i > 0) & (i < k - 1))
+        j = i[inner]
+        ends = (xs[inner, j - 1], xs[inner, j + 1], values[inner, j - 1], values[inner, j + 1])
+        heads.append((x_b, at_b, inner, ends))
+    bounds = np.cumsum([0] + [head[2].size for head in heads]).tolist()
+    if not bounds[-1]:
+        return [(x_b, tuple(at_b)) for x_b, at_b, _, _ in heads]
+    a, c, fa, fc = (np.concatenate([head[3][q] for head in heads]) for q in range(4))
+    b = np.concatenate([x_b[inner] for x_b, _, inner, _ in heads])
+    fb, *carried = (
+        np.concatenate([at_b[q][inner] for _, at_b, inner, _ in heads])
+        for q in range(len(heads[0][1]))
+    )
+    spans = [
+        (job[0], head[2], lo, hi)
+        for job, head, lo, hi in zip(jobs, heads, bounds[:-1], bounds[1:], strict=True)
+        if hi > lo
+    ]
+
+    def f(x: FloatArray) -> list[FloatArray]:
+        outs = [g(x[lo:hi], inner) for g, inner, lo, hi in spans]
+        return [np.concatenate(col) for col in zip(*outs, strict=True)]
+
     for _ in range(2):
         den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
         safe = np.where(den == 0.0, 1.0, den)
         x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / safe
         ok = (den != 0.0) & (a < x) & (x < c)
         x = np.where(ok, x, b)
-        fx, *extra = f(x, inner)
+        fx, *extra = f(x)
         better = ok & (fx < fb)
         left = better & (x < b)
         right = better & (x >= b)
@@ -324,10 +384,11 @@ def _refine_rows(
         a, fa = np.where(right, b, a), np.where(right, fb, fa)
         b, fb = np.where(better, x, b), np.where(better, fx, fb)
         carried = [np.where(better, new, old) for new, old in zip(extra, carried, strict=True)]
-    x_b[inner], f_b[inner] = b, fb
-    for part, kept in zip(at_b[1:], carried, strict=True):
-        part[inner] = kept
-    return x_b, tuple(at_b)
+    for (x_b, at_b, inner, _), lo, hi in zip(heads, bounds[:-1], bounds[1:], strict=True):
+        x_b[inner] = b[lo:hi]
+        for part, kept in zip(at_b, (fb, *carried), strict=True):
+            part[inner] = kept[lo:hi]
+    return [(x_b, tuple(at_b)) for x_b, at_b, _, _ in heads]
 
 
 def _apex_speed_bound(
