@@ -312,7 +312,7 @@ def _signed(
 def _compiled_extremes(
     kind: int, params: FloatArray, points: FloatArray, xv: FloatArray | None = None
 ) -> tuple[_Extreme, _Extreme] | None:
-    """:func:`_extremes` of the family ``kind`` by the compiled loop of
+    """:func:`_extremes_of` for the family ``kind`` by the compiled loop of
     :mod:`footplan.kernels.load_extremes` (``params`` one row per piece or panel, the columns
     it lists; ``xv`` a dual blend's solution at its nodes), or None without numba or where a
     load is not finite (the numpy code then runs, and reports it)."""

@@ -1,7 +1,7 @@
 """The least and largest vertical load over the blend pieces of a plan, piece by piece (numba;
 see :mod:`footplan.kernels`).
 
-The same computation as :func:`footplan.contact.vertical_load._extremes` on the loads of
+The same computation as :func:`footplan.contact.vertical_load._extremes_of` on the loads of
 :func:`footplan.contact.vertical_load._single_blends` (``KIND_SINGLE``: explicit in x on a
 single-support panel) or of :func:`footplan.contact.vertical_load._dual_blends`
 (``KIND_DUAL``: in time, on a dual blend piece's collocation solution, interpolated
