@@ -64,7 +64,7 @@ def test_compiled_phase_map_equals_numpy(seed):
 def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
     """On a blend the compiled loop also solves the lateral solutions (and their values at the
     phase's nodes): the same LAPACK solve as :func:`blend_pivot.fill_lateral`, bit for bit on
-    the blend's grid, and the values at the nodes those of the numpy pieces."""
+    the blend's grid, and the values at the nodes those the numpy map records."""
     from footplan.dynamics.blend_pivot import BlendBasis, fill_lateral
 
     result = footplan.plan(footplan.scenario_from_dict(rough_blocks(10, seed)))
@@ -72,7 +72,7 @@ def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
     prepare_caches(caches)
     fast = phase_map.phase_map(caches, x0, v0)
     slow = phase_map.phase_map_numpy(caches, x0, v0)
-    assert fast.node_bases is not None and slow.node_bases is None
+    assert fast.node_bases is not None and slow.node_bases is not None
     blends = [p.blend for ps in fast.pieces for p in ps if p.blend is not None]
     assert blends
     for b in blends:
@@ -90,10 +90,10 @@ def test_compiled_blend_lateral_solutions_equal_numpy(seed, monkeypatch):
         np.testing.assert_array_equal(b.stacked, fresh.stacked)
     motions = phase_map.dual_motions(caches, x0, v0)
     monkeypatch.setenv("FOOTPLAN_NUMBA", "0")
-    references = phase_map.dual_motions(caches, x0, v0)  # _node_bases from the numpy pieces
+    references = phase_map.dual_motions(caches, x0, v0)  # node bases the numpy map records
     assert any(len(r.pieces) > 1 for r in references)
     for motion, reference in zip(motions, references, strict=True):
-        assert motion.node_lateral is not None and reference.node_lateral is None
+        assert motion.node_lateral is not None and reference.node_lateral is not None
         # (the numpy map's blend motion differs from the loop's by its LU's rounding, ~1e-11)
         np.testing.assert_allclose(
             motion._node_bases, reference._node_bases, rtol=1e-10, atol=1e-12

@@ -117,7 +117,7 @@ class PhaseMap:
     pieces: list[list[Piece]]
     node_states: FloatArray  # (n, 3, M+1): x, ẋ and λ at the Chebyshev nodes (if recorded)
     # (n, 8, M+1): the lateral solutions' values and rates at the nodes, from the piece holding
-    # each (recorded by the compiled loop; None: computed when needed, DualPhaseMotion)
+    # each (recorded by the compiled loop and numpy; None: not recorded)
     node_bases: FloatArray | None = None
 
 
@@ -201,6 +201,7 @@ def phase_map_numpy(
         v_end=np.empty(n),
         jac_end=np.empty((n, 4)),
         nodes=np.full((n, 3, _NODES.size), np.nan),
+        lateral_nodes=np.full((n if record else 0, 8, _NODES.size), np.nan),
     )
     seg = st.seg
     active = np.arange(n)
@@ -216,7 +217,8 @@ def phase_map_numpy(
             break
         _cross(crossed, st, feet)  # saltation at the crossings, then onto the next pieces
         active = np.array([cr.transition for cr in crossed], dtype=np.intp)
-    return PhaseMap(st.x_end, st.v_end, st.jac_end, st.pieces, st.nodes)
+    node_bases = st.lateral_nodes if record else None
+    return PhaseMap(st.x_end, st.v_end, st.jac_end, st.pieces, st.nodes, node_bases)
 
 
 @dataclass
@@ -242,6 +244,7 @@ class _MapState:
     v_end: FloatArray
     jac_end: FloatArray
     nodes: FloatArray
+    lateral_nodes: FloatArray  # (n, 8, M+1): PhaseMap.node_bases, when recording
 
 
 @dataclass(frozen=True)
@@ -396,6 +399,8 @@ def _advance_lines(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
         lam = np.array([b.lam_nodes for b in bases])
         values = np.concatenate((states, lam[:, None, :]), axis=1)
         nodes[active] = np.where(here[:, None, :], values, nodes[active])
+        lateral = stacked.reshape(len(bases), 8, -1)  # the lateral solutions at the nodes
+        st.lateral_nodes[active] = np.where(here[:, None, :], lateral, st.lateral_nodes[active])
     return out
 
 
@@ -480,6 +485,10 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
             axis=1,
         )
         nodes[active] = np.where(here[:, None, :], values, nodes[active])
+        # the lateral solutions at the nodes (DualPhaseMotion's own product, to rounding)
+        lateral = np.matmul(w_nodes, np.array([b.stacked for b in bases]).transpose(0, 2, 1))
+        lateral = lateral.transpose(0, 2, 1)
+        st.lateral_nodes[active] = np.where(here[:, None, :], lateral, st.lateral_nodes[active])
     return out
 
 
