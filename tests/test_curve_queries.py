@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from footplan.dynamics.blend_profile import BlendDynamics
+from footplan.dynamics.blend_profile import BlendDynamics, ProfileRequest, build_profiles
 from footplan.dynamics.exact_curve import (
     _TRANSFER_MEMO,
     IDENTITY,
@@ -177,3 +177,23 @@ def test_blend_transfers_from_a_profiles_start_are_the_general_ones(implementati
             assert _blend_transfer(p, prof.x_low, x_b) == general
         end = prof._transfer_within(prof.x_high)
         assert prof.transfer_at_x(prof.x_high) == end
+
+
+def test_swept_blends_are_their_own_profile_requests() -> None:
+    """The sweep hands its blend drafts to ``build_profiles`` as the requests themselves: each
+    blend piece's profile is the one a :class:`ProfileRequest` of its dynamics and range gets
+    in the same batch (both sides of the anchor, the anchor inside a blend)."""
+    curve = _curve(0.45, 0.6, -0.1, 1.0)
+    blends = [p for p in curve.pieces if isinstance(p, BlendPiece)]
+    assert len(blends) >= 4 and any(p.x_end <= 0.45 for p in blends)
+    order = sorted(blends, key=lambda p: (p.x_start < 0.45, abs(p.x_start - 0.45)))
+    requests = [ProfileRequest(p.dynamics, p.x_start, p.x_end) for p in order]
+    for p, ref in zip(order, build_profiles(requests), strict=True):
+        assert p.profile_offset == 0.0 and p.profile.dynamics == ref.dynamics
+        for name in ("x", "speed", "lam", "time"):
+            np.testing.assert_array_equal(getattr(p.profile, name), getattr(ref, name))
+        assert (p.profile.x_low, p.profile.x_high, p.profile.duration_s) == (
+            ref.x_low,
+            ref.x_high,
+            ref.duration_s,
+        )

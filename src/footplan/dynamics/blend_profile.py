@@ -31,7 +31,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from functools import lru_cache
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -338,7 +338,21 @@ class ProfileRequest(NamedTuple):
     x_high: float
 
 
-def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
+class Wanted(Protocol):
+    """What :func:`build_profiles` reads of a request: a :class:`ProfileRequest`, or a record
+    that carries those fields (a swept blend piece is its own request)."""
+
+    @property
+    def dynamics(self) -> BlendDynamics: ...
+
+    @property
+    def x_low(self) -> float: ...
+
+    @property
+    def x_high(self) -> float: ...
+
+
+def build_profiles(requests: Sequence[Wanted]) -> list[BlendProfile]:
     """The profiles of many blend pieces at once: panels split adaptively (all pieces
     together, round by round), then √u, λ and the spectral time integral on every panel."""
     if not requests:

@@ -29,7 +29,6 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_profile import (
     BlendDynamics,
     BlendProfile,
-    ProfileRequest,
     build_profiles,
     prepare_transfers,
 )
@@ -516,13 +515,14 @@ def _curve_like(like: CurveRequest | ExactCurve, pieces: tuple[Piece, ...]) -> E
 
 
 class _BlendDraft(NamedTuple):
-    """A swept blend piece before its time profile is built (a named tuple: a plan sweeps
-    a few hundred)."""
+    """A swept blend piece before its time profile is built over [``x_low``, ``x_high``]; it
+    is its own profile request (:class:`ProfileRequest`'s fields first, so
+    :func:`build_profiles` reads it as one; a named tuple: a plan sweeps a few hundred)."""
 
-    segment: Segment
     dynamics: BlendDynamics
-    x_start: float
-    x_end: float
+    x_low: float
+    x_high: float
+    segment: Segment
     velocity_start: float
     velocity_end: float
     alpha_start: float
@@ -535,17 +535,17 @@ _Draft = CurvePiece | _BlendDraft
 
 class _Swept(NamedTuple):
     """A curve's swept pieces ``right`` and ``left`` of its anchor, each from the anchor
-    outwards, and the profiles its blend drafts want, in that order."""
+    outwards, and its blend drafts in that order (the profiles they want)."""
 
     right: list[_Draft]
     left: list[_Draft]
-    wanted: list[ProfileRequest]
+    wanted: list[_BlendDraft]
 
 
 def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
     right: list[_Draft] = []
     left: list[_Draft] = []
-    wanted: list[ProfileRequest] = []
+    wanted: list[_BlendDraft] = []
     fx, fz, step = req.foot_x, req.foot_z, req.step
     if req.x_high > req.anchor_x:
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
@@ -556,8 +556,9 @@ def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v * v)
                 a, b = _check_moving(dyn, (x0, x1), step, v, forward=True)
                 v1 = math.sqrt(a * dyn.u_ref + b)
-                right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
-                wanted.append(ProfileRequest(dyn, x0, x1))
+                draft = _BlendDraft(dyn, x0, x1, seg, v, v1, alpha, beta)
+                right.append(draft)
+                wanted.append(draft)
                 v, alpha, beta = v1, a * alpha, a * beta + b
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
@@ -582,8 +583,9 @@ def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
                 v0 = math.sqrt(a * dyn_end.u_ref + b)
                 alpha, beta = a * alpha, a * beta + b
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
-                left.append(_BlendDraft(seg, dyn, x0, x1, v0, v, alpha, beta))
-                wanted.append(ProfileRequest(dyn, x0, x1))
+                draft = _BlendDraft(dyn, x0, x1, seg, v0, v, alpha, beta)
+                left.append(draft)
+                wanted.append(draft)
                 v = v0
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
@@ -620,8 +622,8 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
             out.append(
                 BlendPiece(  # (positional: the fields in order)
                     d.segment.number,
-                    d.x_start,
-                    d.x_end,
+                    d.x_low,
+                    d.x_high,
                     d.velocity_start,
                     d.velocity_end,
                     t0,
