@@ -57,6 +57,22 @@ def test_batched_profiles_equal_single_ones() -> None:
             assert (one.x_low, one.x_high, one.duration_s) == ends
 
 
+def test_profile_nodes_are_evaluated_alone() -> None:
+    """The batch evaluates u and H at the nodes and the midpoints in one array: the nodes'
+    x, √u and λ are those of the panel's own nodes evaluated by themselves, bit for bit."""
+    nodes01 = blend_profile.chebyshev_grid(blend_profile.ORDER).nodes
+    for req, prof in zip(_requests(), build_profiles(_requests()), strict=True):
+        row = req.dynamics.row
+        for lo, hi, x, speed, lam in zip(
+            prof.x[:, 0], prof.x[:, -1], prof.x, prof.speed, prof.lam, strict=True
+        ):
+            np.testing.assert_array_equal(x, lo + (hi - lo) * nodes01)
+            a, b, h = blend_profile.speed_and_height_terms(row, x)
+            u = a * row[5] + b
+            np.testing.assert_array_equal(speed, np.sqrt(u))
+            np.testing.assert_array_equal(lam, (row[3] + row[0] * u) / h)
+
+
 def test_profile_times_match_quadrature() -> None:
     for req, prof in zip(_requests(), build_profiles(_requests()), strict=True):
         dyn = req.dynamics

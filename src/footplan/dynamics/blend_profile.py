@@ -78,6 +78,15 @@ def _midpoint_weights(order: int) -> FloatArray:
     return out
 
 
+@lru_cache(maxsize=4)
+def _probe_points(order: int) -> FloatArray:
+    """The M+1 nodes, then the M midpoints of :func:`_midpoint_weights` (on [0, 1]): a
+    panel's u and H at both in one evaluation."""
+    out = np.concatenate((chebyshev_grid(order).nodes, _midpoint_weights(order)[0]))
+    out.setflags(write=False)
+    return out
+
+
 class BlendDynamics(NamedTuple):
     """The pendulum of one foot over one blend: curvature ``curvature``, foot at ``foot_x``,
     ``foot_height`` H_f, and the reference state (``x_ref``, ``u_ref`` = ẋ²) of the motion
@@ -357,8 +366,7 @@ def build_profiles(requests: Sequence[Wanted]) -> list[BlendProfile]:
     together, round by round), then √u, λ and the spectral time integral on every panel."""
     if not requests:
         return []
-    grid = chebyshev_grid(ORDER)
-    mids = _midpoint_weights(ORDER)
+    mids, probes = _midpoint_weights(ORDER), _probe_points(ORDER)
     rows = dynamics_rows([r.dynamics for r in requests])  # (n, 6)
     owner = np.arange(len(requests))
     lo = np.array([r.x_low for r in requests])
@@ -368,18 +376,19 @@ def build_profiles(requests: Sequence[Wanted]) -> list[BlendProfile]:
         tuple[NDArray[np.intp], FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
     ] = []
     for depth in range(MAX_SPLITS + 1):
-        width = (hi - lo)[:, None]
-        nodes = lo[:, None] + width * grid.nodes
+        # u, H and 1/√u at the nodes and the midpoints at once (elementwise: the values each
+        # would have alone), then split: the nodes' columns first
+        points = lo[:, None] + (hi - lo)[:, None] * probes
         params = (rows if depth == 0 else rows[owner]).T[:, :, None]  # (6, m, 1)
-        a, b, h = speed_and_height_terms(params, nodes)
-        u = a * params[5] + b
-        f = 1.0 / np.sqrt(u)
-        a_m, b_m = speed_terms(params, lo[:, None] + width * mids[0])
-        exact = 1.0 / np.sqrt(a_m * params[5] + b_m)
+        a, b, h = speed_and_height_terms(params, points)
+        u_all = a * params[5] + b
+        f_all = 1.0 / np.sqrt(u_all)
+        nodes, u = np.ascontiguousarray(points[:, : ORDER + 1]), u_all[:, : ORDER + 1]
+        f, exact = np.ascontiguousarray(f_all[:, : ORDER + 1]), f_all[:, ORDER + 1 :]
         err = np.abs(f @ mids[1:] - exact).max(axis=1) / np.abs(f).max(axis=1)
         # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
         # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
-        lam = (params[3] + params[0] * u) / h
+        lam = (params[3] + params[0] * u) / h[:, : ORDER + 1]
         slope = lam * (nodes - params[1])
         floor = NOISE_FACTOR * EPS * np.abs(nodes * slope / u).max(axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
