@@ -73,6 +73,19 @@ def test_profile_nodes_are_evaluated_alone() -> None:
             np.testing.assert_array_equal(lam, (row[3] + row[0] * u) / h)
 
 
+def test_one_panel_each_is_the_general_batch() -> None:
+    """A batch whose profiles all have one panel (the shortcut: times without offsets) gives
+    each the profile it gets in a batch with split profiles (the general path)."""
+    pairs = list(zip(_requests(), build_profiles(_requests()), strict=True))
+    single = [r for r, p in pairs if p.x.shape[0] == 1]
+    split = [r for r, p in pairs if p.x.shape[0] > 1]
+    assert single and split
+    for prof, ref in zip(build_profiles(single), build_profiles(single + split), strict=False):
+        for name in ("x", "speed", "lam", "time"):
+            np.testing.assert_array_equal(getattr(prof, name), getattr(ref, name))
+        assert (prof.x_low, prof.x_high, prof.duration_s) == (ref.x_low, ref.x_high, ref.duration_s)
+
+
 def test_profile_times_match_quadrature() -> None:
     for req, prof in zip(_requests(), build_profiles(_requests()), strict=True):
         dyn = req.dynamics

@@ -414,6 +414,15 @@ def build_profiles(requests: Sequence[Wanted]) -> list[BlendProfile]:
     width = (a_hi - a_lo)[:, None]
     speed = np.sqrt(u)
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
+    if x.shape[0] == len(requests):  # one panel each (most plans): the rows as (1, M+1) views
+        # (a panel's times are its own integral: no offset, whose +0.0 would leave them as
+        # they are — local holds no −0.0, its first column a sum of products ≥ 0)
+        ends = zip(x[:, 0].tolist(), x[:, -1].tolist(), local[:, -1].tolist(), strict=True)
+        per = (part.reshape(-1, 1, ORDER + 1) for part in (x, speed, lam, local))
+        return [
+            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp, ends=e)
+            for req, xp, sp, lp, tp, e in zip(requests, *per, ends, strict=True)
+        ]
     bounds = np.searchsorted(own, np.arange(len(requests) + 1))
     # each panel's start time: the durations of the panels before it, of the same profile
     before = np.concatenate(([0.0], np.cumsum(local[:, -1])))
@@ -421,12 +430,6 @@ def build_profiles(requests: Sequence[Wanted]) -> list[BlendProfile]:
     time = local + offsets[:, None]
     first, last = bounds[:-1], bounds[1:] - 1  # (each profile's first and last panel)
     ends = zip(x[first, 0].tolist(), x[last, -1].tolist(), time[last, -1].tolist(), strict=True)
-    if x.shape[0] == len(requests):  # one panel each (most plans): the rows as (1, M+1) views
-        per = (part.reshape(-1, 1, ORDER + 1) for part in (x, speed, lam, time))
-        return [
-            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp, ends=e)
-            for req, xp, sp, lp, tp, e in zip(requests, *per, ends, strict=True)
-        ]
     return [
         BlendProfile(
             req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi], ends=e
