@@ -6,7 +6,6 @@ scenarios; the widths equal those of the full path they replaced (main 4514327) 
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +16,7 @@ import footplan
 from footplan.dynamics.exact_curve import ExactCurve
 from footplan.dynamics.surface import blended_surface, surface_points
 from footplan.errors import FootplanError, InfeasiblePlanError, PendulumHeightError
-from footplan.planning.blends import auto_widths
+from footplan.planning.blends import _dual_reach, _Reach, auto_widths
 from footplan.planning.curves import instant_switches, phase_curves
 from footplan.planning.footholds import initial_foot_y, resolve_footholds
 from footplan.planning.kinked_curves import LineCurve, kinked_transitions
@@ -76,13 +75,12 @@ def _assert_curve_equal(lean: LineCurve, full: Any) -> None:
 
 def test_kinked_transitions_equal_the_exact_curves_and_switches() -> None:
     outcomes = []
+    sides = dict.fromkeys((-1, 0, 1), 0)
     for seed in range(60):
         scenario = _random_scenario(seed)
         points = surface_points(scenario.com_surface, scenario.steps)
         kinked = blended_surface(points, [0.0] * (len(points) - 2))
-        n = len(scenario.steps) - 1
-        timed = [bool(k % 3) for k in range(n)]
-        lean = kinked_transitions(points, scenario, timed=timed)
+        lean = kinked_transitions(points, scenario)
         try:
             pairs = phase_curves(kinked, scenario, method="exact", time_step_s=0.0)
             switches = instant_switches(kinked, scenario, pairs, time_step_s=0.0)
@@ -96,11 +94,22 @@ def test_kinked_transitions_equal_the_exact_curves_and_switches() -> None:
             _assert_curve_equal(tr.forward, pair.forward)
             _assert_curve_equal(tr.backward, pair.backward)
             assert (tr.switch_x, tr.switch_velocity) == (sw.x, sw.velocity)
-            if timed[k]:
-                assert tr.step_duration_s == sw.step_duration_s
-            else:
-                assert math.isnan(tr.step_duration_s)
+            assert tr.step_duration() == sw.step_duration_s
+            low, high = tr.duration_bounds()
+            assert low < sw.step_duration_s < high, (seed, k)
+            # the bounds' reaches around the switch, and the side the rounds read from them:
+            # the exact reach's (every side drawn)
+            reach = _Reach(scenario, k, tr)
+            exact = _dual_reach(scenario.dual_support_of(k), tr.switch_velocity, sw.step_duration_s)
+            assert reach.low <= exact <= reach.high
+            for x in np.linspace(pair.forward.foot_x, pair.backward.foot_x, 41).tolist():
+                for width in (0.0, 0.03):
+                    near = exact + 0.5 * width
+                    want = -1 if x < sw.x - near else (1 if x > sw.x + near else 0)
+                    assert _Reach(scenario, k, tr).side(x, sw.x, width) == want
+                    sides[want] += 1
     assert 10 <= sum(outcomes) < len(outcomes)  # (both kinds drawn)
+    assert min(sides.values()) > 100
 
 
 def test_a_line_below_a_foot_gives_none_where_the_exact_curves_raise() -> None:
@@ -112,7 +121,7 @@ def test_a_line_below_a_foot_gives_none_where_the_exact_curves_raise() -> None:
     kinked = blended_surface(surface_points(scenario.com_surface, scenario.steps), [0.0] * 2)
     with pytest.raises(PendulumHeightError):
         phase_curves(kinked, scenario, method="exact", time_step_s=0.0)
-    assert kinked_transitions(kinked.points, scenario, timed=[True, True]) is None
+    assert kinked_transitions(kinked.points, scenario) is None
 
 
 def _pinned_scenarios() -> dict[str, footplan.Scenario]:

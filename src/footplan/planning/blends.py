@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from footplan.dynamics.surface import polyline_slopes, surface_points
 from footplan.errors import KinkedSurfaceError, VerticalLoadError
 from footplan.planning.kinked_curves import KinkedTransition, kinked_transitions
-from footplan.scenario.model import Scenario, blend_room
+from footplan.scenario.model import DualSupportSettings, Scenario, blend_room
 
 MARGIN = 1.02
 ROUNDS = 4  # width ↔ speed over the blend
@@ -33,8 +33,7 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
     :class:`VerticalLoadError` when two needed blends do not fit between their points."""
     settings = scenario.com_surface
     points = surface_points(settings, scenario.steps)
-    timed = [_reach_needs_duration(scenario, k) for k in range(len(scenario.steps) - 1)]
-    transitions = kinked_transitions(points, scenario, timed=timed)
+    transitions = kinked_transitions(points, scenario)
     if transitions is None:
         return _rough_widths(scenario)  # the blended plan will say what is wrong
     lines = polyline_slopes(points)
@@ -42,7 +41,7 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
     feet = [(st.x, st.foot_z) for st in scenario.steps]
     g = scenario.gravity
     widths = []
-    speeds: dict[int, tuple[Callable[[float], float], Callable[[float], float], float]] = {}
+    speeds: dict[int, tuple[Callable[[float], float], Callable[[float], float], _Reach]] = {}
     foot_xs = [x for x, _ in feet]
     ordered = all(a <= b for a, b in itertools.pairwise(foot_xs))
     for i in range(1, len(points) - 1):
@@ -58,7 +57,7 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
             continue
         tr = transitions[k]
         if k not in speeds:  # (two corners or so per transition)
-            reach = _dual_reach(scenario, k, tr)
+            reach = _Reach(scenario, k, tr)
             speeds[k] = tr.forward.speed_squared, tr.backward.speed_squared, reach
         fwd_u, bwd_u, reach = speeds[k]
         x_sw = tr.switch_x
@@ -75,11 +74,10 @@ def auto_widths(scenario: Scenario) -> tuple[float, ...]:
         for _ in range(ROUNDS):
             # the blend reaches the switch (or the dual phase around it): both curves may
             # carry the CoM over it, and every pivot between the feet
-            near = reach + 0.5 * width
-            which = -1 if x_i < x_sw - near else (1 if x_i > x_sw + near else 0)
+            which = reach.side(x_i, x_sw, width)
             denominator = denominators.get(which)
             if denominator is None:
-                pivots = _pivots(feet, k, x_i, x_switch=x_sw, reach=near)
+                pivots = _pivots(feet, k, which)
                 each = [
                     (z_i - z_q) / (z_i - z_q - a * (x_i - x_q))
                     for x_q, z_q in pivots
@@ -161,36 +159,65 @@ def _rough_widths(scenario: Scenario) -> tuple[float, ...]:
     return tuple(widths)
 
 
-def _pivots(
-    feet: Sequence[tuple[float, float]], k: int, x: float, *, x_switch: float, reach: float
-) -> list[tuple[float, float]]:
-    """The (x, z) of the pivots that can carry the CoM at x during transition k: the stance
-    foot away from the switch, the moving pivot between the feet near it."""
-    if x < x_switch - reach:
+def _pivots(feet: Sequence[tuple[float, float]], k: int, which: int) -> list[tuple[float, float]]:
+    """The (x, z) of the pivots that can carry the CoM during transition k on ``which`` side
+    of the switch's reach (:meth:`_Reach.side`): the stance foot before it (−1) or after it
+    (1), the moving pivot between the feet within it (0)."""
+    if which < 0:
         return [feet[k]]
-    if x > x_switch + reach:
+    if which > 0:
         return [feet[k + 1]]
     (xa, za), (xb, zb) = feet[k], feet[k + 1]
     return [(xa + s * (xb - xa), za + s * (zb - za)) for s in (0.0, 0.25, 0.5, 0.75, 1.0)]
 
 
-def _reach_needs_duration(scenario: Scenario, k: int) -> bool:
-    """Whether :func:`_dual_reach` of transition k reads the step's duration."""
-    settings = scenario.dual_support_of(k)
-    return settings.enabled and (settings.duration_s is None or settings.model == "quintic")
-
-
-def _dual_reach(scenario: Scenario, k: int, transition: KinkedTransition) -> float:
-    """How far from the instant switch (in x) the dual phase of transition k may reach: the
-    switch speed over its whole length (a generous bound), 0 without dual support."""
-    settings = scenario.dual_support_of(k)
+def _dual_reach(settings: DualSupportSettings, switch_velocity: float, step_s: float) -> float:
+    """How far from the instant switch (in x) a dual phase of these ``settings`` may reach,
+    the step lasting ``step_s`` (apex to apex): the switch speed over the phase's whole length
+    (a generous bound), 0 without dual support."""
     if not settings.enabled:
         return 0.0
-    step_s = transition.step_duration_s
     length = settings.duration_s if settings.duration_s is not None else settings.fraction * step_s
     if settings.model == "quintic":
         length = 2.0 * settings.quintic_window * step_s
-    return transition.switch_velocity * length
+    return switch_velocity * length
+
+
+class _Reach:
+    """The reach of transition k's dual phase (:func:`_dual_reach`) as the width rounds compare
+    with it: from the bounds of the step's duration (:meth:`KinkedTransition.duration_bounds`:
+    the reach grows with the duration, and so do its rounded values), and from the duration
+    itself only where those bounds leave a comparison open (its hyperbolic times, once)."""
+
+    def __init__(self, scenario: Scenario, k: int, transition: KinkedTransition) -> None:
+        self.settings, self.transition = scenario.dual_support_of(k), transition
+        self.exact: float | None = None
+        settings, v_sw = self.settings, transition.switch_velocity
+        if settings.enabled and (settings.duration_s is None or settings.model == "quintic"):
+            low, high = transition.duration_bounds()  # (the reach reads the duration)
+            self.low = _dual_reach(settings, v_sw, low)
+            self.high = _dual_reach(settings, v_sw, high)
+        else:
+            self.exact = self.low = self.high = _dual_reach(settings, v_sw, math.nan)
+
+    def side(self, x: float, x_switch: float, width: float) -> int:
+        """−1 before x_sw − near, 1 after x_sw + near, else 0, near = reach + width/2: decided
+        by the bounds where both give the same answer (rounding is monotone), else by the
+        exact reach."""
+        half = 0.5 * width
+        near_low, near_high = self.low + half, self.high + half
+        if x < x_switch - near_high:
+            return -1
+        if x >= x_switch - near_low:
+            if x > x_switch + near_high:
+                return 1
+            if x <= x_switch + near_low:
+                return 0
+        if self.exact is None:
+            step_s = self.transition.step_duration()
+            self.exact = _dual_reach(self.settings, self.transition.switch_velocity, step_s)
+        near = self.exact + half
+        return -1 if x < x_switch - near else (1 if x > x_switch + near else 0)
 
 
 def _line_load_error(

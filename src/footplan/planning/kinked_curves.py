@@ -7,7 +7,9 @@ of foot k+1, their instant switch x and — for the reach of a dual phase — th
 the step's duration. On a line ẋ² = σ + ω²(x − x_f)² with σ constant, so the sweep over the
 lines keeps (σ, ω) per piece; the switch is the root of the quadratic D of §5 on the interval
 where D changes sign (:func:`footplan.planning.transition.line_root`); the switch's times are
-hyperbolic times (§3), of the switch's pieces and those between it and the apexes only.
+hyperbolic times (§3), of the switch's pieces and those between it and the apexes only, and
+only when the widths ask: mostly the bounds of the duration from the speeds' monotony decide
+what they compare it with.
 
 Every value is the one :func:`footplan.dynamics.exact_curve.build_exact_curves` and
 :func:`footplan.planning.transition.find_switch_exact` give on the kinked surface — the same
@@ -85,24 +87,49 @@ class LineCurve(NamedTuple):
         return math.sqrt(v_sq) if v_sq > 0.0 else 0.0
 
 
+DURATION_MARGIN = 1e-6  # relative: bounds of a step's duration, widened past its rounding
+
+
 class KinkedTransition(NamedTuple):
-    """Transition k on the kinked surface: the two curves, the instant switch's x and speed,
-    and the step's duration apex to apex with that switch (NaN when not asked for)."""
+    """Transition k on the kinked surface: the two curves and the instant switch's x and
+    speed; the step's duration apex to apex with that switch when asked for
+    (:meth:`step_duration`), with cheap bounds (:meth:`duration_bounds`)."""
 
     forward: LineCurve
     backward: LineCurve
     switch_x: float
     switch_velocity: float
-    step_duration_s: float
+
+    def step_duration(self) -> float:
+        """t_k(x_sw) − t_{k+1}(x_sw): the curves' times at the switch (:meth:`LineCurve.time_at`,
+        as :attr:`Switch.step_duration_s` of the exact switch)."""
+        return self.forward.time_at(self.switch_x) - self.backward.time_at(self.switch_x)
+
+    def duration_bounds(self) -> tuple[float, float]:
+        """(low, high) around :meth:`step_duration` without its hyperbolic times: on the
+        forward curve ẋ grows from v_k at x_k to the switch speed v_sw (ẋ² = σ + ω²(x − x_k)²
+        on each line, x ≥ x_k), on the backward one it falls from v_sw to v_{k+1} at x_{k+1};
+        so the time of each side lies between its distance over v_sw and over its apex speed.
+        Widened by :data:`DURATION_MARGIN` (relative) past the rounding of the exact times;
+        high is infinite where an apex speed is 0."""
+        d_f = self.switch_x - self.forward.foot_x
+        d_b = self.backward.foot_x - self.switch_x
+        v_f, v_b, v_sw = (
+            self.forward.anchor_velocity,
+            self.backward.anchor_velocity,
+            self.switch_velocity,
+        )
+        low = (d_f + d_b) / v_sw if v_sw > 0.0 else 0.0
+        high = d_f / v_f + d_b / v_b if v_f > 0.0 and v_b > 0.0 else math.inf
+        return low * (1.0 - DURATION_MARGIN), high * (1.0 + DURATION_MARGIN)
 
 
 def kinked_transitions(
-    points: Sequence[tuple[float, float]], scenario: Scenario, *, timed: Sequence[bool]
+    points: Sequence[tuple[float, float]], scenario: Scenario
 ) -> list[KinkedTransition] | None:
     """Every transition of ``scenario`` on the polyline through ``points`` with its corners
-    kinked (the module docstring); the step durations only where ``timed[k]``. ``None`` where
-    the exact curves or switches would raise an :class:`~footplan.errors.InfeasiblePlanError`
-    (the caller estimates without them)."""
+    kinked (the module docstring). ``None`` where the exact curves or switches would raise an
+    :class:`~footplan.errors.InfeasiblePlanError` (the caller estimates without them)."""
     xs = [p[0] for p in points]
     lines = polyline_slopes(points)
     steps, g = scenario.steps, scenario.gravity
@@ -116,8 +143,8 @@ def kinked_transitions(
             return None
         curves.append((fwd, bwd))
     out = []
-    for k, (fwd, bwd) in enumerate(curves):
-        found = _switch(fwd, bwd, timed=timed[k])
+    for fwd, bwd in curves:
+        found = _switch(fwd, bwd)
         if found is None:
             return None
         out.append(found)
@@ -199,7 +226,7 @@ def speed_squared(
     return at
 
 
-def _switch(fwd: LineCurve, bwd: LineCurve, *, timed: bool) -> KinkedTransition | None:
+def _switch(fwd: LineCurve, bwd: LineCurve) -> KinkedTransition | None:
     """:func:`find_switch_exact` on two line curves over the same range: D's sign change
     bisected over the piece boundaries, its root there in closed form; ``None`` where D does
     not change sign (the curves do not cross)."""
@@ -215,5 +242,4 @@ def _switch(fwd: LineCurve, bwd: LineCurve, *, timed: bool) -> KinkedTransition 
     bracket = sign_change(cut, fwd, bwd, (d_low, d_high))
     mid = 0.5 * (bracket.lo + bracket.hi)
     x = line_root(bracket, piece_at(fwd.pieces, mid), piece_at(bwd.pieces, mid), (xf, xb))
-    duration = fwd.time_at(x) - bwd.time_at(x) if timed else math.nan
-    return KinkedTransition(fwd, bwd, x, fwd.velocity_at(x), duration)
+    return KinkedTransition(fwd, bwd, x, fwd.velocity_at(x))
