@@ -607,34 +607,23 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
     out: list[Piece] = []
     t = 0.0
     for d in drafts:
-        if isinstance(d, CurvePiece) and t == 0.0:  # (the draft's own times are these)
-            out.append(d)
-            t0, t1 = d.time_start, d.time_end
-        elif isinstance(d, CurvePiece):
-            dt = d.time_end - d.time_start
-            t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            # (positional: the fields in order, the times replaced)
-            out.append(CurvePiece(d[0], d[1], d[2], d[3], d[4], t0, t1, d[7], d[8], d[9], d[10]))
+        if isinstance(d, CurvePiece):
+            if t == 0.0:  # (the draft's own times are these)
+                out.append(d)
+                t0, t1 = d.time_start, d.time_end
+            else:
+                dt = d.time_end - d.time_start
+                t0, t1 = (t, t + dt) if forward else (t - dt, t)
+                # (positional: the fields in order, the times replaced)
+                out.append(
+                    CurvePiece(d[0], d[1], d[2], d[3], d[4], t0, t1, d[7], d[8], d[9], d[10])
+                )
         else:
+            dyn, x0, x1, seg, v0, v1, alpha, beta = d  # (one unpacking, not eight look-ups)
             prof = next(profiles)
             dt = prof.duration_s
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            out.append(
-                BlendPiece(  # (positional: the fields in order)
-                    d.segment.number,
-                    d.x_low,
-                    d.x_high,
-                    d.velocity_start,
-                    d.velocity_end,
-                    t0,
-                    t1,
-                    d.dynamics,
-                    prof,
-                    0.0,
-                    d.alpha_start,
-                    d.beta_start,
-                )
-            )
+            out.append(BlendPiece(seg.number, x0, x1, v0, v1, t0, t1, dyn, prof, 0.0, alpha, beta))
         t = t1 if forward else t0
     return out
 
