@@ -218,11 +218,12 @@ class ExactCurve:
     def restricted(self, x_low: float, x_high: float) -> ExactCurve:
         """The same motion over [x_low, x_high] ⊂ [self.x_low, self.x_high] (pieces cut)."""
         pieces: list[Piece] = []
-        for p in self.pieces:
-            lo, hi = max(p.x_start, x_low), min(p.x_end, x_high)
+        for p in self.pieces:  # (max and min as comparisons: the first of equal values)
+            x0, x1 = p.x_start, p.x_end
+            lo, hi = x0 if x0 >= x_low else x_low, x1 if x1 <= x_high else x_high
             if hi <= lo and not (lo == hi == x_low == x_high):
                 continue
-            starts, ends = lo == p.x_start, hi == p.x_end
+            starts, ends = lo == x0, hi == x1
             if starts and ends and isinstance(p, CurvePiece):
                 pieces.append(p)  # (a whole line piece: unchanged)
                 continue
