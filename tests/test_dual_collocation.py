@@ -193,3 +193,26 @@ def test_intervals_are_lengthened_until_the_blend_is_left(jobs, monkeypatch):
         alone = blend_pivot._collocate([job], np.array([t_end]))
         np.testing.assert_array_equal(alone.sagittal[0], solved.sagittal[i])
         np.testing.assert_array_equal(alone.sensitivity[0], solved.sensitivity[i])
+
+
+def test_a_rounds_crossings_join_in_order():
+    """The crossings of a round's lines and blends go on as one batch, rows in order; the
+    lateral values at the crossings only when both batches recorded them."""
+    from footplan.dynamics.dual_phase_map import _Crossings
+
+    rng = np.random.default_rng(7)
+
+    def batch(rows: list[int], old: bool) -> _Crossings:
+        n = len(rows)
+        return _Crossings(
+            np.array(rows, dtype=np.intp),
+            *(rng.uniform(size=n) for _ in range(4)),
+            rng.uniform(size=(n, 4)),
+            rng.uniform(size=(n, 8)) if old else None,
+        )
+
+    a, b = batch([3, 0], True), batch([5], True)
+    joined = _Crossings.join([a, b])
+    for field, x, y in zip(joined, a, b, strict=True):
+        np.testing.assert_array_equal(field, np.concatenate((x, y)))
+    assert _Crossings.join([a, batch([1], False)]).old is None

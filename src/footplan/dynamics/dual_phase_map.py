@@ -206,16 +206,18 @@ def phase_map_numpy(
     active = np.arange(n)
     while active.size:
         on_blend = np.array([surfaces[j].segment(seg[j]).is_blend for j in active.tolist()])
-        crossed: list[_Crossing] = []
+        crossed: list[_Crossings] = []
         lines, blends = active[~on_blend], active[on_blend]
         if lines.size:
-            crossed += _advance_lines(lines, st)
+            crossed.append(_advance_lines(lines, st))
         if blends.size:
-            crossed += _advance_blends(blends, st)
+            crossed.append(_advance_blends(blends, st))
+        crossed = [c for c in crossed if c.transition.size]
         if not crossed:
             break
-        _cross(crossed, st, feet)  # saltation at the crossings, then onto the next pieces
-        active = np.array([cr.transition for cr in crossed], dtype=np.intp)
+        batch = crossed[0] if len(crossed) == 1 else _Crossings.join(crossed)
+        _cross(batch, st, feet)  # saltation at the crossings, then onto the next pieces
+        active = batch.transition
     return PhaseMap(st.x_end, st.v_end, st.jac_end, st.pieces, st.nodes)
 
 
@@ -244,22 +246,36 @@ class _MapState:
     nodes: FloatArray
 
 
-@dataclass(frozen=True)
-class _Crossing:
-    """A transition leaving its piece at ``time``: the state there (x = the piece's end), its
-    λ on the piece left, ∂state/∂(x₀, ẋ₀) (row-major 2 × 2) and, when recording, the (values,
-    rates) of the lateral solutions of the piece left at that time."""
+class _Crossings(NamedTuple):
+    """The transitions leaving their pieces in a round, one row each: ``time``, the state
+    there (x = the piece's end), its λ on the piece left, ∂state/∂(x₀, ẋ₀) (rows of 4,
+    row-major 2 × 2) and, when recording, the (values, rates) of the lateral solutions of the
+    piece left at that time (rows of 8; else ``None``)."""
 
-    transition: int
-    time: float
-    x: float
-    velocity: float
-    lam: float
-    dstate: tuple[float, float, float, float]
-    old: tuple[Quad, Quad] | None
+    transition: NDArray[np.intp]
+    time: FloatArray
+    x: FloatArray
+    velocity: FloatArray
+    lam: FloatArray
+    dstate: FloatArray
+    old: FloatArray | None
+
+    @classmethod
+    def join(cls, batches: Sequence[_Crossings]) -> _Crossings:
+        """The rows of ``batches`` in order."""
+        olds = [b.old for b in batches if b.old is not None]
+        return cls(
+            np.concatenate([b.transition for b in batches]),
+            np.concatenate([b.time for b in batches]),
+            np.concatenate([b.x for b in batches]),
+            np.concatenate([b.velocity for b in batches]),
+            np.concatenate([b.lam for b in batches]),
+            np.concatenate([b.dstate for b in batches]),
+            np.concatenate(olds) if len(olds) == len(batches) else None,
+        )
 
 
-def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> None:
+def _cross(crossed: _Crossings, st: _MapState, feet: FloatArray) -> None:
     """Move the transitions that ``crossed`` onto their next pieces, all at once: J gains the
     saltation matrix (the module docstring); on a line the coefficients are matched in
     (x, ẋ) to its bases at the crossing, on a blend they are the state itself."""
@@ -271,28 +287,25 @@ def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> Non
         st.t_from,
         st.boundary,
     )
-    idx = np.array([cr.transition for cr in crossed], dtype=np.intp)
-    time = np.array([cr.time for cr in crossed])
-    x = np.array([cr.x for cr in crossed])
-    velocity = np.array([cr.velocity for cr in crossed])
+    idx, time, x, velocity = crossed.transition, crossed.time, crossed.x, crossed.velocity
+    members = idx.tolist()
     u = time / st.duration[idx]
     s = load_ratio(u)
     pivot = feet[idx, 0] + s * (feet[idx, 1] - feet[idx, 0])
     nxt = []
-    for cr in crossed:
-        seg[cr.transition] += 1
-        nxt.append(caches[cr.transition].surface.segment(seg[cr.transition]))
+    for j in members:
+        seg[j] += 1
+        nxt.append(caches[j].surface.segment(seg[j]))
     lam_next = np.array(
         [
-            _lam_on(caches[cr.transition], n, s_j, cr.velocity)
-            for cr, n, s_j in zip(crossed, nxt, s.tolist(), strict=True)
+            _lam_on(caches[j], n, s_j, v_j)
+            for j, n, s_j, v_j in zip(members, nxt, s.tolist(), velocity.tolist(), strict=True)
         ]
     )
-    lam_old = np.array([cr.lam for cr in crossed])
     salt = np.zeros((idx.size, 4))
     salt[:, 0] = salt[:, 3] = 1.0
-    salt[:, 2] = (lam_next - lam_old) * (x - pivot) / velocity
-    dstate = _mul(salt, np.array([cr.dstate for cr in crossed]))
+    salt[:, 2] = (lam_next - crossed.lam) * (x - pivot) / velocity
+    dstate = _mul(salt, crossed.dstate)
     on_blend = np.array([n.is_blend for n in nxt])
     unit: tuple[Quad, Quad] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0))
     new: list[tuple[Quad, Quad]] = [unit] * idx.size
@@ -305,7 +318,7 @@ def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> Non
         w = interpolation_matrix(chebyshev_grid(CHEBYSHEV_ORDER), u[lines])
         stacked = np.array([caches[j].get(seg[j]).stacked for j in idx[lines].tolist()])
         at = (stacked @ w[:, :, None])[:, :, 0]  # (the bases at the crossings: values, rates)
-        for i, row in zip(lines.tolist(), at, strict=True):
+        for i, row in zip(lines.tolist(), at.tolist(), strict=True) if st.record else ():
             new[i] = (_quad(row[:4]), _quad(row[4:]))
         j_lines = idx[lines]
         jac[j_lines] = _mul(_inverse(at[:, [0, 1, 4, 5]]), dstate[lines])
@@ -316,10 +329,10 @@ def _cross(crossed: Sequence[_Crossing], st: _MapState, feet: FloatArray) -> Non
             (feet[j_lines, 0], feet[j_lines, 1]),
         )
         coef[j_lines] = np.column_stack((c1, c2, feet[j_lines, 0], feet[j_lines, 1]))
-    for cr, edge in zip(crossed, new, strict=True):
-        if st.record and cr.old is not None:
-            boundary[cr.transition] = (cr.old[0], cr.old[1], edge[0], edge[1])
-        t_from[cr.transition] = cr.time
+    t_from[idx] = time
+    if st.record and crossed.old is not None:
+        for j, old, edge in zip(members, crossed.old.tolist(), new, strict=True):
+            boundary[j] = (_quad(old[:4]), _quad(old[4:]), edge[0], edge[1])
 
 
 def _lam_on(cache: BasisCache, segment: Segment, s: float, velocity: float) -> float:
@@ -336,7 +349,7 @@ def _lam_on(cache: BasisCache, segment: Segment, s: float, velocity: float) -> f
     return (cache.gravity + segment.curvature * velocity * velocity) / height
 
 
-def _advance_lines(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
+def _advance_lines(active: NDArray[np.intp], st: _MapState) -> _Crossings:
     """One round for the transitions on lines: finish those whose CoM stays on its line, find
     where the others leave it."""
     caches, seg, last, coef, jac, t_from = st.caches, st.seg, st.last, st.coef, st.jac, st.t_from
@@ -361,31 +374,19 @@ def _advance_lines(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
             )
     cross = np.flatnonzero(~done)
     t_c = np.empty(0)
-    out = []
+    idx = active[cross]
+    out = _Crossings(idx, t_c, t_c, t_c, t_c, np.empty((0, 4)), None)
     if cross.size:
-        idx = active[cross]
         prev = [bases[i] for i in cross.tolist()]
         t_c, v_c, old = _crossings(
             prev, coef[idx], x_b[cross], t_from=t_from[idx], duration=duration[idx]
         )
         dstate = _mul(old[:, [0, 1, 4, 5]], jac[idx])
         s = load_ratio(t_c / duration[idx])
-        lam_old = _lam(prev, s)
-        for i, j in enumerate(idx.tolist()):
-            if record:
-                pieces[j].append(
-                    Piece(float(t_from[j]), float(t_c[i]), seg[j], _quad(coef[j]), boundary[j])
-                )
-            out.append(
-                _Crossing(
-                    j,
-                    float(t_c[i]),
-                    float(x_b[cross][i]),
-                    float(v_c[i]),
-                    float(lam_old[i]),
-                    _quad(dstate[i]),
-                    (_quad(old[i, :4]), _quad(old[i, 4:])) if record else None,
-                )
+        out = _Crossings(idx, t_c, x_b[cross], v_c, _lam(prev, s), dstate, old if record else None)
+        for i, j in enumerate(idx.tolist()) if record else ():
+            pieces[j].append(
+                Piece(float(t_from[j]), float(t_c[i]), seg[j], _quad(coef[j]), boundary[j])
             )
     if record:  # the nodes in [t_from, t_to) belong to this piece ([t_from, T] if last)
         t_to = np.full(active.size, np.inf)
@@ -399,7 +400,7 @@ def _advance_lines(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
     return out
 
 
-def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
+def _advance_blends(active: NDArray[np.intp], st: _MapState) -> _Crossings:
     """One round for the transitions on blends: solve their motion there
     (:func:`~footplan.dynamics.blend_pivot.solve_blends`), finish those that stay on the blend,
     find where the others leave it."""
@@ -442,31 +443,25 @@ def _advance_blends(active: NDArray[np.intp], st: _MapState) -> list[_Crossing]:
     lam_at = np.einsum("mn,mn->m", weights, solved.lam)
     sens = np.einsum("mrcn,mn->mrc", solved.sensitivity, weights)
     dstate = _mul(sens.reshape(-1, 4), jac[active])
+    lateral = None
     if record:
         lateral = np.einsum("mkn,mn->mk", np.array([b.stacked for b in bases]), weights)
-    out = []
-    for i, j in enumerate(members):
-        if stays[i]:
-            x_end[j], v_end[j] = xv[i, 0, -1], xv[i, 1, -1]
-            jac_end[j] = dstate[i]
-        else:
-            old = (_quad(lateral[i, :4]), _quad(lateral[i, 4:])) if record else None
-            crossing = _Crossing(
-                j,
-                float(t_to[i]),
-                float(x_b[i]),
-                float(v_at[i]),
-                float(lam_at[i]),
-                _quad(dstate[i]),
-                old,
-            )
-            out.append(crossing)
-        if record:
-            pieces[j].append(
-                Piece(
-                    float(t_from[j]), float(t_to[i]), seg[j], _quad(coef[j]), boundary[j], bases[i]
-                )
-            )
+    fin = active[stays]
+    x_end[fin], v_end[fin] = xv[stays, 0, -1], xv[stays, 1, -1]
+    jac_end[fin] = dstate[stays]
+    out = _Crossings(
+        active[leave],
+        t_to[leave],
+        x_b[leave],
+        v_at[leave],
+        lam_at[leave],
+        dstate[leave],
+        None if lateral is None else lateral[leave],
+    )
+    for i, j in enumerate(members) if record else ():
+        pieces[j].append(
+            Piece(float(t_from[j]), float(t_to[i]), seg[j], _quad(coef[j]), boundary[j], bases[i])
+        )
     if record:
         here = (node_times[active] >= t_from[active, None]) & (
             (node_times[active] < t_to[:, None]) | stays[:, None]
