@@ -519,17 +519,61 @@ def test_the_hermite_root_is_the_root_newton_converges_to(seed, monkeypatch):
     from footplan.planning import dual_transition
 
     accepted = []
-    hermite = dual_transition.hermite_root
+    hermite = dual_transition.hermite_cubic_root
 
     def counted(previous, current):
         root = hermite(previous, current)
-        accepted.append(root is not None)
+        accepted.append(root is not None and root.predicted < dual_transition.HERMITE_TOLERANCE_S)
         return root
 
     scenario = footplan.scenario_from_dict(rough_blocks(12, seed))
-    monkeypatch.setattr(dual_transition, "hermite_root", counted)
+    monkeypatch.setattr(dual_transition, "hermite_cubic_root", counted)
     fast = footplan.plan(scenario, contacts=False)
     assert sum(accepted) >= 5
+    monkeypatch.setattr(dual_transition, "HERMITE_TOLERANCE_S", 0.0)  # Newton only
+    slow = footplan.plan(scenario, contacts=False)
+    for a, b in zip(fast.transitions, slow.transitions, strict=True):
+        assert a.dual_support is not None and b.dual_support is not None
+        assert a.dual_support.start_time_s == pytest.approx(b.dual_support.start_time_s, abs=2e-13)
+        assert a.dual_support.end_x == pytest.approx(b.dual_support.end_x, abs=2e-13)
+
+
+@pytest.mark.parametrize("trusted", [False, True])
+def test_roots_taken_on_their_estimate_are_verified(trusted, monkeypatch):
+    """A Hermite root taken on its estimated error stands only if the phase from it ends on the
+    backward curve to |r| / r′ < 1e-13 s; else Newton's method goes on from it. Either way the
+    phases start where Newton's method alone makes them start (to 2e-13 s). ``trusted``: every
+    cubic root is taken unverified (its estimate forced to 0), so some fail the check."""
+    from footplan.planning import dual_transition
+
+    taken, again = [], []
+    hermite, unverified = dual_transition.hermite_cubic_root, dual_transition._unverified_roots
+
+    def estimate(previous, current):
+        root = hermite(previous, current)
+        if root is not None and trusted:
+            root = root._replace(estimated=0.0)
+        taken.append(
+            root is not None
+            and root.predicted >= dual_transition.HERMITE_TOLERANCE_S
+            and root.estimated < dual_transition.HERMITE_TOLERANCE_S
+        )
+        return root
+
+    def checked(*args):
+        out = unverified(*args)
+        again.extend(out)
+        return out
+
+    data = rough_blocks(20, 2012)
+    if trusted:  # (the kinked plan's last root is 1e-11 s off: it fails)
+        data = dict(data, com_surface={**data["com_surface"], "allow_impulses": True})
+    scenario = footplan.scenario_from_dict(data)
+    monkeypatch.setattr(dual_transition, "hermite_cubic_root", estimate)
+    monkeypatch.setattr(dual_transition, "_unverified_roots", checked)
+    fast = footplan.plan(scenario, contacts=False)
+    assert sum(taken) >= (1 if trusted else 2)
+    assert bool(again) == trusted
     monkeypatch.setattr(dual_transition, "HERMITE_TOLERANCE_S", 0.0)  # Newton only
     slow = footplan.plan(scenario, contacts=False)
     for a, b in zip(fast.transitions, slow.transitions, strict=True):

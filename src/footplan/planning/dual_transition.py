@@ -27,7 +27,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from footplan.dynamics.dual_phase_map import dual_motions, phase_map
-from footplan.dynamics.moving_pivot import check_moving_forward
+from footplan.dynamics.moving_pivot import DualPhaseMotion, check_moving_forward
 from footplan.dynamics.pivot_bases import BasisBank, BasisCache, prepare_caches
 from footplan.dynamics.stance_motion import StanceMotion
 from footplan.dynamics.surface import ComSurface
@@ -187,14 +187,32 @@ def solve_dual_transitions(jobs: Sequence[DualJob]) -> list[Handover]:
         return []
     caches = [job.cache for job in jobs]
     bank = BasisBank(caches) if compiled("phase_map") is not None else None  # arrays for numba
+    roots = _newton(jobs, bank)
     taus = [
         tau if tau is not None else _fallback(job)
-        for tau, job in zip(_newton(jobs, bank), jobs, strict=True)
+        for tau, job in zip(roots.taus, jobs, strict=True)
     ]
     starts = [job.curves.forward.state_at_time(tau) for job, tau in zip(jobs, taus, strict=True)]
     motions = dual_motions(
         caches, np.array([s[0] for s in starts]), np.array([s[1] for s in starts]), bank=bank
     )
+    again = _unverified_roots(jobs, roots.unverified, motions)
+    if again:  # (Newton's method from those roots, and their phases again)
+        subset = bank.select(again) if bank else None
+        redo = _newton(
+            [jobs[j] for j in again], subset, guesses=[taus[j] for j in again], estimates=False
+        )
+        for j, tau in zip(again, redo.taus, strict=True):
+            taus[j] = tau if tau is not None else _fallback(jobs[j])
+            starts[j] = jobs[j].curves.forward.state_at_time(taus[j])
+        redone = dual_motions(
+            [caches[j] for j in again],
+            np.array([starts[j][0] for j in again]),
+            np.array([starts[j][1] for j in again]),
+            bank=subset,
+        )
+        for j, motion in zip(again, redone, strict=True):
+            motions[j] = motion
     out = []
     for job, tau, (x0, v0), motion in zip(jobs, taus, starts, motions, strict=True):
         check_moving_forward(motion)
@@ -214,16 +232,46 @@ def solve_dual_transitions(jobs: Sequence[DualJob]) -> list[Handover]:
     return out
 
 
-def _newton(jobs: Sequence[DualJob], bank: BasisBank | None) -> list[float | None]:
-    """Newton iterations on r(τ) from the centred guesses, every transition at once
-    (quadratic: ~3 evaluations, stopping once the predicted error is below 1e-11 s); ``None``
-    for a transition whose iterates leave the valid range or do not converge in 10 (the caller
-    then brackets its root and uses Brent's method)."""
+class Roots(NamedTuple):
+    """The shooting's τ_s per transition (``None``: Newton's method failed there) and, by
+    index, the slope dr/dτ near each root taken on its estimated accuracy alone (see
+    :func:`_newton`), which the phase from it verifies."""
+
+    taus: list[float | None]
+    unverified: dict[int, float]
+
+
+def _newton(
+    jobs: Sequence[DualJob],
+    bank: BasisBank | None,
+    *,
+    guesses: Sequence[float] | None = None,
+    estimates: bool = True,
+) -> Roots:
+    """Newton iterations on r(τ) from the centred guesses (or ``guesses``), every transition
+    at once (quadratic: ~3 evaluations, stopping once the predicted error is below 1e-11 s);
+    ``None`` for a transition whose iterates leave the valid range or do not converge in 10
+    (the caller then brackets its root and uses Brent's method).
+
+    After two evaluations the cubic Hermite root ends a transition's iteration if its
+    predicted error is below HERMITE_TOLERANCE_S, or — unverified — if the estimate of its
+    error from the cubic's next term is (:class:`HermiteRoot`): the plan's phase from it,
+    computed anyway, then gives r there, and the root stands if |r| / r′ is below
+    HERMITE_TOLERANCE_S (:func:`_unverified_roots`), which saves a third evaluation; not
+    with ``estimates=False``."""
     taus: list[float | None] = [None] * len(jobs)
-    tau = [
-        min(max(j.instant.out_time_s - 0.5 * j.cache.duration, 0.0), j.curves.forward.time_high)
-        for j in jobs
-    ]
+    unverified: dict[int, float] = {}
+    tau = (
+        list(guesses)
+        if guesses is not None
+        else [
+            min(
+                max(j.instant.out_time_s - 0.5 * j.cache.duration, 0.0),
+                j.curves.forward.time_high,
+            )
+            for j in jobs
+        ]
+    )
     last_step = [float("inf")] * len(jobs)
     previous: list[Evaluation | None] = [None] * len(jobs)
     active = list(range(len(jobs)))
@@ -260,15 +308,38 @@ def _newton(jobs: Sequence[DualJob], bank: BasisBank | None) -> list[float | Non
             if abs(step) < 1e-12 or left < NEWTON_TOLERANCE_S:
                 taus[j] = tau[j]
                 continue
-            root = hermite_root(previous[j], here) if contracting else None
-            if root is not None and 0.0 <= root <= forward.time_high:
-                taus[j] = root  # (the evaluation a last Newton step would need is saved)
-            else:
-                last_step[j] = abs(step)
-                previous[j] = here
-                still.append(j)
+            cubic = hermite_cubic_root(previous[j], here) if contracting else None
+            if cubic is not None and 0.0 <= cubic.tau <= forward.time_high:
+                if cubic.predicted < HERMITE_TOLERANCE_S:
+                    taus[j] = cubic.tau  # (the evaluation a last Newton step would need is saved)
+                    continue
+                if estimates and cubic.estimated < HERMITE_TOLERANCE_S:
+                    taus[j] = cubic.tau
+                    unverified[j] = here.slope
+                    continue
+            last_step[j] = abs(step)
+            previous[j] = here
+            still.append(j)
         active = still
-    return taus
+    return Roots(taus, unverified)
+
+
+def _unverified_roots(
+    jobs: Sequence[DualJob], unverified: dict[int, float], motions: Sequence[DualPhaseMotion]
+) -> list[int]:
+    """The transitions among ``unverified`` (index → dr/dτ near its root) whose phase
+    (``motions``, from the root) does not end on the backward curve to |r| / r′ below
+    HERMITE_TOLERANCE_S (or not before apex k+1)."""
+    again = []
+    for j, slope in unverified.items():
+        x_end, v_end = motions[j].end_state
+        backward = jobs[j].curves.backward
+        if not (
+            x_end < backward.foot_x
+            and abs(v_end - backward.velocity_at(x_end)) < HERMITE_TOLERANCE_S * slope
+        ):
+            again.append(j)
+    return again
 
 
 class Evaluation(NamedTuple):
@@ -279,10 +350,28 @@ class Evaluation(NamedTuple):
     slope: float
 
 
+class HermiteRoot(NamedTuple):
+    """The root τ of the cubic Hermite interpolant (:func:`hermite_root`), its predicted error
+    (conservative) and the estimate of its error from the cubic's next term."""
+
+    tau: float
+    predicted: float
+    estimated: float
+
+
 def hermite_root(previous: Evaluation | None, current: Evaluation) -> float | None:
     """The root of r near ``current`` from the cubic Hermite interpolant of r through the last
     two Newton evaluations (values and slopes), or ``None`` unless its error is predicted
-    below HERMITE_TOLERANCE_S.
+    below HERMITE_TOLERANCE_S (:func:`hermite_cubic_root`)."""
+    root = hermite_cubic_root(previous, current)
+    if root is None or not root.predicted < HERMITE_TOLERANCE_S:  # (also NaN)
+        return None
+    return root.tau
+
+
+def hermite_cubic_root(previous: Evaluation | None, current: Evaluation) -> HermiteRoot | None:
+    """The root of the cubic Hermite interpolant of r through the last two Newton evaluations
+    (``None`` if there is no previous one, or the cubic does not rise through a root there).
 
     With s = τ − τ₂ and h = τ₁ − τ₂, p(s) = r₂ + r₂′ s + a s² + b s³ matches (r₁, r₁′) at h;
     its root s* (Newton on p from the Newton step −r₂/r₂′) differs from the true root by
@@ -290,7 +379,12 @@ def hermite_root(previous: Evaluation | None, current: Evaluation) -> float | No
     |s* + r₂/r₂′| (≈ the Newton error) times the contraction |s*/h| — conservative by ≥ 2 on
     the examples, whose roots it finds to ≤ 2e-13 s (``tests/test_dual_support.py``). So the
     shooting stops after two evaluations where the Newton rule (a predicted error below
-    NEWTON_TOLERANCE_S) would need a third."""
+    NEWTON_TOLERANCE_S) would need a third.
+
+    The estimate: r − p at s is about r⁗/24 · s²(s − h)², and with r's Taylor coefficients at
+    τ₂ (r₂′, a, b, e, …) taken to fall off geometrically, e ≈ b²/a, so the root is off by
+    about |b²/(a r₂′)| s² h² (within 1.5× of the true error on the examples' roots that the
+    predicted error refuses; an estimate, not a bound: a root taken on it is verified)."""
     if previous is None or previous.tau == current.tau:
         return None
     r, d = current.residual, current.slope
@@ -308,9 +402,8 @@ def hermite_root(previous: Evaluation | None, current: Evaluation) -> float | No
         if abs(ds) <= 1e-17:
             break
     predicted = abs(s - newton) * abs(s / h)
-    if not predicted < HERMITE_TOLERANCE_S:  # (also NaN)
-        return None
-    return current.tau + s
+    estimated = abs(b * b / (a * d)) * s * s * h * h if a != 0.0 else float("inf")
+    return HermiteRoot(current.tau + s, predicted, estimated)
 
 
 def _fallback(job: DualJob) -> float:
