@@ -10,7 +10,8 @@ Starting later means starting faster, so r increases with τ_s. Newton's method 
 τ_sw − T/2 (the instant switch, centred), with the exact derivative of the phase map
 (:func:`footplan.dynamics.dual_phase_map.phase_map`), converges in about three evaluations —
 two, where the root of the cubic Hermite interpolant through the last two evaluations is
-predicted accurate to 1e-13 s (:func:`hermite_root`); all transitions
+predicted accurate to 1e-13 s (:func:`hermite_root`), or estimated so and then verified on the
+plan's phase from it (:func:`_newton`); all transitions
 of a plan iterate together, each phase-map evaluation batched over those not yet converged.
 Should Newton fail for a transition, its root is bracketed by stepping out from the guess and
 found by Brent's method to 1e-14 s. When no start works, the longest T that fits is found by
