@@ -57,6 +57,35 @@ def test_batched_profiles_equal_single_ones() -> None:
             assert (one.x_low, one.x_high, one.duration_s) == ends
 
 
+def test_profile_nodes_are_evaluated_alone() -> None:
+    """The batch evaluates u and H at the nodes and the midpoints in one array: the nodes'
+    x, √u and λ are those of the panel's own nodes evaluated by themselves, bit for bit."""
+    nodes01 = blend_profile.chebyshev_grid(blend_profile.ORDER).nodes
+    for req, prof in zip(_requests(), build_profiles(_requests()), strict=True):
+        row = req.dynamics.row
+        for lo, hi, x, speed, lam in zip(
+            prof.x[:, 0], prof.x[:, -1], prof.x, prof.speed, prof.lam, strict=True
+        ):
+            np.testing.assert_array_equal(x, lo + (hi - lo) * nodes01)
+            a, b, h = blend_profile.speed_and_height_terms(row, x)
+            u = a * row[5] + b
+            np.testing.assert_array_equal(speed, np.sqrt(u))
+            np.testing.assert_array_equal(lam, (row[3] + row[0] * u) / h)
+
+
+def test_one_panel_each_is_the_general_batch() -> None:
+    """A batch whose profiles all have one panel (the shortcut: times without offsets) gives
+    each the profile it gets in a batch with split profiles (the general path)."""
+    pairs = list(zip(_requests(), build_profiles(_requests()), strict=True))
+    single = [r for r, p in pairs if p.x.shape[0] == 1]
+    split = [r for r, p in pairs if p.x.shape[0] > 1]
+    assert single and split
+    for prof, ref in zip(build_profiles(single), build_profiles(single + split), strict=False):
+        for name in ("x", "speed", "lam", "time"):
+            np.testing.assert_array_equal(getattr(prof, name), getattr(ref, name))
+        assert (prof.x_low, prof.x_high, prof.duration_s) == (ref.x_low, ref.x_high, ref.duration_s)
+
+
 def test_profile_times_match_quadrature() -> None:
     for req, prof in zip(_requests(), build_profiles(_requests()), strict=True):
         dyn = req.dynamics

@@ -31,7 +31,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from functools import lru_cache
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -74,6 +74,15 @@ def _midpoint_weights(order: int) -> FloatArray:
     terms = grid.weights[None, :] / (mid[:, None] - grid.nodes[None, :])
     mat = terms / terms.sum(axis=1, keepdims=True)
     out = np.vstack((mid, mat.T))  # row 0: the points; then (M+1, M) weights
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=4)
+def _probe_points(order: int) -> FloatArray:
+    """The M+1 nodes, then the M midpoints of :func:`_midpoint_weights` (on [0, 1]): a
+    panel's u and H at both in one evaluation."""
+    out = np.concatenate((chebyshev_grid(order).nodes, _midpoint_weights(order)[0]))
     out.setflags(write=False)
     return out
 
@@ -338,13 +347,26 @@ class ProfileRequest(NamedTuple):
     x_high: float
 
 
-def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
+class Wanted(Protocol):
+    """What :func:`build_profiles` reads of a request: a :class:`ProfileRequest`, or a record
+    that carries those fields (a swept blend piece is its own request)."""
+
+    @property
+    def dynamics(self) -> BlendDynamics: ...
+
+    @property
+    def x_low(self) -> float: ...
+
+    @property
+    def x_high(self) -> float: ...
+
+
+def build_profiles(requests: Sequence[Wanted]) -> list[BlendProfile]:
     """The profiles of many blend pieces at once: panels split adaptively (all pieces
     together, round by round), then √u, λ and the spectral time integral on every panel."""
     if not requests:
         return []
-    grid = chebyshev_grid(ORDER)
-    mids = _midpoint_weights(ORDER)
+    mids, probes = _midpoint_weights(ORDER), _probe_points(ORDER)
     rows = dynamics_rows([r.dynamics for r in requests])  # (n, 6)
     owner = np.arange(len(requests))
     lo = np.array([r.x_low for r in requests])
@@ -354,18 +376,19 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
         tuple[NDArray[np.intp], FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
     ] = []
     for depth in range(MAX_SPLITS + 1):
-        width = (hi - lo)[:, None]
-        nodes = lo[:, None] + width * grid.nodes
+        # u, H and 1/√u at the nodes and the midpoints at once (elementwise: the values each
+        # would have alone), then split: the nodes' columns first
+        points = lo[:, None] + (hi - lo)[:, None] * probes
         params = (rows if depth == 0 else rows[owner]).T[:, :, None]  # (6, m, 1)
-        a, b, h = speed_and_height_terms(params, nodes)
-        u = a * params[5] + b
-        f = 1.0 / np.sqrt(u)
-        a_m, b_m = speed_terms(params, lo[:, None] + width * mids[0])
-        exact = 1.0 / np.sqrt(a_m * params[5] + b_m)
+        a, b, h = speed_and_height_terms(params, points)
+        u_all = a * params[5] + b
+        f_all = 1.0 / np.sqrt(u_all)
+        nodes, u = np.ascontiguousarray(points[:, : ORDER + 1]), u_all[:, : ORDER + 1]
+        f, exact = np.ascontiguousarray(f_all[:, : ORDER + 1]), f_all[:, ORDER + 1 :]
         err = np.abs(f @ mids[1:] - exact).max(axis=1) / np.abs(f).max(axis=1)
         # the rounding of x itself (ε|x|) moves f = u^(-1/2) by |λ d / u|·ε|x| relative: on a
         # sharp blend that floor is above TOLERANCE and halving the panel does not lower it
-        lam = (params[3] + params[0] * u) / h
+        lam = (params[3] + params[0] * u) / h[:, : ORDER + 1]
         slope = lam * (nodes - params[1])
         floor = NOISE_FACTOR * EPS * np.abs(nodes * slope / u).max(axis=1)
         ok = (err <= TOLERANCE + floor) | ~np.isfinite(err) | (depth == MAX_SPLITS)
@@ -391,6 +414,15 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     width = (a_hi - a_lo)[:, None]
     speed = np.sqrt(u)
     local = (width / speed) @ _integration(ORDER).T  # ∫ dx/√u within each panel
+    if x.shape[0] == len(requests):  # one panel each (most plans): the rows as (1, M+1) views
+        # (a panel's times are its own integral: no offset, whose +0.0 would leave them as
+        # they are — local holds no −0.0, its first column a sum of products ≥ 0)
+        ends = zip(x[:, 0].tolist(), x[:, -1].tolist(), local[:, -1].tolist(), strict=True)
+        per = (part.reshape(-1, 1, ORDER + 1) for part in (x, speed, lam, local))
+        return [
+            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp, ends=e)
+            for req, xp, sp, lp, tp, e in zip(requests, *per, ends, strict=True)
+        ]
     bounds = np.searchsorted(own, np.arange(len(requests) + 1))
     # each panel's start time: the durations of the panels before it, of the same profile
     before = np.concatenate(([0.0], np.cumsum(local[:, -1])))
@@ -398,12 +430,6 @@ def build_profiles(requests: Sequence[ProfileRequest]) -> list[BlendProfile]:
     time = local + offsets[:, None]
     first, last = bounds[:-1], bounds[1:] - 1  # (each profile's first and last panel)
     ends = zip(x[first, 0].tolist(), x[last, -1].tolist(), time[last, -1].tolist(), strict=True)
-    if x.shape[0] == len(requests):  # one panel each (most plans): the rows as (1, M+1) views
-        per = (part.reshape(-1, 1, ORDER + 1) for part in (x, speed, lam, time))
-        return [
-            BlendProfile(req.dynamics, xp, speed=sp, lam=lp, time=tp, ends=e)
-            for req, xp, sp, lp, tp, e in zip(requests, *per, ends, strict=True)
-        ]
     return [
         BlendProfile(
             req.dynamics, x[lo:hi], speed=speed[lo:hi], lam=lam[lo:hi], time=time[lo:hi], ends=e

@@ -29,7 +29,6 @@ from numpy.typing import NDArray
 from footplan.dynamics.blend_profile import (
     BlendDynamics,
     BlendProfile,
-    ProfileRequest,
     build_profiles,
     prepare_transfers,
 )
@@ -219,11 +218,12 @@ class ExactCurve:
     def restricted(self, x_low: float, x_high: float) -> ExactCurve:
         """The same motion over [x_low, x_high] ⊂ [self.x_low, self.x_high] (pieces cut)."""
         pieces: list[Piece] = []
-        for p in self.pieces:
-            lo, hi = max(p.x_start, x_low), min(p.x_end, x_high)
+        for p in self.pieces:  # (max and min as comparisons: the first of equal values)
+            x0, x1 = p.x_start, p.x_end
+            lo, hi = x0 if x0 >= x_low else x_low, x1 if x1 <= x_high else x_high
             if hi <= lo and not (lo == hi == x_low == x_high):
                 continue
-            starts, ends = lo == p.x_start, hi == p.x_end
+            starts, ends = lo == x0, hi == x1
             if starts and ends and isinstance(p, CurvePiece):
                 pieces.append(p)  # (a whole line piece: unchanged)
                 continue
@@ -516,13 +516,14 @@ def _curve_like(like: CurveRequest | ExactCurve, pieces: tuple[Piece, ...]) -> E
 
 
 class _BlendDraft(NamedTuple):
-    """A swept blend piece before its time profile is built (a named tuple: a plan sweeps
-    a few hundred)."""
+    """A swept blend piece before its time profile is built over [``x_low``, ``x_high``]; it
+    is its own profile request (:class:`ProfileRequest`'s fields first, so
+    :func:`build_profiles` reads it as one; a named tuple: a plan sweeps a few hundred)."""
 
-    segment: Segment
     dynamics: BlendDynamics
-    x_start: float
-    x_end: float
+    x_low: float
+    x_high: float
+    segment: Segment
     velocity_start: float
     velocity_end: float
     alpha_start: float
@@ -535,17 +536,17 @@ _Draft = CurvePiece | _BlendDraft
 
 class _Swept(NamedTuple):
     """A curve's swept pieces ``right`` and ``left`` of its anchor, each from the anchor
-    outwards, and the profiles its blend drafts want, in that order."""
+    outwards, and its blend drafts in that order (the profiles they want)."""
 
     right: list[_Draft]
     left: list[_Draft]
-    wanted: list[ProfileRequest]
+    wanted: list[_BlendDraft]
 
 
 def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
     right: list[_Draft] = []
     left: list[_Draft] = []
-    wanted: list[ProfileRequest] = []
+    wanted: list[_BlendDraft] = []
     fx, fz, step = req.foot_x, req.foot_z, req.step
     if req.x_high > req.anchor_x:
         v, alpha, beta = req.anchor_velocity, 1.0, 0.0
@@ -556,8 +557,9 @@ def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v * v)
                 a, b = _check_moving(dyn, (x0, x1), step, v, forward=True)
                 v1 = math.sqrt(a * dyn.u_ref + b)
-                right.append(_BlendDraft(seg, dyn, x0, x1, v, v1, alpha, beta))
-                wanted.append(ProfileRequest(dyn, x0, x1))
+                draft = _BlendDraft(dyn, x0, x1, seg, v, v1, alpha, beta)
+                right.append(draft)
+                wanted.append(draft)
                 v, alpha, beta = v1, a * alpha, a * beta + b
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
@@ -582,8 +584,9 @@ def _sweep(surface: ComSurface, req: CurveRequest, gravity: float) -> _Swept:
                 v0 = math.sqrt(a * dyn_end.u_ref + b)
                 alpha, beta = a * alpha, a * beta + b
                 dyn = BlendDynamics(seg.curvature, fx, height, gravity, x0, v0 * v0)
-                left.append(_BlendDraft(seg, dyn, x0, x1, v0, v, alpha, beta))
-                wanted.append(ProfileRequest(dyn, x0, x1))
+                draft = _BlendDraft(dyn, x0, x1, seg, v0, v, alpha, beta)
+                left.append(draft)
+                wanted.append(draft)
                 v = v0
                 continue
             w2 = omega_squared(seg, fx, fz, gravity, step=step)
@@ -605,34 +608,23 @@ def _timed(drafts: list[_Draft], profiles: Iterator[BlendProfile], *, forward: b
     out: list[Piece] = []
     t = 0.0
     for d in drafts:
-        if isinstance(d, CurvePiece) and t == 0.0:  # (the draft's own times are these)
-            out.append(d)
-            t0, t1 = d.time_start, d.time_end
-        elif isinstance(d, CurvePiece):
-            dt = d.time_end - d.time_start
-            t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            # (positional: the fields in order, the times replaced)
-            out.append(CurvePiece(d[0], d[1], d[2], d[3], d[4], t0, t1, d[7], d[8], d[9], d[10]))
+        if isinstance(d, CurvePiece):
+            if t == 0.0:  # (the draft's own times are these)
+                out.append(d)
+                t0, t1 = d.time_start, d.time_end
+            else:
+                dt = d.time_end - d.time_start
+                t0, t1 = (t, t + dt) if forward else (t - dt, t)
+                # (positional: the fields in order, the times replaced)
+                out.append(
+                    CurvePiece(d[0], d[1], d[2], d[3], d[4], t0, t1, d[7], d[8], d[9], d[10])
+                )
         else:
+            dyn, x0, x1, seg, v0, v1, alpha, beta = d  # (one unpacking, not eight look-ups)
             prof = next(profiles)
             dt = prof.duration_s
             t0, t1 = (t, t + dt) if forward else (t - dt, t)
-            out.append(
-                BlendPiece(  # (positional: the fields in order)
-                    d.segment.number,
-                    d.x_start,
-                    d.x_end,
-                    d.velocity_start,
-                    d.velocity_end,
-                    t0,
-                    t1,
-                    d.dynamics,
-                    prof,
-                    0.0,
-                    d.alpha_start,
-                    d.beta_start,
-                )
-            )
+            out.append(BlendPiece(seg.number, x0, x1, v0, v1, t0, t1, dyn, prof, 0.0, alpha, beta))
         t = t1 if forward else t0
     return out
 
