@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import footplan
-from footplan.errors import DualSupportTooLongError, FrictionError, SwingError
+from footplan.errors import DualSupportTooLongError, FrictionError, SwingError, round_down
 from footplan.io.plan_json import plan_to_dict
 from footplan.scenario.generators import rough_blocks
 from footplan.scenario.schema import DEFAULT_SCENARIO
@@ -621,3 +621,15 @@ def test_lateral_coefficients_are_kept_per_key_and_not_shared():
     assert len(motion.lateral_coefficients(*key)) == len(motion.pieces)
     other = motion.lateral_coefficients(0.0, 0.0, 0.0, 1.0)
     assert other != motion.lateral_coefficients(*key)
+
+
+def test_plan_raises_the_sized_error_with_the_longest_phase():
+    """plan() solves its dual phases sized (the replan's unsized failure never reaches it):
+    the public error itself, its longest phase in the message, the remedy and the field."""
+    data = flat([0.6, 0.6, 0.6], dual_support={"duration_s": 1.5})
+    with pytest.raises(DualSupportTooLongError) as info:
+        plan_dict(data)
+    err = info.value
+    assert type(err) is DualSupportTooLongError and err.duration_s == 1.5
+    assert f"the longest phase that fits is {err.longest_duration_s:.4f} s" in err.message
+    assert err.remedy is not None and round_down(err.longest_duration_s, 4) in err.remedy

@@ -14,6 +14,7 @@ import pytest
 
 import footplan
 from footplan.dynamics.exact_curve import ExactCurve, join_exact_curves
+from footplan.errors import round_down
 from footplan.motion.plan_motion import PlanMotion
 from footplan.motion.schedule import DualPhase, SinglePhase
 from footplan.planning.assemble import velocity_jumps
@@ -352,3 +353,104 @@ def test_a_control_loop_replanning_from_kept_dual_phases_does_not_grow_their_mem
     again = tick(0).sample(200.0)
     np.testing.assert_array_equal(again.com_position, first.com_position)
     np.testing.assert_array_equal(again.com_velocity, first.com_velocity)
+
+
+def _pushed_at(plan: footplan.Plan, step: int, fraction: float, dvx: float):
+    s = plan.steps[step]
+    t = s.stance_start_time_s + fraction * (s.stance_end_time_s - s.stance_start_time_s)
+    tr = plan.sample_times([t])
+    com = (
+        float(tr.com_position[0, 0]),
+        float(tr.com_velocity[0, 0]) + dvx,
+        float(tr.com_position[0, 1]),
+        float(tr.com_velocity[0, 1]),
+    )
+    return t, com
+
+
+def _bits(result: footplan.Plan) -> tuple[object, ...]:
+    times = np.linspace(result.steps[0].stance_start_time_s, result.steps[-1].stance_end_time_s)
+    tr = result.sample_times(times)
+    return (
+        result.adjustments,
+        repr(result.transitions),  # (repr: contacts=False leaves NaN margins, NaN != NaN)
+        tr.com_position.tobytes(),
+        tr.com_velocity.tobytes(),
+    )
+
+
+@pytest.mark.parametrize(
+    ("adjust", "sought"),
+    [(("step_x",), 0), (("timing",), 1), ((), 1), (("step_x", "timing"), 0)],
+)
+def test_the_replan_seeks_the_longest_dual_phase_only_when_it_uses_it(monkeypatch, adjust, sought):
+    """A push after which the planned dual phase no longer fits (the kinked walk of
+    bench_replan's step_x row): ``step_x`` recovers it without the bisection for the longest
+    phase that fits (it ran twice per replan, for errors that were caught); ``timing``
+    shortens from it, and the error of a state nothing recovers prints it — all as when every
+    failed solve sought it at once (``sized=True``, the planner's own), bit for bit."""
+    import footplan.planning.dual_transition as dual
+    import footplan.planning.replan_transition as transition
+
+    plan = walk(True, True, 8)
+    t, com = _pushed_at(plan, 2, 0.9, 0.3)
+    sought_lengths: list[float] = []
+    longest_phase = dual._longest_phase
+
+    def counted(job: dual.DualJob) -> float:
+        sought_lengths.append(longest_phase(job))
+        return sought_lengths[-1]
+
+    monkeypatch.setattr(dual, "_longest_phase", counted)
+
+    def run() -> tuple[object, ...]:
+        try:
+            result = footplan.replan(
+                plan, time_s=t, com_state=com, horizon=3, contacts=False, adjust=adjust
+            )
+        except footplan.NotRecoverableError as err:
+            return (str(err), vars(err))
+        return _bits(result)
+
+    lazy = run()
+    assert len(sought_lengths) == sought
+    sought_lengths.clear()
+    eager = dual.solve_dual_transitions
+    monkeypatch.setattr(
+        transition, "solve_dual_transitions", lambda jobs, *, sized: eager(jobs, sized=True)
+    )
+    assert run() == lazy
+    assert len(sought_lengths) == (2 if adjust[:1] == ("step_x",) else 1)  # (as before)
+    longest = sought_lengths[0]
+    if adjust == ("timing",):
+        (adj,) = lazy[0]
+        assert adj.kind == "timing" and 0.0 < adj.to_value <= longest
+    if not adjust:
+        message, fields = lazy
+        assert f"the longest phase that fits is {longest:.4f} s" in message
+        assert f"at most {round_down(longest, 4)} s" in fields["remedy"]
+
+
+def test_a_phase_that_does_not_fit_is_sized_once_as_the_planner_reports_it(monkeypatch):
+    """:meth:`PhaseDoesNotFitError.sized` is the planner's :class:`DualSupportTooLongError`
+    for the same job — message, remedy, fields — and runs its bisection once."""
+    import footplan.planning.dual_transition as dual
+
+    plan = walk(True, True, 8)
+    ctx, specs, forward = _first_transition(plan, 2, 0.9, 0.3)  # (as bench_replan's step_x)
+    duration = planned_first_duration(ctx, specs)
+    assert duration is not None
+    with pytest.raises(dual.PhaseDoesNotFitError) as info:
+        solve_first(ctx, forward, specs[:2], duration)
+    unfit = info.value
+    with pytest.raises(footplan.DualSupportTooLongError) as planner:
+        dual.solve_dual_transitions([unfit.job])  # (sized, as plan() raises it)
+    calls = []
+    longest_phase = dual._longest_phase
+    monkeypatch.setattr(dual, "_longest_phase", lambda job: calls.append(job) or longest_phase(job))
+    err = unfit.sized()
+    assert unfit.sized() is err and dual.sized(unfit) is err and len(calls) == 1
+    assert type(err) is footplan.DualSupportTooLongError
+    assert str(err) == str(planner.value) and vars(err) == vars(planner.value)
+    assert 0.0 < err.longest_duration_s < duration and err.step == 2
+    assert f"{err.longest_duration_s:.4f} s" in err.message

@@ -15,7 +15,7 @@ plan's phase from it (:func:`_newton`); all transitions
 of a plan iterate together, each phase-map evaluation batched over those not yet converged.
 Should Newton fail for a transition, its root is bracketed by stepping out from the guess and
 found by Brent's method to 1e-14 s. When no start works, the longest T that fits is found by
-bisection and reported.
+bisection and reported — by the replan only when it is used (:class:`PhaseDoesNotFitError`).
 """
 
 from __future__ import annotations
@@ -32,7 +32,12 @@ from footplan.dynamics.moving_pivot import DualPhaseMotion, check_moving_forward
 from footplan.dynamics.pivot_bases import BasisBank, BasisCache, prepare_caches
 from footplan.dynamics.stance_motion import StanceMotion
 from footplan.dynamics.surface import ComSurface
-from footplan.errors import DualSupportTooLongError, beyond_schema, round_down
+from footplan.errors import (
+    DualSupportTooLongError,
+    InfeasiblePlanError,
+    beyond_schema,
+    round_down,
+)
 from footplan.kernels import compiled
 from footplan.planning.curves import CurvePair
 from footplan.planning.transition import Handover, Switch
@@ -176,13 +181,15 @@ def dual_handovers(
     return tuple(solved.get(k, Handover.instant(sw)) for k, sw in enumerate(switches))
 
 
-def solve_dual_transitions(jobs: Sequence[DualJob]) -> list[Handover]:
+def solve_dual_transitions(jobs: Sequence[DualJob], *, sized: bool = True) -> list[Handover]:
     """Solve the dual transitions ``jobs`` together: the phase of each starts on its forward
     curve and ends on its backward curve.
 
     :func:`footplan.dynamics.pivot_bases.prepare_caches` can fill the caches in one solve
     beforehand. Raises :class:`DualSupportTooLongError` for the first transition whose phase
-    does not fit.
+    does not fit — with ``sized=False`` a :class:`PhaseDoesNotFitError` instead, which finds
+    the longest phase that fits only when asked (the replan's attempts: most such failures are
+    caught and the next adjustment recovers the state).
     """
     if not jobs:
         return []
@@ -190,7 +197,7 @@ def solve_dual_transitions(jobs: Sequence[DualJob]) -> list[Handover]:
     bank = BasisBank(caches) if compiled("phase_map") is not None else None  # arrays for numba
     roots = _newton(jobs, bank)
     taus = [
-        tau if tau is not None else _fallback(job)
+        tau if tau is not None else _fallback(job, sized=sized)
         for tau, job in zip(roots.taus, jobs, strict=True)
     ]
     starts = [job.curves.forward.state_at_time(tau) for job, tau in zip(jobs, taus, strict=True)]
@@ -204,7 +211,7 @@ def solve_dual_transitions(jobs: Sequence[DualJob]) -> list[Handover]:
             [jobs[j] for j in again], subset, guesses=[taus[j] for j in again], estimates=False
         )
         for j, tau in zip(again, redo.taus, strict=True):
-            taus[j] = tau if tau is not None else _fallback(jobs[j])
+            taus[j] = tau if tau is not None else _fallback(jobs[j], sized=sized)
             starts[j] = jobs[j].curves.forward.state_at_time(taus[j])
         redone = dual_motions(
             [caches[j] for j in again],
@@ -407,23 +414,15 @@ def hermite_cubic_root(previous: Evaluation | None, current: Evaluation) -> Herm
     return HermiteRoot(current.tau + s, predicted, estimated)
 
 
-def _fallback(job: DualJob) -> float:
-    """τ_s by bracketing and Brent's method, or :class:`DualSupportTooLongError`."""
+def _fallback(job: DualJob, *, sized: bool) -> float:
+    """τ_s by bracketing and Brent's method, or :class:`DualSupportTooLongError` (with
+    ``sized=False`` :class:`PhaseDoesNotFitError`, which sizes it when asked)."""
     forward, backward, cache = job.curves.forward, job.curves.backward, job.cache
-    duration, step = cache.duration, cache.step
-    guess = job.instant.out_time_s - 0.5 * duration
+    guess = job.instant.out_time_s - 0.5 * cache.duration
     bracket = _bracket(forward, backward, cache, guess)
     if bracket is None:
-        longest = _longest_phase(job)
-        raise DualSupportTooLongError(
-            f"transition {step} → {step + 1}: a dual-support phase of {duration:.4f} s does not "
-            f"fit: no start on the curve of foot {step} ends on the curve through apex "
-            f"{step + 1}; the longest phase that fits is {longest:.4f} s",
-            step=step,
-            duration_s=duration,
-            longest_duration_s=longest,
-            remedy=_shorter_remedy(step, longest),
-        )
+        unfit = PhaseDoesNotFitError(job)
+        raise unfit.sized() if sized else unfit
     lo, hi = bracket
 
     def r(t: float) -> float:
@@ -431,6 +430,53 @@ def _fallback(job: DualJob) -> float:
         return 1.0 if value is None else value
 
     return float(brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200))
+
+
+class PhaseDoesNotFitError(InfeasiblePlanError):
+    """No dual phase of the job's length fits; the longest that does is not sought yet.
+
+    The bisection for it (:func:`_longest_phase`, about fourteen bracket searches) is most of
+    the cost of a failed solve, and the replan's attempts fail and recover by the next
+    adjustment far more often than they use it: :meth:`sized` finds it — once, however often
+    it is asked — for the ``timing`` adjustment and for the error that reaches the user, the
+    same :class:`DualSupportTooLongError` :func:`solve_dual_transitions` raises by default.
+    Internal to the replan (:func:`sized` turns it into the public error).
+    """
+
+    def __init__(self, job: DualJob) -> None:
+        step, duration = job.cache.step, job.cache.duration
+        super().__init__(
+            f"transition {step} → {step + 1}: a dual-support phase of {duration:.4f} s does "
+            "not fit",
+            step=step,
+        )
+        self.job = job
+        self._sized: DualSupportTooLongError | None = None
+
+    def sized(self) -> DualSupportTooLongError:
+        """The public error, with the longest phase that fits (its bisection run once)."""
+        if self._sized is None:
+            self._sized = _too_long(self.job)
+        return self._sized
+
+
+def sized(err: InfeasiblePlanError) -> InfeasiblePlanError:
+    """``err``, a :class:`PhaseDoesNotFitError` as its :class:`DualSupportTooLongError`."""
+    return err.sized() if isinstance(err, PhaseDoesNotFitError) else err
+
+
+def _too_long(job: DualJob) -> DualSupportTooLongError:
+    duration, step = job.cache.duration, job.cache.step
+    longest = _longest_phase(job)
+    return DualSupportTooLongError(
+        f"transition {step} → {step + 1}: a dual-support phase of {duration:.4f} s does not "
+        f"fit: no start on the curve of foot {step} ends on the curve through apex "
+        f"{step + 1}; the longest phase that fits is {longest:.4f} s",
+        step=step,
+        duration_s=duration,
+        longest_duration_s=longest,
+        remedy=_shorter_remedy(step, longest),
+    )
 
 
 def _longest_phase(job: DualJob) -> float:

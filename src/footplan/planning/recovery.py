@@ -35,6 +35,7 @@ from footplan.errors import (
     NotRecoverableError,
     TransitionError,
 )
+from footplan.planning.dual_transition import sized
 from footplan.planning.replan_transition import (
     Context,
     SagittalReplan,
@@ -217,6 +218,7 @@ def _shorten(
     bisection's own premise, fitting is monotone in the length), so its result — each trial
     raising ``lo`` — is known without solving them; the phase taken is solved below all the
     same."""
+    err = sized(err)  # (the shooting's bound: its bisection runs here, once per solve)
     longest = err.longest_duration_s if isinstance(err, DualSupportTooLongError) else None
     if longest is None:
         fits = isinstance(err, TouchdownTooSoonError)  # (raised after a solve of ``duration``)
@@ -321,7 +323,10 @@ def not_recoverable(
     point, and what would recover it (the apex speed interval, a longer reach). ``reason`` and
     remedy follow the attempt with the most adjustments: ``"lateral"`` when its lateral
     correction is what failed, ``"no_transition"`` when its transition did, ``"infeasible"``
-    when a check of the plan did (vertical load, friction, swing, legs)."""
+    when a check of the plan did (vertical load, friction, swing, legs). A dual phase that
+    did not fit is reported as :class:`DualSupportTooLongError` says it, with the longest
+    phase that fits (:func:`~footplan.planning.dual_transition.sized`)."""
+    failures = [(allowed, sized(err)) for allowed, err in failures]
     m = ctx.measured
     cp = capture_point(ctx, specs[0])
     by_message: dict[str, list[str]] = {}

@@ -11,9 +11,12 @@ the apex speed v, that bounds v exactly:
 
 With dual support the phase of the plan's length is shot from F onto B
 (:mod:`footplan.planning.dual_transition`) from the plan's own dual start, with the plan's
-pivot bases. The later transitions are taken from the plan — curves, hand-overs, dual phases —
-unless their steps changed, and solved as the planner solves them otherwise; the stances are
-cut from the curves around the hand-overs. The adjustments that restore a transition are
+pivot bases; a phase that does not fit is a
+:class:`~footplan.planning.dual_transition.PhaseDoesNotFitError`, its longest fitting length
+found only if the replan uses it (``timing``, or the error it raises). The later
+transitions are taken from the plan — curves, hand-overs, dual phases — unless their steps
+changed, and solved as the planner solves them otherwise; the stances are cut from the curves
+around the hand-overs. The adjustments that restore a transition are
 :mod:`footplan.planning.recovery`'s.
 """
 
@@ -440,7 +443,7 @@ def dual_handover(
             }
         )
     prepare_caches([cache])
-    return solve_dual_transitions([DualJob(curves, switch, cache)])[0]
+    return solve_dual_transitions([DualJob(curves, switch, cache)], sized=False)[0]
 
 
 def solve_first(
@@ -451,7 +454,9 @@ def solve_first(
 ) -> TransitionSolve:
     """Transition k from the measured state's curve ``forward`` to apex k+1 of ``specs[1]``:
     the crossing, then the dual phase of ``duration`` when there is one. Raises
-    :class:`TransitionError` (no crossing), :class:`DualSupportTooLongError` or
+    :class:`TransitionError` (no crossing),
+    :class:`~footplan.planning.dual_transition.PhaseDoesNotFitError` (the dual phase does not
+    fit; sized as :class:`DualSupportTooLongError` when it is used) or
     :class:`InfeasiblePlanError` (the CoM stops in the dual phase).
 
     Each distinct request is solved once per replan (the sets of adjustments try the planned
@@ -541,7 +546,7 @@ def solve_transitions(
         )
         jobs[i] = DualJob(CurvePair(curves[2 * i], curves[2 * i + 1]), switches[i], cache)
     prepare_caches([job.cache for job in jobs.values()])
-    solved = dict(zip(jobs, solve_dual_transitions(list(jobs.values())), strict=True))
+    solved = dict(zip(jobs, solve_dual_transitions(list(jobs.values()), sized=False), strict=True))
     return [
         TransitionSolve(
             step=j,
