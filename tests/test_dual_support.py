@@ -511,6 +511,19 @@ def test_every_kink_crossed_is_a_reported_jump_in_dual_support_too():
         assert j["step"] == int(near.stance_step[0])
 
 
+def _assert_starts_as_newton_alone(scenario, fast, monkeypatch):
+    """The dual phases of ``fast`` start (and end) where Newton's method alone, iterated
+    until its own rule stops it, makes them: to 2e-13 s (and m)."""
+    from footplan.planning import dual_transition
+
+    monkeypatch.setattr(dual_transition, "HERMITE_TOLERANCE_S", 0.0)  # Newton only
+    slow = footplan.plan(scenario, contacts=False)
+    for a, b in zip(fast.transitions, slow.transitions, strict=True):
+        assert a.dual_support is not None and b.dual_support is not None
+        assert a.dual_support.start_time_s == pytest.approx(b.dual_support.start_time_s, abs=2e-13)
+        assert a.dual_support.end_x == pytest.approx(b.dual_support.end_x, abs=2e-13)
+
+
 @pytest.mark.parametrize("seed", [1, 5, 2012])
 def test_the_hermite_root_is_the_root_newton_converges_to(seed, monkeypatch):
     """Where the shooting stops after two evaluations on the root of their cubic Hermite
@@ -530,12 +543,7 @@ def test_the_hermite_root_is_the_root_newton_converges_to(seed, monkeypatch):
     monkeypatch.setattr(dual_transition, "hermite_cubic_root", counted)
     fast = footplan.plan(scenario, contacts=False)
     assert sum(accepted) >= 5
-    monkeypatch.setattr(dual_transition, "HERMITE_TOLERANCE_S", 0.0)  # Newton only
-    slow = footplan.plan(scenario, contacts=False)
-    for a, b in zip(fast.transitions, slow.transitions, strict=True):
-        assert a.dual_support is not None and b.dual_support is not None
-        assert a.dual_support.start_time_s == pytest.approx(b.dual_support.start_time_s, abs=2e-13)
-        assert a.dual_support.end_x == pytest.approx(b.dual_support.end_x, abs=2e-13)
+    _assert_starts_as_newton_alone(scenario, fast, monkeypatch)
 
 
 @pytest.mark.parametrize("trusted", [False, True])
@@ -574,12 +582,7 @@ def test_roots_taken_on_their_estimate_are_verified(trusted, monkeypatch):
     fast = footplan.plan(scenario, contacts=False)
     assert sum(taken) >= (1 if trusted else 2)
     assert bool(again) == trusted
-    monkeypatch.setattr(dual_transition, "HERMITE_TOLERANCE_S", 0.0)  # Newton only
-    slow = footplan.plan(scenario, contacts=False)
-    for a, b in zip(fast.transitions, slow.transitions, strict=True):
-        assert a.dual_support is not None and b.dual_support is not None
-        assert a.dual_support.start_time_s == pytest.approx(b.dual_support.start_time_s, abs=2e-13)
-        assert a.dual_support.end_x == pytest.approx(b.dual_support.end_x, abs=2e-13)
+    _assert_starts_as_newton_alone(scenario, fast, monkeypatch)
 
 
 def test_hermite_root_of_a_known_function():
