@@ -588,7 +588,15 @@ def test_roots_taken_on_their_estimate_are_verified(trusted, monkeypatch):
 def test_hermite_root_of_a_known_function():
     """The cubic Hermite root through two Newton evaluations of r(τ) = tanh(τ − τ*) +
     0.3 (τ − τ*)²: within 1e-15 of τ* once the steps contract; refused (None) far away."""
-    from footplan.planning.dual_transition import Evaluation, hermite_root
+    from footplan.planning.dual_transition import (
+        HERMITE_TOLERANCE_S,
+        Evaluation,
+        hermite_cubic_root,
+    )
+
+    def hermite_root(previous, current):  # (the root the shooting takes without a check)
+        found = hermite_cubic_root(previous, current)
+        return found.tau if found is not None and found.predicted < HERMITE_TOLERANCE_S else None
 
     root = 0.37
 

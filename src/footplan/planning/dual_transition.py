@@ -10,7 +10,7 @@ Starting later means starting faster, so r increases with τ_s. Newton's method 
 τ_sw − T/2 (the instant switch, centred), with the exact derivative of the phase map
 (:func:`footplan.dynamics.dual_phase_map.phase_map`), converges in about three evaluations —
 two, where the root of the cubic Hermite interpolant through the last two evaluations is
-predicted accurate to 1e-13 s (:func:`hermite_root`), or estimated so and then verified on the
+predicted accurate to 1e-13 s (:func:`hermite_cubic_root`), or estimated so and then verified on the
 plan's phase from it (:func:`_newton`); all transitions
 of a plan iterate together, each phase-map evaluation batched over those not yet converged.
 Should Newton fail for a transition, its root is bracketed by stepping out from the guess and
@@ -359,22 +359,12 @@ class Evaluation(NamedTuple):
 
 
 class HermiteRoot(NamedTuple):
-    """The root τ of the cubic Hermite interpolant (:func:`hermite_root`), its predicted error
-    (conservative) and the estimate of its error from the cubic's next term."""
+    """The root τ of the cubic Hermite interpolant (:func:`hermite_cubic_root`), its
+    predicted error (conservative) and the estimate of its error from the cubic's next term."""
 
     tau: float
     predicted: float
     estimated: float
-
-
-def hermite_root(previous: Evaluation | None, current: Evaluation) -> float | None:
-    """The root of r near ``current`` from the cubic Hermite interpolant of r through the last
-    two Newton evaluations (values and slopes), or ``None`` unless its error is predicted
-    below HERMITE_TOLERANCE_S (:func:`hermite_cubic_root`)."""
-    root = hermite_cubic_root(previous, current)
-    if root is None or not root.predicted < HERMITE_TOLERANCE_S:  # (also NaN)
-        return None
-    return root.tau
 
 
 def hermite_cubic_root(previous: Evaluation | None, current: Evaluation) -> HermiteRoot | None:
